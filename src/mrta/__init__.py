@@ -1,0 +1,58 @@
+"""mrta: plan fleets of mobile robots for pickup-and-delivery work.
+
+The main entry point is :func:`solve`::
+
+    >>> import mrta
+    >>> problem = mrta.paper_scenario(5, seed=1)
+    >>> result = mrta.solve(problem, "aco-paper", seed=1)
+    >>> sorted(t for r in result.plan.routes.values() for t in r)
+    ['t0', 't1', 't2', 't3', 't4']
+"""
+
+from mrta.costs import CostMatrices, euclidean_costs
+from mrta.errors import InputError, MrtaError, MrtaWarning, NoSolutionError, UnreachableError
+from mrta.generate import paper_scenario, random_scenario
+from mrta.plan import Evaluation, Plan, RobotStats, check_plan, evaluate, read_plan
+from mrta.problem import (
+    Problem,
+    Robot,
+    Task,
+    problem_from_dict,
+    problem_to_dict,
+    read_instance,
+    write_instance,
+)
+from mrta.result import Result, solve
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "DEFAULT_SOLVER",
+    "SOLVERS",
+    "Budget",
+    "CostMatrices",
+    "Evaluation",
+    "InputError",
+    "MrtaError",
+    "MrtaWarning",
+    "NoSolutionError",
+    "Plan",
+    "Problem",
+    "Result",
+    "Robot",
+    "RobotStats",
+    "Task",
+    "UnreachableError",
+    "check_plan",
+    "euclidean_costs",
+    "evaluate",
+    "paper_scenario",
+    "problem_from_dict",
+    "problem_to_dict",
+    "random_scenario",
+    "read_instance",
+    "read_plan",
+    "solve",
+    "write_instance",
+]

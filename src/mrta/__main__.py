@@ -1,0 +1,5 @@
+"""``python -m mrta`` runs the command line."""
+
+from mrta.cli import _entry
+
+_entry()

@@ -1,0 +1,290 @@
+"""The ``mrta`` command line.
+
+Every user error (bad file, bad field, bad parameter) is printed as one line
+``mrta: error: ...`` on stderr with exit code 2 and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from types import FrameType
+from typing import Any
+
+from mrta.errors import MrtaError
+from mrta.generate import paper_scenario, random_scenario
+from mrta.plan import Evaluation, Plan, evaluate, read_plan
+from mrta.problem import Problem, read_instance, write_instance
+from mrta.result import Result, solve
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:  # argparse's own errors: one line, exit 2
+        self.exit(EXIT_USAGE, f"mrta: error: {message}\n")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
+def _parse_params(items: Sequence[str]) -> dict[str, str]:
+    params: dict[str, str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise MrtaError(f"--param expects NAME=VALUE, got {item!r}")
+        params[name.strip()] = value.strip()
+    return params
+
+
+def _format_route(tasks: Sequence[str], limit: int = 12) -> str:
+    if not tasks:
+        return "-"
+    if len(tasks) <= limit:
+        return " ".join(tasks)
+    return " ".join(tasks[:limit]) + f" ... (+{len(tasks) - limit} more)"
+
+
+def format_plan_table(problem: Problem, plan: Plan, evaluation: Evaluation) -> str:
+    """The table ``mrta solve`` prints: robot, tasks in order, distance, time."""
+    rows = [("robot", "tasks (in order)", "distance (m)", "time (s)")]
+    for robot in problem.robots:
+        s = evaluation.robots[robot.id]
+        rows.append(
+            (robot.id, _format_route(plan.route(robot.id)), f"{s.distance:.2f}", f"{s.time:.1f}")
+        )
+    rows.append(
+        (
+            "total",
+            f"{problem.num_tasks} tasks",
+            f"{evaluation.total_distance:.2f}",
+            f"makespan {evaluation.makespan:.1f}",
+        )
+    )
+    widths = [max(len(r[c]) for r in rows) for c in range(4)]
+    lines = []
+    for k, r in enumerate(rows):
+        lines.append(
+            f"{r[0]:<{widths[0]}}  {r[1]:<{widths[1]}}  {r[2]:>{widths[2]}}  {r[3]:>{widths[3]}}"
+        )
+        if k == 0 or k == len(rows) - 2:
+            lines.append("-" * len(lines[-1]))
+    return "\n".join(lines)
+
+
+@contextmanager
+def _stop_on_ctrl_c(budget: Budget) -> Iterator[None]:
+    """First Ctrl-C asks the solver to stop cleanly; a second one aborts."""
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if budget.stop_requested:
+            raise KeyboardInterrupt
+        budget.request_stop()
+        print(
+            "\nmrta: stopping, keeping the best plan so far (Ctrl-C again to abort)",
+            file=sys.stderr,
+        )
+
+    try:
+        previous = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not in the main thread: leave Ctrl-C alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _report(problem: Problem, result: Result, out: str | None, plot: str | None) -> None:
+    print(format_plan_table(problem, result.plan, result.evaluation))
+    print(result.summary())
+    if out:
+        result.write(problem, out)
+        print(f"plan written to {out}")
+    if plot:
+        from mrta.plotting import plot_routes
+
+        plot_routes(problem, result.plan, plot, title=f"{problem.name}: {result.summary()}")
+        print(f"route picture written to {plot}")
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    """``mrta solve``: plan an instance file."""
+    problem = read_instance(args.instance)
+    budget = Budget(args.time_limit)
+    with _stop_on_ctrl_c(budget):
+        result = solve(
+            problem, args.solver, seed=args.seed, params=_parse_params(args.param), budget=budget
+        )
+    _report(problem, result, args.out, args.plot)
+    return 0
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    """``mrta generate``: write a random instance."""
+    if args.scenario == "paper":
+        if args.robots is not None or args.width is not None or args.height is not None:
+            raise MrtaError("--robots/--width/--height apply to --scenario random only")
+        problem = paper_scenario(args.tasks, args.seed)
+    else:
+        problem = random_scenario(
+            args.robots if args.robots is not None else 3,
+            args.tasks,
+            args.width if args.width is not None else 10.0,
+            args.height if args.height is not None else 15.0,
+            args.seed,
+        )
+    out = args.out or f"{problem.name}.json"
+    write_instance(problem, out)
+    print(f"{problem.name}: {problem.num_robots} robots, {problem.num_tasks} tasks -> {out}")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``mrta demo``: the paper's scenario with 10 tasks, solved and drawn."""
+    problem = paper_scenario(args.tasks, args.seed)
+    print(
+        f"demo: {problem.name} ({problem.num_robots} robots at (0,0), (5,0), (0,4); "
+        f"{problem.num_tasks} tasks in 10 m x 15 m)"
+    )
+    result = solve(problem, args.solver, seed=args.seed)
+    _report(problem, result, None, args.plot)
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """``mrta evaluate``: validate and score a plan file."""
+    problem = read_instance(args.instance)
+    plan = read_plan(args.plan)
+    evaluation = evaluate(problem, plan)
+    print(format_plan_table(problem, plan, evaluation))
+    print(
+        f"plan is valid: total distance {evaluation.total_distance:.2f} m "
+        f"({evaluation.metric}), makespan {evaluation.makespan:.1f} s"
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``mrta`` (solvers come from the registry)."""
+    parser = _Parser(prog="mrta", description="Plan fleets of pickup-and-delivery robots.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("solve", help="plan an instance file")
+    p.add_argument("instance", help="instance JSON file")
+    p.add_argument(
+        "--solver",
+        default=DEFAULT_SOLVER,
+        choices=list(SOLVERS),
+        help=f"solver (default {DEFAULT_SOLVER})",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--time-limit",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="wall-clock limit for the solver, in seconds",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set a solver parameter (repeatable)",
+    )
+    p.add_argument("--out", metavar="PLAN.json", help="write the plan as JSON")
+    p.add_argument("--plot", metavar="ROUTES.png", help="write a route picture")
+    p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("generate", help="write a random instance")
+    p.add_argument(
+        "--scenario",
+        choices=["paper", "random"],
+        default="paper",
+        help="paper: 3 robots at (0,0),(5,0),(0,4) in 10x15 m; random: uniform",
+    )
+    p.add_argument("--tasks", type=_non_negative_int, default=10)
+    p.add_argument(
+        "--robots", type=_non_negative_int, default=None, help="random scenario only (default 3)"
+    )
+    p.add_argument("--width", type=_positive_float, default=None, help="metres (default 10)")
+    p.add_argument("--height", type=_positive_float, default=None, help="metres (default 15)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", metavar="F.json", help="output file (default NAME.json)")
+    p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("demo", help="solve the paper's scenario and draw it")
+    p.add_argument("--tasks", type=_non_negative_int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--solver", default=DEFAULT_SOLVER, choices=list(SOLVERS))
+    p.add_argument("--plot", default="demo_routes.png", metavar="PNG")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("evaluate", help="validate and score a plan")
+    p.add_argument("instance")
+    p.add_argument("plan")
+    p.set_defaults(func=cmd_evaluate)
+
+    # Further commands live beside their features; each adds its own subparser.
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``mrta`` with ``argv``; return the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            warnings.showwarning = _show_warning
+            return int(args.func(args))
+    except (MrtaError, ValueError) as exc:
+        print(f"mrta: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:
+        name = f" {exc.filename!r}" if exc.filename else ""
+        print(f"mrta: error: {exc.strerror or exc}{name}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("mrta: aborted", file=sys.stderr)
+        return 130
+
+
+def _show_warning(
+    message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any
+) -> None:
+    print(f"mrta: warning: {message}", file=sys.stderr)
+
+
+def _entry() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    _entry()

@@ -1,0 +1,299 @@
+"""Robots, tasks and problems; reading and writing instance JSON.
+
+An instance file looks like::
+
+    {"name": "optional",
+     "robots": [{"id": "r0", "start": [0.0, 0.0], "speed": 0.22}],
+     "tasks":  [{"id": "t0", "pickup": [3.1, 4.9], "dropoff": [0.5, 1.2]}]}
+
+Parsing (``dict -> Problem``) is kept apart from file I/O, as in vrplib.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mrta.errors import InputError, MrtaWarning
+
+#: Maximum linear speed of a TurtleBot3 Burger, in metres per second.
+DEFAULT_SPEED_MPS = 0.22
+
+Point = tuple[float, float]
+
+_TOP_LEVEL_KEYS = {"name", "robots", "tasks"}
+_ROBOT_KEYS = {"id", "start", "speed"}
+_TASK_KEYS = {"id", "pickup", "dropoff"}
+
+
+def _point(value: Any, where: str) -> Point:
+    """Return ``value`` as a finite 2-D point or raise naming ``where``."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise InputError(f"{where}: expected a point [x, y], got {value!r}")
+    if len(value) != 2:
+        raise InputError(f"{where}: expected 2 coordinates [x, y], got {len(value)}")
+    coords = []
+    for c in value:
+        if isinstance(c, bool) or not isinstance(c, (int, float, np.integer, np.floating)):
+            raise InputError(f"{where}: coordinate {c!r} is not a number")
+        coords.append(float(c))
+    if not all(math.isfinite(c) for c in coords):
+        raise InputError(f"{where}: ({coords[0]}, {coords[1]}) is not a finite point")
+    return coords[0], coords[1]
+
+
+def _check_id(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise InputError(f"{where}: 'id' must be a non-empty string, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A robot with an id, a start position (x, y in metres) and a speed.
+
+    Parameters
+    ----------
+    id
+        Unique, non-empty name of the robot.
+    start
+        Start position ``(x, y)`` in metres.
+    speed
+        Travel speed in metres per second, used to turn distance into time
+        (default 0.22, the TurtleBot3 Burger's maximum).
+    """
+
+    id: str
+    start: Point
+    speed: float = DEFAULT_SPEED_MPS
+
+    def __post_init__(self) -> None:
+        where = f"robot {self.id!r}"
+        _check_id(self.id, where)
+        object.__setattr__(self, "start", _point(self.start, f"{where}: start"))
+        speed = self.speed
+        if isinstance(speed, bool) or not isinstance(speed, (int, float, np.number)):
+            raise InputError(f"{where}: speed must be a number, got {speed!r}")
+        if not math.isfinite(speed) or speed <= 0:
+            raise InputError(f"{where}: speed must be positive and finite, got {speed}")
+        object.__setattr__(self, "speed", float(speed))
+
+
+@dataclass(frozen=True)
+class Task:
+    """A pickup-and-delivery task: drive to ``pickup``, then to ``dropoff``."""
+
+    id: str
+    pickup: Point
+    dropoff: Point
+
+    def __post_init__(self) -> None:
+        where = f"task {self.id!r}"
+        _check_id(self.id, where)
+        object.__setattr__(self, "pickup", _point(self.pickup, f"{where}: pickup"))
+        object.__setattr__(self, "dropoff", _point(self.dropoff, f"{where}: dropoff"))
+
+
+@dataclass(frozen=True)
+class Problem:
+    """An immutable, validated multi-robot pickup-and-delivery instance.
+
+    Parameters
+    ----------
+    robots
+        At least one robot; ids must be unique.
+    tasks
+        Zero or more tasks; ids must be unique.
+    name
+        Free-form instance name.
+
+    Raises
+    ------
+    InputError
+        If there is no robot or an id is repeated.
+
+    Examples
+    --------
+    >>> p = Problem([Robot("r0", (0, 0))], [Task("t0", (1, 0), (1, 2))])
+    >>> p.num_robots, p.num_tasks
+    (1, 1)
+    """
+
+    robots: tuple[Robot, ...]
+    tasks: tuple[Task, ...]
+    name: str = "unnamed"
+    _robot_index: dict[str, int] = field(init=False, repr=False, compare=False)
+    _task_index: dict[str, int] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        robots = tuple(self.robots)
+        tasks = tuple(self.tasks)
+        if not robots:
+            raise InputError("instance has no robots; at least one is needed")
+        for r in robots:
+            if not isinstance(r, Robot):
+                raise InputError(f"robots must be Robot objects, got {r!r}")
+        for t in tasks:
+            if not isinstance(t, Task):
+                raise InputError(f"tasks must be Task objects, got {t!r}")
+        if not isinstance(self.name, str):
+            raise InputError(f"instance 'name' must be a string, got {self.name!r}")
+        object.__setattr__(self, "robots", robots)
+        object.__setattr__(self, "tasks", tasks)
+        object.__setattr__(self, "_robot_index", _index(robots, "robot"))
+        object.__setattr__(self, "_task_index", _index(tasks, "task"))
+
+    @property
+    def num_robots(self) -> int:
+        """Number of robots."""
+        return len(self.robots)
+
+    @property
+    def num_tasks(self) -> int:
+        """Number of tasks."""
+        return len(self.tasks)
+
+    def robot_index(self, robot_id: str) -> int:
+        """Position of robot ``robot_id``; ``KeyError`` if unknown."""
+        return self._robot_index[robot_id]
+
+    def task_index(self, task_id: str) -> int:
+        """Position of task ``task_id``; ``KeyError`` if unknown."""
+        return self._task_index[task_id]
+
+    def starts(self) -> np.ndarray:
+        """Robot start positions as an ``(n, 2)`` array."""
+        return np.array([r.start for r in self.robots], dtype=float).reshape(-1, 2)
+
+    def pickups(self) -> np.ndarray:
+        """Pickup positions as an ``(m, 2)`` array."""
+        return np.array([t.pickup for t in self.tasks], dtype=float).reshape(-1, 2)
+
+    def dropoffs(self) -> np.ndarray:
+        """Drop-off positions as an ``(m, 2)`` array."""
+        return np.array([t.dropoff for t in self.tasks], dtype=float).reshape(-1, 2)
+
+    def speeds(self) -> np.ndarray:
+        """Robot speeds in m/s as an ``(n,)`` array."""
+        return np.array([r.speed for r in self.robots], dtype=float)
+
+
+def _index(items: Sequence[Robot | Task], kind: str) -> dict[str, int]:
+    index: dict[str, int] = {}
+    for k, item in enumerate(items):
+        if item.id in index:
+            raise InputError(f"duplicate {kind} id {item.id!r}")
+        index[item.id] = k
+    return index
+
+
+def _check_keys(data: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        warnings.warn(
+            f"{where}: ignoring unknown key(s) {', '.join(map(repr, unknown))}",
+            MrtaWarning,
+            stacklevel=3,
+        )
+
+
+def _require(data: Mapping[str, Any], key: str, where: str) -> Any:
+    if key not in data:
+        raise InputError(f"{where}: missing field {key!r}")
+    return data[key]
+
+
+def problem_from_dict(data: Any) -> Problem:
+    """Build a :class:`Problem` from parsed instance JSON.
+
+    Unknown keys are ignored with a :class:`~mrta.errors.MrtaWarning` (so
+    files with extra metadata still load); everything else that is wrong
+    raises :class:`~mrta.errors.InputError` naming the item and field.
+    """
+    if not isinstance(data, Mapping):
+        raise InputError(f"instance must be a JSON object, got {type(data).__name__}")
+    _check_keys(data, _TOP_LEVEL_KEYS, "instance")
+    name = data.get("name", "unnamed")
+    if not isinstance(name, str):
+        raise InputError(f"instance 'name' must be a string, got {name!r}")
+    raw_robots = _require(data, "robots", "instance")
+    raw_tasks = _require(data, "tasks", "instance")
+    if not isinstance(raw_robots, list):
+        raise InputError("instance 'robots' must be a list")
+    if not isinstance(raw_tasks, list):
+        raise InputError("instance 'tasks' must be a list")
+    robots = []
+    for k, rd in enumerate(raw_robots):
+        where = f"robots[{k}]"
+        if not isinstance(rd, Mapping):
+            raise InputError(f"{where}: expected an object, got {rd!r}")
+        rid = _check_id(_require(rd, "id", where), where)
+        where = f"robot {rid!r}"
+        _check_keys(rd, _ROBOT_KEYS, where)
+        start = _require(rd, "start", where)
+        robots.append(Robot(rid, start, rd.get("speed", DEFAULT_SPEED_MPS)))
+    tasks = []
+    for k, td in enumerate(raw_tasks):
+        where = f"tasks[{k}]"
+        if not isinstance(td, Mapping):
+            raise InputError(f"{where}: expected an object, got {td!r}")
+        tid = _check_id(_require(td, "id", where), where)
+        where = f"task {tid!r}"
+        _check_keys(td, _TASK_KEYS, where)
+        tasks.append(Task(tid, _require(td, "pickup", where), _require(td, "dropoff", where)))
+    return Problem(tuple(robots), tuple(tasks), name)
+
+
+def problem_to_dict(problem: Problem) -> dict[str, Any]:
+    """Inverse of :func:`problem_from_dict`."""
+    return {
+        "name": problem.name,
+        "robots": [{"id": r.id, "start": list(r.start), "speed": r.speed} for r in problem.robots],
+        "tasks": [
+            {"id": t.id, "pickup": list(t.pickup), "dropoff": list(t.dropoff)}
+            for t in problem.tasks
+        ],
+    }
+
+
+def read_json(path: str | Path, what: str) -> Any:
+    """Read a JSON file, turning I/O and syntax errors into one-line InputErrors."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{what} {str(path)!r} is not UTF-8 text") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(
+            f"{what} {str(path)!r} is not valid JSON: {exc.msg} at line {exc.lineno} "
+            f"column {exc.colno}"
+        ) from None
+
+
+def read_instance(path: str | Path) -> Problem:
+    """Read an instance JSON file.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not JSON, or describes an invalid problem.
+    """
+    return problem_from_dict(read_json(path, "instance"))
+
+
+def write_instance(problem: Problem, path: str | Path) -> None:
+    """Write ``problem`` as instance JSON (read back by :func:`read_instance`)."""
+    Path(path).write_text(json.dumps(problem_to_dict(problem), indent=2) + "\n", encoding="utf-8")

@@ -1,0 +1,162 @@
+"""The public ``solve`` entry point and its :class:`Result`."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mrta.costs import CostMatrices, euclidean_costs
+from mrta.errors import InputError
+from mrta.plan import Evaluation, Plan, evaluate, plan_to_dict
+from mrta.problem import Problem
+from mrta.solvers import DEFAULT_SOLVER, Budget, get_solver, make_params
+
+
+@dataclass(frozen=True)
+class Result:
+    """Outcome of :func:`solve`.
+
+    Attributes
+    ----------
+    plan
+        The best plan found.
+    evaluation
+        Its scores, recomputed from the cost matrices (not the solver's claim).
+    solver, seed, params
+        What produced it.
+    runtime_s
+        The solver's own wall time in seconds (no start-up, no evaluation).
+    num_iterations, history
+        Iterations run and best cost after each.
+    status
+        ``"optimal"`` (proven), ``"feasible"``, ``"time_limit"``, ``"interrupted"``.
+    lower_bound
+        Proven lower bound on the optimal total distance, if known.
+    """
+
+    plan: Plan
+    evaluation: Evaluation
+    solver: str
+    seed: int
+    params: dict[str, Any]
+    runtime_s: float
+    num_iterations: int = 0
+    history: list[float] = field(default_factory=list)
+    status: str = "feasible"
+    lower_bound: float | None = None
+
+    @property
+    def cost(self) -> float:
+        """Total distance of the plan in metres."""
+        return self.evaluation.total_distance
+
+    @property
+    def gap(self) -> float | None:
+        """Relative gap ``(cost - lower_bound) / cost``, if a bound is known."""
+        if self.lower_bound is None or self.cost <= 0:
+            return None if self.lower_bound is None else 0.0
+        return max(0.0, (self.cost - self.lower_bound) / self.cost)
+
+    def summary(self) -> str:
+        """One line: solver, cost, status, runtime."""
+        gap = "" if self.gap is None else f", gap {100 * self.gap:.2f}%"
+        return (
+            f"{self.solver}: total distance {self.cost:.2f} m ({self.status}{gap}), "
+            f"{self.num_iterations} iterations in {self.runtime_s:.3f} s"
+        )
+
+    def to_dict(self, problem: Problem) -> dict[str, Any]:
+        """Plan JSON as written by ``mrta solve --out``."""
+        return plan_to_dict(
+            problem,
+            self.plan,
+            self.evaluation,
+            solver=self.solver,
+            seed=self.seed,
+            runtime_s=self.runtime_s,
+            status=self.status,
+            lower_bound=self.lower_bound,
+            num_iterations=self.num_iterations,
+            params=self.params,
+            history=self.history,
+        )
+
+    def write(self, problem: Problem, path: str | Path) -> None:
+        """Write plan JSON to ``path``."""
+        Path(path).write_text(json.dumps(self.to_dict(problem), indent=2) + "\n", encoding="utf-8")
+
+
+def solve(
+    problem: Problem,
+    solver: str = DEFAULT_SOLVER,
+    *,
+    seed: int = 0,
+    time_limit: float | None = None,
+    params: Mapping[str, Any] | None = None,
+    costs: CostMatrices | None = None,
+    budget: Budget | None = None,
+) -> Result:
+    """Plan ``problem`` with a registered solver.
+
+    Parameters
+    ----------
+    problem
+        The instance.
+    solver
+        Registry name (see :data:`mrta.solvers.SOLVERS`).
+    seed
+        Seed of the solver's random generator; same seed, same plan when the
+        solver is stopped by iterations rather than time.
+    time_limit
+        Wall-clock seconds for the solver, or ``None``.
+    params
+        Solver parameters by name (values may be strings, as from the CLI).
+    costs
+        Cost matrices to plan on; Euclidean when not given.
+    budget
+        A :class:`~mrta.solvers.Budget` to use instead of ``time_limit`` (lets
+        a caller request a clean stop, e.g. on Ctrl-C).
+
+    Raises
+    ------
+    InputError
+        For an unknown solver, parameter or bad value.
+
+    Examples
+    --------
+    >>> from mrta.problem import Problem, Robot, Task
+    >>> p = Problem([Robot("r0", (0, 0))], [Task("t0", (3, 4), (3, 0))])
+    >>> solve(p, "aco-paper", seed=1).cost
+    9.0
+    """
+    impl = get_solver(solver)
+    prm = make_params(impl.Params, params)
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        raise InputError(f"seed must be an integer, got {seed!r}")
+    if costs is None:
+        costs = euclidean_costs(problem)
+    if costs.num_robots != problem.num_robots or costs.num_tasks != problem.num_tasks:
+        raise InputError("cost matrices do not match the problem's robots and tasks")
+    if budget is None:
+        budget = Budget(time_limit)
+    t0 = time.perf_counter()
+    out = impl.solve(costs, prm, seed, budget)
+    runtime = time.perf_counter() - t0
+    plan = Plan.from_indices(problem, out.routes)
+    evaluation = evaluate(problem, plan, costs)
+    return Result(
+        plan=plan,
+        evaluation=evaluation,
+        solver=solver,
+        seed=seed,
+        params={k: getattr(prm, k) for k in prm.__dataclass_fields__},
+        runtime_s=runtime,
+        num_iterations=out.num_iterations,
+        history=list(out.history),
+        status=out.status,
+        lower_bound=out.lower_bound,
+    )

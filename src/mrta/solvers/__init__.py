@@ -1,0 +1,46 @@
+"""Solver registry: one dict that both the Python API and the CLI use.
+
+Adding a solver is adding its class to :data:`SOLVERS`; the CLI's
+``--solver`` choices and ``--param`` handling follow automatically.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from mrta.errors import InputError
+from mrta.solvers.aco_paper import PaperACO
+from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
+
+#: Name -> solver class, in the order shown to users.
+SOLVERS: dict[str, type[Any]] = {
+    PaperACO.name: PaperACO,
+}
+
+#: The solver used when none is named.
+DEFAULT_SOLVER = "aco-paper"
+
+
+def get_solver(name: str) -> Solver:
+    """Instantiate the registered solver ``name``.
+
+    Raises
+    ------
+    InputError
+        If no solver has that name (the message lists those that do).
+    """
+    try:
+        return SOLVERS[name]()  # type: ignore[no-any-return]
+    except KeyError:
+        raise InputError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}") from None
+
+
+__all__ = [
+    "DEFAULT_SOLVER",
+    "SOLVERS",
+    "Budget",
+    "Solver",
+    "SolverOutput",
+    "get_solver",
+    "make_params",
+]

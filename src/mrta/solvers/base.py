@@ -1,0 +1,193 @@
+"""The one shape every solver has, and the pieces they share.
+
+A solver is a class with a ``name``, a frozen ``Params`` dataclass (checked in
+``__post_init__``) and a ``solve(costs, params, seed, budget)`` method that
+sees only :class:`~mrta.costs.CostMatrices` and returns a
+:class:`SolverOutput` of task indices. :func:`mrta.solve` wraps it into a
+:class:`~mrta.result.Result` with a :class:`~mrta.plan.Plan`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol
+
+from mrta.costs import CostMatrices
+from mrta.errors import InputError
+
+
+class Budget:
+    """Wall-clock budget of one solve, plus a cooperative stop request.
+
+    Solvers call :meth:`exhausted` between iterations. The CLI's Ctrl-C handler
+    calls :meth:`request_stop`, so a long solve ends cleanly with its best plan.
+
+    Parameters
+    ----------
+    time_limit
+        Seconds allowed from construction, or ``None`` for no limit.
+    """
+
+    def __init__(self, time_limit: float | None = None) -> None:
+        if time_limit is not None and (not math.isfinite(time_limit) or time_limit <= 0):
+            raise InputError(f"time limit must be a positive number of seconds, got {time_limit}")
+        self.time_limit = time_limit
+        self.start = time.perf_counter()
+        self.stop_requested = False
+
+    def elapsed(self) -> float:
+        """Seconds since the budget started."""
+        return time.perf_counter() - self.start
+
+    def remaining(self) -> float:
+        """Seconds left (``inf`` without a limit, 0 once stopped)."""
+        if self.stop_requested:
+            return 0.0
+        if self.time_limit is None:
+            return math.inf
+        return max(0.0, self.time_limit - self.elapsed())
+
+    def exhausted(self) -> bool:
+        """True once the time is up or a stop was requested."""
+        return self.remaining() <= 0.0
+
+    def request_stop(self) -> None:
+        """Ask the running solver to stop and return its best plan so far."""
+        self.stop_requested = True
+
+
+@dataclass
+class SolverOutput:
+    """What a solver returns, in task indices.
+
+    Attributes
+    ----------
+    routes
+        One list of task indices per robot.
+    cost
+        Total distance of ``routes`` under the solver's matrices.
+    num_iterations
+        Iterations (or equivalent) performed.
+    history
+        Best cost after each iteration.
+    status
+        ``"optimal"`` (proven), ``"feasible"``, ``"time_limit"`` or
+        ``"interrupted"``.
+    lower_bound
+        A proven lower bound on the optimum, if the solver has one.
+    """
+
+    routes: list[list[int]]
+    cost: float
+    num_iterations: int = 0
+    history: list[float] = field(default_factory=list)
+    status: str = "feasible"
+    lower_bound: float | None = None
+
+
+class Solver(Protocol):
+    """Protocol every registered solver follows."""
+
+    name: ClassVar[str]
+    Params: ClassVar[type[Any]]
+    #: True for solvers whose result depends on the seed.
+    is_stochastic: ClassVar[bool]
+
+    def solve(
+        self, costs: CostMatrices, params: Any, seed: int, budget: Budget
+    ) -> SolverOutput:  # pragma: no cover - protocol
+        """Solve the problem given by ``costs``."""
+        ...
+
+
+def check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
+    """Raise ``InputError`` unless ``value`` is a positive (or >= 0) finite number."""
+    ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise InputError(f"parameter {name!r} must be {bound}, got {value}")
+
+
+def check_fraction(name: str, value: float, *, closed: bool = False) -> None:
+    """Raise ``InputError`` unless ``value`` lies in (0, 1) (or [0, 1])."""
+    ok = (0 <= value <= 1) if closed else (0 < value < 1)
+    if not math.isfinite(value) or not ok:
+        interval = "[0, 1]" if closed else "(0, 1)"
+        raise InputError(f"parameter {name!r} must lie in {interval}, got {value}")
+
+
+def _field_type(params_cls: type[Any], f: dataclasses.Field[Any]) -> Any:
+    hints = typing.get_type_hints(params_cls)
+    return hints[f.name]
+
+
+def _convert(text: str, typ: Any, name: str) -> Any:
+    origin = typing.get_origin(typ)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(typ) if a is not type(None)]
+        if text.lower() in ("none", "null"):
+            return None
+        typ = args[0]
+    try:
+        if typ is bool:
+            low = text.lower()
+            if low in ("1", "true", "yes", "on"):
+                return True
+            if low in ("0", "false", "no", "off"):
+                return False
+            raise ValueError
+        if typ is int:
+            return int(text)
+        if typ is float:
+            return float(text)
+        if typ is str:
+            return text
+    except ValueError:
+        pass
+    else:
+        raise InputError(f"parameter {name!r} has unsupported type {typ}")
+    tname = getattr(typ, "__name__", str(typ))
+    raise InputError(f"parameter {name!r}: {text!r} is not a valid {tname}")
+
+
+def param_names(params_cls: type[Any]) -> list[str]:
+    """Names of a solver's parameters."""
+    return [f.name for f in dataclasses.fields(params_cls)]
+
+
+def describe_params(params_cls: type[Any]) -> str:
+    """``name=default`` for every parameter, comma-separated."""
+    defaults = params_cls()
+    return ", ".join(f"{n}={getattr(defaults, n)!r}" for n in param_names(params_cls))
+
+
+def make_params(params_cls: type[Any], overrides: Mapping[str, Any] | None = None) -> Any:
+    """Build a ``Params`` instance, converting string values by field type.
+
+    Raises
+    ------
+    InputError
+        For an unknown name (the message lists the valid ones) or a bad value.
+    """
+    overrides = dict(overrides or {})
+    fields = {f.name: f for f in dataclasses.fields(params_cls)}
+    kwargs = {}
+    for key, value in overrides.items():
+        if key not in fields:
+            raise InputError(
+                f"unknown parameter {key!r}; valid parameters: {describe_params(params_cls)}"
+            )
+        typ = _field_type(params_cls, fields[key])
+        if isinstance(value, str):
+            value = _convert(value, typ, key)
+        kwargs[key] = value
+    try:
+        return params_cls(**kwargs)
+    except TypeError as exc:
+        raise InputError(f"bad parameters: {exc}") from None
