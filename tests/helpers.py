@@ -1,0 +1,42 @@
+"""Brute-force references used by several test modules."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from mrta.costs import CostMatrices
+
+
+def brute_force_optimum(costs: CostMatrices) -> tuple[float, list[list[int]]]:
+    """Optimal total cost and routes by enumerating every assignment and order.
+
+    Feasible for ``m <= 7`` tasks and a handful of robots only.
+    """
+    n, m = costs.num_robots, costs.num_tasks
+    best, best_routes = math.inf, [[] for _ in range(n)]
+    for perm in itertools.permutations(range(m)):
+        # Cut the permutation into n consecutive (possibly empty) routes.
+        for cuts in itertools.combinations_with_replacement(range(m + 1), n - 1):
+            bounds = (0, *cuts, m)
+            routes = [list(perm[bounds[i] : bounds[i + 1]]) for i in range(n)]
+            c = costs.total_cost(routes)
+            if c < best - 1e-12:
+                best, best_routes = c, routes
+    return best, best_routes
+
+
+def cost_from_coordinates(
+    starts: np.ndarray, pickups: np.ndarray, dropoffs: np.ndarray, routes: list[list[int]]
+) -> list[float]:
+    """Per-robot distance recomputed point by point from coordinates (eq. 5)."""
+    out = []
+    for i, route in enumerate(routes):
+        pos, dist = starts[i], 0.0
+        for j in route:
+            dist += math.dist(pos, pickups[j]) + math.dist(pickups[j], dropoffs[j])
+            pos = dropoffs[j]
+        out.append(dist)
+    return out

@@ -1,0 +1,175 @@
+"""Smoke and error tests of the ``mrta`` command line (run in-process)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from test_problem import BAD_FILES
+
+from mrta.cli import main
+from mrta.problem import read_instance
+
+
+def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    """Run ``mrta args`` and return exit code, stdout and stderr."""
+    try:
+        code = main(args)
+    except SystemExit as exc:  # argparse usage errors
+        code = int(exc.code or 0)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_generate_solve_evaluate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """generate -> solve --out --plot -> evaluate works end to end."""
+    inst, plan, png = tmp_path / "i.json", tmp_path / "p.json", tmp_path / "r.png"
+    code, out, _ = run(
+        ["generate", "--scenario", "paper", "--tasks", "6", "--seed", "3", "--out", str(inst)],
+        capsys,
+    )
+    assert code == 0 and "3 robots, 6 tasks" in out
+    code, out, err = run(
+        [
+            "solve",
+            str(inst),
+            "--solver",
+            "aco-paper",
+            "--seed",
+            "2",
+            "--param",
+            "ants=10",
+            "--param",
+            "iterations=20",
+            "--out",
+            str(plan),
+            "--plot",
+            str(png),
+        ],
+        capsys,
+    )
+    assert code == 0, err
+    assert "robot" in out and "total" in out and "distance (m)" in out
+    data = json.loads(plan.read_text())
+    assert data["solver"] == "aco-paper" and data["seed"] == 2
+    assert data["params"]["ants"] == 10
+    assert png.stat().st_size > 10_000
+    code, out, _ = run(["evaluate", str(inst), str(plan)], capsys)
+    assert code == 0
+    assert f"{data['total_distance']:.2f}" in out
+
+
+def test_generate_random(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The random scenario honours robots, tasks and area."""
+    out_file = tmp_path / "r.json"
+    code, _, _ = run(
+        [
+            "generate",
+            "--scenario",
+            "random",
+            "--robots",
+            "4",
+            "--tasks",
+            "7",
+            "--width",
+            "30",
+            "--height",
+            "5",
+            "--seed",
+            "1",
+            "--out",
+            str(out_file),
+        ],
+        capsys,
+    )
+    assert code == 0
+    p = read_instance(out_file)
+    assert (p.num_robots, p.num_tasks) == (4, 7)
+    assert max(t.pickup[0] for t in p.tasks) <= 30 and max(t.pickup[1] for t in p.tasks) <= 5
+
+
+def test_demo(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """mrta demo prints a table and writes the picture."""
+    png = tmp_path / "demo.png"
+    code, out, _ = run(["demo", "--plot", str(png)], capsys)
+    assert code == 0
+    assert "10 tasks" in out and "total" in out
+    assert png.exists()
+
+
+@pytest.mark.parametrize("name", sorted(BAD_FILES))
+def test_bad_instance_exit_2(data_dir: Path, name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Each bad instance gives exit 2 and one error line naming the defect."""
+    code, _, err = run(["solve", str(data_dir / "bad" / name)], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mrta: error: ")
+    assert "Traceback" not in err
+    for words in BAD_FILES[name]:
+        assert words in lines[0]
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--param", "antz=3"], "unknown parameter 'antz'; valid parameters: ants=30"),
+        (["--param", "ants=lots"], "'ants': 'lots' is not a valid int"),
+        (["--param", "ants"], "NAME=VALUE"),
+        (["--param", "rho=2"], "'rho' must lie in (0, 1)"),
+        (["--time-limit", "-1"], "must be a positive number"),
+        (["--solver", "nope"], "invalid choice: 'nope'"),
+        (["--seed", "x"], "invalid int value"),
+    ],
+)
+def test_bad_options_exit_2(
+    data_dir: Path, extra: list[str], words: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Bad options and parameters give exit 2 with a clear message."""
+    solver = [] if "--solver" in extra else ["--solver", "aco-paper"]
+    code, _, err = run(["solve", str(data_dir / "good" / "paper5.json"), *solver, *extra], capsys)
+    assert code == 2
+    assert words in err
+    assert "Traceback" not in err
+
+
+def test_missing_instance_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A missing file is exit 2, naming the file."""
+    code, _, err = run(["solve", str(tmp_path / "absent.json")], capsys)
+    assert code == 2 and "absent.json" in err
+
+
+def test_unknown_key_is_a_warning(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An unknown top-level key warns on stderr and the solve still runs."""
+    f = tmp_path / "i.json"
+    f.write_text(
+        json.dumps({"robots": [{"id": "r0", "start": [0, 0]}], "tasks": [], "comment": "x"})
+    )
+    code, _, err = run(["solve", str(f), "--solver", "aco-paper"], capsys)
+    assert code == 0
+    assert "mrta: warning:" in err and "'comment'" in err
+
+
+def test_evaluate_rejects_bad_plan(
+    tmp_path: Path, data_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A plan that misses a task or names an unknown robot is exit 2."""
+    inst = data_dir / "good" / "paper5.json"
+    plan = tmp_path / "p.json"
+    plan.write_text(json.dumps({"routes": {"r0": ["t0", "t1"], "r9": ["t2", "t3", "t4"]}}))
+    code, _, err = run(["evaluate", str(inst), str(plan)], capsys)
+    assert code == 2 and "unknown robot 'r9'" in err
+    plan.write_text(json.dumps({"routes": {"r0": ["t0", "t1"]}}))
+    code, _, err = run(["evaluate", str(inst), str(plan)], capsys)
+    assert code == 2 and "misses task(s) 't2', 't3', 't4'" in err
+    plan.write_text("{oops")
+    code, _, err = run(["evaluate", str(inst), str(plan)], capsys)
+    assert code == 2 and "plan" in err and "not valid JSON" in err
+
+
+def test_zero_tasks(data_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An instance without tasks gives an empty plan of distance 0."""
+    code, out, _ = run(
+        ["solve", str(data_dir / "good" / "no_tasks.json"), "--solver", "aco-paper"], capsys
+    )
+    assert code == 0 and "0.00" in out

@@ -1,0 +1,52 @@
+"""Tests of the cost matrices."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mrta.costs import CostMatrices, euclidean_costs
+from mrta.errors import InputError
+from mrta.problem import Problem
+
+
+def test_euclidean_entries(paper5: Problem) -> None:
+    """S, T and L hold the distances the design names."""
+    c = euclidean_costs(paper5)
+    assert c.S.shape == (3, 5) and c.T.shape == (5, 5) and c.L.shape == (5,)
+    r1, t2, t3 = paper5.robots[1], paper5.tasks[2], paper5.tasks[3]
+    assert c.S[1, 3] == pytest.approx(math.dist(r1.start, t3.pickup))
+    assert c.T[2, 3] == pytest.approx(math.dist(t2.dropoff, t3.pickup))
+    assert c.L[2] == pytest.approx(math.dist(t2.pickup, t2.dropoff))
+
+
+def test_matrices_are_read_only(paper5: Problem) -> None:
+    """Cost matrices cannot be changed in place."""
+    c = euclidean_costs(paper5)
+    with pytest.raises(ValueError):
+        c.S[0, 0] = 1.0
+
+
+@pytest.mark.parametrize(
+    ("S", "T", "L", "words"),
+    [
+        (np.zeros((0, 2)), np.zeros((2, 2)), np.zeros(2), "n >= 1"),
+        (np.zeros((1, 2)), np.zeros((3, 3)), np.zeros(2), "T must have shape"),
+        (np.zeros((1, 2)), np.zeros((2, 2)), np.zeros(3), "L must have shape"),
+        (np.full((1, 2), np.nan), np.zeros((2, 2)), np.zeros(2), "NaN"),
+        (-np.ones((1, 2)), np.zeros((2, 2)), np.zeros(2), "non-negative"),
+    ],
+)
+def test_bad_matrices(S: np.ndarray, T: np.ndarray, L: np.ndarray, words: str) -> None:
+    """Malformed matrices are rejected with a message naming the problem."""
+    with pytest.raises(InputError, match=words):
+        CostMatrices(S, T, L)
+
+
+def test_infinite_entries_allowed() -> None:
+    """An impossible move is an infinite cost, and routes using it cost inf."""
+    c = CostMatrices(np.array([[1.0, np.inf]]), np.array([[0.0, 2.0], [np.inf, 0.0]]), np.ones(2))
+    assert c.total_cost([[0, 1]]) == 1 + 1 + 2 + 1
+    assert math.isinf(c.total_cost([[1, 0]]))
