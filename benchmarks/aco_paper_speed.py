@@ -31,7 +31,7 @@ from mrta.solvers.base import Budget
 def numpy_transcription(costs: CostMatrices, p: PaperACOParams, seed: int) -> float:
     """Algorithm 1 written directly with numpy; returns the best cost."""
     rng = np.random.default_rng(seed)
-    S, T, L = costs.S, costs.T, costs.L
+    S, T = costs.S, costs.T
     n, m = S.shape
     tau_a = np.full((m, n), p.tau0)
     tau_s = np.full((m, m), p.tau0)
