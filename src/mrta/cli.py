@@ -11,7 +11,7 @@ import math
 import signal
 import sys
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from types import FrameType
 from typing import Any
@@ -120,6 +120,31 @@ def _stop_on_ctrl_c(budget: Budget) -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+@contextmanager
+def _progress_bar(solver: str, time_limit: float | None) -> Iterator[Callable[[int, float], None]]:
+    """A progress bar on stderr that appears once a solve has run for a second."""
+    from tqdm import tqdm
+
+    bar = tqdm(
+        desc=solver,
+        delay=1.0,
+        leave=False,
+        file=sys.stderr,
+        bar_format="{desc}: {n} iterations, {elapsed} elapsed{postfix}",
+    )
+    limit = "" if time_limit is None else f" (limit {time_limit:g} s)"
+
+    def update(iteration: int, best: float) -> None:
+        bar.n = iteration
+        bar.set_postfix_str(f", best {best:.2f} m{limit}", refresh=False)
+        bar.update(0)
+
+    try:
+        yield update
+    finally:
+        bar.close()
+
+
 def _report(problem: Problem, result: Result, out: str | None, plot: str | None) -> None:
     print(format_plan_table(problem, result.plan, result.evaluation))
     print(result.summary())
@@ -136,11 +161,11 @@ def _report(problem: Problem, result: Result, out: str | None, plot: str | None)
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
     problem = read_instance(args.instance)
-    budget = Budget(args.time_limit)
-    with _stop_on_ctrl_c(budget):
-        result = solve(
-            problem, args.solver, seed=args.seed, params=_parse_params(args.param), budget=budget
-        )
+    params = _parse_params(args.param)
+    with _progress_bar(args.solver, args.time_limit) as progress:
+        budget = Budget(args.time_limit, on_progress=progress)
+        with _stop_on_ctrl_c(budget):
+            result = solve(problem, args.solver, seed=args.seed, params=params, budget=budget)
     _report(problem, result, args.out, args.plot)
     return 0
 

@@ -261,6 +261,7 @@ class PaperACO:
                 best_cost = float(cost[a])
                 best_routes = _routes(order[a], counts[a])
             history.append(best_cost)
+            budget.report(len(history), best_cost)
             _update(tau_assign, tau_seq, robot_of, order, counts, cost, params.rho, params.q)
         return SolverOutput(
             best_routes,

@@ -14,7 +14,7 @@ import math
 import time
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol
 
@@ -32,14 +32,21 @@ class Budget:
     ----------
     time_limit
         Seconds allowed from construction, or ``None`` for no limit.
+    on_progress
+        Called as ``on_progress(iteration, best_cost)`` when a solver reports.
     """
 
-    def __init__(self, time_limit: float | None = None) -> None:
+    def __init__(
+        self,
+        time_limit: float | None = None,
+        on_progress: Callable[[int, float], None] | None = None,
+    ) -> None:
         if time_limit is not None and (not math.isfinite(time_limit) or time_limit <= 0):
             raise InputError(f"time limit must be a positive number of seconds, got {time_limit}")
         self.time_limit = time_limit
         self.start = time.perf_counter()
         self.stop_requested = False
+        self.on_progress = on_progress
 
     def elapsed(self) -> float:
         """Seconds since the budget started."""
@@ -56,6 +63,11 @@ class Budget:
     def exhausted(self) -> bool:
         """True once the time is up or a stop was requested."""
         return self.remaining() <= 0.0
+
+    def report(self, iteration: int, best_cost: float) -> None:
+        """Tell an observer (e.g. the CLI's progress bar) the best cost so far."""
+        if self.on_progress is not None:
+            self.on_progress(iteration, best_cost)
 
     def request_stop(self) -> None:
         """Ask the running solver to stop and return its best plan so far."""
