@@ -154,7 +154,11 @@ def _report(problem: Problem, result: Result, out: str | None, plot: str | None)
     if plot:
         from mrta.plotting import plot_routes
 
-        plot_routes(problem, result.plan, plot, title=f"{problem.name}: {result.summary()}")
+        title = (
+            f"{problem.name}: {result.solver}, seed {result.seed}\n"
+            f"total distance {result.cost:.2f} m, makespan {result.evaluation.makespan:.0f} s"
+        )
+        plot_routes(problem, result.plan, plot, title=title)
         print(f"route picture written to {plot}")
 
 

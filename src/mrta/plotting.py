@@ -38,44 +38,56 @@ def draw_routes(ax: Axes, problem: Problem, plan: Plan, *, title: str | None = N
     """Draw starts, pickups, drop-offs and each robot's route on ``ax``.
 
     Each robot has its own colour; empty legs (to a pickup) are dashed and
-    loaded legs (pickup to drop-off) solid, both with arrows.
+    loaded legs (pickup to drop-off) solid, both with arrows. Pickups are
+    labelled with the task id, drop-offs with the id and a prime.
     """
     cmap = plt.get_cmap("tab10")
     for i, robot in enumerate(problem.robots):
         color = cmap(i % 10)
         route = plan.route(robot.id)
         pos = robot.start
-        ax.plot(*robot.start, marker="s", ms=11, color=color, mec="black", zorder=5)
+        ax.plot(
+            *robot.start,
+            marker="s",
+            ms=11,
+            color=color,
+            mec="black",
+            zorder=5,
+            ls="none",
+            label=f"{robot.id}: {len(route)} task{'s' if len(route) != 1 else ''}",
+        )
         ax.annotate(
             robot.id,
             robot.start,
-            xytext=(6, 6),
+            xytext=(7, 7),
             textcoords="offset points",
-            fontsize=9,
+            fontsize=10,
             fontweight="bold",
             color=color,
         )
         for tid in route:
             task = problem.tasks[problem.task_index(tid)]
-            _arrow(ax, pos, task.pickup, color, linestyle="--", alpha=0.8)
+            _arrow(ax, pos, task.pickup, color, linestyle="--", alpha=0.75)
             _arrow(ax, task.pickup, task.dropoff, color)
             pos = task.dropoff
     for task in problem.tasks:
         ax.plot(*task.pickup, marker="o", ms=7, color="white", mec="black", zorder=6)
         ax.plot(*task.dropoff, marker="v", ms=7, color="black", zorder=6)
-        ax.annotate(task.id, task.pickup, xytext=(4, -10), textcoords="offset points", fontsize=7)
-    ax.plot([], [], "s", color="grey", mec="black", label="robot start")
-    ax.plot([], [], "o", color="white", mec="black", label="pickup")
-    ax.plot([], [], "v", color="black", label="drop-off")
+        for xy, text in ((task.pickup, task.id), (task.dropoff, task.id + "'")):
+            ax.annotate(
+                text, xy, xytext=(5, -11), textcoords="offset points", fontsize=7, color="0.25"
+            )
+    ax.plot([], [], "o", color="white", mec="black", label="pickup (t)")
+    ax.plot([], [], "v", color="black", label="drop-off (t')")
     ax.plot([], [], "--", color="grey", label="empty leg")
     ax.plot([], [], "-", color="grey", label="loaded leg")
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=4, fontsize=8, frameon=False)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(alpha=0.3)
     if title:
-        ax.set_title(title)
+        ax.set_title(title, fontsize=10)
 
 
 def plot_routes(
