@@ -21,6 +21,8 @@ from mrta.generate import paper_scenario, random_scenario
 from mrta.plan import Evaluation, Plan, evaluate, read_plan
 from mrta.problem import Problem, read_instance, write_instance
 from mrta.result import Result, solve
+from mrta.ros import cli as ros_cli
+from mrta.sim import cli as sim_cli
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget
 
 EXIT_USAGE = 2
@@ -281,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evaluate)
 
     # Further commands live beside their features; each adds its own subparser.
+    sim_cli.register(sub)
+    ros_cli.register(sub)
     return parser
 
 

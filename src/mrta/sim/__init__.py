@@ -1,0 +1,26 @@
+"""Fleet simulation: drive a plan in ir-sim and measure what it really takes.
+
+>>> from mrta.generate import paper_scenario
+>>> from mrta.result import solve
+>>> problem = paper_scenario(3, seed=0)
+>>> result = simulate(problem, solve(problem, "aco-paper", seed=0).plan)
+>>> result.collisions, result.all_done
+(0, True)
+"""
+
+from mrta.sim.config import SimConfig
+from mrta.sim.engine import SimTimes, simulate, simulated_times
+from mrta.sim.result import RobotSimStats, SimEvent, SimResult, format_sim_table
+from mrta.sim.world import SimObstacles
+
+__all__ = [
+    "RobotSimStats",
+    "SimConfig",
+    "SimEvent",
+    "SimObstacles",
+    "SimResult",
+    "SimTimes",
+    "format_sim_table",
+    "simulate",
+    "simulated_times",
+]

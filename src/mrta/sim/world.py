@@ -1,0 +1,222 @@
+"""The ir-sim world the fleet drives in: differential-drive robots, an obstacle grid.
+
+ir-sim (PyPI ``ir-sim``, import ``irsim``) integrates the unicycle kinematics
+under velocity and acceleration limits and checks every robot's body against
+the other robots and the obstacle map each step. mrta's own follower and
+traffic rules (see :mod:`mrta.sim.engine`) decide the velocity commands.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mrta.errors import InputError
+
+
+@dataclass(frozen=True)
+class SimObstacles:
+    """Static obstacles as an occupancy grid.
+
+    Parameters
+    ----------
+    occupied
+        Boolean array ``(rows, cols)``; row ``r``, column ``c`` covers
+        ``x in [x0 + c * resolution, x0 + (c + 1) * resolution)`` and
+        ``y in [y0 + r * resolution, ...)``: row 0 is the *bottom* row, as in
+        ``nav_msgs/OccupancyGrid`` (a PGM image read top-down is flipped).
+    resolution
+        Cell size in metres.
+    origin
+        World coordinates ``(x0, y0)`` of the lower-left corner of cell (0, 0).
+    """
+
+    occupied: np.ndarray
+    resolution: float
+    origin: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        occ = np.asarray(self.occupied)
+        if occ.ndim != 2 or occ.size == 0:
+            raise InputError(f"obstacle grid must be a non-empty 2-D array, got shape {occ.shape}")
+        occ = occ.astype(bool)
+        occ.setflags(write=False)
+        object.__setattr__(self, "occupied", occ)
+        res = float(self.resolution)
+        if not np.isfinite(res) or res <= 0:
+            raise InputError(f"obstacle grid resolution must be positive, got {self.resolution}")
+        object.__setattr__(self, "resolution", res)
+        ox, oy = (float(v) for v in self.origin)
+        object.__setattr__(self, "origin", (ox, oy))
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)`` of the grid in metres."""
+        rows, cols = self.occupied.shape
+        x0, y0 = self.origin
+        return (x0, x0 + cols * self.resolution, y0, y0 + rows * self.resolution)
+
+    def is_free(self, x: float, y: float, clearance: float = 0.0) -> bool:
+        """Whether a disc of radius ``clearance`` at ``(x, y)`` lies on free cells of the grid."""
+        xmin, xmax, ymin, ymax = self.extent
+        if not (
+            xmin + clearance <= x <= xmax - clearance and ymin + clearance <= y <= ymax - clearance
+        ):
+            return False
+        res = self.resolution
+        x0, y0 = self.origin
+        c_lo = int(np.floor((x - clearance - x0) / res))
+        c_hi = int(np.floor((x + clearance - x0) / res))
+        r_lo = int(np.floor((y - clearance - y0) / res))
+        r_hi = int(np.floor((y + clearance - y0) / res))
+        rows, cols = self.occupied.shape
+        block = self.occupied[
+            max(r_lo, 0) : min(r_hi, rows - 1) + 1, max(c_lo, 0) : min(c_hi, cols - 1) + 1
+        ]
+        if not block.any():
+            return True
+        # exact test: distance from the point to each occupied cell's square
+        rr, cc = np.nonzero(block)
+        cx0 = x0 + (cc + max(c_lo, 0)) * res
+        cy0 = y0 + (rr + max(r_lo, 0)) * res
+        dx = np.maximum(np.maximum(cx0 - x, 0.0), x - (cx0 + res))
+        dy = np.maximum(np.maximum(cy0 - y, 0.0), y - (cy0 + res))
+        return bool(np.all(dx * dx + dy * dy > clearance * clearance))
+
+    def segment_is_free(
+        self, a: Sequence[float], b: Sequence[float], clearance: float = 0.0
+    ) -> bool:
+        """Whether the straight move ``a -> b`` keeps ``clearance`` from every occupied cell."""
+        length = float(np.hypot(b[0] - a[0], b[1] - a[1]))
+        n = max(2, int(np.ceil(length / (self.resolution / 2))) + 1)
+        return all(
+            self.is_free(a[0] + (b[0] - a[0]) * k, a[1] + (b[1] - a[1]) * k, clearance)
+            for k in np.linspace(0.0, 1.0, n)
+        )
+
+
+def _import_irsim() -> Any:
+    """Import ir-sim quietly: on import it probes GUI backends and prints the failures."""
+    import matplotlib
+
+    backend = matplotlib.get_backend()
+    with contextlib.redirect_stdout(io.StringIO()):
+        import irsim
+    if matplotlib.get_backend() != backend:  # ir-sim switched it; mrta draws with its own
+        with contextlib.suppress(Exception):
+            matplotlib.use(backend)
+    return irsim
+
+
+class IrsimWorld:
+    """An ir-sim environment holding one circular differential-drive robot per mrta robot.
+
+    Parameters
+    ----------
+    starts
+        ``(x, y, yaw)`` of every robot.
+    max_speeds
+        Linear speed limit of every robot in m/s.
+    radius, max_angular, accel, angular_accel, dt
+        Body radius, angular speed limit, acceleration limits and step, as in
+        :class:`~mrta.sim.config.SimConfig`.
+    bounds
+        ``(xmin, xmax, ymin, ymax)`` of the world (ir-sim needs a size).
+    obstacles
+        Static obstacles, or ``None``.
+    """
+
+    def __init__(
+        self,
+        starts: Sequence[tuple[float, float, float]],
+        max_speeds: Sequence[float],
+        *,
+        radius: float,
+        max_angular: float,
+        accel: float,
+        angular_accel: float,
+        dt: float,
+        bounds: tuple[float, float, float, float],
+        obstacles: SimObstacles | None = None,
+    ) -> None:
+        irsim = _import_irsim()
+        xmin, xmax, ymin, ymax = bounds
+        world = (
+            "world:\n"
+            f"  width: {xmax - xmin!r}\n"
+            f"  height: {ymax - ymin!r}\n"
+            f"  offset: [{xmin!r}, {ymin!r}]\n"
+            f"  step_time: {dt!r}\n"
+            f"  sample_time: {dt!r}\n"
+            # mrta counts contacts itself and lets the robots go on, so a run
+            # reports every collision instead of freezing at the first one
+            "  collision_mode: unobstructed\n"
+            "  control_mode: auto\n"
+        )
+        with tempfile.TemporaryDirectory(prefix="mrta-irsim-") as tmp:
+            path = Path(tmp) / "world.yaml"
+            path.write_text(world, encoding="utf-8")
+            self.env = irsim.make(str(path), headless=True, log_level="ERROR")
+        self.names = [f"mrta_robot_{k}" for k in range(len(starts))]
+        robots = [
+            self.env.create_robot(
+                kinematics={"name": "diff"},
+                shape={"name": "circle", "radius": radius},
+                state=[float(x), float(y), float(yaw)],
+                vel_max=[float(v), max_angular],
+                vel_min=[-float(v), -max_angular],
+                acce=[accel, angular_accel],
+                name=name,
+            )
+            for (x, y, yaw), v, name in zip(starts, max_speeds, self.names, strict=True)
+        ]
+        self.env.add_objects(robots)
+        self._robots = robots
+        self._ids = [r.id for r in robots]
+        self._index = {name: k for k, name in enumerate(self.names)}
+        if obstacles is not None and obstacles.occupied.any():
+            res = obstacles.resolution
+            rows, cols = np.nonzero(obstacles.occupied)
+            x0, y0 = obstacles.origin
+            points = np.vstack([x0 + (cols + 0.5) * res, y0 + (rows + 0.5) * res])
+            grid = obstacles.occupied.T.astype(np.float64) * 100.0  # ir-sim indexes [x, y]
+            maps = self.env.object_factory.create_from_map(
+                points, np.array([[res], [res]]), grid_map=grid, world_offset=[x0, y0]
+            )
+            self.env.add_objects(maps)
+
+    def states(self) -> np.ndarray:
+        """``(n, 3)`` array of ``(x, y, yaw)``."""
+        return np.array([r.state[:3, 0] for r in self._robots])
+
+    def velocities(self) -> np.ndarray:
+        """``(n, 2)`` array of the ``(v, w)`` executed in the last step."""
+        return np.array([r.velocity[:2, 0] for r in self._robots])
+
+    def step(self, commands: np.ndarray) -> None:
+        """Apply ``(n, 2)`` commands ``(v, w)`` for one step (ir-sim clips them to the limits)."""
+        actions = [np.array([[v], [w]]) for v, w in commands]
+        self.env.step(actions, action_id=self._ids)
+
+    def contacts(self) -> list[set[str]]:
+        """Per robot, what its body touches now: ``"robot:<k>"`` or ``"obstacle"``."""
+        out: list[set[str]] = []
+        for r in self._robots:
+            hits: set[str] = set()
+            for obj in r.collision_obj:
+                k = self._index.get(obj.name)
+                hits.add(f"robot:{k}" if k is not None else "obstacle")
+            out.append(hits)
+        return out
+
+    def close(self) -> None:
+        """End the ir-sim environment (drops its log sinks)."""
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.env.end(ending_time=0.0)
