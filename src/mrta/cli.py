@@ -252,6 +252,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evaluate)
 
     # Further commands live beside their features; each adds its own subparser.
+    from mrta.bench.cli import register as register_bench
+
+    register_bench(sub)
     return parser
 
 

@@ -1,0 +1,186 @@
+"""The ``mrta bench`` command: ``mrta bench paper`` runs the paper's experiment."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from collections.abc import Callable
+from typing import Any
+
+from mrta.bench.paper import (
+    DEFAULT_OUT_DIR,
+    PAPER_RUNS,
+    PAPER_SIZES,
+    PREFERRED_SOLVERS,
+    default_solvers,
+    run_paper_bench,
+)
+from mrta.errors import InputError
+from mrta.solvers import SOLVERS
+
+
+def default_workers() -> int:
+    """Worker processes used by default: ``min(2, CPU count)``."""
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def _int_list(text: str) -> list[int]:
+    values = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            value = int(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected comma-separated integers, got {text!r}"
+            ) from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"sizes must be >= 1, got {value}")
+        values.append(value)
+    if len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f"sizes repeat in {text!r}")
+    return values
+
+
+def _solver_list(text: str) -> list[str]:
+    names = [part.strip() for part in text.split(",")]
+    for name in names:
+        if name not in SOLVERS:
+            raise argparse.ArgumentTypeError(
+                f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}"
+            )
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"solvers repeat in {text!r}")
+    return names
+
+
+def _int_at_least(low: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def parse_solver_params(items: list[str]) -> dict[str, dict[str, str]]:
+    """``["pso.iterations=50", ...]`` -> ``{"pso": {"iterations": "50"}}``.
+
+    Raises
+    ------
+    InputError
+        For an item not of the form ``SOLVER.NAME=VALUE``.
+    """
+    out: dict[str, dict[str, str]] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        solver, dot, name = key.strip().rpartition(".")
+        if not sep or not dot or not solver or not name:
+            raise InputError(f"--param expects SOLVER.NAME=VALUE, got {item!r}")
+        out.setdefault(solver, {})[name] = value.strip()
+    return out
+
+
+def cmd_bench_paper(args: argparse.Namespace) -> int:
+    """``mrta bench paper``: the paper's Table 1 and Fig. 3 on fresh instances."""
+    result = run_paper_bench(
+        sizes=args.sizes,
+        runs=args.runs,
+        solvers=args.solvers,
+        seed=args.seed,
+        workers=args.workers,
+        out_dir=args.out,
+        time_limit=args.time_limit,
+        params=parse_solver_params(args.param),
+        progress=True,
+    )
+    print(result.table())
+    print()
+    for path in result.files:
+        print(f"wrote {path}")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``mrta bench`` (with ``paper``) to the ``mrta`` parser's subparsers."""
+    bench = subparsers.add_parser("bench", help="benchmark solvers against each other")
+    sub = bench.add_subparsers(dest="bench_command", required=True, parser_class=type(bench))
+    defaults = default_solvers()
+    p = sub.add_parser(
+        "paper",
+        help="the paper's experiment: Table 1 (mean ± std) and Fig. 3 (box plots)",
+        description=(
+            "For each size and run, generate one paper-scenario instance (3 robots at "
+            "(0,0), (5,0), (0,4); tasks uniform in 10 m x 15 m) and plan it with every "
+            "solver. Writes results.csv, summary.md and one box plot per size."
+        ),
+    )
+    p.add_argument(
+        "--sizes",
+        type=_int_list,
+        default=list(PAPER_SIZES),
+        metavar="N,N,...",
+        help=f"numbers of tasks (default {','.join(map(str, PAPER_SIZES))})",
+    )
+    p.add_argument(
+        "--runs",
+        type=_int_at_least(1),
+        default=PAPER_RUNS,
+        help=f"runs (instances) per size (default {PAPER_RUNS})",
+    )
+    p.add_argument(
+        "--solvers",
+        type=_solver_list,
+        default=defaults,
+        metavar="NAME,...",
+        help=(
+            f"registered solvers: {', '.join(SOLVERS)} (default: those of "
+            f"{','.join(PREFERRED_SOLVERS)} registered, now {','.join(defaults)})"
+        ),
+    )
+    p.add_argument(
+        "--seed", type=_int_at_least(0), default=0, help="base seed, >= 0 (default 0)"
+    )
+    p.add_argument(
+        "--workers",
+        type=_int_at_least(1),
+        default=default_workers(),
+        metavar="N",
+        help=f"parallel worker processes (default {default_workers()})",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="wall-clock limit per solve, in seconds",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="SOLVER.NAME=VALUE",
+        help="set a solver parameter, e.g. pso.iterations=50 (repeatable)",
+    )
+    p.add_argument(
+        "--out",
+        default=DEFAULT_OUT_DIR,
+        metavar="DIR",
+        help=f"output folder (default {DEFAULT_OUT_DIR}/)",
+    )
+    p.set_defaults(func=cmd_bench_paper)
