@@ -153,9 +153,7 @@ def register(subparsers: Any) -> None:
             f"{','.join(PREFERRED_SOLVERS)} registered, now {','.join(defaults)})"
         ),
     )
-    p.add_argument(
-        "--seed", type=_int_at_least(0), default=0, help="base seed, >= 0 (default 0)"
-    )
+    p.add_argument("--seed", type=_int_at_least(0), default=0, help="base seed, >= 0 (default 0)")
     p.add_argument(
         "--workers",
         type=_int_at_least(1),

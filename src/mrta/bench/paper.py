@@ -315,7 +315,9 @@ def _run_job(job: _Job) -> BenchRow:
             try:
                 extra[key] = float(value)
             except (TypeError, ValueError):
-                raise InputError(f"evaluate_run column {key!r}: {value!r} is not a number") from None
+                raise InputError(
+                    f"evaluate_run column {key!r}: {value!r} is not a number"
+                ) from None
     ev = result.evaluation
     return BenchRow(
         size=job.size,

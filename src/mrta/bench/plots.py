@@ -51,9 +51,7 @@ def plot_distance_boxplot(
         # A fixed spread (not random jitter) keeps the picture reproducible.
         for k, values in enumerate(data, start=1):
             offsets = np.linspace(-0.12, 0.12, len(values)) if len(values) > 1 else [0.0]
-            ax.scatter(
-                k + np.asarray(offsets), values, s=12, alpha=0.6, color="tab:gray", zorder=3
-            )
+            ax.scatter(k + np.asarray(offsets), values, s=12, alpha=0.6, color="tab:gray", zorder=3)
     num_runs = max((len(v) for v in data), default=0)
     ax.set_title(f"{size} tasks: total distance by solver ({num_runs} runs)")
     ax.set_ylabel("total distance (m)")

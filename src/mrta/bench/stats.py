@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from scipy import stats as sps
+from scipy import stats as sps  # type: ignore[import-untyped]
 
 
 class RunRecord(Protocol):
@@ -181,9 +181,7 @@ def summarize(rows: Sequence[RunRecord], solvers: Sequence[str] | None = None) -
         by_solver = {s: {r.run: r for r in at_size if r.solver == s} for s in solvers}
         present = [s for s in solvers if by_solver[s]]
         dist = {
-            s: [
-                by_solver[s][k].total_distance_m if k in by_solver[s] else math.nan for k in runs
-            ]
+            s: [by_solver[s][k].total_distance_m if k in by_solver[s] else math.nan for k in runs]
             for s in present
         }
         means = {s: mean_std(dist[s]).mean for s in present}
@@ -202,14 +200,10 @@ def summarize(rows: Sequence[RunRecord], solvers: Sequence[str] | None = None) -
                     travel_time=mean_std(r.travel_time_s for r in ok),
                     makespan=mean_std(r.makespan_s for r in ok),
                     runtime=mean_std(r.runtime_s for r in recs),
-                    gap_pct=mean_std(
-                        r.gap_to_opt_pct for r in ok if r.gap_to_opt_pct is not None
-                    ),
+                    gap_pct=mean_std(r.gap_to_opt_pct for r in ok if r.gap_to_opt_pct is not None),
                     num_optimal=sum(r.status == "optimal" for r in ok),
                     is_best=s == best,
-                    p_value=None
-                    if best is None or s == best
-                    else wilcoxon_p(dist[s], dist[best]),
+                    p_value=None if best is None or s == best else wilcoxon_p(dist[s], dist[best]),
                     extra={
                         name: mean_std(r.extra[name] for r in ok if name in r.extra)
                         for name in extras
