@@ -169,6 +169,7 @@ def test_results_csv_round_trip(tmp_path: Path) -> None:
     """read_results_csv gives back the rows that were written."""
     res = run_paper_bench(sizes=[3], runs=2, solvers=["aco-paper"], out_dir=tmp_path)
     assert read_results_csv(tmp_path / "results.csv") == res.rows
+    assert not (tmp_path / "gap_to_optimum.png").exists()  # no milp, no known gap
 
 
 def test_gap_is_measured_against_the_proven_optimum() -> None:
@@ -190,8 +191,9 @@ def test_gap_is_measured_against_the_proven_optimum() -> None:
 
 @pytest.mark.skipif("milp" not in SOLVERS, reason="milp solver not merged yet")
 def test_milp_gap_column(tmp_path: Path) -> None:
-    """With milp in the run, its gap is 0 and no heuristic beats the proven optimum."""
-    res = run_paper_bench(sizes=[4], runs=2, solvers=["aco-paper", "milp"])
+    """With milp in the run: its gap is 0, no heuristic beats it, and the gap plot is drawn."""
+    res = run_paper_bench(sizes=[4], runs=2, solvers=["aco-paper", "milp"], out_dir=tmp_path)
+    assert (tmp_path / "gap_to_optimum.png").is_file()
     milp = [r for r in res.rows if r.solver == "milp"]
     assert all(r.status == "optimal" and r.gap_to_opt_pct == 0.0 for r in milp)
     for r in res.rows:

@@ -438,8 +438,8 @@ class BenchResult:
                 "per-run distances against the solver with the lowest mean at that size "
                 "(paired: the same instances).",
                 "",
-                "Every run is in `results.csv` (instance and solver seeds included); "
-                "box plots of distance per size: "
+                "Every run is in `results.csv` (instance and solver seeds included). "
+                "Box plots: "
                 + ", ".join(f"`{p.name}`" for p in self.files if p.suffix == ".png")
                 + ".",
                 "",

@@ -7,9 +7,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from mrta.bench.stats import RunRecord
+
+#: File name of the gap-to-optimum box plots (all sizes in one figure).
+GAP_PLOT_NAME = "gap_to_optimum.png"
 
 
 def boxplot_name(size: int) -> str:
@@ -60,14 +64,67 @@ def plot_distance_boxplot(
     return fig
 
 
+def _boxes(ax: Axes, data: list[list[float]], names: list[str]) -> None:
+    """Box per sample (mean as a triangle) with every value drawn as a dot."""
+    # Every run is drawn as a dot, so the boxes' own outlier markers would repeat them.
+    ax.boxplot(data, tick_labels=names, showmeans=True, showfliers=False)
+    # A fixed spread (not random jitter) keeps the picture reproducible.
+    for k, values in enumerate(data, start=1):
+        offsets = np.linspace(-0.12, 0.12, len(values)) if len(values) > 1 else np.zeros(1)
+        ax.scatter(k + offsets, values, s=12, alpha=0.6, color="tab:gray", zorder=3)
+
+
+def plot_gap_boxplots(
+    rows: Sequence[RunRecord], solvers: Sequence[str], path: str | Path
+) -> Figure | None:
+    """Gap to the proven optimum (%) by solver, one panel per size.
+
+    Distances vary far more between instances than between solvers; the gap
+    removes the instance from the comparison. Returns ``None`` (and writes
+    nothing) when no run has a known gap.
+    """
+    sizes = sorted({r.size for r in rows if r.gap_to_opt_pct is not None})
+    if not sizes:
+        return None
+    fig = Figure(
+        figsize=(max(4.0, 1.1 * len(solvers) + 1.0) * len(sizes), 4.0), layout="constrained"
+    )
+    axes = fig.subplots(1, len(sizes), squeeze=False)[0]
+    for ax, size in zip(axes, sizes, strict=True):
+        data, names = [], []
+        for s in solvers:
+            gaps = [
+                r.gap_to_opt_pct
+                for r in rows
+                if r.size == size and r.solver == s and r.gap_to_opt_pct is not None
+            ]
+            if gaps:
+                data.append(gaps)
+                names.append(s)
+        _boxes(ax, data, names)
+        ax.set_title(f"{size} tasks")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("gap to optimum (%)")
+    fig.suptitle("Gap to the proven optimum by solver")
+    fig.savefig(path, dpi=120)
+    return fig
+
+
 def plot_distance_boxplots(
     rows: Sequence[RunRecord], solvers: Sequence[str], out_dir: str | Path
 ) -> list[Path]:
-    """One :func:`plot_distance_boxplot` PNG per size in ``out_dir``; returns the paths."""
+    """Write the box plots into ``out_dir``; return their paths.
+
+    One :func:`plot_distance_boxplot` per size, plus :data:`GAP_PLOT_NAME`
+    (:func:`plot_gap_boxplots`) when gaps to the optimum are known.
+    """
     out = Path(out_dir)
     paths = []
     for size in sorted({r.size for r in rows}):
         path = out / boxplot_name(size)
         plot_distance_boxplot(rows, size, solvers, path)
         paths.append(path)
+    gap_path = out / GAP_PLOT_NAME
+    if plot_gap_boxplots(rows, solvers, gap_path) is not None:
+        paths.append(gap_path)
     return paths
