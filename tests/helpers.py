@@ -40,3 +40,32 @@ def cost_from_coordinates(
             pos = dropoffs[j]
         out.append(dist)
     return out
+
+
+def random_costs(
+    rng: np.random.Generator, n: int, m: int, *, inf_fraction: float = 0.0
+) -> CostMatrices:
+    """Asymmetric random cost matrices, with a share of moves made impossible (inf).
+
+    Asymmetric, non-metric costs give the solvers harder cases than points in
+    a plane (e.g. many short subtours for a MILP).
+    """
+    S = rng.uniform(1.0, 10.0, (n, m))
+    T = rng.uniform(1.0, 10.0, (m, m))
+    L = rng.uniform(0.5, 2.0, m)
+    if inf_fraction > 0:
+        S[rng.random((n, m)) < inf_fraction] = np.inf
+        T[rng.random((m, m)) < inf_fraction] = np.inf
+    return CostMatrices(S, T, L, metric="random")
+
+
+def assert_valid_routes(costs: CostMatrices, routes: list[list[int]]) -> None:
+    """Every task exactly once, one route per robot, and only finite-cost moves."""
+    assert len(routes) == costs.num_robots
+    done = sorted(j for route in routes for j in route)
+    assert done == list(range(costs.num_tasks))
+    for i, route in enumerate(routes):
+        if route:
+            assert np.isfinite(costs.S[i, route[0]]), f"robot {i} starts with an impossible move"
+            for a, b in itertools.pairwise(route):
+                assert np.isfinite(costs.T[a, b]), f"impossible move {a} -> {b}"

@@ -11,10 +11,14 @@ from typing import Any
 from mrta.errors import InputError
 from mrta.solvers.aco_paper import PaperACO
 from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
+from mrta.solvers.greedy import Greedy
+from mrta.solvers.milp import MILP
 
 #: Name -> solver class, in the order shown to users.
 SOLVERS: dict[str, type[Any]] = {
     PaperACO.name: PaperACO,
+    MILP.name: MILP,
+    Greedy.name: Greedy,
 }
 
 #: The solver used when none is named.

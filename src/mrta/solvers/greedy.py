@@ -1,0 +1,127 @@
+"""Cheapest feasible insertion, a cheap deterministic baseline (solver ``greedy``).
+
+Start with every robot idle. At each step, over every unassigned task ``u``
+and every gap of every route (after the robot's start or after one of its
+tasks), compute the increase in total distance of inserting ``u`` there:
+
+- after node ``p`` with successor ``q``: ``c(p, u) + T[u, q] - c(p, q)``;
+- after the last node ``p`` of a route: ``c(p, u)``,
+
+where ``c(p, u)`` is ``S[i, u]`` when ``p`` is the start of robot ``i`` and
+``T[p, u]`` when ``p`` is a task. Insert the cheapest (task, gap) pair, ties
+going to the lowest task and then the lowest gap index. Moves of infinite cost
+are never used.
+
+Every node (robot start or task) owns exactly one gap, the one after it, so
+the insertion costs are kept in a ``tasks x nodes`` matrix; an insertion
+changes two of its columns, and only tasks whose best gap was the changed one
+are rescanned. 1000 tasks and 50 robots take well under a second.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from mrta.costs import CostMatrices
+from mrta.errors import NoSolutionError
+from mrta.solvers.base import Budget, SolverOutput
+
+
+@dataclass(frozen=True)
+class GreedyParams:
+    """The greedy insertion has no parameters."""
+
+
+def cheapest_insertion(costs: CostMatrices) -> list[list[int]] | None:
+    """Routes built by cheapest feasible insertion, or ``None`` if it gets stuck.
+
+    It gets stuck when no remaining task can be inserted anywhere with
+    finite-cost moves.
+    """
+    S, T = costs.S, costs.T
+    n, m = S.shape
+    if m == 0:
+        return [[] for _ in range(n)]
+    # Nodes 0..n-1 are robot starts, n..n+m-1 tasks; succ is -1 at a route's end.
+    succ = np.full(n + m, -1, dtype=np.int64)
+    robot_of = np.full(n + m, -1, dtype=np.int64)
+    robot_of[:n] = np.arange(n)
+    # enter[p, u]: cost from node p to task u (rows: robots, then tasks).
+    enter = np.vstack([S, T])
+    np.fill_diagonal(enter[n:], np.inf)
+    # delta[u, p]: cost of inserting task u in the gap after node p (inf: inactive).
+    delta = np.full((m, n + m), np.inf)
+    delta[:, :n] = S.T
+    unassigned = np.ones(m, dtype=bool)
+    best_gap = np.argmin(delta, axis=1)
+    best = delta[np.arange(m), best_gap]
+
+    def gap_column(p: int) -> np.ndarray:
+        q = int(succ[p])
+        col: np.ndarray = enter[p].copy()
+        if q >= 0:
+            col += T[:, q - n] - enter[p, q - n]
+        return col
+
+    for _ in range(m):
+        cand = np.where(unassigned, best, np.inf)
+        u = int(np.argmin(cand))
+        if not np.isfinite(cand[u]):
+            return None
+        p = int(best_gap[u])
+        node = n + u
+        unassigned[u] = False
+        succ[node] = succ[p]
+        succ[p] = node
+        robot_of[node] = robot_of[p]
+        delta[u, :] = np.inf
+        rest = unassigned
+        delta[rest, p] = gap_column(p)[rest]
+        delta[rest, node] = gap_column(node)[rest]
+        stale = rest & (best_gap == p)
+        improved = rest & ~stale
+        for col in (p, node):
+            better = improved & (delta[:, col] < best)
+            best[better] = delta[better, col]
+            best_gap[better] = col
+        if stale.any():
+            rows = np.flatnonzero(stale)
+            best_gap[rows] = np.argmin(delta[rows], axis=1)
+            best[rows] = delta[rows, best_gap[rows]]
+    routes: list[list[int]] = []
+    for i in range(n):
+        route, j = [], int(succ[i])
+        while j >= 0:
+            route.append(j - n)
+            j = int(succ[j])
+        routes.append(route)
+    return routes
+
+
+class Greedy:
+    """Cheapest feasible insertion over all robots and positions."""
+
+    name: ClassVar[str] = "greedy"
+    Params: ClassVar[type[GreedyParams]] = GreedyParams
+    is_stochastic: ClassVar[bool] = False
+
+    def solve(
+        self, costs: CostMatrices, params: GreedyParams, seed: int, budget: Budget
+    ) -> SolverOutput:
+        """Build one plan by cheapest insertion (the seed and budget are not used).
+
+        Raises
+        ------
+        NoSolutionError
+            If some task cannot be inserted with finite-cost moves.
+        """
+        routes = cheapest_insertion(costs)
+        if routes is None:
+            raise NoSolutionError(
+                "greedy: some task cannot be inserted into any route with finite-cost moves"
+            )
+        cost = costs.total_cost(routes)
+        return SolverOutput(routes, cost, num_iterations=1, history=[cost], status="feasible")
