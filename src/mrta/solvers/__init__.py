@@ -13,11 +13,13 @@ from mrta.solvers.aco_paper import PaperACO
 from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
 from mrta.solvers.greedy import Greedy
 from mrta.solvers.milp import MILP
+from mrta.solvers.pso import PSO
 
 #: Name -> solver class, in the order shown to users.
 SOLVERS: dict[str, type[Any]] = {
     PaperACO.name: PaperACO,
     MILP.name: MILP,
+    PSO.name: PSO,
     Greedy.name: Greedy,
 }
 

@@ -2,7 +2,8 @@
 
 Start with every robot idle. At each step, over every unassigned task ``u``
 and every gap of every route (after the robot's start or after one of its
-tasks), compute the increase in total distance of inserting ``u`` there:
+tasks), compute the increase in empty travel of inserting ``u`` there (its
+loaded leg ``L[u]`` is the same wherever it goes, so it is left out):
 
 - after node ``p`` with successor ``q``: ``c(p, u) + T[u, q] - c(p, q)``;
 - after the last node ``p`` of a route: ``c(p, u)``,
@@ -10,7 +11,9 @@ tasks), compute the increase in total distance of inserting ``u`` there:
 where ``c(p, u)`` is ``S[i, u]`` when ``p`` is the start of robot ``i`` and
 ``T[p, u]`` when ``p`` is a task. Insert the cheapest (task, gap) pair, ties
 going to the lowest task and then the lowest gap index. Moves of infinite cost
-are never used.
+are never used; with many of them the construction can get stuck (no
+remaining task fits anywhere) even though a plan exists, which raises
+:class:`~mrta.errors.NoSolutionError` (the ``milp`` solver finds such plans).
 
 Every node (robot start or task) owns exactly one gap, the one after it, so
 the insertion costs are kept in a ``tasks x nodes`` matrix; an insertion

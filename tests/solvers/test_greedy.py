@@ -1,0 +1,91 @@
+"""Cheapest feasible insertion: a reference implementation, infinite costs, speed-critical paths."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from helpers import assert_valid_routes, random_costs
+
+from mrta.costs import CostMatrices, euclidean_costs
+from mrta.errors import NoSolutionError
+from mrta.generate import random_scenario
+from mrta.result import solve
+from mrta.solvers.base import Budget
+from mrta.solvers.greedy import Greedy, GreedyParams, cheapest_insertion
+
+
+def reference_insertion(costs: CostMatrices) -> list[list[int]] | None:
+    """Cheapest insertion written plainly: try every task at every position, every step.
+
+    The increase compared is in empty travel: a task's loaded leg is the same
+    wherever it goes.
+    """
+    n, m = costs.num_robots, costs.num_tasks
+    routes: list[list[int]] = [[] for _ in range(n)]
+    todo = list(range(m))
+    while todo:
+        best = (math.inf, -1, -1, -1)
+        for u in todo:  # lowest task first, then robot, then position: the solver's tie order
+            for i in range(n):
+                for p in range(len(routes[i]) + 1):
+                    trial = [*routes[i][:p], u, *routes[i][p:]]
+                    d = costs.route_cost(i, trial) - costs.route_cost(i, routes[i]) - costs.L[u]
+                    if d < best[0] - 1e-12:
+                        best = (d, u, i, p)
+        if not math.isfinite(best[0]):
+            return None
+        _, u, i, p = best
+        routes[i].insert(p, u)
+        todo.remove(u)
+    return routes
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_matches_plain_reference(seed: int) -> None:
+    """Same cost as the plain every-task-every-position loop (asymmetric costs)."""
+    rng = np.random.default_rng(seed)
+    costs = random_costs(rng, int(rng.integers(1, 5)), int(rng.integers(1, 12)))
+    got = cheapest_insertion(costs)
+    want = reference_insertion(costs)
+    assert got is not None and want is not None
+    assert_valid_routes(costs, got)
+    assert costs.total_cost(got) == pytest.approx(costs.total_cost(want))
+
+
+def test_infinite_costs_are_never_used() -> None:
+    """With many impossible moves the plan uses none of them."""
+    for seed in range(5):
+        costs = random_costs(np.random.default_rng(seed), 3, 15, inf_fraction=0.5)
+        routes = cheapest_insertion(costs)
+        assert routes is not None
+        assert_valid_routes(costs, routes)
+        assert math.isfinite(costs.total_cost(routes))
+
+
+def test_stuck_is_a_clear_error() -> None:
+    """No finite way to add the second task: NoSolutionError from the solver."""
+    costs = CostMatrices(np.ones((1, 2)), np.full((2, 2), np.inf), np.ones(2))
+    assert cheapest_insertion(costs) is None
+    with pytest.raises(NoSolutionError, match="greedy"):
+        Greedy().solve(costs, GreedyParams(), 0, Budget())
+
+
+def test_deterministic_and_large() -> None:
+    """1000 tasks / 50 robots: a valid plan, the same one twice, recomputed cost."""
+    problem = random_scenario(50, 1000, 100.0, 100.0, 2)
+    a = solve(problem, "greedy", seed=1)
+    b = solve(problem, "greedy", seed=2)
+    assert a.plan == b.plan
+    costs = euclidean_costs(problem)
+    assert_valid_routes(costs, a.plan.to_indices(problem))
+    assert a.cost == pytest.approx(costs.total_cost(a.plan.to_indices(problem)))
+
+
+def test_zero_tasks() -> None:
+    """No task: empty routes at cost 0."""
+    out = Greedy().solve(
+        CostMatrices(np.zeros((3, 0)), np.zeros((0, 0)), np.zeros(0)), GreedyParams(), 0, Budget()
+    )
+    assert out.routes == [[], [], []] and out.cost == 0.0
