@@ -42,6 +42,8 @@ from typing import ClassVar
 
 import highspy
 import numpy as np
+from scipy.sparse import csr_matrix  # type: ignore[import-untyped]
+from scipy.sparse.csgraph import breadth_first_order  # type: ignore[import-untyped]
 
 from mrta.costs import CostMatrices
 from mrta.errors import InputError, NoSolutionError, UnreachableError
@@ -64,7 +66,8 @@ class MILPParams:
         with status ``"feasible"`` and the lower bound.
     presolve
         Run HiGHS' presolve each round. Off by default: on this model it
-        removes nothing and takes most of the time (measured 3-4x slower).
+        removes nothing and costs time (``benchmarks/milp_speed.py
+        --compare-presolve``: 1.2x slower at 20 tasks, 3.3x at 100, 3.9x at 500).
     warm_start
         Start HiGHS from the cheapest-insertion plan (``greedy``), so that a
         time limit always has a plan to return.
@@ -167,7 +170,7 @@ class _Model:
             h.setOptionValue("presolve", "off")
         # Every round starts from a known plan, so HiGHS' feasibility-jump
         # heuristic (which runs before the root LP and cannot be interrupted)
-        # only costs time: measured 20-35% of a 500-task solve.
+        # only costs time (500-task solves measured 15-40% faster without it).
         h.setOptionValue("mip_heuristic_run_feasibility_jump", False)
         if params.threads:
             h.setOptionValue("threads", int(params.threads))
@@ -358,12 +361,21 @@ def _check_reachable(costs: CostMatrices) -> None:
         raise UnreachableError(
             f"task index {j} cannot be reached: every move to its pickup has infinite cost"
         )
-    reached = np.isfinite(S).any(axis=0)
-    frontier = reached.copy()
-    while frontier.any():
-        new = finite_T[frontier].any(axis=0) & ~reached
-        reached |= new
-        frontier = new
+    # Breadth-first search over finite moves from a virtual node linked to every
+    # task some robot can start with (node m).
+    m = costs.num_tasks
+    rows, cols = np.nonzero(finite_T)
+    starts = np.flatnonzero(np.isfinite(S).any(axis=0))
+    graph = csr_matrix(
+        (
+            np.ones(len(rows) + len(starts)),
+            (np.concatenate([rows, np.full(len(starts), m)]), np.concatenate([cols, starts])),
+        ),
+        shape=(m + 1, m + 1),
+    )
+    reached = np.zeros(m + 1, dtype=bool)
+    reached[breadth_first_order(graph, m, directed=True, return_predecessors=False)] = True
+    reached = reached[:m]
     if not reached.all():
         j = int(np.flatnonzero(~reached)[0])
         raise UnreachableError(
