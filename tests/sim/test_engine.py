@@ -14,7 +14,7 @@ from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
 from mrta.problem import Problem, Robot, Task
 from mrta.result import solve
-from mrta.sim import SimConfig, SimObstacles, simulate, simulated_times
+from mrta.sim import SimConfig, SimObstacles, sim_columns, simulate, simulated_times
 
 
 def test_completion_time_at_least_planned_distance_over_speed(paper5_solved) -> None:
@@ -180,6 +180,23 @@ def test_simulated_times_match_full_result(crossing) -> None:
     assert short.makespan == full.makespan
     assert short.sum_completion_times == full.sum_completion_times
     assert short.all_done and short.collisions == 0
+
+
+def test_bench_columns_plug_into_the_harness(crossing) -> None:
+    """The evaluate_run hook gives numeric sim columns, and works through bench.paper."""
+    import functools
+
+    from mrta.bench.paper import run_paper_bench
+
+    problem, plan = crossing
+    cols = sim_columns(problem, plan)
+    full = simulate(problem, plan)
+    assert cols["sim_time_s"] == full.sum_completion_times
+    assert cols["sim_makespan_s"] == full.makespan
+    assert cols["sim_collisions"] == 0 and cols["sim_stuck"] == 0
+    hook = functools.partial(sim_columns, config=SimConfig(dt=0.2))
+    rows = run_paper_bench(sizes=(3,), runs=1, solvers=("greedy",), evaluate_run=hook).rows
+    assert rows and rows[0].extra["sim_time_s"] >= rows[0].travel_time_s
 
 
 def test_via_waypoints_are_followed() -> None:

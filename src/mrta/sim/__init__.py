@@ -9,7 +9,7 @@
 """
 
 from mrta.sim.config import SimConfig
-from mrta.sim.engine import SimTimes, simulate, simulated_times
+from mrta.sim.engine import SimTimes, sim_columns, simulate, simulated_times
 from mrta.sim.result import RobotSimStats, SimEvent, SimResult, format_sim_table
 from mrta.sim.world import SimObstacles
 
@@ -21,6 +21,7 @@ __all__ = [
     "SimResult",
     "SimTimes",
     "format_sim_table",
+    "sim_columns",
     "simulate",
     "simulated_times",
 ]

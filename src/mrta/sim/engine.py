@@ -596,6 +596,30 @@ def simulated_times(
     )
 
 
+def sim_columns(
+    problem: Problem,
+    plan: Plan,
+    obstacles: SimObstacles | None = None,
+    *,
+    config: SimConfig | None = None,
+) -> dict[str, float]:
+    """Benchmark columns of one simulated plan, for ``mrta.bench``'s ``evaluate_run`` hook.
+
+    ``sim_time_s`` is the sum of the robots' completion times (the paper's
+    "Time (s)"), ``sim_makespan_s`` the last completion; then waiting time,
+    collisions and the number of robots that got stuck. Module-level, so a
+    ``functools.partial`` of it can be sent to benchmark worker processes.
+    """
+    r = simulate(problem, plan, obstacles=obstacles, config=config)
+    return {
+        "sim_time_s": r.sum_completion_times,
+        "sim_makespan_s": r.makespan,
+        "sim_waiting_s": r.waiting_time,
+        "sim_collisions": float(r.collisions),
+        "sim_stuck": float(len(r.stuck)),
+    }
+
+
 def _count_contacts(
     world: IrsimWorld, agents: list[_Agent], before: list[set[str]], total: int
 ) -> tuple[list[set[str]], int]:
@@ -701,4 +725,4 @@ def _next_leg(a: _Agent, t: float) -> None:
         a.mode = _MOVING
 
 
-__all__ = ["SimTimes", "simulate", "simulated_times"]
+__all__ = ["SimTimes", "sim_columns", "simulate", "simulated_times"]

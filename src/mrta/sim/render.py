@@ -115,7 +115,7 @@ def plot_final(
     ax.plot([], [], "o", color="white", mec="black", label="pickup")
     ax.plot([], [], "v", color="black", label="drop-off")
     ax.plot([], [], "--", color="grey", label="planned path")
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=2, fontsize=8, frameon=False)
     ax.set_title(
         title
         or (
