@@ -77,12 +77,17 @@ class _Agent:
     def active(self) -> bool:
         return self.mode not in ("done", "stuck")
 
+    rest: list[float] = field(default_factory=list)  # length of the legs after each leg
+
+    def __post_init__(self) -> None:
+        lengths = [leg.length for leg in self.legs]
+        self.rest = [sum(lengths[k + 1 :]) for k in range(len(lengths))]
+
     def remaining(self) -> float:
         """Path length still to drive, in metres."""
         if not self.active:
             return 0.0
-        rest = sum(leg.length for leg in self.legs[self.leg + 1 :])
-        return max(self.legs[self.leg].length - self.s, 0.0) + rest
+        return max(self.legs[self.leg].length - self.s, 0.0) + self.rest[self.leg]
 
 
 def _legs(points: Sequence[Waypoint]) -> list[Leg]:

@@ -29,13 +29,17 @@ class Leg:
     """One leg of a route: a polyline that ends at a stop (pickup or drop-off).
 
     ``points`` is ``(k, 2)`` with ``k >= 2``; ``cum[i]`` is the arc length at
-    ``points[i]``.
+    ``points[i]``; ``length`` (set from ``cum``) is the arc length of the leg in metres.
     """
 
     points: np.ndarray
     cum: np.ndarray
     kind: str
     task: str
+    length: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "length", float(self.cum[-1]))
 
     @classmethod
     def through(cls, pts: list[tuple[float, float]], kind: str, task: str) -> Leg:
@@ -51,11 +55,6 @@ class Leg:
         arr.setflags(write=False)
         cum.setflags(write=False)
         return cls(arr, cum, kind, task)
-
-    @property
-    def length(self) -> float:
-        """Arc length of the leg in metres."""
-        return float(self.cum[-1])
 
     @property
     def goal(self) -> tuple[float, float]:

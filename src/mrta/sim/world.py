@@ -203,6 +203,12 @@ class IrsimWorld:
     def step(self, commands: np.ndarray) -> None:
         """Apply ``(n, 2)`` commands ``(v, w)`` for one step (ir-sim clips them to the limits)."""
         actions = [np.array([[v], [w]]) for v, w in commands]
+        for robot, (v, w) in zip(self._robots, commands, strict=True):
+            # A robot that stands and is told to stand is skipped by ir-sim's
+            # kinematics (its documented ``stop_flag``; with collision_mode
+            # "unobstructed" nothing else sets it). Its body still takes part
+            # in the collision checks. This saves most of the time of parked robots.
+            robot.stop_flag = v == 0.0 and w == 0.0 and not robot.velocity.any()
         self.env.step(actions, action_id=self._ids)
 
     def contacts(self) -> list[set[str]]:
