@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mrta.errors import MrtaError
 from mrta.generate import paper_scenario, random_scenario
@@ -22,6 +22,10 @@ from mrta.plan import Evaluation, Plan, evaluate, read_plan
 from mrta.problem import Problem, read_instance, write_instance
 from mrta.result import Result, solve
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget
+
+if TYPE_CHECKING:
+    from mrta.costs import CostMatrices
+    from mrta.maps import FreeSpace
 
 EXIT_USAGE = 2
 
@@ -38,6 +42,16 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not math.isfinite(value) or value <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
     return value
 
 
@@ -120,38 +134,82 @@ def _stop_on_ctrl_c(budget: Budget) -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
-def _report(problem: Problem, result: Result, out: str | None, plot: str | None) -> None:
+def _free_space(args: argparse.Namespace) -> FreeSpace | None:
+    """The inflated map named by ``--map`` (``None`` without one)."""
+    if args.map is None:
+        if args.robot_radius is not None or args.safety_margin is not None:
+            raise MrtaError("--robot-radius and --safety-margin need --map")
+        return None
+    from mrta.maps import as_free_space, load_map
+
+    return as_free_space(load_map(args.map), args.robot_radius, args.safety_margin)
+
+
+def _map_costs(problem: Problem, space: FreeSpace | None) -> CostMatrices | None:
+    """Geodesic matrices on ``space`` (``None``, i.e. Euclidean, without a map)."""
+    if space is None:
+        return None
+    from mrta.geodesic import geodesic_costs
+
+    return geodesic_costs(problem, space, progress=problem.num_tasks >= 200)
+
+
+def _report(
+    problem: Problem,
+    result: Result,
+    out: str | None,
+    plot: str | None,
+    space: FreeSpace | None = None,
+) -> None:
     print(format_plan_table(problem, result.plan, result.evaluation))
     print(result.summary())
+    if space is not None:
+        print(f"distances are geodesic: shortest paths around obstacles ({space.describe()})")
     if out:
         result.write(problem, out)
         print(f"plan written to {out}")
     if plot:
         from mrta.plotting import plot_routes
 
-        plot_routes(problem, result.plan, plot, title=f"{problem.name}: {result.summary()}")
+        waypoints = None
+        if space is not None:
+            from mrta.paths import plan_waypoints
+
+            waypoints = plan_waypoints(problem, result.plan, space)
+        title = f"{problem.name}: {result.summary()}"
+        plot_routes(problem, result.plan, plot, title=title, grid=space, waypoints=waypoints)
         print(f"route picture written to {plot}")
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
     problem = read_instance(args.instance)
+    space = _free_space(args)
+    costs = _map_costs(problem, space)
     budget = Budget(args.time_limit)
     with _stop_on_ctrl_c(budget):
         result = solve(
-            problem, args.solver, seed=args.seed, params=_parse_params(args.param), budget=budget
+            problem,
+            args.solver,
+            seed=args.seed,
+            params=_parse_params(args.param),
+            budget=budget,
+            costs=costs,
         )
-    _report(problem, result, args.out, args.plot)
+    _report(problem, result, args.out, args.plot, space)
     return 0
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """``mrta generate``: write a random instance."""
+    space = _free_space(args)
     if args.scenario == "paper":
         if args.robots is not None or args.width is not None or args.height is not None:
             raise MrtaError("--robots/--width/--height apply to --scenario random only")
-        problem = paper_scenario(args.tasks, args.seed)
+        problem = paper_scenario(args.tasks, args.seed, space)
     else:
+        if space is not None:
+            raise MrtaError("--map applies to --scenario paper only")
         problem = random_scenario(
             args.robots if args.robots is not None else 3,
             args.tasks,
@@ -167,13 +225,15 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``mrta demo``: the paper's scenario with 10 tasks, solved and drawn."""
-    problem = paper_scenario(args.tasks, args.seed)
+    space = _free_space(args)
+    problem = paper_scenario(args.tasks, args.seed, space)
+    where = "in 10 m x 15 m" if space is None else f"in the free space of map {args.map!r}"
     print(
         f"demo: {problem.name} ({problem.num_robots} robots at (0,0), (5,0), (0,4); "
-        f"{problem.num_tasks} tasks in 10 m x 15 m)"
+        f"{problem.num_tasks} tasks {where})"
     )
-    result = solve(problem, args.solver, seed=args.seed)
-    _report(problem, result, None, args.plot)
+    result = solve(problem, args.solver, seed=args.seed, costs=_map_costs(problem, space))
+    _report(problem, result, None, args.plot, space)
     return 0
 
 
@@ -181,13 +241,44 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
     problem = read_instance(args.instance)
     plan = read_plan(args.plan)
-    evaluation = evaluate(problem, plan)
+    space = _free_space(args)
+    evaluation = evaluate(problem, plan, _map_costs(problem, space))
     print(format_plan_table(problem, plan, evaluation))
     print(
         f"plan is valid: total distance {evaluation.total_distance:.2f} m "
         f"({evaluation.metric}), makespan {evaluation.makespan:.1f} s"
     )
+    if space is not None:
+        straight = evaluate(problem, plan).total_distance
+        extra = evaluation.total_distance - straight
+        pct = f" (+{100 * extra / straight:.1f}%)" if straight > 0 else ""
+        print(
+            f"straight-line (Euclidean) distance {straight:.2f} m; driving around the "
+            f"obstacles adds {extra:.2f} m{pct}"
+        )
     return 0
+
+
+def _add_map_options(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument(
+        "--map",
+        metavar="MAP.yaml",
+        help=f"ROS map_server map (YAML + image), or 'default' (embedded warehouse): {what}",
+    )
+    p.add_argument(
+        "--robot-radius",
+        type=_non_negative_float,
+        default=None,
+        metavar="M",
+        help="inflate obstacles by this robot radius in metres (default 0.105, TurtleBot3)",
+    )
+    p.add_argument(
+        "--safety-margin",
+        type=_non_negative_float,
+        default=None,
+        metavar="M",
+        help="extra clearance around obstacles in metres (default 0)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -220,6 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--plot", metavar="ROUTES.png", help="write a route picture")
+    _add_map_options(p, "plan on geodesic distances around the obstacles of this map")
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("generate", help="write a random instance")
@@ -237,6 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=_positive_float, default=None, help="metres (default 15)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", metavar="F.json", help="output file (default NAME.json)")
+    _add_map_options(p, "draw pickups and drop-offs only in the free space of this map")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("demo", help="solve the paper's scenario and draw it")
@@ -244,11 +337,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--solver", default=DEFAULT_SOLVER, choices=list(SOLVERS))
     p.add_argument("--plot", default="demo_routes.png", metavar="PNG")
+    _add_map_options(p, "tasks in the map's free space, planned and drawn around obstacles")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("evaluate", help="validate and score a plan")
     p.add_argument("instance")
     p.add_argument("plan")
+    _add_map_options(p, "score on geodesic distances (the Euclidean score is printed beside)")
     p.set_defaults(func=cmd_evaluate)
 
     # Further commands live beside their features; each adds its own subparser.

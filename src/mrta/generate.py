@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from mrta.errors import InputError
 from mrta.problem import DEFAULT_SPEED_MPS, Problem, Robot, Task
+
+if TYPE_CHECKING:
+    from mrta.maps import FreeSpace, OccupancyGrid
 
 #: Robot starts of the paper's experiment (section 4), in metres.
 PAPER_STARTS = ((0.0, 0.0), (5.0, 0.0), (0.0, 4.0))
@@ -19,8 +24,37 @@ def _tasks(rng: np.random.Generator, num_tasks: int, width: float, height: float
     return [Task(f"t{j}", (p[0], p[1]), (p[2], p[3])) for j, p in enumerate(pts)]
 
 
-def paper_scenario(num_tasks: int, seed: int) -> Problem:
+def paper_scenario(
+    num_tasks: int,
+    seed: int,
+    grid: OccupancyGrid | FreeSpace | None = None,
+    *,
+    robot_radius: float | None = None,
+    safety_margin: float | None = None,
+) -> Problem:
     """The paper's scenario: 3 robots at (0,0), (5,0), (0,4); tasks uniform in 10 x 15 m.
+
+    Parameters
+    ----------
+    num_tasks
+        Number of tasks.
+    seed
+        Seed of the random generator.
+    grid
+        Optional map (e.g. :func:`mrta.maps.default_map`). Pickups and
+        drop-offs are then drawn uniformly from the free space of the
+        10 m x 15 m area after inflation by ``robot_radius + safety_margin``
+        (default 0.105 m, no margin), in a region a robot can reach
+        (rejection sampling, same seed same tasks). Without a map, tasks are
+        uniform in the whole area.
+    robot_radius, safety_margin
+        Inflation of the map in metres.
+
+    Raises
+    ------
+    InputError
+        If a robot start is not in free space on ``grid``, or the area holds
+        no reachable free space.
 
     Examples
     --------
@@ -31,9 +65,57 @@ def paper_scenario(num_tasks: int, seed: int) -> Problem:
     _check_counts(3, num_tasks)
     rng = np.random.default_rng(seed)
     robots = [Robot(f"r{i}", s, DEFAULT_SPEED_MPS) for i, s in enumerate(PAPER_STARTS)]
-    return Problem(
-        tuple(robots), tuple(_tasks(rng, num_tasks, *PAPER_SIZE)), f"paper-{num_tasks}-s{seed}"
-    )
+    name = f"paper-{num_tasks}-s{seed}"
+    if grid is None:
+        if robot_radius is not None or safety_margin is not None:
+            raise InputError("robot_radius and safety_margin apply only with a map")
+        tasks = _tasks(rng, num_tasks, *PAPER_SIZE)
+    else:
+        tasks = _tasks_in_free_space(rng, num_tasks, robots, grid, robot_radius, safety_margin)
+        name += "-map"
+    return Problem(tuple(robots), tuple(tasks), name)
+
+
+def _tasks_in_free_space(
+    rng: np.random.Generator,
+    num_tasks: int,
+    robots: list[Robot],
+    grid: OccupancyGrid | FreeSpace,
+    robot_radius: float | None,
+    safety_margin: float | None,
+) -> list[Task]:
+    """Tasks with pickups and drop-offs uniform over the reachable free part of the area."""
+    from mrta.maps import as_free_space
+
+    space = as_free_space(grid, robot_radius, safety_margin)
+    for r in robots:
+        space.check_point(r.start, f"robot {r.id!r}: start")
+    labels = space.components()
+    g = space.grid
+    reachable = {int(labels[g.cell_of(*r.start)]) for r in robots}
+    width, height = PAPER_SIZE
+    need = 2 * num_tasks
+    if need == 0:
+        return []
+    accepted: list[np.ndarray] = []
+    num_accepted = 0
+    for _ in range(1000):
+        if num_accepted >= need:
+            break
+        cand = np.round(rng.random((max(64, 2 * need), 2)) * np.array([width, height]), 3)
+        ok = space.free_mask(cand)
+        rc = np.floor(g.to_cells(cand[ok])).astype(np.int64)
+        lab = labels[rc[:, 1], rc[:, 0]]
+        good = cand[ok][np.isin(lab, list(reachable))]
+        accepted.append(good)
+        num_accepted += len(good)
+    if num_accepted < need:
+        raise InputError(
+            f"the paper's {width:g} m x {height:g} m area has (almost) no free space "
+            "reachable from the robots on this map"
+        )
+    pts = np.concatenate(accepted)[:need].reshape(num_tasks, 4)
+    return [Task(f"t{j}", (p[0], p[1]), (p[2], p[3])) for j, p in enumerate(pts)]
 
 
 def random_scenario(

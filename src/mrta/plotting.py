@@ -8,12 +8,19 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+from typing import TYPE_CHECKING
+
 import matplotlib.pyplot as plt
+import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from mrta.plan import Plan
 from mrta.problem import Problem
+
+if TYPE_CHECKING:
+    from mrta.maps import FreeSpace, OccupancyGrid
+    from mrta.paths import Waypoint
 
 
 def _arrow(
@@ -34,12 +41,55 @@ def _arrow(
     )
 
 
-def draw_routes(ax: Axes, problem: Problem, plan: Plan, *, title: str | None = None) -> None:
+def draw_map(ax: Axes, grid: OccupancyGrid | FreeSpace) -> None:
+    """Draw a map on ``ax``: obstacles dark grey, unknown cells mid grey, inflation light grey."""
+    from mrta.maps import FreeSpace
+
+    occ = grid.grid if isinstance(grid, FreeSpace) else grid
+    rgba = np.zeros((occ.height, occ.width, 4))
+    if isinstance(grid, FreeSpace):
+        rgba[grid.blocked] = (0.55, 0.55, 0.55, 0.25)
+    rgba[occ.unknown] = (0.7, 0.7, 0.7, 1.0)
+    rgba[occ.occupied] = (0.45, 0.45, 0.45, 1.0)
+    x0, x1, y0, y1 = occ.bounds
+    ax.imshow(rgba, origin="lower", extent=(x0, x1, y0, y1), interpolation="nearest", zorder=0)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+
+
+def _draw_path(ax: Axes, points: list[Waypoint], color: object) -> None:
+    """Draw a robot's waypoint path leg by leg: dashed to a pickup, solid to a drop-off."""
+    leg = [points[0].xy]
+    for w in points[1:]:
+        leg.append(w.xy)
+        if w.kind == "via":
+            continue
+        xy = np.array(leg)
+        style = "--" if w.kind == "pickup" else "-"
+        ax.plot(xy[:, 0], xy[:, 1], style, color=color, lw=1.6, alpha=0.85, zorder=3)
+        _arrow(ax, leg[-2], leg[-1], color, linestyle=style, alpha=0.85)
+        leg = [w.xy]
+
+
+def draw_routes(
+    ax: Axes,
+    problem: Problem,
+    plan: Plan,
+    *,
+    title: str | None = None,
+    grid: OccupancyGrid | FreeSpace | None = None,
+    waypoints: dict[str, list[Waypoint]] | None = None,
+) -> None:
     """Draw starts, pickups, drop-offs and each robot's route on ``ax``.
 
     Each robot has its own colour; empty legs (to a pickup) are dashed and
-    loaded legs (pickup to drop-off) solid, both with arrows.
+    loaded legs (pickup to drop-off) solid, both with arrows. With ``grid``,
+    the map is drawn underneath (see :func:`draw_map`); with ``waypoints``
+    (from :func:`mrta.paths.plan_waypoints`), each robot's real path is drawn
+    instead of straight legs.
     """
+    if grid is not None:
+        draw_map(ax, grid)
     cmap = plt.get_cmap("tab10")
     for i, robot in enumerate(problem.robots):
         color = cmap(i % 10)
@@ -55,6 +105,9 @@ def draw_routes(ax: Axes, problem: Problem, plan: Plan, *, title: str | None = N
             fontweight="bold",
             color=color,
         )
+        if waypoints is not None and robot.id in waypoints:
+            _draw_path(ax, waypoints[robot.id], color)
+            continue
         for tid in route:
             task = problem.tasks[problem.task_index(tid)]
             _arrow(ax, pos, task.pickup, color, linestyle="--", alpha=0.8)
@@ -79,11 +132,20 @@ def draw_routes(ax: Axes, problem: Problem, plan: Plan, *, title: str | None = N
 
 
 def plot_routes(
-    problem: Problem, plan: Plan, path: str | Path, *, title: str | None = None
+    problem: Problem,
+    plan: Plan,
+    path: str | Path,
+    *,
+    title: str | None = None,
+    grid: OccupancyGrid | FreeSpace | None = None,
+    waypoints: dict[str, list[Waypoint]] | None = None,
 ) -> Figure:
-    """Write a route picture of ``plan`` to ``path`` (PNG, SVG, ... by suffix)."""
+    """Write a route picture of ``plan`` to ``path`` (PNG, SVG, ... by suffix).
+
+    ``grid`` and ``waypoints`` are passed to :func:`draw_routes`.
+    """
     fig, ax = plt.subplots(figsize=(8, 9))
-    draw_routes(ax, problem, plan, title=title)
+    draw_routes(ax, problem, plan, title=title, grid=grid, waypoints=waypoints)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
