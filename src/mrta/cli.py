@@ -11,7 +11,7 @@ import math
 import signal
 import sys
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from types import FrameType
 from typing import TYPE_CHECKING, Any
@@ -134,6 +134,31 @@ def _stop_on_ctrl_c(budget: Budget) -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+@contextmanager
+def _progress_bar(solver: str, time_limit: float | None) -> Iterator[Callable[[int, float], None]]:
+    """A progress bar on stderr that appears once a solve has run for a second."""
+    from tqdm import tqdm
+
+    bar = tqdm(
+        desc=solver,
+        delay=1.0,
+        leave=False,
+        file=sys.stderr,
+        bar_format="{desc}: {n} iterations, {elapsed} elapsed{postfix}",
+    )
+    limit = "" if time_limit is None else f" (limit {time_limit:g} s)"
+
+    def update(iteration: int, best: float) -> None:
+        bar.n = iteration
+        bar.set_postfix_str(f", best {best:.2f} m{limit}", refresh=False)
+        bar.update(0)
+
+    try:
+        yield update
+    finally:
+        bar.close()
+
+
 def _free_space(args: argparse.Namespace) -> FreeSpace | None:
     """The inflated map named by ``--map`` (``None`` without one)."""
     if args.map is None:
@@ -176,7 +201,12 @@ def _report(
             from mrta.paths import plan_waypoints
 
             waypoints = plan_waypoints(problem, result.plan, space)
-        title = f"{problem.name}: {result.summary()}"
+        title = (
+            f"{problem.name}: {result.solver}, seed {result.seed}\n"
+            f"total distance {result.cost:.2f} m, makespan {result.evaluation.makespan:.0f} s"
+        )
+        if space is not None:
+            title += " (geodesic)"
         plot_routes(problem, result.plan, plot, title=title, grid=space, waypoints=waypoints)
         print(f"route picture written to {plot}")
 
@@ -186,16 +216,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
     problem = read_instance(args.instance)
     space = _free_space(args)
     costs = _map_costs(problem, space)
-    budget = Budget(args.time_limit)
-    with _stop_on_ctrl_c(budget):
-        result = solve(
-            problem,
-            args.solver,
-            seed=args.seed,
-            params=_parse_params(args.param),
-            budget=budget,
-            costs=costs,
-        )
+    params = _parse_params(args.param)
+    with _progress_bar(args.solver, args.time_limit) as progress:
+        budget = Budget(args.time_limit, on_progress=progress)
+        with _stop_on_ctrl_c(budget):
+            result = solve(
+                problem, args.solver, seed=args.seed, params=params, budget=budget, costs=costs
+            )
     _report(problem, result, args.out, args.plot, space)
     return 0
 
@@ -347,6 +374,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evaluate)
 
     # Further commands live beside their features; each adds its own subparser.
+    from mrta.bench.cli import register as register_bench
+
+    register_bench(sub)
     return parser
 
 
