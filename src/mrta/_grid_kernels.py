@@ -314,12 +314,12 @@ def geodesic_block(
     num_blocks: int,
     out: np.ndarray,
 ) -> None:
-    """Geodesic distance (cell units) from each source to each target.
+    """Fast-marching distance (cell units) from each source to each target.
 
-    ``out[s, t]`` is the fast-marching distance from source ``s`` interpolated
-    at target ``t`` (stencil ``tgt_idx``/``tgt_w`` from :func:`target_stencils`),
-    never below the straight-line distance; with ``exact_visible`` a target in
-    the source's line of sight gets the straight-line distance exactly.
+    ``out[s, t]`` is the distance field of source ``s`` interpolated at
+    target ``t`` (stencil ``tgt_idx``/``tgt_w`` from :func:`target_stencils`);
+    with ``exact_visible``, a target in the source's line of sight gets
+    ``-1`` instead, for the caller to fill in the straight-line distance.
     Sources run in ``num_blocks`` parallel blocks (one per thread), each
     with its own work buffers.
     """
@@ -345,11 +345,10 @@ def geodesic_block(
                 flat, Wp, seeds, seed_values, dist, val, entry_key, entry_cell, entry_next, head
             )
             for t in range(num_tgt):
-                e = math.hypot(tgt_u[t] - src_u[s], tgt_v[t] - src_v[s])
                 if exact_visible and visible(blocked, src_u[s], src_v[s], tgt_u[t], tgt_v[t]):
-                    out[s, t] = e
+                    out[s, t] = -1.0
                 else:
-                    out[s, t] = max(_sample(dist, tgt_idx, tgt_w, t), e)
+                    out[s, t] = _sample(dist, tgt_idx, tgt_w, t)
 
 
 def target_stencils(

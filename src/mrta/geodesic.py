@@ -76,6 +76,8 @@ def _distances(
     """``(len(sources), len(targets))`` geodesic distances in metres (points already checked)."""
     grid = space.grid
     blocked = np.ascontiguousarray(space.blocked, dtype=np.bool_)
+    sources = np.asarray(sources, dtype=float).reshape(-1, 2)
+    targets = np.asarray(targets, dtype=float).reshape(-1, 2)
     src = grid.to_cells(sources)
     tgt = grid.to_cells(targets)
     out = np.empty((len(src), len(tgt)))
@@ -107,13 +109,15 @@ def _distances(
                 numba.get_num_threads(),
                 block,
             )
-            out[a:b] = block
+            # Straight-line distances computed as euclidean_costs does, so that
+            # visible pairs match it bit for bit and no entry falls below it.
+            straight = np.linalg.norm(targets[None, :, :] - sources[a:b, None, :], axis=2)
+            out[a:b] = np.where(block < 0, straight, np.maximum(block * grid.resolution, straight))
             if bar is not None:
                 bar.update(b - a)
     finally:
         if bar is not None:
             bar.close()
-    out *= grid.resolution
     return out
 
 
@@ -280,7 +284,13 @@ def shortest_path(space: FreeSpace, a: tuple[float, float], b: tuple[float, floa
     uv = np.column_stack([cells[:, 1] + 0.5, cells[:, 0] + 0.5]).astype(float)
     uv[0] = (ua, va)
     uv[-1] = (ub, vb)
-    keep = kernels.shortcut(blocked, np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]))
-    pts = grid.to_world(uv[keep])
+    # Pull taut twice: the second pass over the kept points drops corners that
+    # the first, walking cell by cell, kept too early.
+    for _ in range(2):
+        keep = kernels.shortcut(
+            blocked, np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1])
+        )
+        uv = uv[keep]
+    pts = grid.to_world(uv)
     pts[0], pts[-1] = a, b
     return pts

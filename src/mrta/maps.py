@@ -578,7 +578,7 @@ def write_map(grid: OccupancyGrid, path: str | Path, *, image_format: str = "pgm
         pixels = np.select([data == FREE, data == OCCUPIED], [254, 0], 205)
     else:
         pixels = np.where(data == UNKNOWN, 255, data)
-    Image.fromarray(pixels.astype(np.uint8), mode="L").save(image_path)
+    Image.fromarray(pixels.astype(np.uint8)).save(image_path)
     x0, y0 = grid.origin
     doc = {
         "image": image_path.name,
