@@ -12,6 +12,8 @@ The main entry point is :func:`solve`::
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError, MrtaError, MrtaWarning, NoSolutionError, UnreachableError
 from mrta.generate import paper_scenario, random_scenario
+from mrta.geodesic import geodesic_costs
+from mrta.maps import OccupancyGrid, default_map, read_map, write_map
 from mrta.plan import Evaluation, Plan, RobotStats, check_plan, evaluate, read_plan
 from mrta.problem import (
     Problem,
@@ -37,6 +39,7 @@ __all__ = [
     "MrtaError",
     "MrtaWarning",
     "NoSolutionError",
+    "OccupancyGrid",
     "Plan",
     "Problem",
     "Result",
@@ -45,14 +48,18 @@ __all__ = [
     "Task",
     "UnreachableError",
     "check_plan",
+    "default_map",
     "euclidean_costs",
     "evaluate",
+    "geodesic_costs",
     "paper_scenario",
     "problem_from_dict",
     "problem_to_dict",
     "random_scenario",
     "read_instance",
+    "read_map",
     "read_plan",
     "solve",
     "write_instance",
+    "write_map",
 ]
