@@ -4,7 +4,8 @@ The map is 15 m x 10 m at 0.05 m cells with six columns of shelf racks in two
 rows (a warehouse); 50 robots and 100 or 1000 tasks are drawn uniformly in its
 free space (inflated by 0.105 m). For each size, in a fresh process, it prints
 the median wall time of ``mrta.geodesic.geodesic_costs`` over the repeats,
-the peak memory traced by ``tracemalloc`` (numpy arrays made in Python) and
+its CPU time (all threads; less sensitive than wall time to other
+load on the machine), the peak memory traced by ``tracemalloc`` (numpy arrays made in Python) and
 the growth of the process's peak resident memory (``ru_maxrss``, which also
 covers the compiled kernels' work buffers), next to the size of the
 matrices themselves. Compilation is done (and cached) before timing.
@@ -79,18 +80,20 @@ def run_one(num_tasks: int, repeats: int) -> dict[str, float]:
     problem = instance(space, num_tasks, seed=1)
     geodesic_costs(instance(space, 5, seed=2), space)  # compile / load the kernels
     base_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    times = []
+    times, cpu = [], []
     tracemalloc.start()
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         costs = geodesic_costs(problem, space)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     matrices = costs.S.nbytes + costs.T.nbytes + costs.L.nbytes
     return {
         "time_s": statistics.median(times),
+        "cpu_s": statistics.median(cpu),
         "traced_mib": peak / 2**20,
         "rss_growth_mib": (rss - base_rss) / 1024,
         "matrices_mib": matrices / 2**20,
@@ -164,7 +167,7 @@ def main() -> None:
         f"median of {args.repeats} runs"
     )
     header = (
-        f"{'tasks':>6} {'searches':>8} {'time (s)':>9} {'traced peak (MiB)':>18} "
+        f"{'tasks':>6} {'searches':>8} {'time (s)':>9} {'CPU (s)':>8} {'traced peak (MiB)':>18} "
         f"{'RSS growth (MiB)':>17} {'matrices (MiB)':>15} {'threads':>7}"
     )
     print(header)
@@ -177,7 +180,7 @@ def main() -> None:
         )
         f = json.loads(res.stdout.strip().splitlines()[-1])
         print(
-            f"{m:>6} {m:>8} {f['time_s']:>9.2f} {f['traced_mib']:>18.1f} "
+            f"{m:>6} {m:>8} {f['time_s']:>9.2f} {f['cpu_s']:>8.2f} {f['traced_mib']:>18.1f} "
             f"{f['rss_growth_mib']:>17.1f} {f['matrices_mib']:>15.1f} {int(f['threads']):>7}"
         )
     m0 = min(sizes)
