@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from mrta.costs import CostMatrices, euclidean_costs
+from mrta.errors import NoSolutionError
 from mrta.generate import paper_scenario, random_scenario
 from mrta.result import solve
 from mrta.solvers.aco_paper import PaperACO, PaperACOParams
@@ -128,3 +129,24 @@ def test_infinite_costs_respected() -> None:
     out = PaperACO().solve(blocked, PaperACOParams(iterations=20), 0, Budget())
     assert out.routes[0] == []
     assert np.isfinite(out.cost)
+
+
+def test_infinite_costs_respected_with_beta_zero() -> None:
+    """Without a heuristic (beta = 0) impossible moves still get no probability."""
+    costs = euclidean_costs(random_scenario(3, 8, 10.0, 10.0, 5))
+    S = costs.S.copy()
+    S[0, :] = np.inf
+    blocked = CostMatrices(S, costs.T, costs.L)
+    out = PaperACO().solve(blocked, PaperACOParams(iterations=20, beta=0.0), 0, Budget())
+    assert out.routes[0] == []
+    assert np.isfinite(out.cost)
+
+
+def test_no_finite_plan_is_a_clear_error() -> None:
+    """When every ant's plan is infinite the solver says so instead of crashing."""
+    costs = euclidean_costs(random_scenario(1, 3, 10.0, 10.0, 5))
+    T = np.full((3, 3), np.inf)  # no task can follow another, one robot: no plan
+    with pytest.raises(NoSolutionError, match="no plan of finite cost"):
+        PaperACO().solve(
+            CostMatrices(costs.S, T, costs.L), PaperACOParams(iterations=3), 0, Budget()
+        )

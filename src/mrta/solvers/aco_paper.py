@@ -32,6 +32,7 @@ import numba
 import numpy as np
 
 from mrta.costs import CostMatrices
+from mrta.errors import NoSolutionError
 from mrta.solvers.base import Budget, SolverOutput, check_fraction, check_positive
 
 
@@ -236,6 +237,9 @@ class PaperACO:
         with np.errstate(divide="ignore"):
             eta_assign_b = _powered(1.0 / (S.T + params.epsilon), params.beta)
             eta_seq_b = _powered(1.0 / (T + params.epsilon), params.beta)
+        # An impossible move keeps weight 0 whatever beta is (0**0 would be 1).
+        eta_assign_b = np.where(np.isinf(S.T), 0.0, eta_assign_b)
+        eta_seq_b = np.where(np.isinf(T), 0.0, eta_seq_b)
         tau_assign = np.full((m, n), params.tau0)
         tau_seq = np.full((m, m), params.tau0)
         A = params.ants
@@ -263,6 +267,11 @@ class PaperACO:
             history.append(best_cost)
             budget.report(len(history), best_cost)
             _update(tau_assign, tau_seq, robot_of, order, counts, cost, params.rho, params.q)
+        if not np.isfinite(best_cost):
+            raise NoSolutionError(
+                "aco-paper found no plan of finite cost (some moves are impossible); "
+                "try more iterations or the milp solver"
+            )
         return SolverOutput(
             best_routes,
             costs.total_cost(best_routes),
