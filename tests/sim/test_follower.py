@@ -46,7 +46,7 @@ def test_pure_pursuit_arc_and_limits() -> None:
     v_near, _ = drive_command(0, 0, 0, (0.1, 0), 0.1, 0.22, cfg)
     assert cfg.min_approach_speed <= v_near < 0.22
     # a tight arc is slowed so the turn rate stays within max_angular
-    v_tight, w_tight = drive_command(0, 0, 0, (0.05, 0.04), 5.0, 0.22, cfg)
+    v_tight, w_tight = drive_command(0, 0, 0, (0.04, 0.0118), 5.0, 0.22, cfg)
     assert abs(w_tight) == pytest.approx(cfg.max_angular) and v_tight < 0.22
 
 

@@ -5,8 +5,15 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from mrta.problem import read_instance
-from mrta.sim.cli import load_plan_for
+from mrta.paths import Waypoint, plan_waypoints
+from mrta.plan import Plan
+from mrta.problem import Problem, read_instance
+from mrta.sim.cli import load_grid, load_plan_for
+
+
+def _waypoints(problem: Problem, plan: Plan, spec: str | None) -> dict[str, list[Waypoint]]:
+    """Straight lines, or paths around the walls of the map named by ``--map``."""
+    return plan_waypoints(problem, plan, load_grid(spec))
 
 
 def cmd_export_nav2(args: argparse.Namespace) -> int:
@@ -15,7 +22,15 @@ def cmd_export_nav2(args: argparse.Namespace) -> int:
 
     problem = read_instance(args.instance)
     plan = load_plan_for(problem, args.plan)
-    files = export_nav2(problem, plan, args.out, frame_id=args.frame_id, with_via=args.with_via)
+    files = export_nav2(
+        problem,
+        plan,
+        args.out,
+        waypoints=_waypoints(problem, plan, args.map),
+        frame_id=args.frame_id,
+        with_via=args.with_via,
+        map_name=args.map,
+    )
     for path in files:
         print(f"wrote {path}")
     print(
@@ -31,7 +46,14 @@ def cmd_export_rosbag(args: argparse.Namespace) -> int:
 
     problem = read_instance(args.instance)
     plan = load_plan_for(problem, args.plan)
-    folder = export_rosbag(problem, plan, args.out, frame_id=args.frame_id, storage=args.storage)
+    folder = export_rosbag(
+        problem,
+        plan,
+        args.out,
+        waypoints=_waypoints(problem, plan, args.map),
+        frame_id=args.frame_id,
+        storage=args.storage,
+    )
     info = bag_info(folder)
     print(
         f"wrote rosbag2 bag {folder} (version {info['version']}, {info['storage']} storage, "
@@ -64,6 +86,11 @@ def register(sub: Any) -> None:
         q.add_argument("instance", help="instance JSON file")
         q.add_argument("plan", help="plan JSON file (from mrta solve --out)")
         q.add_argument("--out", required=True, metavar="DIR", help=out_help)
+        q.add_argument(
+            "--map",
+            metavar="M",
+            help="ROS map (YAML + image) or 'default': route the paths around its walls",
+        )
         q.add_argument("--frame-id", default="map", help="TF frame of the poses (default map)")
         if name == "nav2":
             q.add_argument(

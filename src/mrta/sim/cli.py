@@ -49,6 +49,15 @@ def load_plan_for(problem: Problem, path: str | Path) -> Plan:
     return plan
 
 
+def load_grid(spec: str | None) -> Any:
+    """The map named by ``--map`` (a ROS map YAML, or ``default``), or ``None``."""
+    if spec is None:
+        return None
+    from mrta.maps import load_map
+
+    return load_map(spec)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``mrta simulate``: drive a plan and print measured against planned figures."""
     from mrta.sim import SimConfig, format_sim_table, simulate
@@ -64,8 +73,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.dwell_dropoff is not None:
         settings["dwell_dropoff"] = args.dwell_dropoff
     config = SimConfig(**settings)
-    result = simulate(problem, plan, config=config)
+    grid = load_grid(args.map)
+    result = simulate(problem, plan, grid=grid, config=config, map_name=args.map)
     print(format_sim_table(result))
+    if grid is not None:
+        print(f"map {args.map!r}: robots drive around its walls; planned = length of that route")
     print(result.summary())
     if args.out:
         result.write(args.out)
@@ -93,6 +105,12 @@ def register(sub: Any) -> None:
     )
     p.add_argument("instance", help="instance JSON file")
     p.add_argument("plan", help="plan JSON file (from mrta solve --out)")
+    p.add_argument(
+        "--map",
+        metavar="M",
+        help="ROS map_server map (YAML + image), or 'default' (embedded warehouse): "
+        "walls to drive around",
+    )
     p.add_argument("--out", metavar="SIM.json", help="write the measured figures as JSON")
     p.add_argument("--png", metavar="FINAL.png", help="write a picture of the finished run")
     p.add_argument("--gif", metavar="RUN.gif", help="write an animation of the run")

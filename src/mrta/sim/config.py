@@ -6,10 +6,12 @@ The defaults describe a TurtleBot3 Burger driven by a Nav2-like controller:
   2.5 m/s^2 and 3.2 rad/s^2 (the ``acc_lim_x`` / ``acc_lim_theta`` of the
   TurtleBot3 Burger Nav2 parameters);
 - a regulated pure-pursuit follower: rotate in place towards the path while
-  the heading error exceeds 45 degrees (Nav2's ``rotate_to_heading_min_angle``
-  of 0.785 rad, at its ``rotate_to_heading_angular_vel`` of 1.8 rad/s), look
-  ahead 0.4 m, slow down over the last 0.3 m before a stop to no less than
-  0.05 m/s, and count a pickup or drop-off reached within 0.05 m.
+  the heading error exceeds 0.3 rad (at Nav2's ``rotate_to_heading_angular_vel``
+  of 1.8 rad/s), look ahead 0.4 m, slow down over the last 0.3 m before a stop
+  to no less than 0.05 m/s, and count a pickup or drop-off reached within
+  0.05 m. Nav2's own ``rotate_to_heading_min_angle`` is 0.785 rad; with it the
+  first arc after a corner swings up to ~8 cm off the path, enough to touch a
+  wall that the path passes at one robot radius (measured on the warehouse map).
 """
 
 from __future__ import annotations
@@ -79,6 +81,9 @@ class SimConfig:
     patience
         Seconds a robot waits for a standing robot before it drives around it,
         and seconds a yielding robot holds aside before it goes on.
+    path_margin
+        With a map, legs are routed to keep ``radius + path_margin`` from the
+        walls where their ends allow (see :func:`mrta.sim.engine.map_waypoints`).
     stuck_time
         A robot that gets no closer to finishing for this long (plus the
         longest dwell) is reported stuck and stops.
@@ -98,7 +103,7 @@ class SimConfig:
     accel: float = BURGER_ACCEL_MPS2
     angular_accel: float = BURGER_ANGULAR_ACCEL_RPS2
     lookahead: float = 0.4
-    rotate_threshold: float = 0.785
+    rotate_threshold: float = 0.3
     rotate_speed: float = 1.8
     goal_tolerance: float = 0.05
     approach_dist: float = 0.3
@@ -108,6 +113,7 @@ class SimConfig:
     safety_distance: float = 0.5
     lane_margin: float = 0.1
     patience: float = 8.0
+    path_margin: float = 0.05
     stuck_time: float = 60.0
     start_yaw: float | None = 0.0
     max_time: float | None = None
@@ -115,7 +121,7 @@ class SimConfig:
     time_margin: float = 120.0
 
     def __post_init__(self) -> None:
-        zero_ok = {"dwell_pickup", "dwell_dropoff", "lane_margin", "time_margin"}
+        zero_ok = {"dwell_pickup", "dwell_dropoff", "lane_margin", "path_margin", "time_margin"}
         for f in fields(self):
             value = getattr(self, f.name)
             if value is None and f.name in ("max_speed", "max_time", "start_yaw"):

@@ -25,12 +25,14 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrta.errors import InputError
+from mrta.errors import InputError, MrtaError, MrtaWarning
+from mrta.maps import FreeSpace, OccupancyGrid
 from mrta.paths import Waypoint, path_length, plan_waypoints
 from mrta.plan import Plan, check_plan
 from mrta.problem import Problem
@@ -40,6 +42,9 @@ from mrta.sim.result import RobotSimStats, SimEvent, SimResult
 from mrta.sim.world import IrsimWorld, SimObstacles
 
 _MOVING = "drive"
+#: A path corner counts as passed within this distance (m): less than one step
+#: at top speed, so the robot turns on the corner rather than before it.
+_CORNER_TOL = 0.02
 _STANDING = ("dwell", "hold", "done", "stuck")
 
 
@@ -88,6 +93,105 @@ class _Agent:
         if not self.active:
             return 0.0
         return max(self.legs[self.leg].length - self.s, 0.0) + self.rest[self.leg]
+
+
+def map_waypoints(
+    problem: Problem, plan: Plan, grid: OccupancyGrid | FreeSpace, cfg: SimConfig
+) -> dict[str, list[Waypoint]]:
+    """Paths around the obstacles of ``grid`` for the simulator to drive.
+
+    The planner's paths (:func:`mrta.paths.plan_waypoints`, on the map
+    inflated by the robot radius) run right along the inflated walls, and
+    that inflation is measured between cell centres, so such a path passes
+    up to half a cell closer to a wall's face than the radius. Each leg is
+    routed instead on the map inflated by ``cfg.path_margin`` more, so the
+    follower's small tracking errors do not touch the walls; a stop closer to
+    a wall than that is reached by a short straight move from the nearest
+    point that keeps the margin. A leg through a passage too narrow for the
+    margin keeps the planner's path.
+
+    Raises
+    ------
+    InputError, UnreachableError
+        As :func:`mrta.paths.plan_waypoints` (a stop in an obstacle, or walled off).
+    """
+    from mrta.geodesic import shortest_path
+    from mrta.maps import as_free_space
+
+    if isinstance(grid, FreeSpace):
+        base = plan_waypoints(problem, plan, grid)
+        raw, radius = grid.grid, grid.inflation
+    else:
+        base = plan_waypoints(problem, plan, grid, robot_radius=cfg.radius)
+        raw, radius = grid, cfg.radius
+    if cfg.path_margin <= 0:
+        return base
+    plain = as_free_space(raw, radius, 0.0)
+    safe = as_free_space(raw, radius, cfg.path_margin)
+    out: dict[str, list[Waypoint]] = {}
+    for rid, pts in base.items():
+        route = [pts[0]]
+        leg = [pts[0]]
+        for w in pts[1:]:
+            leg.append(w)
+            if w.kind == "via":
+                continue
+            a, b = _into_margin(safe, plain, leg[0].xy), _into_margin(safe, plain, w.xy)
+            path = None
+            if a is not None and b is not None:
+                try:
+                    path = shortest_path(safe, a, b)
+                except MrtaError:  # a passage narrower than the margin
+                    path = None
+            if path is None:
+                route.extend(leg[1:-1])
+            else:
+                inner = [tuple(q) for q in path]
+                if math.dist(inner[0], leg[0].xy) < 1e-9:
+                    inner = inner[1:]
+                if math.dist(inner[-1], w.xy) < 1e-9:
+                    inner = inner[:-1]
+                route.extend(Waypoint(float(x), float(y), "via") for x, y in inner)
+            route.append(w)
+            leg = [w]
+        out[rid] = route
+    return out
+
+
+def _into_margin(
+    safe: FreeSpace, plain: FreeSpace, p: tuple[float, float]
+) -> tuple[float, float] | None:
+    """``p`` if it keeps the margin, else the nearest point that does and sees ``p``.
+
+    A stop closer to a wall than the margin is then reached by a short straight
+    move from the margin's edge rather than by a path along the wall.
+    """
+    if safe.is_free(*p):
+        return p
+    step = safe.grid.resolution / 2
+    for k in range(1, 13):
+        r = k * step
+        ring = [
+            (p[0] + r * math.cos(2 * math.pi * j / 24), p[1] + r * math.sin(2 * math.pi * j / 24))
+            for j in range(24)
+        ]
+        for q in ring:
+            if safe.is_free(*q) and all(
+                plain.is_free(p[0] + (q[0] - p[0]) * f, p[1] + (q[1] - p[1]) * f)
+                for f in np.linspace(0.0, 1.0, 2 * k + 2)
+            ):
+                return q
+    return None
+
+
+def obstacles_from_grid(grid: OccupancyGrid | FreeSpace) -> SimObstacles:
+    """The physical obstacles of a map: its occupied and unknown cells, not inflated.
+
+    Inflation is for planning paths; the simulator checks the robots' real
+    bodies against the real walls.
+    """
+    raw = grid.grid if isinstance(grid, FreeSpace) else grid
+    return SimObstacles(raw.blocked, raw.resolution, raw.origin)
 
 
 def _legs(points: Sequence[Waypoint]) -> list[Leg]:
@@ -354,6 +458,7 @@ def simulate(
     problem: Problem,
     plan: Plan,
     *,
+    grid: OccupancyGrid | FreeSpace | None = None,
     obstacles: SimObstacles | None = None,
     waypoints: Mapping[str, Sequence[Waypoint]] | None = None,
     config: SimConfig | None = None,
@@ -365,11 +470,16 @@ def simulate(
     ----------
     problem, plan
         The instance and a valid plan for it.
+    grid
+        A map (:class:`mrta.maps.OccupancyGrid`, or a :class:`~mrta.maps.FreeSpace`
+        inflated from one). Its occupied and unknown cells are the walls the
+        robots must not touch, and the robots drive around them
+        (:func:`map_waypoints`) unless ``waypoints`` are given.
     obstacles
-        Static obstacles the robots must not touch, or ``None``.
+        Walls given directly as a :class:`SimObstacles` grid (instead of ``grid``).
     waypoints
-        Per robot, the path to drive (from :func:`mrta.paths.plan_waypoints`);
-        straight lines between the stops when not given.
+        Per robot, the path to drive (as from :func:`mrta.paths.plan_waypoints`);
+        straight lines between the stops when neither these nor a map are given.
     config
         Simulator settings (TurtleBot3 Burger defaults).
     map_name
@@ -383,7 +493,10 @@ def simulate(
     Raises
     ------
     InputError
-        If the plan does not fit the problem, or the waypoints do not fit the plan.
+        If the plan does not fit the problem, the waypoints do not fit the
+        plan, or a stop lies on an obstacle.
+    UnreachableError
+        If a stop is walled off on the map.
 
     Examples
     --------
@@ -400,6 +513,12 @@ def simulate(
     if not isinstance(cfg, SimConfig):
         raise InputError(f"config must be a SimConfig, got {type(cfg).__name__}")
     check_plan(problem, plan)
+    if grid is not None:
+        if obstacles is not None:
+            raise InputError("give a map (grid) or obstacles, not both")
+        obstacles = obstacles_from_grid(grid)
+        if waypoints is None:
+            waypoints = map_waypoints(problem, plan, grid, cfg)
     wps = _check_waypoints(
         problem, plan, plan_waypoints(problem, plan) if waypoints is None else waypoints
     )
@@ -423,10 +542,21 @@ def simulate(
         starts.append((robot.start[0], robot.start[1], yaw0))
         if obstacles is not None:
             for w in wps[robot.id]:
-                if w.kind != "via" and not obstacles.is_free(w.x, w.y):
-                    where = f"task {w.task!r} {w.kind}" if w.task else "start"
+                if w.kind == "via":
+                    continue
+                where = f"task {w.task!r} {w.kind}" if w.task else "start"
+                if not obstacles.is_free(w.x, w.y):
                     raise InputError(
                         f"robot {robot.id!r}: {where} ({w.x}, {w.y}) lies on an obstacle"
+                    )
+                if not obstacles.is_free(w.x, w.y, cfg.radius):
+                    warnings.warn(
+                        f"robot {robot.id!r}: {where} ({w.x}, {w.y}) is closer to a wall than "
+                        f"the robot radius {cfg.radius} m; the robot will touch it there "
+                        "(map inflation measures between cell centres; give the tasks a "
+                        "safety margin of half a cell or more)",
+                        MrtaWarning,
+                        stacklevel=2,
                     )
 
     dwell = {"pickup": cfg.dwell_pickup, "dropoff": cfg.dwell_dropoff}
@@ -547,6 +677,7 @@ def simulate(
         paths={rid: np.array([w.xy for w in pts]) for rid, pts in wps.items()},
         config=cfg,
         map_name=map_name,
+        obstacles=obstacles,
     )
 
 
@@ -576,7 +707,7 @@ class SimTimes:
 def simulated_times(
     problem: Problem,
     plan: Plan,
-    obstacles: SimObstacles | None = None,
+    grid: OccupancyGrid | FreeSpace | None = None,
     *,
     config: SimConfig | None = None,
 ) -> SimTimes:
@@ -590,7 +721,7 @@ def simulated_times(
     >>> t.all_done, t.makespan > 2 / 0.22
     (True, True)
     """
-    r = simulate(problem, plan, obstacles=obstacles, config=config)
+    r = simulate(problem, plan, grid=grid, config=config)
     return SimTimes(
         r.makespan,
         r.sum_completion_times,
@@ -604,7 +735,7 @@ def simulated_times(
 def sim_columns(
     problem: Problem,
     plan: Plan,
-    obstacles: SimObstacles | None = None,
+    grid: OccupancyGrid | FreeSpace | None = None,
     *,
     config: SimConfig | None = None,
 ) -> dict[str, float]:
@@ -613,9 +744,10 @@ def sim_columns(
     ``sim_time_s`` is the sum of the robots' completion times (the paper's
     "Time (s)"), ``sim_makespan_s`` the last completion; then waiting time,
     collisions and the number of robots that got stuck. Module-level, so a
-    ``functools.partial`` of it can be sent to benchmark worker processes.
+    ``functools.partial`` of it (e.g. with ``grid=default_map()``) can be sent
+    to benchmark worker processes.
     """
-    r = simulate(problem, plan, obstacles=obstacles, config=config)
+    r = simulate(problem, plan, grid=grid, config=config)
     return {
         "sim_time_s": r.sum_completion_times,
         "sim_makespan_s": r.makespan,
@@ -647,6 +779,11 @@ def _target(a: _Agent, p: np.ndarray, cfg: SimConfig) -> tuple[tuple[float, floa
         return q, math.hypot(q[0] - x, q[1] - y) + rest
     leg = a.legs[a.leg]
     ahead = a.s + cfg.lookahead
+    k = leg.next_corner(a.s)
+    if k is not None and leg.cum[k] < ahead:
+        # aim at the corner itself rather than cut it: the path around an
+        # obstacle turns there, close to the wall
+        return (float(leg.points[k, 0]), float(leg.points[k, 1])), leg.length - a.s
     if ahead >= leg.length:
         g = leg.goal
         return g, math.hypot(g[0] - x, g[1] - y)
@@ -702,6 +839,9 @@ def _advance(
         return
     leg = a.legs[a.leg]
     a.s = max(a.s, leg.project(x, y, a.s, a.s + cfg.lookahead + 0.5))
+    k = leg.next_corner(a.s)
+    if k is not None and math.hypot(leg.points[k, 0] - x, leg.points[k, 1] - y) <= _CORNER_TOL:
+        a.s = float(leg.cum[k])  # at the corner: go on along the next segment
     remaining = a.remaining()
     if remaining < a.best_remaining - 0.02:
         a.best_remaining, a.last_progress = remaining, t

@@ -73,6 +73,11 @@ class Leg:
         a, b = self.points[k], self.points[k + 1]
         return float(a[0] + f * (b[0] - a[0])), float(a[1] + f * (b[1] - a[1]))
 
+    def next_corner(self, s: float) -> int | None:
+        """Index of the first interior vertex beyond arc length ``s``, if any."""
+        k = int(np.searchsorted(self.cum, s + 1e-9, side="right"))
+        return k if k < len(self.points) - 1 else None
+
     def project(self, x: float, y: float, s_lo: float, s_hi: float) -> float:
         """Arc length of the point of the leg nearest ``(x, y)`` with ``s`` in ``[s_lo, s_hi]``."""
         best_s, best_d = s_lo, math.inf

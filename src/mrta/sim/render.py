@@ -82,7 +82,11 @@ def plot_final(
     obstacles: SimObstacles | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Write the final picture: map, planned (dashed) and driven (solid) paths, robots."""
+    """Write the final picture: map, planned (dashed) and driven (solid) paths, robots.
+
+    ``obstacles`` defaults to the walls of the run (``result.obstacles``).
+    """
+    obstacles = obstacles if obstacles is not None else result.obstacles
     if result.trajectory.size == 0:
         raise InputError("the simulation result has no trajectory to draw")
     fig, ax = plt.subplots(figsize=(7.5, 9))
@@ -146,7 +150,9 @@ def animate(
     poses are always shown), so a long run still gives a small file. The map,
     paths and stops are drawn once; each frame redraws only the robots, their
     trails and the clock (matplotlib blitting on the Agg canvas).
+    ``obstacles`` defaults to the walls of the run (``result.obstacles``).
     """
+    obstacles = obstacles if obstacles is not None else result.obstacles
     if result.trajectory.size == 0:
         raise InputError("the simulation result has no trajectory to animate")
     if max_frames < 2:

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from mrta.sim.config import SimConfig
+from mrta.sim.world import SimObstacles
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,8 @@ class SimResult:
         The settings used.
     map_name
         Name of the obstacle map, if one was used.
+    obstacles
+        The walls the robots drove among (``None`` without a map), for pictures.
     """
 
     robots: dict[str, RobotSimStats]
@@ -120,6 +123,7 @@ class SimResult:
     paths: dict[str, np.ndarray] = field(default_factory=dict)
     config: SimConfig = field(default_factory=SimConfig)
     map_name: str | None = None
+    obstacles: SimObstacles | None = field(default=None, repr=False)
 
     @property
     def makespan(self) -> float:

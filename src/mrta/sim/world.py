@@ -64,12 +64,11 @@ class SimObstacles:
         return (x0, x0 + cols * self.resolution, y0, y0 + rows * self.resolution)
 
     def is_free(self, x: float, y: float, clearance: float = 0.0) -> bool:
-        """Whether a disc of radius ``clearance`` at ``(x, y)`` lies on free cells of the grid."""
-        xmin, xmax, ymin, ymax = self.extent
-        if not (
-            xmin + clearance <= x <= xmax - clearance and ymin + clearance <= y <= ymax - clearance
-        ):
-            return False
+        """Whether a disc of radius ``clearance`` at ``(x, y)`` touches no occupied cell.
+
+        Only occupied cells are walls: beyond the grid's edge is free (a map
+        that should be closed has walls of its own).
+        """
         res = self.resolution
         x0, y0 = self.origin
         c_lo = int(np.floor((x - clearance - x0) / res))
@@ -100,6 +99,34 @@ class SimObstacles:
             self.is_free(a[0] + (b[0] - a[0]) * k, a[1] + (b[1] - a[1]) * k, clearance)
             for k in np.linspace(0.0, 1.0, n)
         )
+
+
+def cell_rectangles(occupied: np.ndarray) -> list[tuple[int, int, int, int]]:
+    """Cover the ``True`` cells exactly with rectangles ``(row0, row1, col0, col1)``, ends open.
+
+    Runs of occupied cells in each row are merged with identical runs in the
+    rows above, which turns walls, racks and rooms into a handful of pieces.
+
+    Examples
+    --------
+    >>> occ = np.array([[1, 1, 0], [1, 1, 0], [0, 0, 1]], dtype=bool)
+    >>> cell_rectangles(occ)
+    [(0, 2, 0, 2), (2, 3, 2, 3)]
+    """
+    occ = np.asarray(occupied, dtype=bool)
+    open_runs: dict[tuple[int, int], int] = {}  # (col0, col1) -> first row
+    out: list[tuple[int, int, int, int]] = []
+    for r in range(occ.shape[0] + 1):
+        runs: set[tuple[int, int]] = set()
+        if r < occ.shape[0]:
+            row = np.concatenate([[False], occ[r], [False]])
+            edges = np.flatnonzero(row[1:] != row[:-1])
+            runs = {(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)}
+        for run in sorted(set(open_runs) - runs):
+            out.append((open_runs.pop(run), r, run[0], run[1]))
+        for run in runs - set(open_runs):
+            open_runs[run] = r
+    return sorted(out)
 
 
 def _import_irsim() -> Any:
@@ -182,15 +209,26 @@ class IrsimWorld:
         self._ids = [r.id for r in robots]
         self._index = {name: k for k, name in enumerate(self.names)}
         if obstacles is not None and obstacles.occupied.any():
+            # The occupied cells become a few static rectangles (exact squares'
+            # union). ir-sim's own grid map object would do too, but it tests
+            # its one huge boundary geometry against every robot each step,
+            # which made a run on the 11 x 16 m warehouse map ~3x slower.
             res = obstacles.resolution
-            rows, cols = np.nonzero(obstacles.occupied)
             x0, y0 = obstacles.origin
-            points = np.vstack([x0 + (cols + 0.5) * res, y0 + (rows + 0.5) * res])
-            grid = obstacles.occupied.T.astype(np.float64) * 100.0  # ir-sim indexes [x, y]
-            maps = self.env.object_factory.create_from_map(
-                points, np.array([[res], [res]]), grid_map=grid, world_offset=[x0, y0]
-            )
-            self.env.add_objects(maps)
+            walls = [
+                self.env.create_obstacle(
+                    shape={
+                        "name": "rectangle",
+                        "length": (c1 - c0) * res,
+                        "width": (r1 - r0) * res,
+                    },
+                    state=[x0 + (c0 + c1) * res / 2, y0 + (r0 + r1) * res / 2, 0.0],
+                    static=True,
+                    name=f"mrta_wall_{k}",
+                )
+                for k, (r0, r1, c0, c1) in enumerate(cell_rectangles(obstacles.occupied))
+            ]
+            self.env.add_objects(walls)
 
     def states(self) -> np.ndarray:
         """``(n, 3)`` array of ``(x, y, yaw)``."""
