@@ -13,10 +13,16 @@ with the plan's own figures:
 - ``s/m``: simulated sum of completion times per metre of planned distance;
 - waiting time, collisions, robots stuck, and the simulator's wall time.
 
+With ``--map default`` the tasks lie in the free space of the embedded
+warehouse map (with a 5 cm safety margin), the plan is made on geodesic
+distances, and the robots drive around the racks; "planned" is then the
+length of the route the simulator drives (it keeps a margin from the walls).
+
 Usage::
 
     python benchmarks/sim_vs_planned.py                  # 5, 10, 20 tasks, 5 seeds
     python benchmarks/sim_vs_planned.py --seeds 10 --dwell 2
+    python benchmarks/sim_vs_planned.py --map default
 
 Figures are means over the seeds; wall time is the median per simulation.
 """
@@ -27,6 +33,8 @@ import argparse
 import statistics
 
 from mrta.generate import paper_scenario
+from mrta.geodesic import geodesic_costs
+from mrta.maps import as_free_space, load_map
 from mrta.result import solve
 from mrta.sim import SimConfig, simulate
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS
@@ -39,12 +47,16 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5, help="instances per size (default 5)")
     parser.add_argument("--solver", default=DEFAULT_SOLVER, choices=list(SOLVERS))
     parser.add_argument("--dwell", type=float, default=0.0, help="dwell at each stop, s")
+    parser.add_argument("--map", default=None, help="ROS map YAML or 'default' (warehouse)")
     args = parser.parse_args()
+    grid = load_map(args.map) if args.map else None
+    space = as_free_space(grid, None, None) if grid is not None else None
     sizes = [int(s) for s in args.sizes.split(",")]
     cfg = SimConfig(dwell_pickup=args.dwell, dwell_dropoff=args.dwell)
     print(
         f"solver {args.solver}, {args.seeds} seeds per size, dwell {args.dwell:g} s, "
-        f"dt {cfg.dt:g} s, TurtleBot3 Burger (0.22 m/s, 2.84 rad/s)"
+        f"dt {cfg.dt:g} s, TurtleBot3 Burger (0.22 m/s, 2.84 rad/s), "
+        f"map {args.map or 'none'}"
     )
     head = (
         f"{'tasks':>5} {'dist (m)':>9} {'plan mk':>8} {'sim mk':>8} {'ratio':>6} "
@@ -56,9 +68,14 @@ def main() -> None:
     for m in sizes:
         rows = []
         for seed in range(args.seeds):
-            problem = paper_scenario(m, seed)
-            plan = solve(problem, args.solver, seed=seed).plan
-            r = simulate(problem, plan, config=cfg)
+            if grid is None:
+                problem = paper_scenario(m, seed)
+                plan = solve(problem, args.solver, seed=seed).plan
+            else:
+                problem = paper_scenario(m, seed, grid, safety_margin=0.05)
+                costs = geodesic_costs(problem, space)
+                plan = solve(problem, args.solver, seed=seed, costs=costs).plan
+            r = simulate(problem, plan, grid=grid, config=cfg)
             rows.append(r)
         mean = statistics.fmean
         dist = mean(r.planned_distance for r in rows)
