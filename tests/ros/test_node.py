@@ -51,6 +51,19 @@ def test_module_does_not_import_ros() -> None:
     assert out.stdout.strip() == "False"
 
 
+def test_node_runs_as_a_plain_script(mission_dir: Path) -> None:
+    """`python3 node.py MISSION` works without mrta installed (as on a ROS machine)."""
+    out = subprocess.run(
+        [sys.executable, node.__file__, str(mission_dir), "--no-wait"],
+        capture_output=True,
+        text=True,
+        env={"PATH": "/usr/bin:/bin"},
+        cwd=mission_dir,
+    )
+    assert out.returncode == 2
+    assert "rclpy" in out.stderr and "humble" in out.stderr
+
+
 def test_fill_pose_stamped_copies_every_field(mission_dir: Path) -> None:
     """A PoseStamped-like object gets frame, stamp, position and orientation."""
     m = load_mission(mission_dir)[busiest(mission_dir)]

@@ -653,8 +653,11 @@ def simulate(
         robots[a.rid] = RobotSimStats(
             robot=a.rid,
             distance=a.distance,
-            completion_time=float(a.completion if a.completion is not None else step * dt),
-            waiting_time=a.waiting_time,
+            # times are sums of steps: rounded to the microsecond against float noise
+            completion_time=round(
+                float(a.completion if a.completion is not None else step * dt), 6
+            ),
+            waiting_time=round(a.waiting_time, 6),
             planned_distance=planned[a.rid],
             planned_time=planned[a.rid] / a.vmax,
             num_tasks=len(plan.route(robot.id)),
@@ -669,7 +672,7 @@ def simulate(
     return SimResult(
         robots=robots,
         collisions=num_collisions,
-        sim_time=step * dt,
+        sim_time=round(step * dt, 6),
         wall_time_s=time.perf_counter() - t_wall,
         events=events,
         times=np.array(times),
