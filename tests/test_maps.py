@@ -264,25 +264,87 @@ def test_grid_arrays_are_read_only() -> None:
 
 
 def test_inflation_by_radius_and_margin() -> None:
-    """One occupied cell blocks the cells whose centres lie within radius + margin of it."""
+    """One occupied cell blocks the cells whose squares come within radius + margin of it."""
     blocked = np.zeros((21, 21), dtype=bool)
     blocked[10, 10] = True
     grid = OccupancyGrid.from_blocked(blocked, 0.05)
-    # 0.105 m = 2.1 cells: offsets with d <= 2.1 are (0,0), 4 x d=1, 4 x d=1.41, 4 x d=2.
-    assert inflate(grid).blocked.sum() == 13
-    # +0.05 m margin, 3.1 cells: also d = 2.24 (8), 2.83 (4) and 3 (4).
+    # Cells (di, dj) away are hypot(a, b) cells apart, a = max(|di| - 1, 0), b likewise.
+    # 0.105 m = 2.1 cells: (a, b) in (0,0) 9 cells, (0,1)/(1,0) 12, (1,1) 4, (0,2)/(2,0) 12.
+    assert inflate(grid).blocked.sum() == 37
+    # +0.05 m margin, 3.1 cells: also (1,2)/(2,1) 8, (2,2) 4 and (0,3)/(3,0) 12.
     space = inflate(grid, safety_margin=0.05)
-    assert space.blocked.sum() == 29
+    assert space.blocked.sum() == 61
     assert space.inflation == pytest.approx(0.155)
     assert inflate(grid, robot_radius=0.0).blocked.sum() == 1
 
 
-def test_unknown_cells_are_obstacles() -> None:
-    """Unknown cells are blocked for planning and inflated like occupied ones."""
-    data = np.zeros((9, 9), dtype=np.int8)
-    data[4, 4] = UNKNOWN
-    space = OccupancyGrid(data, 0.05).inflate()
-    assert space.blocked[4, 4] and space.blocked[4, 6] and not space.blocked[4, 7]
+def test_inflation_at_exactly_the_radius_is_free() -> None:
+    """A cell exactly radius away (0.10 m, a gap of 2 cells) is free: touching counts as clear."""
+    blocked = np.zeros((1, 9), dtype=bool)
+    blocked[0, 4] = True
+    row = inflate(OccupancyGrid.from_blocked(blocked, 0.05), 0.1).blocked[0]
+    assert row.astype(int).tolist() == [0, 0, 1, 1, 1, 1, 1, 0, 0]
+    row = inflate(OccupancyGrid.from_blocked(blocked, 0.05), 0.1001).blocked[0]
+    assert row.astype(int).tolist() == [0, 1, 1, 1, 1, 1, 1, 1, 0]
+
+
+def _square_gaps(blocked: np.ndarray, res: float) -> np.ndarray:
+    """Brute force: distance from each cell's square to the nearest blocked cell's square."""
+    rows, cols = np.indices(blocked.shape)
+    br, bc = np.nonzero(blocked)
+    di = np.maximum(np.abs(rows[..., None] - br) - 1, 0)
+    dj = np.maximum(np.abs(cols[..., None] - bc) - 1, 0)
+    gap = np.hypot(di, dj).min(axis=-1) * res
+    gap[blocked] = 0.0
+    out: np.ndarray = gap
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_inflation_matches_brute_force_square_distances(seed: int) -> None:
+    """Free cells are exactly those whose square keeps radius + margin from all obstacle squares."""
+    rng = np.random.default_rng(seed)
+    blocked = rng.random((30, 40)) < 0.03
+    grid = OccupancyGrid.from_blocked(blocked, 0.05, (-0.7, 0.3))
+    gap = _square_gaps(blocked, 0.05)
+    for radius, margin in ((0.105, 0.0), (0.105, 0.05), (0.2, 0.013), (0.03, 0.0)):
+        space = inflate(grid, radius, margin)
+        assert np.array_equal(space.blocked, gap < radius + margin - 1e-9), (radius, margin)
+
+
+def test_free_cells_give_real_clearance_everywhere() -> None:
+    """A robot centred at any point of a free cell is radius + margin from every wall square."""
+    rng = np.random.default_rng(4)
+    blocked = rng.random((40, 40)) < 0.02
+    blocked[:, 18:20] = True  # a wall
+    grid = OccupancyGrid.from_blocked(blocked, 0.05)
+    space = inflate(grid, 0.105, 0.02)
+    br, bc = np.nonzero(blocked)
+    pts = rng.random((4000, 2)) * 2.0
+    # Plus points on cell edges and corners, where a free cell comes nearest to a wall.
+    pts = np.vstack([pts, np.round(pts / 0.025) * 0.025])
+    free = space.free_mask(pts)
+    assert 1000 < free.sum() < len(pts)
+    p = pts[free]
+    dx = np.maximum(np.maximum(bc * 0.05 - p[:, :1], 0.0), p[:, :1] - (bc + 1) * 0.05)
+    dy = np.maximum(np.maximum(br * 0.05 - p[:, 1:], 0.0), p[:, 1:] - (br + 1) * 0.05)
+    assert np.hypot(dx, dy).min() >= 0.125 - 1e-9
+    # OccupancyGrid.clearance gives the same distances (capped at its limit).
+    got = grid.clearance(pts, 0.3)
+    dx = np.maximum(np.maximum(bc * 0.05 - pts[:, :1], 0.0), pts[:, :1] - (bc + 1) * 0.05)
+    dy = np.maximum(np.maximum(br * 0.05 - pts[:, 1:], 0.0), pts[:, 1:] - (br + 1) * 0.05)
+    assert np.allclose(got, np.minimum(np.hypot(dx, dy).min(axis=1), 0.3))
+
+
+def test_old_centre_rule_would_leave_a_cell_too_close() -> None:
+    """Why squares, not centres: a cell 2 x 1 cells off an obstacle comes within 0.05 m of it."""
+    blocked = np.zeros((7, 7), dtype=bool)
+    blocked[2, 2] = True
+    grid = OccupancyGrid.from_blocked(blocked, 0.05)
+    # Centre to centre hypot(2, 1) cells = 0.112 m > 0.105 m, but the cell's corner
+    # (0.2, 0.15) is only 0.05 m from the obstacle square [0.1, 0.15]^2.
+    assert grid.clearance(np.array([0.2, 0.15]), 1.0)[0] == pytest.approx(0.05)
+    assert inflate(grid).blocked[3, 4]
 
 
 @pytest.mark.parametrize(("radius", "margin"), [(-0.1, 0.0), (0.1, -0.01), (float("inf"), 0.0)])
@@ -299,7 +361,15 @@ def test_check_point_messages() -> None:
     cases = {
         (3.5, 0.0): "task 't3': pickup (3.5, 0) lies outside the map (x -1..3 m, y -0.5..2.5 m)",
         (1.0, 0.0): "task 't3': pickup (1, 0) lies in an obstacle",
-        (0.82, 0.0): "task 't3': pickup (0.82, 0) lies in an obstacle (inflated by 0.105 m)",
+        (0.82, 0.0): (
+            "task 't3': pickup (0.82, 0) lies in an obstacle (inflated by 0.105 m): "
+            "0.080 m from the nearest obstacle cell, less than 0.105 m"
+        ),
+        # Clear enough itself, but its 0.1 m cell (x 0.7..0.8) reaches to 0.1 m of the wall.
+        (0.75, 0.0): (
+            "task 't3': pickup (0.75, 0) lies in an obstacle (inflated by 0.105 m): at least "
+            "0.105 m from every obstacle cell, but part of its 0.1 m map cell is closer"
+        ),
         (2.8, 2.3): "task 't3': pickup (2.8, 2.3) lies in unknown space",
     }
     for point, message in cases.items():

@@ -22,11 +22,18 @@ DATA = Path(__file__).parent / "data"
 
 
 def assert_collision_free(space: FreeSpace, points: list[tuple[float, float]]) -> None:
-    """Every point every 5 mm along the polyline lies in free space (an independent check)."""
+    """Every point every 5 mm along the polyline is free and really clears the walls.
+
+    Free: in a free cell (an independent check of the line of sight). Clear: a
+    robot centred there is at least the inflation radius from every occupied
+    or unknown cell's square.
+    """
     for a, b in itertools.pairwise(points):
         num = max(2, math.ceil(math.dist(a, b) / 0.005) + 1)
         samples = np.linspace(a, b, num)
         assert space.free_mask(samples).all(), (a, b)
+        gaps = space.grid.clearance(samples, space.inflation + 0.01)
+        assert gaps.min() >= space.inflation - 1e-9, (a, b)
 
 
 @pytest.fixture(scope="module")

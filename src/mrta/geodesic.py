@@ -30,7 +30,11 @@ fine the grid, while fast marching converges to the true length. Details:
 Errors: fast marching's own error is below 0.5% of the distance on open
 ground (``benchmarks/geodesic_accuracy.py``), and paths that hug a corner
 come out up to about half a cell longer or shorter than the ideal one,
-because obstacles are resolved to cells.
+because obstacles are resolved to cells. With a robot radius, the free cells
+keep the radius from the walls everywhere (:func:`mrta.maps.inflate`), which
+leaves up to one cell less room beside each obstacle than the exact
+clearance would: a distance is that of a path with at least, not exactly,
+the radius to spare.
 """
 
 from __future__ import annotations

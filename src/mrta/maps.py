@@ -50,6 +50,9 @@ MAP_MODES = ("trinary", "scale", "raw")
 #: The embedded default map: a 10 m x 15 m warehouse (see :func:`default_map`).
 DEFAULT_MAP_PATH = Path(str(resources.files("mrta") / "data" / "warehouse.yaml"))
 
+#: Clearances this close (metres) to the required one count as meeting it (rounding).
+_CLEAR_TOL = 1e-9
+
 _YAML_KEYS = {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode"}
 
 
@@ -182,6 +185,53 @@ class OccupancyGrid:
         r, c = self.cell_of(x, y)
         return 0 <= r < self.height and 0 <= c < self.width
 
+    def clearance(self, xy: np.ndarray, within: float) -> np.ndarray:
+        """Distance in metres from each point ``(k, 2)`` to the nearest blocked cell's square.
+
+        Occupied and unknown cells count as solid squares; the distance is 0
+        inside one. Only squares closer than ``within`` metres are looked at:
+        a point with none that close gets ``within``.
+
+        Examples
+        --------
+        >>> blocked = np.zeros((10, 10), bool)
+        >>> blocked[:, 5:] = True                      # wall face at x = 0.5
+        >>> g = OccupancyGrid.from_blocked(blocked, 0.1)
+        >>> g.clearance(np.array([[0.38, 0.5], [0.7, 0.5], [0.0, 0.5]]), 0.3).round(3)
+        array([0.12, 0.  , 0.3 ])
+        """
+        within = _check_length("clearance limit", within)
+        pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+        res = self.resolution
+        reach = math.ceil(within / res) + 1
+        offsets = np.arange(-reach, reach + 1)
+        out = np.full(len(pts), within)
+        x0, y0 = self.origin
+        raw = self.blocked
+        chunk = max(1, 2**20 // len(offsets) ** 2)
+        for a in range(0, len(pts), chunk):
+            p = pts[a : a + chunk]
+            cols = np.floor((p[:, 0] - x0) / res).astype(np.int64)[:, None] + offsets
+            rows = np.floor((p[:, 1] - y0) / res).astype(np.int64)[:, None] + offsets
+            cin = (cols >= 0) & (cols < self.width)
+            rin = (rows >= 0) & (rows < self.height)
+            hit = (
+                raw[
+                    np.clip(rows, 0, self.height - 1)[:, :, None],
+                    np.clip(cols, 0, self.width - 1)[:, None, :],
+                ]
+                & rin[:, :, None]
+                & cin[:, None, :]
+            )
+            left = x0 + cols * res  # (k, n): left edge of each column
+            bottom = y0 + rows * res
+            dx = np.maximum(np.maximum(left - p[:, :1], 0.0), p[:, :1] - (left + res))
+            dy = np.maximum(np.maximum(bottom - p[:, 1:], 0.0), p[:, 1:] - (bottom + res))
+            d = np.hypot(dy[:, :, None], dx[:, None, :])
+            d = np.where(hit, d, np.inf).reshape(len(p), -1).min(axis=1)
+            out[a : a + chunk] = np.minimum(d, within)
+        return out
+
     def inflate(
         self, robot_radius: float = DEFAULT_ROBOT_RADIUS, safety_margin: float = 0.0
     ) -> FreeSpace:
@@ -201,7 +251,10 @@ def _check_length(name: str, value: Any) -> float:
 class FreeSpace:
     """The cells where a round robot's centre may be: a grid inflated by its radius.
 
-    Build it with :func:`inflate`. ``blocked`` is read-only; row 0 is the bottom.
+    Build it with :func:`inflate`, which states the rule: a cell is free only
+    if every point of it is at least :attr:`inflation` metres from every
+    occupied or unknown cell's square. ``blocked`` is read-only; row 0 is the
+    bottom.
     """
 
     grid: OccupancyGrid
@@ -224,7 +277,12 @@ class FreeSpace:
         return f"inflated by {self.robot_radius:g} m"
 
     def is_free(self, x: float, y: float) -> bool:
-        """True if a robot centred at ``(x, y)`` clears every obstacle."""
+        """True if ``(x, y)`` lies in a free cell.
+
+        A robot centred there then clears every obstacle by at least
+        :attr:`inflation` (see :func:`inflate`); near an obstacle a point with
+        that clearance may still lie in a blocked cell and be refused.
+        """
         r, c = self.grid.cell_of(x, y)
         g = self.grid
         return 0 <= r < g.height and 0 <= c < g.width and not self.blocked[r, c]
@@ -264,7 +322,16 @@ class FreeSpace:
             raise InputError(f"{at} lies in unknown space (unknown cells count as obstacles)")
         if value == OCCUPIED:
             raise InputError(f"{at} lies in an obstacle")
-        raise InputError(f"{at} lies in an obstacle ({self.describe()})")
+        need = self.inflation
+        gap = float(g.clearance(np.array([x, y]), need)[0])
+        if gap < need - _CLEAR_TOL:
+            why = f"{gap:.3f} m from the nearest obstacle cell, less than {need:g} m"
+        else:
+            why = (
+                f"at least {need:g} m from every obstacle cell, but part of its "
+                f"{g.resolution:g} m map cell is closer and the planner needs the whole cell clear"
+            )
+        raise InputError(f"{at} lies in an obstacle ({self.describe()}): {why}")
 
     def components(self) -> np.ndarray:
         """Label of each free cell's connected region (0 on blocked cells).
@@ -283,11 +350,33 @@ def inflate(
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     safety_margin: float = 0.0,
 ) -> FreeSpace:
-    """Block every cell whose centre lies within ``robot_radius + safety_margin`` of an obstacle.
+    """Free space of a round robot: cells whose whole square clears every obstacle.
 
-    This is Nav2's inflation of lethal cells by the inscribed radius: a round
-    robot whose centre is in a cell left free does not touch an occupied or
-    unknown cell (distances are between cell centres, as in Nav2's costmap).
+    **The rule.** Let ``R = robot_radius + safety_margin`` and treat every
+    occupied or unknown cell as the solid square it covers. A cell is left
+    free only if *every point of its (closed) square* is at least ``R`` from
+    every such square; otherwise it is blocked. So a robot of radius
+    ``robot_radius`` centred anywhere in a free cell, or on a straight
+    segment that crosses free cells only (every path of :mod:`mrta.geodesic`
+    and :mod:`mrta.paths`), keeps at least ``safety_margin`` from the walls'
+    faces and corners. Being exactly ``R`` away (touching, with no margin)
+    counts as clear.
+
+    Two squares whose cells are ``(di, dj)`` apart lie
+    ``resolution * hypot(max(|di| - 1, 0), max(|dj| - 1, 0))`` apart, so a
+    cell is blocked when that gap to some obstacle cell is below ``R``:
+    computed exactly as the Euclidean distance transform of the obstacles
+    grown by one cell. Along a straight wall this blocks a band of
+    ``ceil(R / resolution)`` cells (0.105 m at 0.05 m cells: 3 cells, 0.15 m),
+    i.e. the free space is at most one cell (and at most ``resolution * sqrt(2)``
+    anywhere) more conservative than the exact one; a point at least ``R +
+    resolution * sqrt(2)`` from every obstacle always lies in a free cell.
+
+    This is stricter than Nav2's costmap inflation, which compares ``R`` with
+    distances between cell centres: there a robot centred in a free cell can
+    come up to a cell's diagonal closer to an obstacle than ``R`` (at 0.05 m
+    cells and ``R`` = 0.105 m, as close as 0.05 m).
+
     The map border is not an obstacle; points off the map are rejected
     separately.
 
@@ -304,6 +393,17 @@ def inflate(
     ------
     InputError
         If a radius is negative or not finite.
+
+    Examples
+    --------
+    One obstacle cell at 0.05 m cells, robot radius 0.105 m: along a row, the
+    3 cells on each side are blocked (gaps 0, 0.05 and 0.10 m < 0.105 m), the
+    fourth (gap 0.15 m) is free.
+
+    >>> blocked = np.zeros((1, 9), bool)
+    >>> blocked[0, 4] = True
+    >>> inflate(OccupancyGrid.from_blocked(blocked, 0.05)).blocked.astype(int)[0]
+    array([0, 1, 1, 1, 1, 1, 1, 1, 0])
     """
     from scipy import ndimage
 
@@ -312,9 +412,11 @@ def inflate(
     raw = grid.blocked
     reach = radius + margin
     if raw.any() and reach > 0:
-        # Distance (m) from each cell centre to the nearest blocked cell centre.
-        dist = ndimage.distance_transform_edt(~raw) * grid.resolution
-        blocked = raw | (dist <= reach + 1e-9)
+        # Cells whose square touches an obstacle square (gap 0), then, from
+        # them, the centre-to-centre distance: equal to the square-to-square gap.
+        grown = ndimage.binary_dilation(raw, structure=np.ones((3, 3), dtype=bool))
+        gap = ndimage.distance_transform_edt(~grown) * grid.resolution
+        blocked = raw | (gap < reach - _CLEAR_TOL)
     else:
         blocked = raw.copy()
     return FreeSpace(grid, radius, margin, _readonly(blocked))
@@ -599,8 +701,11 @@ def default_map() -> OccupancyGrid:
     11 m x 16 m at 0.05 m cells with origin (-0.5, -0.5), so that the paper's
     10 m x 15 m area (0..10 m x 0..15 m) lies inside it with the robots'
     starts (0, 0), (5, 0), (0, 4), which sit on that area's border, in free
-    space: outer walls, two blocks of five shelf racks, a partition with two
-    doorways across the middle and an office in the top-right corner.
+    space (0.4 m from the nearest wall): outer walls, two blocks of five
+    shelf racks with 1.2 m aisles, a partition with two 1.2 m doorways across
+    the middle, an office in the top-right corner with a 0.8 m door, and two
+    pillars. Inflated by the default 0.105 m (a 0.15 m band along each wall,
+    see :func:`inflate`), its free space is one connected region.
     """
     return read_map(DEFAULT_MAP_PATH)
 

@@ -62,7 +62,9 @@ def plan_waypoints(
         Optional map. Without it, robots drive straight lines between their
         stops. With it, ``via`` waypoints are inserted between consecutive
         stops so that every straight segment stays in free space inflated by
-        ``robot_radius + safety_margin`` (default 0.105 m, no margin).
+        ``robot_radius + safety_margin`` (default 0.105 m, no margin): every
+        point of it is at least that far from every occupied or unknown cell
+        (:func:`mrta.maps.inflate`).
     robot_radius, safety_margin
         Inflation of ``grid`` in metres.
 
