@@ -81,9 +81,6 @@ class SimConfig:
     patience
         Seconds a robot waits for a standing robot before it drives around it,
         and seconds a yielding robot holds aside before it goes on.
-    path_margin
-        With a map, legs are routed to keep ``radius + path_margin`` from the
-        walls where their ends allow (see :func:`mrta.sim.engine.map_waypoints`).
     stuck_time
         A robot that gets no closer to finishing for this long (plus the
         longest dwell) is reported stuck and stops.
@@ -113,7 +110,6 @@ class SimConfig:
     safety_distance: float = 0.5
     lane_margin: float = 0.1
     patience: float = 8.0
-    path_margin: float = 0.05
     stuck_time: float = 60.0
     start_yaw: float | None = 0.0
     max_time: float | None = None
@@ -121,7 +117,7 @@ class SimConfig:
     time_margin: float = 120.0
 
     def __post_init__(self) -> None:
-        zero_ok = {"dwell_pickup", "dwell_dropoff", "lane_margin", "path_margin", "time_margin"}
+        zero_ok = {"dwell_pickup", "dwell_dropoff", "lane_margin", "time_margin"}
         for f in fields(self):
             value = getattr(self, f.name)
             if value is None and f.name in ("max_speed", "max_time", "start_yaw"):

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrta.errors import InputError, MrtaError, MrtaWarning
+from mrta.errors import InputError, MrtaWarning
 from mrta.maps import FreeSpace, OccupancyGrid
 from mrta.paths import Waypoint, path_length, plan_waypoints
 from mrta.plan import Plan, check_plan
@@ -100,88 +100,23 @@ def map_waypoints(
 ) -> dict[str, list[Waypoint]]:
     """Paths around the obstacles of ``grid`` for the simulator to drive.
 
-    The planner's paths (:func:`mrta.paths.plan_waypoints`, on the map
-    inflated by the robot radius) run right along the inflated walls, and
-    that inflation is measured between cell centres, so such a path passes
-    up to half a cell closer to a wall's face than the radius. Each leg is
-    routed instead on the map inflated by ``cfg.path_margin`` more, so the
-    follower's small tracking errors do not touch the walls; a stop closer to
-    a wall than that is reached by a short straight move from the nearest
-    point that keeps the margin. A leg through a passage too narrow for the
-    margin keeps the planner's path.
+    The planner's paths (:func:`mrta.paths.plan_waypoints`) on ``grid``
+    inflated by the robot radius ``cfg.radius``, or on ``grid`` as given if it
+    is already a :class:`~mrta.maps.FreeSpace` (inflate it with a safety
+    margin for more room). Every segment crosses only cells whose every point
+    keeps the inflation radius from the walls (:func:`mrta.maps.inflate`), so
+    a robot exactly on the path does not touch a wall. No margin is added for
+    the follower's tracking errors: in the 30 warehouse runs of
+    ``benchmarks/sim_map_contacts.py`` no robot touched a wall without one.
 
     Raises
     ------
     InputError, UnreachableError
         As :func:`mrta.paths.plan_waypoints` (a stop in an obstacle, or walled off).
     """
-    from mrta.geodesic import shortest_path
-    from mrta.maps import as_free_space
-
     if isinstance(grid, FreeSpace):
-        base = plan_waypoints(problem, plan, grid)
-        raw, radius = grid.grid, grid.inflation
-    else:
-        base = plan_waypoints(problem, plan, grid, robot_radius=cfg.radius)
-        raw, radius = grid, cfg.radius
-    if cfg.path_margin <= 0:
-        return base
-    plain = as_free_space(raw, radius, 0.0)
-    safe = as_free_space(raw, radius, cfg.path_margin)
-    out: dict[str, list[Waypoint]] = {}
-    for rid, pts in base.items():
-        route = [pts[0]]
-        leg = [pts[0]]
-        for w in pts[1:]:
-            leg.append(w)
-            if w.kind == "via":
-                continue
-            a, b = _into_margin(safe, plain, leg[0].xy), _into_margin(safe, plain, w.xy)
-            path = None
-            if a is not None and b is not None:
-                try:
-                    path = shortest_path(safe, a, b)
-                except MrtaError:  # a passage narrower than the margin
-                    path = None
-            if path is None:
-                route.extend(leg[1:-1])
-            else:
-                inner = [tuple(q) for q in path]
-                if math.dist(inner[0], leg[0].xy) < 1e-9:
-                    inner = inner[1:]
-                if math.dist(inner[-1], w.xy) < 1e-9:
-                    inner = inner[:-1]
-                route.extend(Waypoint(float(x), float(y), "via") for x, y in inner)
-            route.append(w)
-            leg = [w]
-        out[rid] = route
-    return out
-
-
-def _into_margin(
-    safe: FreeSpace, plain: FreeSpace, p: tuple[float, float]
-) -> tuple[float, float] | None:
-    """``p`` if it keeps the margin, else the nearest point that does and sees ``p``.
-
-    A stop closer to a wall than the margin is then reached by a short straight
-    move from the margin's edge rather than by a path along the wall.
-    """
-    if safe.is_free(*p):
-        return p
-    step = safe.grid.resolution / 2
-    for k in range(1, 13):
-        r = k * step
-        ring = [
-            (p[0] + r * math.cos(2 * math.pi * j / 24), p[1] + r * math.sin(2 * math.pi * j / 24))
-            for j in range(24)
-        ]
-        for q in ring:
-            if safe.is_free(*q) and all(
-                plain.is_free(p[0] + (q[0] - p[0]) * f, p[1] + (q[1] - p[1]) * f)
-                for f in np.linspace(0.0, 1.0, 2 * k + 2)
-            ):
-                return q
-    return None
+        return plan_waypoints(problem, plan, grid)
+    return plan_waypoints(problem, plan, grid, robot_radius=cfg.radius)
 
 
 def obstacles_from_grid(grid: OccupancyGrid | FreeSpace) -> SimObstacles:
@@ -550,11 +485,11 @@ def simulate(
                         f"robot {robot.id!r}: {where} ({w.x}, {w.y}) lies on an obstacle"
                     )
                 if not obstacles.is_free(w.x, w.y, cfg.radius):
+                    # Only where no map check ran at this radius: bare obstacles,
+                    # or a map inflated by less than cfg.radius.
                     warnings.warn(
                         f"robot {robot.id!r}: {where} ({w.x}, {w.y}) is closer to a wall than "
-                        f"the robot radius {cfg.radius} m; the robot will touch it there "
-                        "(map inflation measures between cell centres; give the tasks a "
-                        "safety margin of half a cell or more)",
+                        f"the robot radius {cfg.radius} m; the robot will touch it there",
                         MrtaWarning,
                         stacklevel=2,
                     )
