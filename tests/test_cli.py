@@ -116,10 +116,11 @@ def test_bad_instance_exit_2(data_dir: Path, name: str, capsys: pytest.CaptureFi
         (["--param", "antz=3"], "unknown parameter 'antz'; valid parameters: ants=30"),
         (["--param", "ants=lots"], "'ants': 'lots' is not a valid int"),
         (["--param", "ants"], "NAME=VALUE"),
-        (["--param", "rho=2"], "'rho' must lie in (0, 1)"),
+        (["--param", "rho=2"], "'rho' must lie in (0, 1), got 2.0; valid parameters: ants=30"),
+        (["--seed", "-1"], "must be >= 0"),
         (["--time-limit", "-1"], "must be a positive number"),
         (["--solver", "nope"], "invalid choice: 'nope'"),
-        (["--seed", "x"], "invalid int value"),
+        (["--seed", "x"], "'x' is not an integer"),
     ],
 )
 def test_bad_options_exit_2(

@@ -50,3 +50,9 @@ def test_infinite_entries_allowed() -> None:
     c = CostMatrices(np.array([[1.0, np.inf]]), np.array([[0.0, 2.0], [np.inf, 0.0]]), np.ones(2))
     assert c.total_cost([[0, 1]]) == 1 + 1 + 2 + 1
     assert math.isinf(c.total_cost([[1, 0]]))
+
+
+def test_infinite_loaded_leg_rejected() -> None:
+    """A task whose drop-off cannot be reached from its pickup is rejected up front."""
+    with pytest.raises(InputError, match=r"L\[1\] is infinite"):
+        CostMatrices(np.ones((1, 2)), np.ones((2, 2)), np.array([1.0, np.inf]))

@@ -125,3 +125,30 @@ def test_plan_json_round_trip(tmp_path: Path, paper5: Problem) -> None:
     plan = read_plan(tmp_path / "plan.json")
     assert plan.routes == result.plan.routes
     check_plan(paper5, plan)
+
+
+def test_plan_with_impossible_leg_is_rejected() -> None:
+    """A plan that uses an infinite-cost move is invalid, naming robot and leg."""
+    from mrta.costs import CostMatrices
+
+    problem = random_scenario(1, 2, 10.0, 10.0, 0)
+    c = euclidean_costs(problem)
+    T = np.array(c.T)
+    T[0, 1] = np.inf
+    costs = CostMatrices(c.S, T, c.L, metric="geodesic")
+    with pytest.raises(
+        InputError,
+        match=r"robot 'r0' cannot drive from the drop-off of 't0' "
+        r"to the pickup of 't1' \(geodesic\)",
+    ):
+        evaluate(problem, Plan({"r0": ["t0", "t1"]}), costs)
+    assert np.isfinite(evaluate(problem, Plan({"r0": ["t1", "t0"]}), costs).total_distance)
+
+
+def test_negative_seed_rejected() -> None:
+    """Seeds must be integers >= 0, in the API as in the CLI."""
+    problem = random_scenario(1, 2, 10.0, 10.0, 0)
+    with pytest.raises(InputError, match="seed must be an integer >= 0, got -1"):
+        solve(problem, "greedy", seed=-1)
+    with pytest.raises(InputError, match="seed must be an integer >= 0"):
+        random_scenario(1, 2, 10.0, 10.0, -3)

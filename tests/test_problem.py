@@ -140,3 +140,11 @@ def test_numpy_points_accepted() -> None:
     r = Robot("r0", np.array([1, 2]))  # type: ignore[arg-type]
     assert r.start == (1.0, 2.0)
     assert isinstance(r.start[0], float)
+
+
+def test_deeply_nested_json_is_input_error(tmp_path: Path) -> None:
+    """JSON nested beyond the parser's recursion limit is a clear error, not a crash."""
+    f = tmp_path / "deep.json"
+    f.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(InputError, match="nested too deeply"):
+        read_instance(f)

@@ -150,7 +150,7 @@ def _progress_bar(solver: str, time_limit: float | None) -> Iterator[Callable[[i
 
     def update(iteration: int, best: float) -> None:
         bar.n = iteration
-        bar.set_postfix_str(f", best {best:.2f} m{limit}", refresh=False)
+        bar.set_postfix_str(f"best {best:.2f} m{limit}", refresh=False)
         bar.update(0)
 
     try:
@@ -321,7 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=list(SOLVERS),
         help=f"solver (default {DEFAULT_SOLVER})",
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="random seed (default 0)")
     p.add_argument(
         "--time-limit",
         type=_positive_float,
@@ -354,14 +354,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--width", type=_positive_float, default=None, help="metres (default 10)")
     p.add_argument("--height", type=_positive_float, default=None, help="metres (default 15)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_non_negative_int, default=0)
     p.add_argument("--out", metavar="F.json", help="output file (default NAME.json)")
     _add_map_options(p, "draw pickups and drop-offs only in the free space of this map")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("demo", help="solve the paper's scenario and draw it")
     p.add_argument("--tasks", type=_non_negative_int, default=10)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_non_negative_int, default=0)
     p.add_argument("--solver", default=DEFAULT_SOLVER, choices=list(SOLVERS))
     p.add_argument("--plot", default="demo_routes.png", metavar="PNG")
     _add_map_options(p, "tasks in the map's free space, planned and drawn around obstacles")

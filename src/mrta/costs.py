@@ -60,6 +60,11 @@ class CostMatrices:
         for name, a in (("S", S), ("T", T), ("L", L)):
             if np.isnan(a).any() or (a < 0).any():
                 raise InputError(f"{name} must hold non-negative costs (inf allowed), not NaN")
+        if not np.isfinite(L).all():
+            j = int(np.flatnonzero(~np.isfinite(L))[0])
+            raise InputError(
+                f"L[{j}] is infinite: task {j}'s drop-off cannot be reached from its pickup"
+            )
         object.__setattr__(self, "S", S)
         object.__setattr__(self, "T", T)
         object.__setattr__(self, "L", L)

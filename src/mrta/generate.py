@@ -63,7 +63,7 @@ def paper_scenario(
     (3, 5)
     """
     _check_counts(3, num_tasks)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed(seed))
     robots = [Robot(f"r{i}", s, DEFAULT_SPEED_MPS) for i, s in enumerate(PAPER_STARTS)]
     name = f"paper-{num_tasks}-s{seed}"
     if grid is None:
@@ -125,7 +125,7 @@ def random_scenario(
     _check_counts(num_robots, num_tasks)
     if not (np.isfinite(width) and np.isfinite(height) and width > 0 and height > 0):
         raise InputError(f"area must be positive and finite, got {width} x {height}")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed(seed))
     starts = np.round(rng.random((num_robots, 2)) * np.array([width, height]), 3)
     robots = [Robot(f"r{i}", (s[0], s[1])) for i, s in enumerate(starts)]
     tasks = _tasks(rng, num_tasks, width, height)
@@ -134,6 +134,13 @@ def random_scenario(
         tuple(tasks),
         f"random-{num_robots}x{num_tasks}-{width:g}x{height:g}-s{seed}",
     )
+
+
+def check_seed(seed: object) -> int:
+    """Return ``seed`` if it is an integer >= 0, else raise ``InputError``."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    return int(seed)
 
 
 def _check_counts(num_robots: int, num_tasks: int) -> None:

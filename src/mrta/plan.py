@@ -8,6 +8,7 @@ solver-specific.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -153,10 +154,32 @@ def evaluate(problem: Problem, plan: Plan, costs: CostMatrices | None = None) ->
     robots = {}
     for i, (robot, route) in enumerate(zip(problem.robots, index_routes, strict=True)):
         dist = costs.route_cost(i, route)
+        if not math.isfinite(dist):
+            raise InputError(
+                f"plan: robot {robot.id!r} {_impossible_leg(problem, costs, i, route)}"
+            )
         robots[robot.id] = RobotStats(dist, dist / robot.speed, len(route))
     total = float(sum(s.distance for s in robots.values()))
     makespan = max((s.time for s in robots.values()), default=0.0)
     return Evaluation(total, robots, makespan, costs.metric)
+
+
+def _impossible_leg(problem: Problem, costs: CostMatrices, robot: int, route: list[int]) -> str:
+    """Describe the first leg of ``route`` that cannot be driven (infinite cost)."""
+    prev: int | None = None
+    for j in route:
+        tid = problem.tasks[j].id
+        if prev is None and not math.isfinite(costs.S[robot, j]):
+            return f"cannot reach the pickup of its first task {tid!r} ({costs.metric})"
+        if prev is not None and not math.isfinite(costs.T[prev, j]):
+            return (
+                f"cannot drive from the drop-off of {problem.tasks[prev].id!r} "
+                f"to the pickup of {tid!r} ({costs.metric})"
+            )
+        if not math.isfinite(costs.L[j]):
+            return f"cannot drive from the pickup to the drop-off of {tid!r} ({costs.metric})"
+        prev = j
+    return "has a route of infinite cost"
 
 
 def plan_to_dict(

@@ -276,6 +276,8 @@ def read_json(path: str | Path, what: str) -> Any:
         raise InputError(f"{what} {str(path)!r} is not UTF-8 text") from None
     try:
         return json.loads(text)
+    except RecursionError:
+        raise InputError(f"{what} {str(path)!r} is nested too deeply to be read") from None
     except json.JSONDecodeError as exc:
         raise InputError(
             f"{what} {str(path)!r} is not valid JSON: {exc.msg} at line {exc.lineno} "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -10,7 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from mrta.costs import CostMatrices, euclidean_costs
-from mrta.errors import InputError
+from mrta.errors import InputError, MrtaError
+from mrta.generate import check_seed
 from mrta.plan import Evaluation, Plan, evaluate, plan_to_dict
 from mrta.problem import Problem
 from mrta.solvers import DEFAULT_SOLVER, Budget, get_solver, make_params
@@ -135,8 +137,7 @@ def solve(
     """
     impl = get_solver(solver)
     prm = make_params(impl.Params, params)
-    if not isinstance(seed, int) or isinstance(seed, bool):
-        raise InputError(f"seed must be an integer, got {seed!r}")
+    seed = check_seed(seed)
     if costs is None:
         costs = euclidean_costs(problem)
     if costs.num_robots != problem.num_robots or costs.num_tasks != problem.num_tasks:
@@ -148,6 +149,11 @@ def solve(
     runtime = time.perf_counter() - t0
     plan = Plan.from_indices(problem, out.routes)
     evaluation = evaluate(problem, plan, costs)
+    if not math.isclose(out.cost, evaluation.total_distance, rel_tol=1e-9, abs_tol=1e-6):
+        raise MrtaError(
+            f"internal error: {solver} reported cost {out.cost} but its plan costs "
+            f"{evaluation.total_distance}; please report this"
+        )
     return Result(
         plan=plan,
         evaluation=evaluation,

@@ -216,3 +216,15 @@ def test_bad_parameters() -> None:
         MILPParams(threads=-2)
     with pytest.raises(InputError, match="'max_rounds'"):
         MILPParams(max_rounds=0)
+
+
+def test_loose_gap_is_not_called_optimal() -> None:
+    """With a loose mip_rel_gap the plan is 'feasible' with its gap, not 'optimal'."""
+    costs = euclidean_costs(random_scenario(5, 40, 100.0, 100.0, 3))
+    out = run(costs, mip_rel_gap=0.5)
+    assert out.lower_bound is not None
+    assert out.cost - out.lower_bound > 0.01 * out.cost  # HiGHS stopped early, as asked
+    assert out.status == "feasible"
+    exact = run(costs)
+    assert exact.status == "optimal"
+    assert exact.lower_bound == pytest.approx(exact.cost, rel=1e-6)

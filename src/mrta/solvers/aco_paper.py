@@ -217,12 +217,38 @@ def _powered(a: np.ndarray, exponent: float) -> np.ndarray:
     return np.asarray(np.power(a, exponent))
 
 
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) the kernels, once per process.
+
+    Called when the solver is created, so that a solve's clock and time limit
+    measure the colony and not the loading of compiled code.
+    """
+    global _warm
+    if _warm:
+        return
+    one = np.ones((1, 1))
+    fixed = np.ones((1, 1))
+    fixed.setflags(write=False)  # S and T come read-only from CostMatrices
+    idx = np.zeros((1, 1), dtype=np.int64)
+    _construct(
+        one, one, fixed, fixed, 0.0, one * 0.5, one * 0.5, idx, idx.copy(), idx.copy(), np.zeros(1)
+    )
+    _update(one.copy(), one.copy(), idx, idx, np.ones((1, 1), dtype=np.int64), np.ones(1), 0.1, 1.0)
+    _warm = True
+
+
+_warm = False
+
+
 class PaperACO:
     """The paper's bi-layer ACO (eqs. 8-14, Algorithm 1), read literally."""
 
     name: ClassVar[str] = "aco-paper"
     Params: ClassVar[type[PaperACOParams]] = PaperACOParams
     is_stochastic: ClassVar[bool] = True
+
+    def __init__(self) -> None:
+        warm_up()
 
     def solve(
         self, costs: CostMatrices, params: PaperACOParams, seed: int, budget: Budget

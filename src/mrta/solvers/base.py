@@ -196,10 +196,15 @@ def make_params(params_cls: type[Any], overrides: Mapping[str, Any] | None = Non
                 f"unknown parameter {key!r}; valid parameters: {describe_params(params_cls)}"
             )
         typ = _field_type(params_cls, fields[key])
-        if isinstance(value, str):
-            value = _convert(value, typ, key)
+        try:
+            if isinstance(value, str):
+                value = _convert(value, typ, key)
+        except InputError as exc:
+            raise InputError(f"{exc}; valid parameters: {describe_params(params_cls)}") from None
         kwargs[key] = value
     try:
         return params_cls(**kwargs)
+    except InputError as exc:
+        raise InputError(f"{exc}; valid parameters: {describe_params(params_cls)}") from None
     except TypeError as exc:
         raise InputError(f"bad parameters: {exc}") from None

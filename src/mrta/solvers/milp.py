@@ -484,14 +484,21 @@ class MILP:
                 f"milp: the time limit ended after {rounds} round(s) before any plan was found; "
                 "allow more time"
             )
+        lower = min(state.lower, state.cost)
+        if status == "optimal" and state.cost - lower > _PROVEN_GAP * max(1.0, abs(state.cost)):
+            status = "feasible"  # optimal only within a loose mip_rel_gap: not proven
         return SolverOutput(
             state.routes,
             costs.total_cost(state.routes),
             num_iterations=rounds,
             history=history,
             status=status,
-            lower_bound=min(state.lower, state.cost),
+            lower_bound=lower,
         )
+
+
+#: Relative gap up to which a plan is reported as proven optimal.
+_PROVEN_GAP = 1e-6
 
 
 def _trivial_bound(costs: CostMatrices) -> float:
