@@ -21,7 +21,7 @@ from mrta.generate import paper_scenario, random_scenario
 from mrta.plan import Evaluation, Plan, evaluate, read_plan
 from mrta.problem import Problem, read_instance, write_instance
 from mrta.result import Result, solve
-from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver
 
 EXIT_USAGE = 2
 
@@ -136,6 +136,7 @@ def _report(problem: Problem, result: Result, out: str | None, plot: str | None)
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
     problem = read_instance(args.instance)
+    get_solver(args.solver)  # load compiled code before the clock starts
     budget = Budget(args.time_limit)
     with _stop_on_ctrl_c(budget):
         result = solve(

@@ -9,16 +9,18 @@ from __future__ import annotations
 from typing import Any
 
 from mrta.errors import InputError
+from mrta.solvers.aco import ACO
 from mrta.solvers.aco_paper import PaperACO
 from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
 
 #: Name -> solver class, in the order shown to users.
 SOLVERS: dict[str, type[Any]] = {
+    ACO.name: ACO,
     PaperACO.name: PaperACO,
 }
 
 #: The solver used when none is named.
-DEFAULT_SOLVER = "aco-paper"
+DEFAULT_SOLVER = "aco"
 
 
 def get_solver(name: str) -> Solver:

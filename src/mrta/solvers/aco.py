@@ -1,0 +1,545 @@
+"""The default solver ``aco``: a bi-layer MAX-MIN ant colony with local search.
+
+Like the paper's colony (:mod:`mrta.solvers.aco_paper`) it keeps two
+pheromone layers that guide every ant and are learned across iterations:
+
+- the *assignment layer* ``tau_assign[j, i]``: how good it has been for robot
+  ``i`` to do task ``j``;
+- the *sequence layer* ``tau_seq[j, k]``: how good it has been to do task
+  ``k`` right after task ``j``.
+
+What differs, and why it reaches the optimum:
+
+1. **Construction** builds all routes at once. At each step the ant picks a
+   (robot, next task) pair among every robot's cheapest next moves (candidate
+   lists of the ``k`` nearest pickups from the robot's current position,
+   plus the best plan's own successor) with probability proportional to
+   ``tau_assign[k, i] * tau_seq[u, k] * (1 / C[u, k])**beta``: the assignment
+   heuristic is the distance from where the robot *is* at that point of its
+   route, not from its start, so loads balance themselves.
+2. **MAX-MIN pheromone** (Stuetzle & Hoos): both layers live in
+   ``[tau_min, 1]``, evaporate by ``rho`` and receive deposits from the
+   iteration-best ant, and every ``best_every``-th iteration from the best
+   so far.
+3. **Local search** on every ant (:mod:`mrta.solvers.local_search`): relocate
+   and or-opt of strings of 1-3 tasks (also reversed), swap, 2-opt* tail
+   exchange, or-3opt block exchange and exactly priced 2-opt reversal, all
+   with candidate lists and a work queue that starts at the arcs where the
+   ant differs from the best plan.
+4. **Ruin and recreate** once the colony stagnates: strings of tasks around
+   a random task are taken out of the best plan and re-inserted cheapest,
+   then locally searched; an improvement becomes the new best and feeds the
+   pheromone.
+
+The hot loops are compiled with numba (``cache=True``): a fresh machine
+compiles them once (several seconds, see ``warm_up``) and later processes load
+them from the on-disk cache. Random numbers come from one
+``numpy.random.default_rng(seed)``, so with a fixed number of iterations
+(no time limit) the same seed gives the same plan.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numba
+import numpy as np
+
+from mrta.costs import CostMatrices
+from mrta.errors import InputError, NoSolutionError
+from mrta.solvers import local_search as ls
+from mrta.solvers.base import Budget, SolverOutput, check_fraction, check_positive
+
+
+@dataclass(frozen=True)
+class ACOParams:
+    """Parameters of the ``aco`` solver.
+
+    Parameters
+    ----------
+    ants
+        Ants per iteration.
+    iterations
+        Most iterations; the time limit or ``patience`` may stop it earlier.
+    patience
+        Stop after this many iterations without a better plan (0: never).
+    beta
+        Exponent of the distance heuristic ``1 / C[u, k]``.
+    rho
+        Evaporation rate of both layers, in (0, 1).
+    tau_ratio
+        ``tau_min / tau_max`` of the MAX-MIN bounds, in (0, 1).
+    q0
+        Probability of taking the most attractive move instead of sampling.
+    best_every
+        Every this many iterations the best plan so far deposits instead of
+        the iteration's best.
+    candidates
+        Candidate-list length (nearest pickups) for construction and search.
+    stall
+        Iterations without improvement after which ruin and recreate runs.
+    ruin_fraction
+        Share of the tasks removed by one ruin (at least 2, at most ``ruin_max``).
+    ruin_max
+        Most tasks removed by one ruin.
+    """
+
+    ants: int = 8
+    iterations: int = 1000
+    patience: int = 300
+    beta: float = 2.0
+    rho: float = 0.2
+    tau_ratio: float = 0.01
+    q0: float = 0.0
+    best_every: int = 4
+    candidates: int = 10
+    stall: int = 5
+    ruin_fraction: float = 0.15
+    ruin_max: int = 30
+
+    def __post_init__(self) -> None:
+        check_positive("ants", self.ants)
+        check_positive("iterations", self.iterations)
+        check_positive("patience", self.patience, allow_zero=True)
+        check_positive("beta", self.beta, allow_zero=True)
+        check_fraction("rho", self.rho)
+        check_fraction("tau_ratio", self.tau_ratio)
+        check_fraction("q0", self.q0, closed=True)
+        check_positive("best_every", self.best_every)
+        check_positive("candidates", self.candidates)
+        check_positive("stall", self.stall)
+        check_fraction("ruin_fraction", self.ruin_fraction)
+        check_positive("ruin_max", self.ruin_max)
+        for name in (
+            "ants",
+            "iterations",
+            "patience",
+            "best_every",
+            "candidates",
+            "stall",
+            "ruin_max",
+        ):
+            if int(getattr(self, name)) != getattr(self, name):
+                value = getattr(self, name)
+                raise InputError(f"parameter {name!r} must be an integer, got {value}")
+
+
+@numba.njit(cache=True)
+def _construct(
+    C: np.ndarray,
+    m: int,
+    n: int,
+    cand: np.ndarray,
+    eta: np.ndarray,
+    tau_assign: np.ndarray,
+    tau_seq: np.ndarray,
+    beta: float,
+    q0: float,
+    u: np.ndarray,
+    order: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """One solution per ant (row of ``u``), all routes grown together.
+
+    ``cand[x]`` are the candidate next tasks after node ``x`` (a task or a
+    depot), ``eta[x, c]`` their heuristic values ``(1 / C[x, cand])**beta``.
+    Writes ``order[a]`` (tasks robot by robot) and ``counts[a]`` (route lengths).
+    """
+    A = u.shape[0]
+    K = cand.shape[1]
+    visited = np.zeros(m, dtype=np.bool_)
+    unv = np.empty(m, dtype=np.int64)
+    where = np.empty(m, dtype=np.int64)
+    ends = np.empty(n, dtype=np.int64)
+    first = np.empty(n, dtype=np.int64)
+    nxt = np.empty(m, dtype=np.int64)
+    bi = np.empty(n * K, dtype=np.int64)
+    bk = np.empty(n * K, dtype=np.int64)
+    bw = np.empty(n * K)
+    wr = np.empty(n)
+    for a in range(A):
+        for j in range(m):
+            visited[j] = False
+            unv[j] = j
+            where[j] = j
+        num_unv = m
+        for i in range(n):
+            ends[i] = m + i
+            first[i] = -1
+            counts[a, i] = 0
+        for step in range(m):
+            ua = u[a, step, 0]
+            ub = u[a, step, 1]
+            total = 0.0
+            nb = 0
+            for i in range(n):
+                x = ends[i]
+                for c in range(K):
+                    k = cand[x, c]
+                    if k < 0 or visited[k]:
+                        continue
+                    w = tau_assign[k, i] * eta[x, c]
+                    if x < m:
+                        w *= tau_seq[x, k]
+                    bi[nb] = i
+                    bk[nb] = k
+                    bw[nb] = w
+                    total += w
+                    nb += 1
+            ci = -1
+            ck = -1
+            if nb > 0 and total > 0.0:
+                if ua < q0:
+                    best = -1.0
+                    for b in range(nb):
+                        if bw[b] > best:
+                            best = bw[b]
+                            ci = bi[b]
+                            ck = bk[b]
+                else:
+                    target = ub * total
+                    acc = 0.0
+                    ci = bi[nb - 1]
+                    ck = bk[nb - 1]
+                    for b in range(nb):
+                        acc += bw[b]
+                        if acc >= target:
+                            ci = bi[b]
+                            ck = bk[b]
+                            break
+            else:
+                # every candidate is taken: a random open task, to a robot
+                # drawn by the same rule
+                ck = unv[min(int(ua * num_unv), num_unv - 1)]
+                total = 0.0
+                for i in range(n):
+                    x = ends[i]
+                    w = tau_assign[ck, i] * (1.0 / (C[x, ck] + 1e-9)) ** beta
+                    if x < m:
+                        w *= tau_seq[x, ck]
+                    wr[i] = w
+                    total += w
+                target = ub * total
+                acc = 0.0
+                ci = n - 1
+                for i in range(n):
+                    acc += wr[i]
+                    if acc >= target:
+                        ci = i
+                        break
+            visited[ck] = True
+            wpos = where[ck]
+            last = unv[num_unv - 1]
+            unv[wpos] = last
+            where[last] = wpos
+            num_unv -= 1
+            x = ends[ci]
+            if x >= m:
+                first[ci] = ck
+            else:
+                nxt[x] = ck
+            ends[ci] = ck
+            counts[a, ci] += 1
+        p = 0
+        for i in range(n):
+            x = first[i]
+            for _ in range(counts[a, i]):
+                order[a, p] = x
+                p += 1
+                x = nxt[x]
+
+
+@numba.njit(cache=True)
+def _deposit(
+    m: int,
+    tour: np.ndarray,
+    tau_assign: np.ndarray,
+    tau_seq: np.ndarray,
+    amount: float,
+) -> None:
+    """Add ``amount`` to the (task, robot) and (task, next task) pairs of ``tour``."""
+    N = tour.shape[0]
+    r = 0
+    prev = -1
+    for p in range(N):
+        x = tour[p]
+        if x >= m:
+            r = x - m
+            prev = -1
+            continue
+        tau_assign[x, r] += amount
+        if prev >= 0:
+            tau_seq[prev, x] += amount
+        prev = x
+
+
+def _task_succ(tour: np.ndarray, m: int) -> np.ndarray:
+    """Next node of every node, with ``-1`` for "route ends here"."""
+    N = len(tour)
+    succ = np.empty(N, dtype=np.int64)
+    succ[tour] = np.roll(tour, -1)
+    succ[succ >= m] = -1
+    return succ
+
+
+_warmed_up = False
+
+
+def warm_up() -> float:
+    """Load the compiled kernels (compiling them on a fresh machine); seconds taken.
+
+    Runs a tiny colony through every kernel once per process. Numba caches
+    the machine code on disk (``cache=True``), so only the first process on a
+    machine compiles (see the README for the measured cost); later ones load
+    it, which still takes a moment. :class:`ACO` calls this when it is created,
+    before a solve's clock starts, so the first solve holds its time limit.
+    """
+    global _warmed_up
+    if _warmed_up:
+        return 0.0
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(0)
+    n, m = 2, 7
+    costs = CostMatrices(rng.random((n, m)), rng.random((m, m)), rng.random(m))
+    params = ACOParams(ants=2, iterations=3, stall=1, candidates=4)
+    _Colony(costs, params, 0, Budget(None)).run()
+    _warmed_up = True
+    return time.perf_counter() - t0
+
+
+class ACO:
+    """Bi-layer MAX-MIN ant colony with local search and ruin and recreate."""
+
+    name: ClassVar[str] = "aco"
+    Params: ClassVar[type[ACOParams]] = ACOParams
+    is_stochastic: ClassVar[bool] = True
+
+    def __init__(self) -> None:
+        warm_up()
+
+    def solve(
+        self, costs: CostMatrices, params: ACOParams, seed: int, budget: Budget
+    ) -> SolverOutput:
+        """Run the colony until ``params.iterations``, ``patience`` or the budget ends."""
+        return _Colony(costs, params, seed, budget).run()
+
+
+class _Colony:
+    """One run of the colony (state shared by its phases)."""
+
+    #: Local-search evaluations between two looks at the clock.
+    EVALS_PER_CHECK = 200_000
+
+    def __init__(self, costs: CostMatrices, params: ACOParams, seed: int, budget: Budget) -> None:
+        self.costs = costs
+        self.params = params
+        self.budget = budget
+        self.rng = np.random.default_rng(seed)
+        n, m = costs.num_robots, costs.num_tasks
+        self.n, self.m, self.N = n, m, n + m
+        self.L_sum = float(np.sum(costs.L))
+        self.C, self.big = ls.giant_costs(costs)
+        k = int(params.candidates)
+        self.cand_out, self.cand_in = ls.candidate_lists(self.C, m, k)
+        kc = self.cand_out.shape[1]
+        # construction candidates: k nearest pickups, last slot for the best plan's successor
+        self.cand = np.full((self.N, kc + 1), -1, dtype=np.int64)
+        self.cand[:, :kc] = self.cand_out
+        self.eta = np.zeros((self.N, kc + 1))
+        if kc:
+            rows = np.arange(self.N)[:, None]
+            self.eta[:, :kc] = self._eta(self.C[rows, self.cand_out])
+        near_k = min(max(2 * k, 20), max(m - 1, 0))
+        T = np.asarray(costs.T)
+        D = np.minimum(T, T.T)
+        np.fill_diagonal(D, np.inf)
+        self.near = (
+            np.argsort(D, axis=1, kind="stable")[:, :near_k].astype(np.int64)
+            if near_k
+            else np.zeros((m, 0), dtype=np.int64)
+        )
+        self.tau_assign = np.ones((m, n))
+        self.tau_seq = np.ones((m, m))
+        self.state = ls.TourState(self.C, m)
+        self.best_tour = np.empty(self.N, dtype=np.int64)
+        self.best_cost = math.inf
+        self.best_succ = np.full(self.N, -1, dtype=np.int64)
+        self.history: list[float] = []
+        self.interrupted = False
+
+    def _eta(self, c: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore", over="ignore"):
+            e = (1.0 / (c + 1e-9)) ** self.params.beta
+        return np.asarray(np.where(c >= self.big, 0.0, e))
+
+    # -- pieces -------------------------------------------------------------
+
+    def _stop(self) -> bool:
+        if self.budget.exhausted():
+            self.interrupted = self.budget.stop_requested
+            return True
+        return False
+
+    def _search(self) -> bool:
+        """Local search on ``self.state`` from its queue; False if stopped by the budget."""
+        st = self.state
+        while True:
+            _, _, done = ls.local_search(
+                self.C,
+                self.m,
+                self.cand_out,
+                self.cand_in,
+                8,
+                st.tour,
+                st.pos,
+                st.route,
+                st.F,
+                st.R,
+                st.queue,
+                st.inq,
+                st.qs,
+                self.EVALS_PER_CHECK,
+            )
+            if done:
+                return True
+            if self._stop():
+                return False
+
+    def _offer(self, tour: np.ndarray, cost: float) -> bool:
+        """Keep ``tour`` if it beats the best; True if it did."""
+        if cost < self.best_cost - 1e-9:
+            self.best_cost = cost
+            self.best_tour[:] = tour
+            self.best_succ = _task_succ(self.best_tour, self.m)
+            kc = self.cand_out.shape[1]
+            bs = self.best_succ
+            self.cand[:, kc] = -1
+            missing = bs >= 0
+            if kc:
+                missing &= ~(self.cand_out == bs[:, None]).any(axis=1)
+            rows = np.flatnonzero(missing)
+            self.cand[rows, kc] = bs[rows]
+            self.eta[rows, kc] = self._eta(self.C[rows, bs[rows]])
+            return True
+        return False
+
+    def _ants(self) -> tuple[np.ndarray, float] | None:
+        """One iteration of ants; the iteration-best tour and cost (None if stopped)."""
+        p = self.params
+        A, m, n = int(p.ants), self.m, self.n
+        u = self.rng.random((A, m, 2))
+        order = np.empty((A, m), dtype=np.int64)
+        counts = np.empty((A, n), dtype=np.int64)
+        _construct(
+            self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq,
+            float(p.beta), float(p.q0), u, order, counts,
+        )  # fmt: skip
+        st = self.state
+        ib_cost = math.inf
+        ib_tour = np.empty(self.N, dtype=np.int64)
+        for a in range(A):
+            st.set_order(order[a], counts[a])
+            if math.isfinite(self.best_cost):
+                differ = np.flatnonzero(_task_succ(st.tour, m) != self.best_succ)
+                st.push(differ)
+            else:
+                st.push(np.arange(self.N))
+            if not self._search():
+                self._offer(st.tour, st.cost())
+                return None
+            c = st.cost()
+            if c < ib_cost:
+                ib_cost = c
+                ib_tour[:] = st.tour
+        return ib_tour, ib_cost
+
+    def _update(self, tour: np.ndarray, cost: float) -> None:
+        rho = self.params.rho
+        lo = self.params.tau_ratio
+        for tau in (self.tau_assign, self.tau_seq):
+            tau *= 1.0 - rho
+            np.maximum(tau, lo, out=tau)
+        amount = rho * (self.best_cost + self.L_sum) / (cost + self.L_sum) if cost > 0 else rho
+        _deposit(self.m, tour, self.tau_assign, self.tau_seq, amount)
+        np.minimum(self.tau_assign, 1.0, out=self.tau_assign)
+        np.minimum(self.tau_seq, 1.0, out=self.tau_seq)
+
+    def _ruin_recreate(self, rounds: int) -> bool:
+        """``rounds`` ruin-and-recreate steps from the best; True if it improved."""
+        p = self.params
+        m = self.m
+        q = max(2, min(int(p.ruin_max), round(p.ruin_fraction * m)))
+        q = min(q, m)
+        out = np.empty(self.N, dtype=np.int64)
+        removed = np.empty(q, dtype=np.int64)
+        st = self.state
+        improved = False
+        for _ in range(rounds):
+            u = self.rng.random(2 + 4 * q)
+            nrem = ls.ruin_recreate(
+                self.C, m, self.best_tour, self.near, self.cand_out, self.cand_in,
+                q, 3, u, out, removed,
+            )  # fmt: skip
+            st.set_tour(out)
+            touched = removed[:nrem]
+            st.push(touched)
+            st.push(st.tour[np.clip(st.pos[touched] - 1, 0, None)])
+            st.push(st.tour[(st.pos[touched] + 1) % self.N])
+            if not self._search():
+                self._offer(st.tour, st.cost())
+                return improved
+            if self._offer(st.tour, st.cost()):
+                improved = True
+            if self._stop():
+                break
+        return improved
+
+    # -- main loop ------------------------------------------------------------
+
+    def run(self) -> SolverOutput:
+        n, m = self.n, self.m
+        p = self.params
+        if m == 0:
+            return SolverOutput([[] for _ in range(n)], 0.0, status="optimal")
+        t_start = time.perf_counter()
+        stall = 0
+        it = 0
+        status = "feasible"
+        while it < p.iterations:
+            res = self._ants()
+            if res is None:
+                break
+            ib_tour, ib_cost = res
+            improved = self._offer(ib_tour, ib_cost)
+            it += 1
+            if improved:
+                stall = 0
+            else:
+                stall += 1
+            if stall >= p.stall and not self._stop() and self._ruin_recreate(max(1, int(p.ants))):
+                stall = 0
+            if it % p.best_every == 0:
+                self._update(self.best_tour, self.best_cost)
+            else:
+                self._update(ib_tour, ib_cost)
+            self.history.append(self.best_cost + self.L_sum)
+            if p.patience and stall >= p.patience:
+                break
+            if self._stop():
+                break
+        if self.budget.exhausted():
+            status = "interrupted" if self.budget.stop_requested else "time_limit"
+        if not math.isfinite(self.best_cost):
+            raise NoSolutionError("aco was stopped before it built any plan")
+        self.state.set_tour(self.best_tour)
+        routes = self.state.routes()
+        cost = self.costs.total_cost(routes)
+        if not math.isfinite(cost):
+            raise NoSolutionError(
+                "aco found no plan that avoids every impossible move (infinite cost)"
+            )
+        del t_start
+        return SolverOutput(routes, cost, num_iterations=it, history=self.history, status=status)

@@ -1,0 +1,845 @@
+"""Local search for the multi-robot problem in its giant-tour form (numba).
+
+The problem (open routes, one start per robot, asymmetric transition costs)
+is an asymmetric TSP on ``N = m + n`` nodes: tasks ``0..m-1`` and one *depot*
+node ``m + i`` per robot ``i``. A plan is one cycle through all nodes; the
+tasks that follow depot ``m + i`` up to the next depot are robot ``i``'s
+route. Arc costs (matrix ``C``, see :func:`giant_costs`)::
+
+    C[j, k]     = T[j, k]   task -> task
+    C[m + i, k] = S[i, k]   robot i's start -> its first task
+    C[u, m + i] = 0         ending a route (or a robot left idle)
+
+so every cycle is a plan and its cost is the plan's distance minus the
+constant ``sum(L)``. The cycle is kept as an array ``tour`` with
+``tour[0]`` always a depot, so each route is a contiguous block and no move
+wraps around the array's end.
+
+Moves (each with an O(1) delta; all keep the plan valid):
+
+- **relocate**: a string of 1-3 tasks moves elsewhere, same or another route,
+  optionally reversed (intra-route or-opt and inter-route relocate);
+- **swap**: two tasks exchange places (same or different routes);
+- **2-opt***: two routes exchange their tails (tail exchange);
+- **or-3opt**: two consecutive blocks of the cycle exchange places (the one
+  3-opt move that keeps every arc's direction, so it is exact for asymmetric
+  costs; blocks may span routes);
+- **2-opt**: a block inside one route is reversed; its delta uses per-route
+  prefix sums of forward and backward arc costs, so reversal is priced
+  exactly although ``T`` is asymmetric.
+
+:func:`local_search` applies the best improving move around each node of a
+work queue (nodes whose arcs changed re-enter it) until the queue is empty or
+an evaluation cap is hit, so a caller can check its time budget between calls.
+Neighbours come from candidate lists (the ``k`` cheapest arcs into and out of
+each node). Impossible moves (infinite costs) are replaced by a large finite
+``big`` cost that no improving move can add.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from mrta.costs import CostMatrices
+
+#: Moves whose delta is above ``-EPS`` count as not improving.
+EPS = 1e-9
+
+MOVE_RELOCATE = 1
+MOVE_SWAP = 2
+MOVE_TWO_OPT_STAR = 3
+MOVE_OR3 = 4
+MOVE_REVERSE = 5
+
+
+def giant_costs(costs: CostMatrices) -> tuple[np.ndarray, float]:
+    """The ``(m + n) x (m + n)`` arc costs of the giant tour, and the ``big`` cost.
+
+    Infinite entries (impossible moves) become ``big``, a finite cost larger
+    than any plan without them, so local search removes them and never adds
+    one in an improving move.
+    """
+    n, m = costs.num_robots, costs.num_tasks
+    N = m + n
+    C = np.zeros((N, N))
+    C[:m, :m] = costs.T
+    C[m:, :m] = costs.S
+    finite = np.isfinite(C)
+    fin = np.where(finite, C, 0.0)
+    # Each task has one incoming arc, so a plan of finite arcs costs at most this.
+    bound = float(fin[:, :m].max(axis=0).sum()) if m else 0.0
+    big = 10.0 * (bound + 1.0)
+    C[~finite] = big
+    idx = np.arange(m)
+    C[idx, idx] = big
+    return C, big
+
+
+def candidate_lists(C: np.ndarray, m: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` cheapest arcs out of and into every node.
+
+    Returns ``(cand_out, cand_in)``: ``cand_out[u]`` lists tasks ``v`` by
+    increasing ``C[u, v]``; ``cand_in[v]`` lists nodes ``u`` (tasks and depots)
+    by increasing ``C[u, v]`` (for a depot ``v`` it repeats the task rows, never
+    used). Arcs into depots are all free and so are left out.
+    """
+    N = C.shape[0]
+    kk = max(0, min(k, m - 1))
+    out = np.empty((N, kk), dtype=np.int64)
+    inn = np.zeros((N, kk), dtype=np.int64)
+    if kk == 0:
+        return out, inn
+    sub = C[:, :m].copy()
+    idx = np.arange(m)
+    sub[idx, idx] = np.inf
+    part = np.argpartition(sub, kk - 1, axis=1)[:, :kk]
+    order = np.argsort(np.take_along_axis(sub, part, axis=1), axis=1, kind="stable")
+    out[:] = np.take_along_axis(part, order, axis=1)
+    colsT = sub.T  # (m, N): row v = costs into task v from every node
+    kin = min(kk, N - 1)
+    part = np.argpartition(colsT, kin - 1, axis=1)[:, :kin]
+    order = np.argsort(np.take_along_axis(colsT, part, axis=1), axis=1, kind="stable")
+    inn[:m, :kin] = np.take_along_axis(part, order, axis=1)
+    return out, inn
+
+
+# ---------------------------------------------------------------------------
+# Tour bookkeeping
+
+
+@numba.njit(cache=True)
+def build_tour(m: int, n: int, order: np.ndarray, counts: np.ndarray, tour: np.ndarray) -> None:
+    """Write the giant tour of routes given robot by robot (``order``, ``counts``)."""
+    p = 0
+    q = 0
+    for i in range(n):
+        tour[p] = m + i
+        p += 1
+        for _ in range(counts[i]):
+            tour[p] = order[q]
+            p += 1
+            q += 1
+
+
+@numba.njit(cache=True)
+def refresh(
+    C: np.ndarray,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    route: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    lo: int,
+    hi: int,
+) -> None:
+    """Recompute positions, route ids and prefix sums of the routes covering ``lo..hi``.
+
+    ``F[p]`` is the cost from the route's depot up to position ``p`` along the
+    route, ``R[p]`` the same with every arc taken backwards.
+    """
+    N = tour.shape[0]
+    p = lo
+    while tour[p] < m:
+        p -= 1
+    r = tour[p] - m
+    while p < N:
+        u = tour[p]
+        if u >= m:
+            if p > hi:
+                break
+            r = u - m
+            F[p] = 0.0
+            R[p] = 0.0
+        else:
+            F[p] = F[p - 1] + C[tour[p - 1], u]
+            R[p] = R[p - 1] + C[u, tour[p - 1]]
+        pos[u] = p
+        route[u] = r
+        p += 1
+
+
+@numba.njit(cache=True)
+def tour_cost(C: np.ndarray, tour: np.ndarray) -> float:
+    """Sum of ``C`` over the cycle's arcs."""
+    N = tour.shape[0]
+    total = 0.0
+    for p in range(N - 1):
+        total += C[tour[p], tour[p + 1]]
+    total += C[tour[N - 1], tour[0]]
+    return float(total)
+
+
+@numba.njit(cache=True)
+def _reverse(tour: np.ndarray, i: int, j: int) -> None:
+    while i < j:
+        t = tour[i]
+        tour[i] = tour[j]
+        tour[j] = t
+        i += 1
+        j -= 1
+
+
+@numba.njit(cache=True)
+def _swap_blocks(tour: np.ndarray, a1: int, a2: int, b1: int, b2: int) -> None:
+    """``[a1..a2] M [b1..b2]`` -> ``[b1..b2] M [a1..a2]`` (blocks may be empty)."""
+    _reverse(tour, a1, a2)
+    _reverse(tour, a2 + 1, b1 - 1)
+    _reverse(tour, b1, b2)
+    _reverse(tour, a1, b2)
+
+
+@numba.njit(cache=True)
+def _succ(tour: np.ndarray, pos: np.ndarray, u: int) -> int:
+    p = pos[u] + 1
+    return int(tour[p] if p < tour.shape[0] else tour[0])
+
+
+@numba.njit(cache=True)
+def _pred(tour: np.ndarray, pos: np.ndarray, u: int) -> int:
+    p = pos[u] - 1
+    return int(tour[p] if p >= 0 else tour[tour.shape[0] - 1])
+
+
+@numba.njit(cache=True)
+def _route_end(m: int, tour: np.ndarray, p: int) -> int:
+    """Last position of the route holding position ``p``."""
+    N = tour.shape[0]
+    q = p + 1
+    while q < N and tour[q] < m:
+        q += 1
+    return q - 1
+
+
+# ---------------------------------------------------------------------------
+# Move deltas (``inf`` for a move that is not valid) and their application
+
+
+@numba.njit(cache=True)
+def delta_relocate(
+    C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, s: int, length: int, w: int, rev: bool
+) -> float:
+    """Move the string of ``length`` tasks starting at task ``s`` to just after node ``w``.
+
+    With ``rev`` the string is inserted reversed.
+    """
+    N = tour.shape[0]
+    if s >= m or length < 1:
+        return np.inf
+    ps = pos[s]
+    pt = ps + length - 1
+    if pt >= N:
+        return np.inf
+    for q in range(ps, pt + 1):
+        if tour[q] >= m:
+            return np.inf
+    pw = pos[w]
+    if ps - 1 <= pw <= pt:
+        return np.inf
+    t = tour[pt]
+    p = tour[ps - 1]
+    q = tour[pt + 1] if pt + 1 < N else tour[0]
+    v = tour[pw + 1] if pw + 1 < N else tour[0]
+    d = C[p, q] - C[p, s] - C[t, q] - C[w, v]
+    if rev:
+        d += C[w, t] + C[s, v]
+        for x in range(ps, pt):
+            d += C[tour[x + 1], tour[x]] - C[tour[x], tour[x + 1]]
+    else:
+        d += C[w, s] + C[t, v]
+    return float(d)
+
+
+@numba.njit(cache=True)
+def apply_relocate(
+    C: np.ndarray,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    route: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    s: int,
+    length: int,
+    w: int,
+    rev: bool,
+) -> None:
+    """Apply :func:`delta_relocate`'s move (assumed valid)."""
+    ps = pos[s]
+    pt = ps + length - 1
+    pw = pos[w]
+    if pw > pt:
+        # [s..t][pt+1..pw] -> [pt+1..pw][s..t]
+        _reverse(tour, ps, pt)
+        _reverse(tour, pt + 1, pw)
+        _reverse(tour, ps, pw)
+        if rev:
+            _reverse(tour, pw - length + 1, pw)
+        refresh(C, m, tour, pos, route, F, R, ps, pw)
+    else:
+        # [pw+1..ps-1][s..t] -> [s..t][pw+1..ps-1]
+        _reverse(tour, pw + 1, ps - 1)
+        _reverse(tour, ps, pt)
+        _reverse(tour, pw + 1, pt)
+        if rev:
+            _reverse(tour, pw + 1, pw + length)
+        refresh(C, m, tour, pos, route, F, R, pw + 1, pt)
+
+
+@numba.njit(cache=True)
+def delta_swap(C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, j: int, k: int) -> float:
+    """Exchange the places of tasks ``j`` and ``k``."""
+    if j >= m or k >= m or j == k:
+        return np.inf
+    if pos[j] > pos[k]:
+        j, k = k, j
+    pj = _pred(tour, pos, j)
+    sj = _succ(tour, pos, j)
+    pk = _pred(tour, pos, k)
+    sk = _succ(tour, pos, k)
+    if sj == k:
+        return float(C[pj, k] + C[k, j] + C[j, sk] - C[pj, j] - C[j, k] - C[k, sk])
+    gain = C[pj, j] + C[j, sj] + C[pk, k] + C[k, sk]
+    return float(C[pj, k] + C[k, sj] + C[pk, j] + C[j, sk] - gain)
+
+
+@numba.njit(cache=True)
+def apply_swap(
+    C: np.ndarray,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    route: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    j: int,
+    k: int,
+) -> None:
+    """Apply :func:`delta_swap`'s move."""
+    pj = pos[j]
+    pk = pos[k]
+    tour[pj] = k
+    tour[pk] = j
+    refresh(C, m, tour, pos, route, F, R, pj, pj)
+    refresh(C, m, tour, pos, route, F, R, pk, pk)
+
+
+@numba.njit(cache=True)
+def delta_two_opt_star(
+    C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, route: np.ndarray, x: int, y: int
+) -> float:
+    """Exchange the tail after node ``x`` with the tail after node ``y`` (other routes).
+
+    ``x`` and ``y`` are a task or a depot; their routes become
+    ``..x, (y's tail)`` and ``..y, (x's tail)``.
+    """
+    if route[x] == route[y]:
+        return np.inf
+    xs = _succ(tour, pos, x)
+    ys = _succ(tour, pos, y)
+    if xs >= m and ys >= m:
+        return np.inf
+    return float(C[x, ys] + C[y, xs] - C[x, xs] - C[y, ys])
+
+
+@numba.njit(cache=True)
+def apply_two_opt_star(
+    C: np.ndarray,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    route: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    x: int,
+    y: int,
+) -> None:
+    """Apply :func:`delta_two_opt_star`'s move."""
+    if pos[x] > pos[y]:
+        x, y = y, x
+    px = pos[x]
+    py = pos[y]
+    ex = _route_end(m, tour, px)
+    ey = _route_end(m, tour, py)
+    _swap_blocks(tour, px + 1, ex, py + 1, ey)
+    refresh(C, m, tour, pos, route, F, R, px, ey)
+
+
+@numba.njit(cache=True)
+def delta_or3(
+    C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, a: int, c: int, e: int
+) -> float:
+    """Or-3opt: remove the arcs leaving ``a``, ``c``, ``e`` (in cycle order) and
+    reconnect ``a -> succ(c)``, ``e -> succ(a)``, ``c -> succ(e)``: the blocks
+    ``succ(a)..c`` and ``succ(c)..e`` exchange places, keeping every arc's direction.
+    """
+    N = tour.shape[0]
+    pa = pos[a]
+    oc = (pos[c] - pa + N) % N
+    oe = (pos[e] - pa + N) % N
+    if not (1 <= oc < oe <= N - 1):
+        return np.inf
+    b = _succ(tour, pos, a)
+    d = _succ(tour, pos, c)
+    f = _succ(tour, pos, e)
+    return float(C[a, d] + C[e, b] + C[c, f] - C[a, b] - C[c, d] - C[e, f])
+
+
+@numba.njit(cache=True)
+def apply_or3(
+    C: np.ndarray,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    route: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    a: int,
+    c: int,
+    e: int,
+) -> None:
+    """Apply :func:`delta_or3`'s move."""
+    i = pos[a]
+    j = pos[c]
+    k = pos[e]
+    # sort the three cut positions; swapping the two inner blocks is the same
+    # cyclic reconnection whichever of the three blocks holds position 0
+    if i > j:
+        i, j = j, i
+    if j > k:
+        j, k = k, j
+    if i > j:
+        i, j = j, i
+    _swap_blocks(tour, i + 1, j, j + 1, k)
+    refresh(C, m, tour, pos, route, F, R, i + 1, k)
+
+
+@numba.njit(cache=True)
+def delta_reverse(
+    C: np.ndarray,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    route: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    a: int,
+    b: int,
+) -> float:
+    """2-opt inside one route: reverse the tasks ``succ(a)..b`` (``a`` before ``b``)."""
+    if b >= m or route[a] != route[b]:
+        return np.inf
+    pa = pos[a]
+    pb = pos[b]
+    if pb < pa + 2:
+        return np.inf
+    N = tour.shape[0]
+    a2 = tour[pa + 1]
+    b2 = tour[pb + 1] if pb + 1 < N else tour[0]
+    inner = (R[pb] - R[pa + 1]) - (F[pb] - F[pa + 1])
+    return float(C[a, b] + C[a2, b2] - C[a, a2] - C[b, b2] + inner)
+
+
+@numba.njit(cache=True)
+def apply_reverse(
+    C: np.ndarray,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    route: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    a: int,
+    b: int,
+) -> None:
+    """Apply :func:`delta_reverse`'s move."""
+    lo = pos[a] + 1
+    hi = pos[b]
+    _reverse(tour, lo, hi)
+    refresh(C, m, tour, pos, route, F, R, lo, hi)
+
+
+# ---------------------------------------------------------------------------
+# The search
+
+
+@numba.njit(cache=True)
+def _push(queue: np.ndarray, inq: np.ndarray, qs: np.ndarray, u: int) -> None:
+    if inq[u]:
+        return
+    N = queue.shape[0]
+    queue[(qs[0] + qs[1]) % N] = u
+    qs[1] += 1
+    inq[u] = True
+
+
+@numba.njit(cache=True)
+def local_search(
+    C: np.ndarray,
+    m: int,
+    cand_out: np.ndarray,
+    cand_in: np.ndarray,
+    k_or3: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    route: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    queue: np.ndarray,
+    inq: np.ndarray,
+    qs: np.ndarray,
+    max_evals: int,
+) -> tuple[float, int, int]:
+    """Improve the tour until the work queue is empty or ``max_evals`` is spent.
+
+    For the node ``u`` at the head of the queue, the best improving move that
+    touches ``u`` (over every neighbourhood) is applied and the ends of every
+    changed arc re-enter the queue. ``qs`` holds the queue's head and length
+    and persists between calls, so a capped call can be resumed.
+
+    Returns ``(delta, moves, done)``: the total cost change (negative), the
+    number of moves applied and 1 when the queue ran empty (a local optimum).
+    """
+    N = tour.shape[0]
+    K = cand_out.shape[1]
+    K3 = min(K, k_or3)
+    evals = 0
+    moves = 0
+    total = 0.0
+    while qs[1] > 0:
+        if evals >= max_evals:
+            return total, moves, 0
+        u = queue[qs[0]]
+        qs[0] = (qs[0] + 1) % N
+        qs[1] -= 1
+        inq[u] = False
+        best = -EPS
+        btype = 0
+        b1 = 0
+        b2 = 0
+        b3 = 0
+        brev = False
+        pu = pos[u]
+        su = tour[pu + 1] if pu + 1 < N else tour[0]
+        if u < m:
+            # relocate strings starting at u, forward and reversed
+            pu_pred = tour[pu - 1]
+            for length in range(1, 4):
+                pt = pu + length - 1
+                if pt >= N or tour[pt] >= m:
+                    break
+                t = tour[pt]
+                for c in range(K):
+                    w = cand_in[u, c]
+                    d = delta_relocate(C, m, tour, pos, u, length, w, False)
+                    evals += 1
+                    if d < best:
+                        best, btype, b1, b2, b3, brev = d, MOVE_RELOCATE, u, length, w, False
+                    v = cand_out[t, c]
+                    w = _pred(tour, pos, v)
+                    d = delta_relocate(C, m, tour, pos, u, length, w, False)
+                    evals += 1
+                    if d < best:
+                        best, btype, b1, b2, b3, brev = d, MOVE_RELOCATE, u, length, w, False
+                    if length > 1:
+                        w = cand_in[t, c]
+                        d = delta_relocate(C, m, tour, pos, u, length, w, True)
+                        evals += 1
+                        if d < best:
+                            best, btype, b1, b2, b3, brev = d, MOVE_RELOCATE, u, length, w, True
+                        v = cand_out[u, c]
+                        w = _pred(tour, pos, v)
+                        d = delta_relocate(C, m, tour, pos, u, length, w, True)
+                        evals += 1
+                        if d < best:
+                            best, btype, b1, b2, b3, brev = d, MOVE_RELOCATE, u, length, w, True
+            # swap u with a task that fits after u's predecessor or before u's successor
+            for c in range(K):
+                k = cand_out[pu_pred, c]
+                d = delta_swap(C, m, tour, pos, u, k)
+                evals += 1
+                if d < best:
+                    best, btype, b1, b2 = d, MOVE_SWAP, u, k
+                if su < m:
+                    k = cand_in[su, c]
+                    if k < m:
+                        d = delta_swap(C, m, tour, pos, u, k)
+                        evals += 1
+                        if d < best:
+                            best, btype, b1, b2 = d, MOVE_SWAP, u, k
+        for c in range(K):
+            v = cand_out[u, c]
+            # 2-opt*: new arc u -> v, v in another route
+            if route[v] != route[u]:
+                y = _pred(tour, pos, v)
+                d = delta_two_opt_star(C, m, tour, pos, route, u, y)
+                evals += 1
+                if d < best:
+                    best, btype, b1, b2 = d, MOVE_TWO_OPT_STAR, u, y
+            else:
+                # 2-opt inside the route: new arc u -> v, reverse succ(u)..v
+                if pos[v] > pu + 1:
+                    d = delta_reverse(C, m, tour, pos, route, F, R, u, v)
+                    evals += 1
+                    if d < best:
+                        best, btype, b1, b2 = d, MOVE_REVERSE, u, v
+            # or-3opt: new arcs u -> v and e -> succ(u)
+            if c < K3 and v != su:
+                cc = _pred(tour, pos, v)
+                g1 = C[u, su] + C[cc, v] - C[u, v]
+                if g1 > 0.0 and su < m:
+                    for c2 in range(K3):
+                        e = cand_in[su, c2]
+                        d = delta_or3(C, m, tour, pos, u, cc, e)
+                        evals += 1
+                        if d < best:
+                            best, btype, b1, b2, b3 = d, MOVE_OR3, u, cc, e
+        if btype == 0:
+            continue
+        touched = np.empty(8, dtype=np.int64)
+        nt = 0
+        if btype == MOVE_RELOCATE:
+            s, length, w = b1, b2, b3
+            pt = pos[s] + length - 1
+            touched[0] = tour[pos[s] - 1]
+            touched[1] = tour[pt + 1] if pt + 1 < N else tour[0]
+            touched[2] = w
+            touched[3] = _succ(tour, pos, w)
+            touched[4] = s
+            touched[5] = tour[pt]
+            nt = 6
+            apply_relocate(C, m, tour, pos, route, F, R, s, length, w, brev)
+        elif btype == MOVE_SWAP:
+            j, k = b1, b2
+            touched[0] = _pred(tour, pos, j)
+            touched[1] = _succ(tour, pos, j)
+            touched[2] = _pred(tour, pos, k)
+            touched[3] = _succ(tour, pos, k)
+            touched[4] = j
+            touched[5] = k
+            nt = 6
+            apply_swap(C, m, tour, pos, route, F, R, j, k)
+        elif btype == MOVE_TWO_OPT_STAR:
+            x, y = b1, b2
+            touched[0] = x
+            touched[1] = _succ(tour, pos, x)
+            touched[2] = y
+            touched[3] = _succ(tour, pos, y)
+            nt = 4
+            apply_two_opt_star(C, m, tour, pos, route, F, R, x, y)
+        elif btype == MOVE_OR3:
+            a, cc, e = b1, b2, b3
+            touched[0] = a
+            touched[1] = _succ(tour, pos, a)
+            touched[2] = cc
+            touched[3] = _succ(tour, pos, cc)
+            touched[4] = e
+            touched[5] = _succ(tour, pos, e)
+            nt = 6
+            apply_or3(C, m, tour, pos, route, F, R, a, cc, e)
+        else:
+            a, b = b1, b2
+            touched[0] = a
+            touched[1] = _succ(tour, pos, a)
+            touched[2] = b
+            touched[3] = _succ(tour, pos, b)
+            nt = 4
+            apply_reverse(C, m, tour, pos, route, F, R, a, b)
+        total += best
+        moves += 1
+        for q in range(nt):
+            _push(queue, inq, qs, touched[q])
+    return total, moves, 1
+
+
+# ---------------------------------------------------------------------------
+# Python-side state
+
+
+class TourState:
+    """A giant tour with its bookkeeping arrays and work queue.
+
+    Parameters
+    ----------
+    C
+        Giant-tour costs from :func:`giant_costs`.
+    m
+        Number of tasks (nodes ``0..m-1``); the remaining nodes are depots.
+    """
+
+    def __init__(self, C: np.ndarray, m: int) -> None:
+        self.C = C
+        self.m = m
+        N = C.shape[0]
+        self.n = N - m
+        self.tour = np.empty(N, dtype=np.int64)
+        self.pos = np.empty(N, dtype=np.int64)
+        self.route = np.empty(N, dtype=np.int64)
+        self.F = np.zeros(N)
+        self.R = np.zeros(N)
+        self.queue = np.empty(N, dtype=np.int64)
+        self.inq = np.zeros(N, dtype=np.bool_)
+        self.qs = np.zeros(2, dtype=np.int64)
+
+    def set_routes(self, routes: list[list[int]]) -> None:
+        """Load one task-index route per robot."""
+        order = np.array([j for r in routes for j in r], dtype=np.int64)
+        counts = np.array([len(r) for r in routes], dtype=np.int64)
+        self.set_order(order, counts)
+
+    def set_order(self, order: np.ndarray, counts: np.ndarray) -> None:
+        """Load routes given as tasks robot by robot (``order``) and route lengths."""
+        build_tour(self.m, self.n, order, counts, self.tour)
+        self.reset()
+
+    def set_tour(self, tour: np.ndarray) -> None:
+        """Load a giant tour (``tour[0]`` must be a depot)."""
+        self.tour[:] = tour
+        self.reset()
+
+    def reset(self) -> None:
+        """Recompute the bookkeeping of the whole tour and empty the queue."""
+        refresh(self.C, self.m, self.tour, self.pos, self.route, self.F, self.R, 0, len(self.tour))
+        self.inq[:] = False
+        self.qs[:] = 0
+
+    def routes(self) -> list[list[int]]:
+        """One task-index route per robot."""
+        out: list[list[int]] = [[] for _ in range(self.n)]
+        r = 0
+        for u in self.tour.tolist():
+            if u >= self.m:
+                r = u - self.m
+            else:
+                out[r].append(u)
+        return out
+
+    def cost(self) -> float:
+        """Cost of the tour under ``C`` (the plan's distance minus ``sum(L)``)."""
+        return float(tour_cost(self.C, self.tour))
+
+    def push(self, nodes: np.ndarray) -> None:
+        """Put ``nodes`` into the work queue (those already in it stay put)."""
+        for u in np.asarray(nodes, dtype=np.int64).tolist():
+            _push(self.queue, self.inq, self.qs, u)
+
+
+# ---------------------------------------------------------------------------
+# Ruin and recreate
+
+
+@numba.njit(cache=True)
+def ruin_recreate(
+    C: np.ndarray,
+    m: int,
+    tour: np.ndarray,
+    near: np.ndarray,
+    cand_out: np.ndarray,
+    cand_in: np.ndarray,
+    num_remove: int,
+    max_string: int,
+    u: np.ndarray,
+    out: np.ndarray,
+    removed_out: np.ndarray,
+) -> int:
+    """Remove strings of tasks around a random task, then re-insert each cheapest.
+
+    A seed task and its nearest tasks (``near``) each lose a string of up to
+    ``max_string`` consecutive tasks of their route until ``num_remove`` are
+    out; they go back, in random order, at the cheapest place next to one of
+    their candidate neighbours (the whole tour is scanned if none is free).
+    ``u`` holds uniform random numbers (at least ``2 + 2 * num_remove``).
+    Writes the new tour to ``out`` and the removed tasks to ``removed_out``;
+    returns how many were removed.
+    """
+    N = tour.shape[0]
+    succ = np.empty(N, dtype=np.int64)
+    pred = np.empty(N, dtype=np.int64)
+    for p in range(N):
+        a = tour[p]
+        b = tour[p + 1] if p + 1 < N else tour[0]
+        succ[a] = b
+        pred[b] = a
+    removed = np.zeros(N, dtype=np.bool_)
+    q = min(num_remove, m)
+    nrem = 0
+    ui = 0
+    seed = min(int(u[ui] * m), m - 1)
+    ui += 1
+    K = near.shape[1]
+    for c in range(-1, K):
+        if nrem >= q:
+            break
+        r = seed if c < 0 else near[seed, c]
+        if removed[r]:
+            continue
+        length = 1 + min(int(u[ui % u.shape[0]] * max_string), max_string - 1)
+        ui += 1
+        # the string: r, then forward, then backward, inside r's route
+        x = r
+        while nrem < q and length > 0 and x < m and not removed[x]:
+            nxt = succ[x]
+            removed[x] = True
+            removed_out[nrem] = x
+            nrem += 1
+            length -= 1
+            succ[pred[x]] = nxt
+            pred[nxt] = pred[x]
+            x = nxt
+        x = pred[r] if not removed[pred[r]] else -1
+        while x >= 0 and nrem < q and length > 0 and x < m and not removed[x]:
+            prv = pred[x]
+            removed[x] = True
+            removed_out[nrem] = x
+            nrem += 1
+            length -= 1
+            succ[prv] = succ[x]
+            pred[succ[x]] = prv
+            x = prv
+    # random order of re-insertion (Fisher-Yates with the given uniforms)
+    for i in range(nrem - 1, 0, -1):
+        j = min(int(u[ui % u.shape[0]] * (i + 1)), i)
+        ui += 1
+        t = removed_out[i]
+        removed_out[i] = removed_out[j]
+        removed_out[j] = t
+    Kc = cand_out.shape[1]
+    for i in range(nrem):
+        k = removed_out[i]
+        best = np.inf
+        bw = -1
+        for c in range(Kc):
+            w = cand_in[k, c]
+            if not removed[w]:
+                v = succ[w]
+                d = C[w, k] + C[k, v] - C[w, v]
+                if d < best:
+                    best = d
+                    bw = w
+            v = cand_out[k, c]
+            if not removed[v]:
+                w = pred[v]
+                d = C[w, k] + C[k, v] - C[w, v]
+                if d < best:
+                    best = d
+                    bw = w
+        if bw < 0:
+            for w in range(N):
+                if not removed[w]:
+                    v = succ[w]
+                    d = C[w, k] + C[k, v] - C[w, v]
+                    if d < best:
+                        best = d
+                        bw = w
+        v = succ[bw]
+        succ[bw] = k
+        pred[k] = bw
+        succ[k] = v
+        pred[v] = k
+        removed[k] = False
+    x = m
+    for p in range(N):
+        out[p] = x
+        x = succ[x]
+    return nrem
