@@ -12,11 +12,17 @@ from mrta.errors import InputError
 from mrta.solvers.aco import ACO
 from mrta.solvers.aco_paper import PaperACO
 from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
+from mrta.solvers.greedy import Greedy
+from mrta.solvers.milp import MILP
+from mrta.solvers.pso import PSO
 
 #: Name -> solver class, in the order shown to users.
 SOLVERS: dict[str, type[Any]] = {
     ACO.name: ACO,
     PaperACO.name: PaperACO,
+    MILP.name: MILP,
+    PSO.name: PSO,
+    Greedy.name: Greedy,
 }
 
 #: The solver used when none is named.

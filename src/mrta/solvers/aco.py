@@ -92,7 +92,7 @@ class ACOParams:
     patience: int = 300
     beta: float = 2.0
     rho: float = 0.2
-    tau_ratio: float = 0.01
+    tau_ratio: float = 0.001
     q0: float = 0.0
     best_every: int = 4
     candidates: int = 10
@@ -354,13 +354,7 @@ class _Colony:
             self.eta[:, :kc] = self._eta(self.C[rows, self.cand_out])
         near_k = min(max(2 * k, 20), max(m - 1, 0))
         T = np.asarray(costs.T)
-        D = np.minimum(T, T.T)
-        np.fill_diagonal(D, np.inf)
-        self.near = (
-            np.argsort(D, axis=1, kind="stable")[:, :near_k].astype(np.int64)
-            if near_k
-            else np.zeros((m, 0), dtype=np.int64)
-        )
+        self.near = ls.smallest_k(np.minimum(T, T.T), near_k)
         self.tau_assign = np.ones((m, n))
         self.tau_seq = np.ones((m, m))
         self.state = ls.TourState(self.C, m)
@@ -426,10 +420,10 @@ class _Colony:
             return True
         return False
 
-    def _ants(self) -> tuple[np.ndarray, float] | None:
-        """One iteration of ants; the iteration-best tour and cost (None if stopped)."""
+    def _ants(self, A: int) -> tuple[np.ndarray, float] | None:
+        """One iteration of ``A`` ants; the iteration-best tour and cost (None if stopped)."""
         p = self.params
-        A, m, n = int(p.ants), self.m, self.n
+        m, n = self.m, self.n
         u = self.rng.random((A, m, 2))
         order = np.empty((A, m), dtype=np.int64)
         counts = np.empty((A, n), dtype=np.int64)
@@ -509,7 +503,8 @@ class _Colony:
         it = 0
         status = "feasible"
         while it < p.iterations:
-            res = self._ants()
+            # the first iteration is one ant, so that a short budget still gets a plan
+            res = self._ants(int(p.ants) if it else 1)
             if res is None:
                 break
             ib_tour, ib_cost = res
@@ -526,6 +521,7 @@ class _Colony:
             else:
                 self._update(ib_tour, ib_cost)
             self.history.append(self.best_cost + self.L_sum)
+            self.budget.report(it, self.best_cost + self.L_sum)
             if p.patience and stall >= p.patience:
                 break
             if self._stop():

@@ -81,27 +81,47 @@ def candidate_lists(C: np.ndarray, m: int, k: int) -> tuple[np.ndarray, np.ndarr
 
     Returns ``(cand_out, cand_in)``: ``cand_out[u]`` lists tasks ``v`` by
     increasing ``C[u, v]``; ``cand_in[v]`` lists nodes ``u`` (tasks and depots)
-    by increasing ``C[u, v]`` (for a depot ``v`` it repeats the task rows, never
-    used). Arcs into depots are all free and so are left out.
+    by increasing ``C[u, v]`` (rows of depots ``v`` are unused zeros). Arcs
+    into depots are all free and so are left out.
     """
     N = C.shape[0]
     kk = max(0, min(k, m - 1))
-    out = np.empty((N, kk), dtype=np.int64)
+    out = smallest_k(C[:, :m], kk)
     inn = np.zeros((N, kk), dtype=np.int64)
-    if kk == 0:
-        return out, inn
-    sub = C[:, :m].copy()
-    idx = np.arange(m)
-    sub[idx, idx] = np.inf
-    part = np.argpartition(sub, kk - 1, axis=1)[:, :kk]
-    order = np.argsort(np.take_along_axis(sub, part, axis=1), axis=1, kind="stable")
-    out[:] = np.take_along_axis(part, order, axis=1)
-    colsT = sub.T  # (m, N): row v = costs into task v from every node
-    kin = min(kk, N - 1)
-    part = np.argpartition(colsT, kin - 1, axis=1)[:, :kin]
-    order = np.argsort(np.take_along_axis(colsT, part, axis=1), axis=1, kind="stable")
-    inn[:m, :kin] = np.take_along_axis(part, order, axis=1)
+    inn[:m] = smallest_k(np.ascontiguousarray(C[:, :m].T), kk)
     return out, inn
+
+
+@numba.njit(cache=True)
+def smallest_k(M: np.ndarray, k: int) -> np.ndarray:
+    """Column indices of the ``k`` smallest entries of each row, cheapest first.
+
+    The diagonal (column ``r`` of row ``r``) is skipped; ties keep the lower
+    column first.
+    """
+    rows, cols = M.shape
+    out = np.empty((rows, k), dtype=np.int64)
+    if k == 0:
+        return out
+    val = np.empty(k)
+    for r in range(rows):
+        num = 0
+        for c in range(cols):
+            if c == r:
+                continue
+            x = M[r, c]
+            if num == k and x >= val[k - 1]:
+                continue
+            q = num if num < k else k - 1
+            while q > 0 and val[q - 1] > x:
+                val[q] = val[q - 1]
+                out[r, q] = out[r, q - 1]
+                q -= 1
+            val[q] = x
+            out[r, q] = c
+            if num < k:
+                num += 1
+    return out
 
 
 # ---------------------------------------------------------------------------
