@@ -207,10 +207,10 @@ def main() -> None:
             get_solver(name)
     header = (
         f"{'row':<5} {'solver':<9} {'budget':>7} {'runs':>4} {'mean gap':>9} {'max gap':>8} "
-        f"{'hits':>7} {'median s':>8}  {'vs':<8} floor"
+        f"{'hits':>7} {'median s':>8} {'max s':>7}  {'vs':<8} floor"
     )
     print(header)
-    print("-" * (len(header) + 24))
+    print("-" * (len(header) + 26))
     for row in rows:
         problems = row.instances(seeds[row.name])
         refs = [reference(p, args.milp_time, cache) for p in problems]
@@ -229,7 +229,8 @@ def main() -> None:
             print(
                 f"{row.name:<5} {name:<9} {row.budget:>6g}s {len(gaps):>4} "
                 f"{100 * statistics.mean(gaps):>8.3f}% {100 * max(gaps):>7.3f}% "
-                f"{hits:>3}/{len(gaps):<3} {statistics.median(walls):>8.3f}  {vs:<8} "
+                f"{hits:>3}/{len(gaps):<3} {statistics.median(walls):>8.3f} {max(walls):>7.3f}  "
+                f"{vs:<8} "
                 f"{row.floor}: {'met' if ok else 'NOT met'}",
                 flush=True,
             )

@@ -2,17 +2,24 @@
 
 from __future__ import annotations
 
+import json
+import os
+import signal
 import threading
+import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mrta.cli import main
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError, NoSolutionError
 from mrta.generate import paper_scenario, random_scenario
+from mrta.problem import write_instance
 from mrta.result import solve
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, make_params
 from mrta.solvers.aco import ACO, ACOParams, warm_up
@@ -149,3 +156,34 @@ def test_bad_parameters_are_rejected(name: str, value: object) -> None:
     """Out-of-range parameters raise InputError naming the parameter."""
     with pytest.raises(InputError, match=name):
         make_params(ACOParams, {name: value})
+
+
+def test_ctrl_c_in_cli_solve_prints_and_saves_the_best_plan(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A SIGINT during ``mrta solve`` (aco, no time limit) ends it with the plan written."""
+    warm_up()  # so that the signal comes while the colony runs
+    instance = tmp_path / "big.json"
+    write_instance(random_scenario(20, 400, 100, 100, 3), instance)
+    out = tmp_path / "plan.json"
+    default = signal.getsignal(signal.SIGINT)
+
+    def interrupt() -> None:  # once the CLI's handler is in place, and the colony runs
+        for _ in range(2000):
+            if signal.getsignal(signal.SIGINT) is not default:
+                break
+            time.sleep(0.005)
+        time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    thread = threading.Thread(target=interrupt)
+    thread.start()
+    code = main(["solve", str(instance), "--param", "patience=0", "--out", str(out)])
+    thread.join()
+    assert code == 0
+    captured = capsys.readouterr()
+    assert "interrupted" in captured.out
+    assert "stopping, keeping the best plan" in captured.err
+    plan = json.loads(out.read_text())
+    assert plan["solver"] == "aco"
+    assert sum(len(r) for r in plan["routes"].values()) == 400
