@@ -35,6 +35,7 @@ Usage::
     python benchmarks/quality.py --rows 1000          # the 60 s row (minutes)
     python benchmarks/quality.py --rows paper --solvers aco,aco-paper
     python benchmarks/quality.py --seeds 100=10 --seeds 500=5
+    python benchmarks/quality.py --rows 500 --solvers aco --variant stall=1000000
 """
 
 from __future__ import annotations
@@ -155,8 +156,10 @@ def ortools_routes(costs: CostMatrices, time_limit: float) -> list[list[int]] | 
     return routes
 
 
-def run_solver(name: str, problem: Problem, budget: float, seed: int) -> tuple[float, float]:
-    """Cost and wall time of one solve of ``problem`` by ``name``."""
+def run_solver(
+    name: str, problem: Problem, budget: float, seed: int, params: dict[str, str] | None = None
+) -> tuple[float, float]:
+    """Cost and wall time of one solve of ``problem`` by ``name`` (with ``params``)."""
     if name == "ortools":
         costs = euclidean_costs(problem)
         t = time.perf_counter()
@@ -164,7 +167,7 @@ def run_solver(name: str, problem: Problem, budget: float, seed: int) -> tuple[f
         wall = time.perf_counter() - t
         return (costs.total_cost(routes) if routes is not None else math.inf), wall
     t = time.perf_counter()
-    r = solve(problem, name, seed=seed, time_limit=budget)
+    r = solve(problem, name, seed=seed, time_limit=budget, params=params)
     return r.cost, time.perf_counter() - t
 
 
@@ -189,24 +192,37 @@ def main() -> None:
         "--milp-time", type=float, default=900.0, help="MILP time limit per reference (s)"
     )
     ap.add_argument("--refresh", action="store_true", help="recompute cached references")
+    ap.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE[,NAME=VALUE]",
+        help="also run aco with these parameters (repeatable; for ablations)",
+    )
     args = ap.parse_args()
     rows = [ROWS[r] for r in args.rows.split(",")]
     seeds = {r.name: r.seeds for r in rows}
     for item in args.seeds:
         key, _, value = item.partition("=")
         seeds[key] = int(value)
-    solvers = args.solvers.split(",")
-    if "ortools" in solvers and ortools_routes(euclidean_costs(paper_scenario(3, 0)), 0.01) is None:
+    solvers: list[tuple[str, str, dict[str, str]]] = [(s, s, {}) for s in args.solvers.split(",")]
+    for spec in args.variant:
+        params = dict(item.split("=", 1) for item in spec.split(","))
+        solvers.append((f"aco[{spec}]", "aco", params))
+    if ("ortools", "ortools", {}) in solvers and ortools_routes(
+        euclidean_costs(paper_scenario(3, 0)), 0.01
+    ) is None:
         print("OR-Tools is not installed: its lines are left out")
-        solvers.remove("ortools")
+        solvers.remove(("ortools", "ortools", {}))
     cache: dict[str, dict[str, float | str]] = {}
     if CACHE.exists() and not args.refresh:
         cache = json.loads(CACHE.read_text(encoding="utf-8"))
-    for name in solvers:  # load compiled code before any clock starts
+    for _, name, _ in solvers:  # load compiled code before any clock starts
         if name != "ortools":
             get_solver(name)
+    w = max(9, *(len(label) for label, _, _ in solvers))
     header = (
-        f"{'row':<5} {'solver':<9} {'budget':>7} {'runs':>4} {'mean gap':>9} {'max gap':>8} "
+        f"{'row':<5} {'solver':<{w}} {'budget':>7} {'runs':>4} {'mean gap':>9} {'max gap':>8} "
         f"{'hits':>7} {'median s':>8} {'max s':>7}  {'vs':<8} floor"
     )
     print(header)
@@ -216,10 +232,10 @@ def main() -> None:
         refs = [reference(p, args.milp_time, cache) for p in problems]
         proven = sum(r["status"] == "optimal" for r in refs)
         vs = "optimum" if proven == len(refs) else f"bound ({proven} opt)"
-        for name in solvers:
+        for label, name, params in solvers:
             gaps, walls, hits = [], [], 0
             for seed, (problem, ref) in enumerate(zip(problems, refs, strict=True)):
-                cost, wall = run_solver(name, problem, row.budget, seed)
+                cost, wall = run_solver(name, problem, row.budget, seed, params)
                 base = float(ref["cost"] if ref["status"] == "optimal" else ref["lower_bound"])
                 gaps.append((cost - base) / base)
                 walls.append(wall)
@@ -227,7 +243,7 @@ def main() -> None:
                     hits += 1
             ok = row.check(gaps, hits, len(gaps))
             print(
-                f"{row.name:<5} {name:<9} {row.budget:>6g}s {len(gaps):>4} "
+                f"{row.name:<5} {label:<{w}} {row.budget:>6g}s {len(gaps):>4} "
                 f"{100 * statistics.mean(gaps):>8.3f}% {100 * max(gaps):>7.3f}% "
                 f"{hits:>3}/{len(gaps):<3} {statistics.median(walls):>8.3f} {max(walls):>7.3f}  "
                 f"{vs:<8} "
