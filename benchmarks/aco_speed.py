@@ -8,7 +8,10 @@ Each figure comes from a fresh Python process:
   process pays once, before its first solve's clock starts;
 - *local search*: one local search from a random plan, compiled versus the
   same code run as plain Python (``NUMBA_DISABLE_JIT=1``); numpy cannot
-  vectorise it, since every move changes what the next one sees.
+  vectorise it, since every move changes what the next one sees;
+- *time limits*: the solver's own wall time (``Result.runtime_s``) for short
+  limits on small to large instances (the issue asks for the limit held
+  within 10 % or 0.05 s).
 
 Timings are wall-clock seconds on whatever shares the CPU; the script prints
 medians of ``--repeat`` processes.
@@ -76,12 +79,32 @@ def _python(code: str, env: dict[str, str], *args: str) -> list[float]:
     return [float(x) for x in out.split()]
 
 
+LIMITS = """
+import sys
+from mrta.costs import euclidean_costs
+from mrta.generate import random_scenario
+from mrta.result import solve
+from mrta.solvers.aco import warm_up
+warm_up()
+for size in sys.argv[1].split(","):
+    n, m = (int(x) for x in size.split("x"))
+    problem = random_scenario(n, m, 100, 100, 0)
+    costs = euclidean_costs(problem)
+    for limit in (0.05, 0.1, 1.0):
+        r = solve(problem, "aco", seed=0, time_limit=limit, costs=costs, params={"patience": 0})
+        print(n, m, limit, r.runtime_s)
+"""
+
+
 def main() -> None:
     """Print compile, cache-load and local-search timings."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", type=int, default=100, help="tasks of the local-search instance")
     ap.add_argument("--robots", type=int, default=10)
     ap.add_argument("--repeat", type=int, default=3, help="processes per figure")
+    ap.add_argument(
+        "--sizes", default="3x20,10x100,50x1000,100x2000", help="ROBOTSxTASKS for the limits"
+    )
     args = ap.parse_args()
     compile_s, load_s, import_s = [], [], []
     for _ in range(args.repeat):
@@ -113,6 +136,12 @@ def main() -> None:
     print(f"{label + ', compiled':<52} {statistics.median(jit):>10.4f}")
     print(f"{label + ', plain Python':<52} {statistics.median(py):>10.4f}")
     print(f"{'speed-up':<52} {statistics.median(py) / statistics.median(jit):>9.0f}x")
+    print()
+    print(f"{'robots':>6} {'tasks':>6} {'limit (s)':>9} {'runtime (s)':>11} {'over (s)':>9}")
+    out = _python(LIMITS, {}, args.sizes)
+    for k in range(0, len(out), 4):
+        n, m, limit, runtime = out[k : k + 4]
+        print(f"{n:>6.0f} {m:>6.0f} {limit:>9g} {runtime:>11.3f} {runtime - limit:>9.3f}")
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ Usage::
     python benchmarks/quality.py --rows paper --solvers aco,aco-paper
     python benchmarks/quality.py --seeds 100=10 --seeds 500=5
     python benchmarks/quality.py --rows 500 --solvers aco --variant stall=1000000
+    python benchmarks/quality.py --first-seed 10 --seeds paper=50   # unseen instances
 """
 
 from __future__ import annotations
@@ -67,18 +68,18 @@ class Row:
     name: str
     budget: float
     seeds: int
-    instances: Callable[[int], list[Problem]]
+    instances: Callable[[range], list[Problem]]
     floor: str
     #: ``check(gaps, hits, runs)`` -> floor met?
     check: Callable[[list[float], int, int], bool]
 
 
-def _paper(seeds: int) -> list[Problem]:
-    return [paper_scenario(m, s) for m in (5, 10, 20) for s in range(seeds)]
+def _paper(seeds: range) -> list[Problem]:
+    return [paper_scenario(m, s) for m in (5, 10, 20) for s in seeds]
 
 
-def _random(n: int, m: int) -> Callable[[int], list[Problem]]:
-    return lambda seeds: [random_scenario(n, m, 100, 100, s) for s in range(seeds)]
+def _random(n: int, m: int) -> Callable[[range], list[Problem]]:
+    return lambda seeds: [random_scenario(n, m, 100, 100, s) for s in seeds]
 
 
 ROWS = {
@@ -118,12 +119,21 @@ def reference(problem: Problem, milp_time: float, cache: dict[str, dict[str, flo
 # -- OR-Tools ------------------------------------------------------------------
 
 
+def have_ortools() -> bool:
+    """True if OR-Tools can be imported."""
+    try:
+        import ortools.constraint_solver.pywrapcp  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def ortools_routes(costs: CostMatrices, time_limit: float) -> list[list[int]] | None:
     """OR-Tools routing with guided local search for ``time_limit`` s; None if absent."""
-    try:
-        from ortools.constraint_solver import pywrapcp, routing_enums_pb2
-    except ImportError:
+    if not have_ortools():
         return None
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
     n, m = costs.num_robots, costs.num_tasks
     S, T, L = np.asarray(costs.S), np.asarray(costs.T), np.asarray(costs.L)
     # nodes 0..m-1 tasks, m..m+n-1 robot starts, m+n the free end of every route
@@ -191,7 +201,14 @@ def main() -> None:
     ap.add_argument(
         "--milp-time", type=float, default=900.0, help="MILP time limit per reference (s)"
     )
+    ap.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="instances use seeds from this one on (e.g. 10: instances not used for tuning)",
+    )
     ap.add_argument("--refresh", action="store_true", help="recompute cached references")
+    ap.add_argument("--verbose", action="store_true", help="print every run")
     ap.add_argument(
         "--variant",
         action="append",
@@ -209,9 +226,7 @@ def main() -> None:
     for spec in args.variant:
         params = dict(item.split("=", 1) for item in spec.split(","))
         solvers.append((f"aco[{spec}]", "aco", params))
-    if ("ortools", "ortools", {}) in solvers and ortools_routes(
-        euclidean_costs(paper_scenario(3, 0)), 0.01
-    ) is None:
+    if ("ortools", "ortools", {}) in solvers and not have_ortools():
         print("OR-Tools is not installed: its lines are left out")
         solvers.remove(("ortools", "ortools", {}))
     cache: dict[str, dict[str, float | str]] = {}
@@ -228,17 +243,25 @@ def main() -> None:
     print(header)
     print("-" * (len(header) + 26))
     for row in rows:
-        problems = row.instances(seeds[row.name])
+        first = args.first_seed
+        problems = row.instances(range(first, first + seeds[row.name]))
         refs = [reference(p, args.milp_time, cache) for p in problems]
         proven = sum(r["status"] == "optimal" for r in refs)
         vs = "optimum" if proven == len(refs) else f"bound ({proven} opt)"
         for label, name, params in solvers:
             gaps, walls, hits = [], [], 0
-            for seed, (problem, ref) in enumerate(zip(problems, refs, strict=True)):
+            for k, (problem, ref) in enumerate(zip(problems, refs, strict=True)):
+                seed = first + k  # the solver's seed
                 cost, wall = run_solver(name, problem, row.budget, seed, params)
                 base = float(ref["cost"] if ref["status"] == "optimal" else ref["lower_bound"])
                 gaps.append((cost - base) / base)
                 walls.append(wall)
+                if args.verbose:
+                    print(
+                        f"  {problem.name} {label}: cost {cost:.3f} gap {100 * gaps[-1]:.4f}% "
+                        f"wall {wall:.3f} s",
+                        flush=True,
+                    )
                 if ref["status"] == "optimal" and cost <= float(ref["cost"]) * (1 + 1e-9):
                     hits += 1
             ok = row.check(gaps, hits, len(gaps))

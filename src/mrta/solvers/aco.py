@@ -331,7 +331,7 @@ class _Colony:
     """One run of the colony (state shared by its phases)."""
 
     #: Local-search evaluations between two looks at the clock.
-    EVALS_PER_CHECK = 200_000
+    EVALS_PER_CHECK = 50_000
 
     def __init__(self, costs: CostMatrices, params: ACOParams, seed: int, budget: Budget) -> None:
         self.costs = costs
@@ -352,9 +352,7 @@ class _Colony:
         if kc:
             rows = np.arange(self.N)[:, None]
             self.eta[:, :kc] = self._eta(self.C[rows, self.cand_out])
-        near_k = min(max(2 * k, 20), max(m - 1, 0))
-        T = np.asarray(costs.T)
-        self.near = ls.smallest_k(np.minimum(T, T.T), near_k)
+        self._near: np.ndarray | None = None  # built when ruin and recreate first runs
         self.tau_assign = np.ones((m, n))
         self.tau_seq = np.ones((m, m))
         self.state = ls.TourState(self.C, m)
@@ -363,6 +361,16 @@ class _Colony:
         self.best_succ = np.full(self.N, -1, dtype=np.int64)
         self.history: list[float] = []
         self.interrupted = False
+
+    @property
+    def near(self) -> np.ndarray:
+        """For each task, the nearest tasks by ``min(T[j, k], T[k, j])``."""
+        if self._near is None:
+            m = self.m
+            near_k = min(max(2 * int(self.params.candidates), 20), max(m - 1, 0))
+            T = np.asarray(self.costs.T)
+            self._near = ls.smallest_k(np.minimum(T, T.T), near_k)
+        return self._near
 
     def _eta(self, c: np.ndarray) -> np.ndarray:
         with np.errstate(divide="ignore", over="ignore"):

@@ -65,14 +65,18 @@ def giant_costs(costs: CostMatrices) -> tuple[np.ndarray, float]:
     C = np.zeros((N, N))
     C[:m, :m] = costs.T
     C[m:, :m] = costs.S
-    finite = np.isfinite(C)
-    fin = np.where(finite, C, 0.0)
-    # Each task has one incoming arc, so a plan of finite arcs costs at most this.
-    bound = float(fin[:, :m].max(axis=0).sum()) if m else 0.0
-    big = 10.0 * (bound + 1.0)
-    C[~finite] = big
+    into_tasks = C[:, :m]
     idx = np.arange(m)
-    C[idx, idx] = big
+    into_tasks[idx, idx] = 0.0
+    finite = np.isfinite(into_tasks)
+    all_finite = bool(finite.all())
+    # Each task has one incoming arc, so a plan of finite arcs costs at most this.
+    fin = into_tasks if all_finite else np.where(finite, into_tasks, 0.0)
+    bound = float(fin.max(axis=0).sum()) if m else 0.0
+    big = 10.0 * (bound + 1.0)
+    if not all_finite:
+        into_tasks[~finite] = big
+    into_tasks[idx, idx] = big
     return C, big
 
 
