@@ -360,7 +360,6 @@ class _Colony:
         self.best_cost = math.inf
         self.best_succ = np.full(self.N, -1, dtype=np.int64)
         self.history: list[float] = []
-        self.interrupted = False
 
     @property
     def near(self) -> np.ndarray:
@@ -380,10 +379,7 @@ class _Colony:
     # -- pieces -------------------------------------------------------------
 
     def _stop(self) -> bool:
-        if self.budget.exhausted():
-            self.interrupted = self.budget.stop_requested
-            return True
-        return False
+        return self.budget.exhausted()
 
     def _search(self) -> bool:
         """Local search on ``self.state`` from its queue; False if stopped by the budget."""
@@ -506,14 +502,16 @@ class _Colony:
         p = self.params
         if m == 0:
             return SolverOutput([[] for _ in range(n)], 0.0, status="optimal")
-        t_start = time.perf_counter()
         stall = 0
         it = 0
         status = "feasible"
         while it < p.iterations:
             # the first iteration is one ant, so that a short budget still gets a plan
             res = self._ants(int(p.ants) if it else 1)
-            if res is None:
+            if res is None:  # stopped inside the iteration: count it if it found a plan
+                if not self.history or self.best_cost + self.L_sum < self.history[-1]:
+                    it += 1
+                    self.history.append(self.best_cost + self.L_sum)
                 break
             ib_tour, ib_cost = res
             improved = self._offer(ib_tour, ib_cost)
@@ -545,5 +543,4 @@ class _Colony:
             raise NoSolutionError(
                 "aco found no plan that avoids every impossible move (infinite cost)"
             )
-        del t_start
         return SolverOutput(routes, cost, num_iterations=it, history=self.history, status=status)
