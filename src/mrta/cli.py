@@ -21,7 +21,7 @@ from mrta.generate import paper_scenario, random_scenario
 from mrta.plan import Evaluation, Plan, evaluate, read_plan
 from mrta.problem import Problem, read_instance, write_instance
 from mrta.result import Result, solve
-from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver
 
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
@@ -217,6 +217,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     space = _free_space(args)
     costs = _map_costs(problem, space)
     params = _parse_params(args.param)
+    get_solver(args.solver)  # load compiled code before the clock starts
     with _progress_bar(args.solver, args.time_limit) as progress:
         budget = Budget(args.time_limit, on_progress=progress)
         with _stop_on_ctrl_c(budget):
