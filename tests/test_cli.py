@@ -118,6 +118,10 @@ def test_bad_instance_exit_2(data_dir: Path, name: str, capsys: pytest.CaptureFi
         (["--param", "ants"], "NAME=VALUE"),
         (["--param", "rho=2"], "'rho' must lie in (0, 1), got 2.0; valid parameters: ants=30"),
         (["--seed", "-1"], "must be >= 0"),
+        (["--time-limit", "1e400"], "must be a finite number"),
+        (["--param", "ants=3", "--param", "ants=4"], "--param 'ants' is given twice"),
+        (["--plot", "routes.xyz"], "unknown picture format 'xyz'"),
+        (["--out", "/nonexistent-dir/p.json"], "does not exist"),
         (["--time-limit", "-1"], "must be a positive number"),
         (["--solver", "nope"], "invalid choice: 'nope'"),
         (["--seed", "x"], "'x' is not an integer"),
@@ -174,3 +178,31 @@ def test_zero_tasks(data_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
         ["solve", str(data_dir / "good" / "no_tasks.json"), "--solver", "aco-paper"], capsys
     )
     assert code == 0 and "0.00" in out
+
+
+def test_evaluate_warns_about_another_instance(
+    tmp_path: Path, data_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Evaluating a plan made for another instance, or with a wrong total, warns."""
+    inst = data_dir / "good" / "paper5.json"
+    plan = tmp_path / "p.json"
+    routes = {"r0": ["t0", "t1", "t2", "t3", "t4"]}
+    plan.write_text(json.dumps({"instance": "other", "routes": routes, "total_distance": 1.0}))
+    code, _, err = run(["evaluate", str(inst), str(plan)], capsys)
+    assert code == 0
+    assert "made for instance 'other', not 'paper5'" in err
+    assert "the plan file says total distance 1.0" in err
+
+
+def test_plan_json_has_gap(
+    tmp_path: Path, data_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A proven-optimal MILP plan file carries lower bound and gap 0."""
+    plan = tmp_path / "p.json"
+    code, _, _ = run(
+        ["solve", str(data_dir / "good" / "paper5.json"), "--solver", "milp", "--out", str(plan)],
+        capsys,
+    )
+    assert code == 0
+    data = json.loads(plan.read_text())
+    assert data["status"] == "optimal" and data["gap"] == pytest.approx(0.0, abs=1e-6)

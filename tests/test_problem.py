@@ -48,6 +48,7 @@ BAD_FILES = {
     "pickup_1d.json": ["task 't0'", "pickup", "2 coordinates"],
     "task_not_object.json": ["tasks[0]", "object"],
     "name_not_string.json": ["'name'", "string"],
+    "duplicate_key.json": ["key 'start' appears twice"],
 }
 
 

@@ -13,13 +13,14 @@ import sys
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
-from mrta.errors import MrtaError
+from mrta.errors import MrtaError, MrtaWarning
 from mrta.generate import paper_scenario, random_scenario
-from mrta.plan import Evaluation, Plan, evaluate, read_plan
-from mrta.problem import Problem, read_instance, write_instance
+from mrta.plan import Evaluation, Plan, evaluate, plan_from_dict
+from mrta.problem import Problem, read_instance, read_json, write_instance
 from mrta.result import Result, solve
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver
 
@@ -40,7 +41,9 @@ def _positive_float(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value <= 0:
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    if value <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return value
 
@@ -71,6 +74,8 @@ def _parse_params(items: Sequence[str]) -> dict[str, str]:
         name, sep, value = item.partition("=")
         if not sep or not name:
             raise MrtaError(f"--param expects NAME=VALUE, got {item!r}")
+        if name.strip() in params:
+            raise MrtaError(f"--param {name.strip()!r} is given twice")
         params[name.strip()] = value.strip()
     return params
 
@@ -214,6 +219,8 @@ def _report(
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
     problem = read_instance(args.instance)
+    _check_output(args.out, "--out")
+    _check_output(args.plot, "--plot")
     space = _free_space(args)
     costs = _map_costs(problem, space)
     params = _parse_params(args.param)
@@ -253,6 +260,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``mrta demo``: the paper's scenario with 10 tasks, solved and drawn."""
+    _check_output(args.plot, "--plot")
     space = _free_space(args)
     problem = paper_scenario(args.tasks, args.seed, space)
     where = "in 10 m x 15 m" if space is None else f"in the free space of map {args.map!r}"
@@ -268,9 +276,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
     problem = read_instance(args.instance)
-    plan = read_plan(args.plan)
+    data = read_json(args.plan, "plan")
+    plan = plan_from_dict(data)
     space = _free_space(args)
     evaluation = evaluate(problem, plan, _map_costs(problem, space))
+    _warn_on_mismatch(problem, data, evaluation)
     print(format_plan_table(problem, plan, evaluation))
     print(
         f"plan is valid: total distance {evaluation.total_distance:.2f} m "
@@ -285,6 +295,56 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             f"obstacles adds {extra:.2f} m{pct}"
         )
     return 0
+
+
+def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evaluation) -> None:
+    """Warn when a plan file was made for another instance or metric, or scored differently."""
+    name = data.get("instance")
+    if isinstance(name, str) and name != problem.name:
+        warnings.warn(
+            f"the plan was made for instance {name!r}, not {problem.name!r}",
+            MrtaWarning,
+            stacklevel=2,
+        )
+    metric = data.get("metric")
+    if isinstance(metric, str) and metric != evaluation.metric:
+        warnings.warn(
+            f"the plan was scored {metric}; it is evaluated {evaluation.metric} here "
+            "(use --map to score it on the map)",
+            MrtaWarning,
+            stacklevel=2,
+        )
+    stored = data.get("total_distance")
+    if (
+        metric in (None, evaluation.metric)
+        and isinstance(stored, (int, float))
+        and not math.isclose(stored, evaluation.total_distance, rel_tol=1e-6, abs_tol=1e-6)
+    ):
+        warnings.warn(
+            f"the plan file says total distance {stored}, recomputed "
+            f"{evaluation.total_distance:.6g}",
+            MrtaWarning,
+            stacklevel=2,
+        )
+
+
+def _check_output(path: str | None, what: str) -> None:
+    """Fail before solving if an output file cannot be written."""
+    if path is None:
+        return
+    parent = Path(path).resolve().parent
+    if not parent.is_dir():
+        raise MrtaError(f"{what} {path!r}: folder {str(parent)!r} does not exist")
+    if what == "--plot":
+        from matplotlib.figure import Figure
+
+        suffix = Path(path).suffix.lower().lstrip(".")
+        formats = Figure().canvas.get_supported_filetypes()
+        if suffix not in formats:
+            raise MrtaError(
+                f"--plot {path!r}: unknown picture format {suffix!r}; use one of "
+                f"{', '.join(sorted(formats))}"
+            )
 
 
 def _add_map_options(p: argparse.ArgumentParser, what: str) -> None:

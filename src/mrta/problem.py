@@ -265,6 +265,15 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
     }
 
 
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise InputError(f"key {key!r} appears twice in one JSON object")
+        out[key] = value
+    return out
+
+
 def read_json(path: str | Path, what: str) -> Any:
     """Read a JSON file, turning I/O and syntax errors into one-line InputErrors."""
     path = Path(path)
@@ -275,9 +284,11 @@ def read_json(path: str | Path, what: str) -> Any:
     except UnicodeDecodeError:
         raise InputError(f"{what} {str(path)!r} is not UTF-8 text") from None
     try:
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=_no_duplicate_keys)
     except RecursionError:
         raise InputError(f"{what} {str(path)!r} is nested too deeply to be read") from None
+    except InputError as exc:  # a duplicate key
+        raise InputError(f"{what} {str(path)!r}: {exc}") from None
     except json.JSONDecodeError as exc:
         raise InputError(
             f"{what} {str(path)!r} is not valid JSON: {exc.msg} at line {exc.lineno} "

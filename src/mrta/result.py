@@ -82,6 +82,7 @@ class Result:
             runtime_s=self.runtime_s,
             status=self.status,
             lower_bound=self.lower_bound,
+            gap=self.gap,
             num_iterations=self.num_iterations,
             params=self.params,
             history=self.history,

@@ -176,7 +176,10 @@ def param_names(params_cls: type[Any]) -> list[str]:
 def describe_params(params_cls: type[Any]) -> str:
     """``name=default`` for every parameter, comma-separated."""
     defaults = params_cls()
-    return ", ".join(f"{n}={getattr(defaults, n)!r}" for n in param_names(params_cls))
+    names = param_names(params_cls)
+    if not names:
+        return "none (this solver takes no parameters)"
+    return ", ".join(f"{n}={getattr(defaults, n)!r}" for n in names)
 
 
 def make_params(params_cls: type[Any], overrides: Mapping[str, Any] | None = None) -> Any:
