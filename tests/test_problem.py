@@ -48,6 +48,7 @@ BAD_FILES = {
     "pickup_1d.json": ["task 't0'", "pickup", "2 coordinates"],
     "task_not_object.json": ["tasks[0]", "object"],
     "name_not_string.json": ["'name'", "string"],
+    "duplicate_key.json": ["key 'start' appears twice"],
 }
 
 
@@ -140,3 +141,11 @@ def test_numpy_points_accepted() -> None:
     r = Robot("r0", np.array([1, 2]))  # type: ignore[arg-type]
     assert r.start == (1.0, 2.0)
     assert isinstance(r.start[0], float)
+
+
+def test_deeply_nested_json_is_input_error(tmp_path: Path) -> None:
+    """JSON nested beyond the parser's recursion limit is a clear error, not a crash."""
+    f = tmp_path / "deep.json"
+    f.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(InputError, match="nested too deeply"):
+        read_instance(f)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from mrta.errors import InputError
+from mrta.solvers.aco import ACO
 from mrta.solvers.aco_paper import PaperACO
 from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
 from mrta.solvers.greedy import Greedy
@@ -17,6 +18,7 @@ from mrta.solvers.pso import PSO
 
 #: Name -> solver class, in the order shown to users.
 SOLVERS: dict[str, type[Any]] = {
+    ACO.name: ACO,
     PaperACO.name: PaperACO,
     MILP.name: MILP,
     PSO.name: PSO,
@@ -24,7 +26,7 @@ SOLVERS: dict[str, type[Any]] = {
 }
 
 #: The solver used when none is named.
-DEFAULT_SOLVER = "aco-paper"
+DEFAULT_SOLVER = "aco"
 
 
 def get_solver(name: str) -> Solver:
