@@ -1,9 +1,12 @@
-"""Brute-force references used by several test modules."""
+"""Helpers shared by several test modules: brute-force references, CLI and table parsing."""
 
 from __future__ import annotations
 
+import csv
 import itertools
 import math
+import statistics
+from pathlib import Path
 
 import numpy as np
 
@@ -69,3 +72,35 @@ def assert_valid_routes(costs: CostMatrices, routes: list[list[int]]) -> None:
             assert np.isfinite(costs.S[i, route[0]]), f"robot {i} starts with an impossible move"
             for a, b in itertools.pairwise(route):
                 assert np.isfinite(costs.T[a, b]), f"impossible move {a} -> {b}"
+
+
+def run_cli(argv: list[str]) -> int:
+    """``mrta.cli.main`` in-process; argparse's own exits become return codes."""
+    from mrta.cli import main
+
+    try:
+        return main(list(argv))
+    except SystemExit as exc:
+        return int(exc.code or 0)
+
+
+def read_csv(path: str | Path) -> list[dict[str, str]]:
+    """Rows of a CSV file as dicts of strings."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def table_cells(text: str) -> dict[tuple[str, str], dict[str, str]]:
+    """Parse the Markdown summary table in ``text``: (size, solver) -> column -> cell."""
+    lines = [ln for ln in text.splitlines() if ln.startswith("|")]
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    out = {}
+    for ln in lines[2:]:
+        cells = dict(zip(header, (c.strip() for c in ln.strip("|").split("|")), strict=True))
+        out[(cells["Tasks"], cells["Solver"])] = cells
+    return out
+
+
+def fmt_mean_std(values: list[float]) -> str:
+    """Mean ± sample std with two decimals, as the bench table prints it, computed independently."""
+    return f"{statistics.mean(values):.2f} ± {statistics.stdev(values):.2f}"

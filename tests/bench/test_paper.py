@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import csv
 import statistics
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 import pytest
+from helpers import fmt_mean_std as fmt
+from helpers import read_csv, run_cli, table_cells
 from PIL import Image
 
 from mrta.bench import BenchRow, read_results_csv, run_paper_bench
 from mrta.bench.paper import instance_seed, solver_seed, with_gaps
-from mrta.cli import main
 from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
 from mrta.plan import Plan
@@ -23,14 +23,6 @@ from mrta.solvers import SOLVERS, Budget, SolverOutput
 
 #: Solvers of the tiny CLI runs: the paper's ACO plus any baseline registered so far.
 TINY_SOLVERS = [s for s in ("aco-paper", "pso", "milp", "greedy", "aco") if s in SOLVERS]
-
-
-def run_cli(argv: Sequence[str]) -> int:
-    """``mrta.cli.main`` in-process; argparse's own exits become return codes."""
-    try:
-        return main(list(argv))
-    except SystemExit as exc:
-        return int(exc.code or 0)
 
 
 def tiny(out: Path, *extra: str) -> list[str]:
@@ -50,28 +42,6 @@ def tiny(out: Path, *extra: str) -> list[str]:
         str(out),
         *extra,
     ]
-
-
-def read_csv(path: Path) -> list[dict[str, str]]:
-    """Rows of a CSV file as dicts of strings."""
-    with open(path, newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(fh))
-
-
-def table_cells(text: str) -> dict[tuple[str, str], dict[str, str]]:
-    """Parse the Markdown summary table in ``text``: (size, solver) -> column -> cell."""
-    lines = [ln for ln in text.splitlines() if ln.startswith("|")]
-    header = [c.strip() for c in lines[0].strip("|").split("|")]
-    out = {}
-    for ln in lines[2:]:
-        cells = dict(zip(header, (c.strip() for c in ln.strip("|").split("|")), strict=True))
-        out[(cells["Tasks"], cells["Solver"])] = cells
-    return out
-
-
-def fmt(values: list[float]) -> str:
-    """Mean ± sample std, as the table prints it, computed independently."""
-    return f"{statistics.mean(values):.2f} ± {statistics.stdev(values):.2f}"
 
 
 def test_tiny_bench_writes_csv_summary_and_plots(tmp_path: Path, capsys: Any) -> None:
@@ -161,8 +131,21 @@ def test_evaluate_run_hook_adds_a_column(tmp_path: Path) -> None:
     values = [float(r["sim_time_s"]) for r in rows]
     assert values == pytest.approx([float(r["travel_time_s"]) + 30.0 for r in rows])
     cells = table_cells(res.table())
-    assert cells[("3", "aco-paper")]["sim_time_s"] == fmt(values)
+    assert cells[("3", "aco-paper")]["Sim time (s)"] == fmt(values)  # the simulator's column
     assert "evaluate_run hook" in res.command
+
+
+def extra_columns_hook(problem: Problem, plan: Plan) -> Mapping[str, float]:
+    """A hook with a column of its own and one of the simulator's hidden ones."""
+    return {"tasks_x2": 2.0 * problem.num_tasks, "sim_waiting_s": 1.0}
+
+
+def test_custom_hook_columns_keep_their_names() -> None:
+    """A custom column shows under its own name; the simulator's waiting column is not shown."""
+    res = run_paper_bench(sizes=[3], runs=2, solvers=["aco-paper"], evaluate_run=extra_columns_hook)
+    cells = table_cells(res.table())[("3", "aco-paper")]
+    assert cells["tasks_x2"] == "6.00 ± 0.00"
+    assert "sim_waiting_s" not in cells and all(r.extra["sim_waiting_s"] == 1.0 for r in res.rows)
 
 
 def test_results_csv_round_trip(tmp_path: Path) -> None:

@@ -1,4 +1,5 @@
-"""Experiment harness: the paper's benchmark (``mrta bench paper``) and its statistics."""
+"""Experiment harness: the paper's benchmark (``mrta bench paper``), its statistics and its
+simulated completion times."""
 
 from mrta.bench.paper import (
     BenchConfig,
@@ -12,6 +13,7 @@ from mrta.bench.paper import (
     solver_seed,
     write_results_csv,
 )
+from mrta.bench.simulation import SimTotals, sim_totals, simulate_run
 from mrta.bench.stats import MeanStd, SummaryRow, format_table, mean_std, summarize
 
 __all__ = [
@@ -20,6 +22,7 @@ __all__ = [
     "BenchRow",
     "EvaluateRun",
     "MeanStd",
+    "SimTotals",
     "SummaryRow",
     "default_solvers",
     "format_table",
@@ -27,6 +30,8 @@ __all__ = [
     "mean_std",
     "read_results_csv",
     "run_paper_bench",
+    "sim_totals",
+    "simulate_run",
     "solver_seed",
     "summarize",
     "write_results_csv",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -96,8 +97,22 @@ def parse_solver_params(items: list[str]) -> dict[str, dict[str, str]]:
     return out
 
 
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    return value
+
+
 def cmd_bench_paper(args: argparse.Namespace) -> int:
-    """``mrta bench paper``: the paper's Table 1 and Fig. 3 on fresh instances."""
+    """``mrta bench paper``: the paper's Table 1 and Fig. 3 on fresh instances.
+
+    Exit code 1 (after writing everything) when a simulated run collided or a
+    robot got stuck, as ``mrta simulate``.
+    """
     result = run_paper_bench(
         sizes=args.sizes,
         runs=args.runs,
@@ -107,12 +122,30 @@ def cmd_bench_paper(args: argparse.Namespace) -> int:
         out_dir=args.out,
         time_limit=args.time_limit,
         params=parse_solver_params(args.param),
+        map_spec=args.map,
+        robot_radius=args.robot_radius,
+        safety_margin=args.safety_margin,
+        simulate=args.simulate,
+        dwell=0.0 if args.dwell is None else args.dwell,
         progress=True,
     )
+    print(result.metric_line())
+    print()
     print(result.table())
     print()
+    sim = result.sim
+    if sim is not None:
+        print(sim.describe())
+        print()
     for path in result.files:
         print(f"wrote {path}")
+    if sim is not None and not sim.is_clean:
+        print(
+            f"mrta: warning: the simulation is not clean: {sim.collisions} collision(s), "
+            f"{sim.stuck} robot(s) stuck in {len(sim.bad_runs)} run(s) (see above)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -126,8 +159,11 @@ def register(subparsers: Any) -> None:
         help="the paper's experiment: Table 1 (mean ± std) and Fig. 3 (box plots)",
         description=(
             "For each size and run, generate one paper-scenario instance (3 robots at "
-            "(0,0), (5,0), (0,4); tasks uniform in 10 m x 15 m) and plan it with every "
-            "solver. Writes results.csv, summary.md and one box plot per size."
+            "(0,0), (5,0), (0,4); tasks uniform in 10 m x 15 m, or in its free space on "
+            "--map) and plan it with every solver (on geodesic distances on a map). With "
+            "simulation, every plan is driven in the fleet simulator for the completion time. "
+            "Writes results.csv, summary.md and box plots per size. Exit code 1 if a "
+            "simulated robot collided or got stuck."
         ),
     )
     p.add_argument(
@@ -174,6 +210,42 @@ def register(subparsers: Any) -> None:
         default=[],
         metavar="SOLVER.NAME=VALUE",
         help="set a solver parameter, e.g. pso.iterations=50 (repeatable)",
+    )
+    p.add_argument(
+        "--map",
+        metavar="M",
+        default=None,
+        help="ROS map_server map (YAML + image), or 'default' (embedded warehouse): tasks in "
+        "its free space, geodesic distances, simulation around its walls",
+    )
+    p.add_argument(
+        "--robot-radius",
+        type=_non_negative_float,
+        default=None,
+        metavar="R",
+        help="robot radius in metres for inflating the map, and the simulated body "
+        "(default 0.105, TurtleBot3 Burger)",
+    )
+    p.add_argument(
+        "--safety-margin",
+        type=_non_negative_float,
+        default=None,
+        metavar="M",
+        help="extra clearance from obstacles in metres (default 0)",
+    )
+    p.add_argument(
+        "--simulate",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="drive every plan in the fleet simulator and report the completion time "
+        "(default: on with --map, off without)",
+    )
+    p.add_argument(
+        "--dwell",
+        type=_non_negative_float,
+        default=None,
+        metavar="S",
+        help="seconds the simulated robots stand at every pickup and drop-off (default 0)",
     )
     p.add_argument(
         "--out",

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -19,6 +20,44 @@ GAP_PLOT_NAME = "gap_to_optimum.png"
 def boxplot_name(size: int) -> str:
     """File name of the box plot of ``size`` tasks."""
     return f"distance_boxplot_{size}_tasks.png"
+
+
+def sim_time_boxplot_name(size: int) -> str:
+    """File name of the simulated completion time box plot of ``size`` tasks."""
+    return f"sim_time_boxplot_{size}_tasks.png"
+
+
+def _metric_boxplot(
+    samples: list[tuple[str, list[float]]], title: str, ylabel: str, path: str | Path
+) -> Figure:
+    """One box per ``(solver, values)`` with every value drawn as a dot; writes ``path``."""
+    data = [values for _, values in samples]
+    names = [name for name, _ in samples]
+    fig = Figure(figsize=(max(4.0, 1.4 * len(names) + 1.5), 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    if data:
+        _boxes(ax, data, names)
+    ax.set_title(title)
+    ax.set_ylabel(ylabel)
+    ax.grid(axis="y", alpha=0.3)
+    fig.savefig(path, dpi=120)
+    return fig
+
+
+def _samples(
+    rows: Sequence[RunRecord], size: int, solvers: Sequence[str], value: Callable[[Any], float]
+) -> list[tuple[str, list[float]]]:
+    """Per solver (in order, those with a value), the finite values at ``size``."""
+    out = []
+    for s in solvers:
+        values = [
+            v
+            for v in (value(r) for r in rows if r.size == size and r.solver == s)
+            if math.isfinite(v)
+        ]
+        if values:
+            out.append((s, values))
+    return out
 
 
 def plot_distance_boxplot(
@@ -37,31 +76,26 @@ def plot_distance_boxplot(
     path
         PNG file to write.
     """
-    data: list[list[float]] = []
-    names: list[str] = []
-    for s in solvers:
-        values = [
-            r.total_distance_m
-            for r in rows
-            if r.size == size and r.solver == s and math.isfinite(r.total_distance_m)
-        ]
-        if values:
-            data.append(values)
-            names.append(s)
-    fig = Figure(figsize=(max(4.0, 1.4 * len(names) + 1.5), 4.0), layout="constrained")
-    ax = fig.add_subplot()
-    if data:
-        ax.boxplot(data, tick_labels=names, showmeans=True)
-        # A fixed spread (not random jitter) keeps the picture reproducible.
-        for k, values in enumerate(data, start=1):
-            offsets = np.linspace(-0.12, 0.12, len(values)) if len(values) > 1 else [0.0]
-            ax.scatter(k + np.asarray(offsets), values, s=12, alpha=0.6, color="tab:gray", zorder=3)
-    num_runs = max((len(v) for v in data), default=0)
-    ax.set_title(f"{size} tasks: total distance by solver ({num_runs} runs)")
-    ax.set_ylabel("total distance (m)")
-    ax.grid(axis="y", alpha=0.3)
-    fig.savefig(path, dpi=120)
-    return fig
+    samples = _samples(rows, size, solvers, lambda r: r.total_distance_m)
+    num_runs = max((len(v) for _, v in samples), default=0)
+    metrics = {getattr(r, "metric", "euclidean") for r in rows if r.size == size}
+    unit = "total geodesic distance (m)" if metrics == {"geodesic"} else "total distance (m)"
+    title = f"{size} tasks: total distance by solver ({num_runs} runs)"
+    return _metric_boxplot(samples, title, unit, path)
+
+
+def plot_sim_time_boxplot(
+    rows: Sequence[RunRecord], size: int, solvers: Sequence[str], path: str | Path
+) -> Figure:
+    """Box plot of the simulated completion time (sum over robots) by solver at one size.
+
+    Parameters are those of :func:`plot_distance_boxplot`; runs without a
+    ``sim_time_s`` column are skipped.
+    """
+    samples = _samples(rows, size, solvers, lambda r: r.extra.get("sim_time_s", math.nan))
+    num_runs = max((len(v) for _, v in samples), default=0)
+    title = f"{size} tasks: simulated completion time by solver ({num_runs} runs)"
+    return _metric_boxplot(samples, title, "sum of completion times (s)", path)
 
 
 def _boxes(ax: Axes, data: list[list[float]], names: list[str]) -> None:
@@ -127,4 +161,17 @@ def plot_distance_boxplots(
     gap_path = out / GAP_PLOT_NAME
     if plot_gap_boxplots(rows, solvers, gap_path) is not None:
         paths.append(gap_path)
+    return paths
+
+
+def plot_sim_time_boxplots(
+    rows: Sequence[RunRecord], solvers: Sequence[str], out_dir: str | Path
+) -> list[Path]:
+    """Write :func:`plot_sim_time_boxplot` for every size with simulated runs; return the paths."""
+    out = Path(out_dir)
+    paths = []
+    for size in sorted({r.size for r in rows if "sim_time_s" in r.extra}):
+        path = out / sim_time_boxplot_name(size)
+        plot_sim_time_boxplot(rows, size, solvers, path)
+        paths.append(path)
     return paths

@@ -213,15 +213,19 @@ def summarize(rows: Sequence[RunRecord], solvers: Sequence[str] | None = None) -
     return out
 
 
-def _table_cells(summary: Sequence[SummaryRow]) -> tuple[list[str], list[list[str]]]:
-    extras = list(dict.fromkeys(name for row in summary for name in row.extra))
+def _table_cells(
+    summary: Sequence[SummaryRow], columns: Mapping[str, str] | None
+) -> tuple[list[str], list[list[str]]]:
+    if columns is None:
+        columns = {name: name for row in summary for name in row.extra}
+    extras = list(columns)
     header = [
         "Tasks",
         "Solver",
         "Distance (m)",
         "Travel time (s)",
         "Makespan (s)",
-        *extras,
+        *(columns[name] for name in extras),
         "Gap to opt. (%)",
         "Runtime (s)",
         "p vs best",
@@ -254,9 +258,18 @@ def _table_cells(summary: Sequence[SummaryRow]) -> tuple[list[str], list[list[st
     return header, body
 
 
-def format_table(summary: Sequence[SummaryRow]) -> str:
-    """The summary as an aligned Markdown table (readable as plain text too)."""
-    header, body = _table_cells(summary)
+def format_table(summary: Sequence[SummaryRow], columns: Mapping[str, str] | None = None) -> str:
+    """The summary as an aligned Markdown table (readable as plain text too).
+
+    Parameters
+    ----------
+    summary
+        Rows from :func:`summarize`.
+    columns
+        Extra columns to show, ``{name: header}``, in order (after the
+        makespan); every extra column under its own name when ``None``.
+    """
+    header, body = _table_cells(summary, columns)
     widths = [max(len(r[c]) for r in [header, *body]) for c in range(len(header))]
     numeric = [c >= 2 for c in range(len(header))]
 
