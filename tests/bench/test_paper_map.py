@@ -15,7 +15,7 @@ import mrta.geodesic
 from mrta.bench import read_results_csv, run_paper_bench
 from mrta.bench.simulation import SIM_COLUMNS, SimTotals, sim_totals
 from mrta.generate import paper_scenario
-from mrta.maps import as_free_space, default_map
+from mrta.maps import OccupancyGrid, as_free_space, default_map
 from mrta.plan import Plan
 from mrta.problem import Problem
 from mrta.result import solve
@@ -216,3 +216,25 @@ def test_two_workers_simulate_the_same_runs_as_one() -> None:
     assert [r.extra for r in one.rows] == [r.extra for r in two.rows]
     assert [r.total_distance_m for r in one.rows] == [r.total_distance_m for r in two.rows]
     assert all(math.isfinite(r.extra["sim_time_s"]) for r in two.rows)
+
+
+def test_the_simulator_gets_the_map_itself_and_the_robot_radius(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The sim routes on the raw map (its own inflation), with --robot-radius as body radius."""
+    seen: list[tuple[Any, Any]] = []
+
+    def recording(problem: Problem, plan: Plan, grid: Any = None, *, config: Any = None) -> Any:
+        seen.append((grid, config))
+        return colliding_run(problem, plan) | {"sim_collisions": 0.0, "sim_stuck": 0.0}
+
+    monkeypatch.setattr(bench_sim, "simulate_run", recording)
+    res = run_paper_bench(
+        sizes=[2], runs=1, solvers=["milp"], map_spec="default", robot_radius=0.12,
+        safety_margin=0.05, dwell=1.5,
+    )  # fmt: skip
+    assert res.sim is not None and res.sim.is_clean
+    ((grid, config),) = seen
+    assert isinstance(grid, OccupancyGrid)
+    assert (config.radius, config.dwell_pickup, config.dwell_dropoff) == (0.12, 1.5, 1.5)
+    assert "inflated by 0.17 m" in res.metric_line()

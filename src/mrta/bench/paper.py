@@ -675,8 +675,10 @@ def run_paper_bench(
         geodesic distances (computed once per instance). ``None``: no map,
         Euclidean distances.
     robot_radius, safety_margin
-        Inflation of the map in metres (default 0.105 m and 0 m); the
-        simulated robots get ``robot_radius`` as body radius.
+        Inflation of the map in metres (default 0.105 m and 0 m) for drawing
+        the tasks and planning. The simulated robots get ``robot_radius`` as
+        body radius and are routed around the map's walls by the simulator
+        (body radius plus its own path margin, :class:`mrta.sim.SimConfig`).
     simulate
         Drive every plan in the fleet simulator (:mod:`mrta.bench.simulation`);
         ``None`` means on with a map, off without.
@@ -736,7 +738,12 @@ def run_paper_bench(
         settings: dict[str, Any] = {"dwell_pickup": config.dwell, "dwell_dropoff": config.dwell}
         if config.robot_radius is not None:
             settings["radius"] = config.robot_radius
-        hooks.append(make_sim_hook(space, SimConfig(**settings)))
+        # The simulator gets the map itself, not the planner's inflation: it routes the
+        # robots on the body radius plus its own path margin. Routing on the safety margin
+        # as well narrows the passages enough to deadlock robots in them (measured: with
+        # --safety-margin 0.05 on the warehouse map, 2 of 120 runs collided or got stuck
+        # that way, none with the map itself).
+        hooks.append(make_sim_hook(None if space is None else space.grid, SimConfig(**settings)))
     if evaluate_run is not None:
         hooks.append(evaluate_run)
     ctx = _Context(instance_maker, cost_maker, tuple(hooks), config.time_limit, config.params)
