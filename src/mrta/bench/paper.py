@@ -57,8 +57,9 @@ if TYPE_CHECKING:
 PAPER_SIZES = (5, 10, 20)
 #: Runs per size in the paper.
 PAPER_RUNS = 10
-#: Solvers benchmarked by default, where registered.
-PREFERRED_SOLVERS = ("aco", "aco-paper", "pso", "milp")
+#: Solvers benchmarked by default, where registered: the paper's three, the improved ACO,
+#: and greedy as the cheap reference.
+PREFERRED_SOLVERS = ("aco", "aco-paper", "pso", "greedy", "milp")
 #: The solver whose proven optima define the gap column.
 OPTIMUM_SOLVER = "milp"
 #: Default output folder of ``mrta bench paper``.
