@@ -17,6 +17,7 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
+from mrta.argtypes import non_negative_float, non_negative_int, positive_float
 from mrta.errors import MrtaError, MrtaWarning
 from mrta.generate import paper_scenario, random_scenario
 from mrta.plan import Evaluation, Plan, evaluate, plan_from_dict
@@ -34,38 +35,6 @@ EXIT_USAGE = 2
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> Any:  # argparse's own errors: one line, exit 2
         self.exit(EXIT_USAGE, f"mrta: error: {message}\n")
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
-    return value
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return value
 
 
 def _parse_params(items: Sequence[str]) -> dict[str, str]:
@@ -355,14 +324,14 @@ def _add_map_options(p: argparse.ArgumentParser, what: str) -> None:
     )
     p.add_argument(
         "--robot-radius",
-        type=_non_negative_float,
+        type=non_negative_float,
         default=None,
         metavar="M",
         help="inflate obstacles by this robot radius in metres (default 0.105, TurtleBot3)",
     )
     p.add_argument(
         "--safety-margin",
-        type=_non_negative_float,
+        type=non_negative_float,
         default=None,
         metavar="M",
         help="extra clearance around obstacles in metres (default 0)",
@@ -382,10 +351,10 @@ def build_parser() -> argparse.ArgumentParser:
         choices=list(SOLVERS),
         help=f"solver (default {DEFAULT_SOLVER})",
     )
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
     p.add_argument(
         "--time-limit",
-        type=_positive_float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="wall-clock limit for the solver, in seconds",
@@ -409,20 +378,20 @@ def build_parser() -> argparse.ArgumentParser:
         default="paper",
         help="paper: 3 robots at (0,0),(5,0),(0,4) in 10x15 m; random: uniform",
     )
-    p.add_argument("--tasks", type=_non_negative_int, default=10)
+    p.add_argument("--tasks", type=non_negative_int, default=10)
     p.add_argument(
-        "--robots", type=_non_negative_int, default=None, help="random scenario only (default 3)"
+        "--robots", type=non_negative_int, default=None, help="random scenario only (default 3)"
     )
-    p.add_argument("--width", type=_positive_float, default=None, help="metres (default 10)")
-    p.add_argument("--height", type=_positive_float, default=None, help="metres (default 15)")
-    p.add_argument("--seed", type=_non_negative_int, default=0)
+    p.add_argument("--width", type=positive_float, default=None, help="metres (default 10)")
+    p.add_argument("--height", type=positive_float, default=None, help="metres (default 15)")
+    p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--out", metavar="F.json", help="output file (default NAME.json)")
     _add_map_options(p, "draw pickups and drop-offs only in the free space of this map")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("demo", help="solve the paper's scenario and draw it")
-    p.add_argument("--tasks", type=_non_negative_int, default=10)
-    p.add_argument("--seed", type=_non_negative_int, default=0)
+    p.add_argument("--tasks", type=non_negative_int, default=10)
+    p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--solver", default=DEFAULT_SOLVER, choices=list(SOLVERS))
     p.add_argument("--plot", default="demo_routes.png", metavar="PNG")
     _add_map_options(p, "tasks in the map's free space, planned and drawn around obstacles")

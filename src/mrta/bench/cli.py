@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
-from collections.abc import Callable
 from typing import Any
 
+from mrta.argtypes import int_at_least, non_negative_float, positive_float
 from mrta.bench.paper import (
     DEFAULT_OUT_DIR,
     PAPER_RUNS,
@@ -56,29 +55,6 @@ def _solver_list(text: str) -> list[str]:
     return names
 
 
-def _int_at_least(low: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be >= {low}, got {text!r}")
-        return value
-
-    return parse
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
 def parse_solver_params(items: list[str]) -> dict[str, dict[str, str]]:
     """``["pso.iterations=50", ...]`` -> ``{"pso": {"iterations": "50"}}``.
 
@@ -93,18 +69,10 @@ def parse_solver_params(items: list[str]) -> dict[str, dict[str, str]]:
         solver, dot, name = key.strip().rpartition(".")
         if not sep or not dot or not solver or not name:
             raise InputError(f"--param expects SOLVER.NAME=VALUE, got {item!r}")
+        if name in out.get(solver, {}):
+            raise InputError(f"--param {key.strip()!r} is given twice")
         out.setdefault(solver, {})[name] = value.strip()
     return out
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
-    return value
 
 
 def cmd_bench_paper(args: argparse.Namespace) -> int:
@@ -175,7 +143,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--runs",
-        type=_int_at_least(1),
+        type=int_at_least(1),
         default=PAPER_RUNS,
         help=f"runs (instances) per size (default {PAPER_RUNS})",
     )
@@ -189,17 +157,17 @@ def register(subparsers: Any) -> None:
             f"{','.join(PREFERRED_SOLVERS)} registered, now {','.join(defaults)})"
         ),
     )
-    p.add_argument("--seed", type=_int_at_least(0), default=0, help="base seed, >= 0 (default 0)")
+    p.add_argument("--seed", type=int_at_least(0), default=0, help="base seed, >= 0 (default 0)")
     p.add_argument(
         "--workers",
-        type=_int_at_least(1),
+        type=int_at_least(1),
         default=default_workers(),
         metavar="N",
         help=f"parallel worker processes (default {default_workers()})",
     )
     p.add_argument(
         "--time-limit",
-        type=_positive_float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="wall-clock limit per solve, in seconds",
@@ -220,7 +188,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--robot-radius",
-        type=_non_negative_float,
+        type=non_negative_float,
         default=None,
         metavar="R",
         help="robot radius in metres for inflating the map, and the simulated body "
@@ -228,7 +196,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--safety-margin",
-        type=_non_negative_float,
+        type=non_negative_float,
         default=None,
         metavar="M",
         help="extra clearance from obstacles in metres (default 0)",
@@ -242,7 +210,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--dwell",
-        type=_non_negative_float,
+        type=non_negative_float,
         default=None,
         metavar="S",
         help="seconds the simulated robots stand at every pickup and drop-off (default 0)",

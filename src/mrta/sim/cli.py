@@ -3,30 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 from typing import Any
 
+from mrta.argtypes import non_negative_float, positive_float
 from mrta.errors import InputError
 from mrta.plan import Plan, check_plan, plan_from_dict
 from mrta.problem import Problem, read_instance, read_json
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = _non_negative_float(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
 
 
 def load_plan_for(problem: Problem, path: str | Path) -> Plan:
@@ -123,19 +106,19 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--dwell",
-        type=_non_negative_float,
+        type=non_negative_float,
         default=None,
         metavar="S",
         help="seconds to stand at every pickup and drop-off (default 0)",
     )
-    p.add_argument("--dwell-pickup", type=_non_negative_float, default=None, metavar="S")
-    p.add_argument("--dwell-dropoff", type=_non_negative_float, default=None, metavar="S")
+    p.add_argument("--dwell-pickup", type=non_negative_float, default=None, metavar="S")
+    p.add_argument("--dwell-dropoff", type=non_negative_float, default=None, metavar="S")
     p.add_argument(
-        "--dt", type=_positive_float, default=0.1, metavar="S", help="time step (default 0.1 s)"
+        "--dt", type=positive_float, default=0.1, metavar="S", help="time step (default 0.1 s)"
     )
     p.add_argument(
         "--max-time",
-        type=_positive_float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="stop the run after this many simulated seconds (default: from the plan)",
