@@ -9,6 +9,7 @@ import statistics
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from mrta.costs import CostMatrices
 
@@ -82,6 +83,13 @@ def run_cli(argv: list[str]) -> int:
         return main(list(argv))
     except SystemExit as exc:
         return int(exc.code or 0)
+
+
+def run_mrta(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    """Run ``mrta args`` in-process; return exit code, stdout and stderr."""
+    code = run_cli(args)
+    out, err = capsys.readouterr()
+    return code, out, err
 
 
 def read_csv(path: str | Path) -> list[dict[str, str]]:

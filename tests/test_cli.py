@@ -6,20 +6,10 @@ import json
 from pathlib import Path
 
 import pytest
+from helpers import run_mrta as run
 from test_problem import BAD_FILES
 
-from mrta.cli import main
 from mrta.problem import read_instance
-
-
-def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    """Run ``mrta args`` and return exit code, stdout and stderr."""
-    try:
-        code = main(args)
-    except SystemExit as exc:  # argparse usage errors
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_generate_solve_evaluate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import run_mrta as run
 
-from mrta.cli import main
 from mrta.costs import euclidean_costs
 from mrta.geodesic import geodesic_costs
 from mrta.maps import default_map
@@ -16,16 +16,6 @@ from mrta.plan import evaluate, read_plan
 from mrta.problem import read_instance
 
 DATA = Path(__file__).parent / "data"
-
-
-def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    """Run ``mrta args`` and return exit code, stdout and stderr."""
-    try:
-        code = main(args)
-    except SystemExit as exc:  # argparse usage errors
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_generate_on_map_draws_free_tasks(

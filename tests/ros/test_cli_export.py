@@ -6,19 +6,9 @@ import json
 from pathlib import Path
 
 import pytest
+from helpers import run_mrta as run
 
-from mrta.cli import main
 from mrta.ros import load_mission, read_rosbag
-
-
-def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    """Run ``mrta args``; return exit code, stdout, stderr."""
-    try:
-        code = main(args)
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture

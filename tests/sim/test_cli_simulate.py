@@ -6,18 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-
-from mrta.cli import main
-
-
-def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    """Run ``mrta args``; return exit code, stdout, stderr."""
-    try:
-        code = main(args)
-    except SystemExit as exc:  # argparse usage errors
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
+from helpers import run_mrta as run
 
 
 @pytest.fixture

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import run_mrta as run
 
-from mrta.cli import main
 from mrta.errors import InputError, MrtaWarning
 from mrta.generate import paper_scenario
 from mrta.geodesic import geodesic_costs
@@ -99,16 +99,6 @@ def test_cell_rectangles_cover_the_walls_exactly(warehouse: OccupancyGrid) -> No
         cover[r0:r1, c0:c1] += 1
     assert np.array_equal(cover, warehouse.blocked.astype(int))
     assert len(rects) < 100
-
-
-def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    """Run ``mrta args``; return exit code, stdout, stderr."""
-    try:
-        code = main(args)
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_cli_simulate_and_export_with_map(
