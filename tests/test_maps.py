@@ -430,3 +430,11 @@ def test_paper_scenario_rejects_blocked_robot_start() -> None:
     grid = OccupancyGrid.from_blocked(blocked, 0.05, (-0.5, -0.5))
     with pytest.raises(InputError, match="robot 'r0': start"):
         paper_scenario(5, seed=1, grid=grid)
+
+
+def test_scientific_notation_in_yaml(tmp_path: Path) -> None:
+    """Numbers like 5e-1 without a dot are numbers, as for map_server (YAML 1.2)."""
+    img = np.full((6, 10), 254)
+    grid = read_map(pixel_map(tmp_path, img, resolution="5e-1", origin="[2, -1, 0e0]"))
+    assert grid.resolution == 0.5
+    assert grid.bounds == (2.0, 7.0, -1.0, 2.0)

@@ -30,6 +30,7 @@ Rotated maps (origin yaw != 0) are not supported and are rejected.
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -463,6 +464,20 @@ class MapMetadata:
     mode: str = "trinary"
 
 
+class _MapYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading ``1e-3`` as a number as YAML 1.2 and map_server do.
+
+    (PyYAML follows YAML 1.1, where a float needs a dot, so ``1e-3`` would be a string.)
+    """
+
+
+_MapYamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
 def _number(doc: Mapping[str, Any], key: str, where: str) -> float:
     if key not in doc:
         raise InputError(f"{where}: missing field {key!r}")
@@ -635,7 +650,7 @@ def read_map(path: str | Path) -> OccupancyGrid:
     except UnicodeDecodeError:
         raise InputError(f"{where} is not UTF-8 text") from None
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=_MapYamlLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""
