@@ -104,29 +104,13 @@ def run_one(num_tasks: int, repeats: int) -> dict[str, float]:
 
 def baselines(num_tasks: int) -> dict[str, float]:
     """Seconds for one full single-threaded search per pickup with scipy / scikit-fmm."""
-    from scipy import sparse
+    from geodesic_accuracy import grid_graph  # the benchmark beside this one
     from scipy.sparse import csgraph
 
     space = warehouse_300x200().inflate()
     problem = instance(space, num_tasks, seed=1)
-    free = ~space.blocked
-    index = -np.ones((H, W), dtype=np.int64)
-    index[free] = np.arange(int(free.sum()))
-    rows, cols, lengths = [], [], []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        r0, c0 = np.nonzero(free)
-        r1, c1 = r0 + dr, c0 + dc
-        ok = (r1 < H) & (c1 >= 0) & (c1 < W)
-        r0, c0, r1, c1 = r0[ok], c0[ok], r1[ok], c1[ok]
-        ok = free[r1, c1]
-        if dr and dc:
-            ok &= free[r0, c1] & free[r1, c0]
-        rows.append(index[r0[ok], c0[ok]])
-        cols.append(index[r1[ok], c1[ok]])
-        lengths.append(np.full(int(ok.sum()), np.hypot(dr, dc) * RES))
-    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(lengths)
-    n = int(free.sum())
-    graph = sparse.csr_matrix((np.r_[w, w], (np.r_[r, c], np.r_[c, r])), shape=(n, n))
+    graph, index = grid_graph(space.blocked)
+    graph = graph * RES  # cells -> metres
     cells = np.floor(space.grid.to_cells(problem.pickups())).astype(np.int64)
     sources = index[cells[:, 1], cells[:, 0]]
     out = {}

@@ -42,6 +42,7 @@ import numpy as np
 import yaml
 
 from mrta.errors import InputError, MrtaWarning
+from mrta.problem import read_text
 
 #: Radius of a TurtleBot3 Burger's footprint, in metres.
 DEFAULT_ROBOT_RADIUS = 0.105
@@ -643,12 +644,7 @@ def read_map(path: str | Path) -> OccupancyGrid:
     """
     path = Path(path)
     where = f"map {str(path)!r}"
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read {where}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{where} is not UTF-8 text") from None
+    text = read_text(path, "map")
     try:
         doc = yaml.load(text, Loader=_MapYamlLoader)
     except yaml.YAMLError as exc:

@@ -274,15 +274,20 @@ def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def read_json(path: str | Path, what: str) -> Any:
-    """Read a JSON file, turning I/O and syntax errors into one-line InputErrors."""
+def read_text(path: str | Path, what: str) -> str:
+    """Read a UTF-8 text file, turning I/O and decoding errors into one-line InputErrors."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise InputError(f"{what} {str(path)!r} is not UTF-8 text") from None
+
+
+def read_json(path: str | Path, what: str) -> Any:
+    """Read a JSON file, turning I/O and syntax errors into one-line InputErrors."""
+    text = read_text(path, what)
     try:
         return json.loads(text, object_pairs_hook=_no_duplicate_keys)
     except RecursionError:
