@@ -241,28 +241,20 @@ def _paths_and_cycles(
     first: np.ndarray, succ: np.ndarray
 ) -> tuple[list[list[int]], list[list[int]]]:
     """Robot routes following ``first``/``succ``, and the cycles left over."""
-    m = len(succ)
-    seen = np.zeros(m, dtype=bool)
-    routes: list[list[int]] = []
-    for j0 in first:
-        route: list[int] = []
-        j = int(j0)
+    seen = np.zeros(len(succ), dtype=bool)
+
+    def walk(j: int) -> list[int]:
+        """Follow successors from ``j`` until the end or an already visited task."""
+        chain: list[int] = []
         while j >= 0 and not seen[j]:
             seen[j] = True
-            route.append(j)
+            chain.append(j)
             j = int(succ[j])
-        routes.append(route)
-    cycles: list[list[int]] = []
-    for j0 in np.flatnonzero(~seen):
-        if seen[j0]:
-            continue
-        cycle: list[int] = []
-        j = int(j0)
-        while j >= 0 and not seen[j]:
-            seen[j] = True
-            cycle.append(j)
-            j = int(succ[j])
-        cycles.append(cycle)
+        return chain
+
+    routes = [walk(int(j0)) for j0 in first]
+    # What no robot reaches lies on cycles; each unvisited task starts a new one.
+    cycles = [walk(int(j0)) for j0 in np.flatnonzero(~seen) if not seen[j0]]
     return routes, cycles
 
 
