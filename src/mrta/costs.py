@@ -8,23 +8,83 @@ For robots ``i`` and tasks ``j, k``:
 
 An infinite entry means the move is impossible (e.g. walled off on a map);
 every solver must respect it.
+
+Memory: ``T`` is the only matrix that grows with ``m**2``. It is stored in
+float64 up to :data:`FLOAT32_ABOVE_TASKS` tasks and in float32 above (half
+the memory: 400 MB instead of 800 MB at 10 000 tasks). A float32 entry is
+within a relative 6e-8 of the float64 distance, and every sum over entries
+(route costs, move deltas) is taken in float64, so a plan's distance moves
+by a relative 1e-7 or less (measured in ``benchmarks/scale.py``). ``S`` and
+``L`` stay float64. The matrices are built by a compiled kernel, without
+``m x m`` temporaries.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from mrta.errors import InputError
 from mrta.problem import Problem
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    a.setflags(write=False)
+#: Instances with more tasks than this get a float32 ``T`` (see the module docstring).
+FLOAT32_ABOVE_TASKS = 1000
+
+
+def _readonly(a: np.ndarray, allow_float32: bool = False) -> np.ndarray:
+    keep = allow_float32 and a.dtype == np.float32
+    a = np.ascontiguousarray(a, dtype=np.float32 if keep else np.float64)
+    if a.flags.writeable:
+        a.setflags(write=False)
     return a
+
+
+@numba.njit(cache=True)
+def _count_bad(a: np.ndarray) -> tuple[int, int]:
+    """Numbers of NaN and of negative entries of ``a`` (any shape, one pass)."""
+    nan = 0
+    neg = 0
+    for x in a.ravel():
+        if x != x:
+            nan += 1
+        elif x < 0:
+            neg += 1
+    return nan, neg
+
+
+@numba.njit(cache=True)
+def _pairwise(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out[i, j] = |a[i] - b[j]|`` for ``(k, 2)`` point arrays, in float64 then cast."""
+    for i in range(a.shape[0]):
+        ax = a[i, 0]
+        ay = a[i, 1]
+        for j in range(b.shape[0]):
+            dx = ax - b[j, 0]
+            dy = ay - b[j, 1]
+            out[i, j] = math.sqrt(dx * dx + dy * dy)
+
+
+def pairwise_distances(a: np.ndarray, b: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+    """Straight-line distances between the rows of ``(k, 2)`` point arrays ``a`` and ``b``.
+
+    Each entry is ``sqrt(dx * dx + dy * dy)`` in float64 (bit for bit what
+    ``numpy.linalg.norm`` gives), stored as ``dtype``.
+    """
+    a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
+    out = np.empty((len(a), len(b)), dtype=dtype)
+    _pairwise(a, b, out)
+    return out
+
+
+def matrix_dtype(num_tasks: int) -> type:
+    """The dtype of ``T`` for an instance of ``num_tasks`` tasks."""
+    return np.float32 if num_tasks > FLOAT32_ABOVE_TASKS else np.float64
 
 
 @dataclass(frozen=True)
@@ -37,6 +97,7 @@ class CostMatrices:
         ``(n, m)`` start-to-pickup costs.
     T
         ``(m, m)`` drop-off-to-pickup costs; the diagonal is never used.
+        Kept as float32 when given so (large instances), else float64.
     L
         ``(m,)`` pickup-to-drop-off costs.
     metric
@@ -49,7 +110,9 @@ class CostMatrices:
     metric: str = "euclidean"
 
     def __post_init__(self) -> None:
-        S, T, L = (_readonly(np.asarray(a)) for a in (self.S, self.T, self.L))
+        S = _readonly(np.asarray(self.S))
+        T = _readonly(np.asarray(self.T), allow_float32=True)
+        L = _readonly(np.asarray(self.L))
         if S.ndim != 2 or S.shape[0] < 1:
             raise InputError(f"S must be an (n, m) matrix with n >= 1, got shape {S.shape}")
         m = S.shape[1]
@@ -58,7 +121,7 @@ class CostMatrices:
         if L.shape != (m,):
             raise InputError(f"L must have shape ({m},), got {L.shape}")
         for name, a in (("S", S), ("T", T), ("L", L)):
-            if np.isnan(a).any() or (a < 0).any():
+            if a.size and sum(_count_bad(a)):
                 raise InputError(f"{name} must hold non-negative costs (inf allowed), not NaN")
         if not np.isfinite(L).all():
             j = int(np.flatnonzero(~np.isfinite(L))[0])
@@ -84,15 +147,19 @@ class CostMatrices:
         if len(route) == 0:
             return 0.0
         r = np.asarray(route, dtype=np.intp)
-        return float(self.S[robot, r[0]] + self.L[r].sum() + self.T[r[:-1], r[1:]].sum())
+        legs = self.T[r[:-1], r[1:]].sum(dtype=np.float64)
+        return float(self.S[robot, r[0]] + self.L[r].sum() + legs)
 
     def total_cost(self, routes: Sequence[Sequence[int]]) -> float:
         """Total distance of a plan given as one index route per robot, eq. (4)."""
         return float(sum(self.route_cost(i, route) for i, route in enumerate(routes)))
 
 
-def euclidean_costs(problem: Problem) -> CostMatrices:
+def euclidean_costs(problem: Problem, dtype: type | None = None) -> CostMatrices:
     """Straight-line cost matrices of ``problem``.
+
+    ``dtype`` of ``T``: float64 up to :data:`FLOAT32_ABOVE_TASKS` tasks,
+    float32 above, unless given.
 
     Examples
     --------
@@ -103,7 +170,7 @@ def euclidean_costs(problem: Problem) -> CostMatrices:
     (5.0, 4.0)
     """
     s, p, d = problem.starts(), problem.pickups(), problem.dropoffs()
-    S = np.linalg.norm(s[:, None, :] - p[None, :, :], axis=2)
-    T = np.linalg.norm(d[:, None, :] - p[None, :, :], axis=2)
+    S = pairwise_distances(s, p)
+    T = pairwise_distances(d, p, matrix_dtype(len(p)) if dtype is None else dtype)
     L = np.linalg.norm(p - d, axis=1)
     return CostMatrices(S, T, L, metric="euclidean")

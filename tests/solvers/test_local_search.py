@@ -172,10 +172,12 @@ def test_giant_costs_big_exceeds_every_finite_plan() -> None:
     S[0, 0] = np.inf
     costs = CostMatrices(S, costs.T, costs.L)
     C, big = ls.giant_costs(costs)
-    assert C[12, 0] == big
+    D = ls.dense_arcs(C)
+    assert D[12, 0] == big == ls.arc(C, 12, 0)
     worst = costs.S[np.isfinite(costs.S)].max() + costs.T.max() * 12
     assert big > worst
-    assert np.all(C[:, 12:] == 0.0)
+    assert np.all(D[:, 12:] == 0.0)
+    assert all(D[u, v] == ls.arc(C, u, v) for u in range(15) for v in range(15))
 
 
 def test_candidate_lists_are_cheapest_first() -> None:
@@ -183,6 +185,7 @@ def test_candidate_lists_are_cheapest_first() -> None:
     costs = euclidean_costs(random_scenario(2, 15, 10, 10, 1))
     C, _ = ls.giant_costs(costs)
     out, inn = ls.candidate_lists(C, 15, 4)
+    C = ls.dense_arcs(C)
     for u in range(17):
         row = C[u, :15].copy()
         if u < 15:

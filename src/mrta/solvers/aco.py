@@ -129,13 +129,14 @@ class ACOParams:
 
 @numba.njit(cache=True)
 def _construct(
-    C: np.ndarray,
+    C: ls.Arcs,
     m: int,
     n: int,
     cand: np.ndarray,
     eta: np.ndarray,
     tau_assign: np.ndarray,
     tau_seq: np.ndarray,
+    tau_rest: float,
     beta: float,
     q0: float,
     u: np.ndarray,
@@ -145,8 +146,9 @@ def _construct(
     """One solution per ant (row of ``u``), all routes grown together.
 
     ``cand[x]`` are the candidate next tasks after node ``x`` (a task or a
-    depot), ``eta[x, c]`` their heuristic values ``(1 / C[x, cand])**beta``.
-    Writes ``order[a]`` (tasks robot by robot) and ``counts[a]`` (route lengths).
+    depot), ``eta[x, c]`` their heuristic values ``(1 / c(x, cand))**beta``
+    and ``tau_seq[x, c]`` their sequence pheromone; an arc off the candidate
+    lists has pheromone ``tau_rest``. Writes ``order[a]`` (tasks robot by robot) and ``counts[a]`` (route lengths).
     """
     A = u.shape[0]
     K = cand.shape[1]
@@ -183,7 +185,7 @@ def _construct(
                         continue
                     w = tau_assign[k, i] * eta[x, c]
                     if x < m:
-                        w *= tau_seq[x, k]
+                        w *= tau_seq[x, c]
                     bi[nb] = i
                     bk[nb] = k
                     bw[nb] = w
@@ -217,9 +219,9 @@ def _construct(
                 total = 0.0
                 for i in range(n):
                     x = ends[i]
-                    w = tau_assign[ck, i] * (1.0 / (C[x, ck] + 1e-9)) ** beta
+                    w = tau_assign[ck, i] * (1.0 / (ls.arc(C, x, ck) + 1e-9)) ** beta
                     if x < m:
-                        w *= tau_seq[x, ck]
+                        w *= _tau_of(cand, tau_seq, tau_rest, x, ck)
                     wr[i] = w
                     total += w
                 target = ub * total
@@ -253,14 +255,35 @@ def _construct(
 
 
 @numba.njit(cache=True)
+def _slot(cand: np.ndarray, x: int, k: int) -> int:
+    """Index of task ``k`` in node ``x``'s candidate list, or -1."""
+    for c in range(cand.shape[1]):
+        if cand[x, c] == k:
+            return c
+    return -1
+
+
+@numba.njit(cache=True)
+def _tau_of(cand: np.ndarray, tau_seq: np.ndarray, tau_rest: float, x: int, k: int) -> float:
+    """Sequence pheromone of the arc ``x -> k``."""
+    c = _slot(cand, x, k)
+    return float(tau_seq[x, c]) if c >= 0 else tau_rest
+
+
+@numba.njit(cache=True)
 def _deposit(
     m: int,
     tour: np.ndarray,
+    cand: np.ndarray,
     tau_assign: np.ndarray,
     tau_seq: np.ndarray,
     amount: float,
 ) -> None:
-    """Add ``amount`` to the (task, robot) and (task, next task) pairs of ``tour``."""
+    """Add ``amount`` to the (task, robot) and (task, next task) pairs of ``tour``.
+
+    The sequence layer lives on the candidate arcs only (``tau_seq[x, c]`` for
+    the arc ``x -> cand[x, c]``); a deposit on any other arc is dropped.
+    """
     N = tour.shape[0]
     r = 0
     prev = -1
@@ -272,7 +295,9 @@ def _deposit(
             continue
         tau_assign[x, r] += amount
         if prev >= 0:
-            tau_seq[prev, x] += amount
+            c = _slot(cand, prev, x)
+            if c >= 0:
+                tau_seq[prev, c] += amount
         prev = x
 
 
@@ -350,11 +375,12 @@ class _Colony:
         self.cand[:, :kc] = self.cand_out
         self.eta = np.zeros((self.N, kc + 1))
         if kc:
-            rows = np.arange(self.N)[:, None]
-            self.eta[:, :kc] = self._eta(self.C[rows, self.cand_out])
+            self.eta[:, :kc] = self._eta(ls.arc_values(self.C, np.arange(self.N), self.cand_out))
         self._near: np.ndarray | None = None  # built when ruin and recreate first runs
         self.tau_assign = np.ones((m, n))
-        self.tau_seq = np.ones((m, m))
+        # sequence layer on the construction candidates only: O(N k), not O(m^2)
+        self.tau_seq = np.ones((self.N, kc + 1))
+        self.tau_rest = 1.0  # every arc off the candidate lists
         self.state = ls.TourState(self.C, m)
         self.best_tour = np.empty(self.N, dtype=np.int64)
         self.best_cost = math.inf
@@ -367,8 +393,7 @@ class _Colony:
         if self._near is None:
             m = self.m
             near_k = min(max(2 * int(self.params.candidates), 20), max(m - 1, 0))
-            T = np.asarray(self.costs.T)
-            self._near = ls.smallest_k(np.minimum(T, T.T), near_k)
+            self._near = ls.near_lists(np.asarray(self.costs.T), near_k)
         return self._near
 
     def _eta(self, c: np.ndarray) -> np.ndarray:
@@ -414,13 +439,17 @@ class _Colony:
             self.best_succ = _task_succ(self.best_tour, self.m)
             kc = self.cand_out.shape[1]
             bs = self.best_succ
-            self.cand[:, kc] = -1
             missing = bs >= 0
             if kc:
                 missing &= ~(self.cand_out == bs[:, None]).any(axis=1)
             rows = np.flatnonzero(missing)
+            old = self.cand[:, kc].copy()
+            self.cand[:, kc] = -1
             self.cand[rows, kc] = bs[rows]
-            self.eta[rows, kc] = self._eta(self.C[rows, bs[rows]])
+            self.eta[rows, kc] = self._eta(ls.arc_values(self.C, rows, bs[rows, None]))[:, 0]
+            # an arc new to the slot starts with the pheromone of arcs off the lists
+            fresh = self.cand[:, kc] != old
+            self.tau_seq[fresh, kc] = self.tau_rest
             return True
         return False
 
@@ -432,7 +461,7 @@ class _Colony:
         order = np.empty((A, m), dtype=np.int64)
         counts = np.empty((A, n), dtype=np.int64)
         _construct(
-            self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq,
+            self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq, self.tau_rest,
             float(p.beta), float(p.q0), u, order, counts,
         )  # fmt: skip
         st = self.state
@@ -460,8 +489,9 @@ class _Colony:
         for tau in (self.tau_assign, self.tau_seq):
             tau *= 1.0 - rho
             np.maximum(tau, lo, out=tau)
+        self.tau_rest = max(lo, self.tau_rest * (1.0 - rho))
         amount = rho * (self.best_cost + self.L_sum) / (cost + self.L_sum) if cost > 0 else rho
-        _deposit(self.m, tour, self.tau_assign, self.tau_seq, amount)
+        _deposit(self.m, tour, self.cand, self.tau_assign, self.tau_seq, amount)
         np.minimum(self.tau_assign, 1.0, out=self.tau_assign)
         np.minimum(self.tau_seq, 1.0, out=self.tau_seq)
 

@@ -4,16 +4,19 @@ The problem (open routes, one start per robot, asymmetric transition costs)
 is an asymmetric TSP on ``N = m + n`` nodes: tasks ``0..m-1`` and one *depot*
 node ``m + i`` per robot ``i``. A plan is one cycle through all nodes; the
 tasks that follow depot ``m + i`` up to the next depot are robot ``i``'s
-route. Arc costs (matrix ``C``, see :func:`giant_costs`)::
+route. Arc costs (:func:`arc`)::
 
-    C[j, k]     = T[j, k]   task -> task
-    C[m + i, k] = S[i, k]   robot i's start -> its first task
-    C[u, m + i] = 0         ending a route (or a robot left idle)
+    c(j, k)     = T[j, k]   task -> task
+    c(m + i, k) = S[i, k]   robot i's start -> its first task
+    c(u, m + i) = 0         ending a route (or a robot left idle)
 
 so every cycle is a plan and its cost is the plan's distance minus the
-constant ``sum(L)``. The cycle is kept as an array ``tour`` with
-``tour[0]`` always a depot, so each route is a contiguous block and no move
-wraps around the array's end.
+constant ``sum(L)``. The arcs are read from ``S`` and ``T`` themselves
+(:func:`giant_costs` packs them with ``m`` and ``big`` into one tuple ``C``):
+no ``N x N`` copy is made, which matters at 10 000 tasks where ``T`` alone is
+400 MB. The cycle is kept as an array ``tour`` with ``tour[0]`` always a
+depot, so each route is a contiguous block and no move wraps around the
+array's end.
 
 Moves (each with an O(1) delta; all keep the plan valid):
 
@@ -29,11 +32,14 @@ Moves (each with an O(1) delta; all keep the plan valid):
   exactly although ``T`` is asymmetric.
 
 :func:`local_search` applies the best improving move around each node of a
-work queue (nodes whose arcs changed re-enter it) until the queue is empty or
-an evaluation cap is hit, so a caller can check its time budget between calls.
-Neighbours come from candidate lists (the ``k`` cheapest arcs into and out of
-each node). Impossible moves (infinite costs) are replaced by a large finite
-``big`` cost that no improving move can add.
+work queue (nodes whose arcs changed re-enter it: don't-look bits) until the
+queue is empty or an evaluation cap is hit, so a caller can check its time
+budget between calls. Neighbourhoods are granular: neighbours come from
+candidate lists (the ``k`` cheapest arcs into and out of each node,
+:func:`candidate_lists`), so one pass costs ``O(N k)`` however large ``m``
+is. Impossible moves (infinite costs) are priced at a large finite ``big``
+cost that no improving move can add. Every delta is summed in float64, also
+when ``T`` is float32.
 """
 
 from __future__ import annotations
@@ -52,79 +58,205 @@ MOVE_TWO_OPT_STAR = 3
 MOVE_OR3 = 4
 MOVE_REVERSE = 5
 
-
-def giant_costs(costs: CostMatrices) -> tuple[np.ndarray, float]:
-    """The ``(m + n) x (m + n)`` arc costs of the giant tour, and the ``big`` cost.
-
-    Infinite entries (impossible moves) become ``big``, a finite cost larger
-    than any plan without them, so local search removes them and never adds
-    one in an improving move.
-    """
-    n, m = costs.num_robots, costs.num_tasks
-    N = m + n
-    C = np.zeros((N, N))
-    C[:m, :m] = costs.T
-    C[m:, :m] = costs.S
-    into_tasks = C[:, :m]
-    idx = np.arange(m)
-    into_tasks[idx, idx] = 0.0
-    finite = np.isfinite(into_tasks)
-    all_finite = bool(finite.all())
-    # Each task has one incoming arc, so a plan of finite arcs costs at most this.
-    fin = into_tasks if all_finite else np.where(finite, into_tasks, 0.0)
-    bound = float(fin.max(axis=0).sum()) if m else 0.0
-    big = 10.0 * (bound + 1.0)
-    if not all_finite:
-        into_tasks[~finite] = big
-    into_tasks[idx, idx] = big
-    return C, big
-
-
-def candidate_lists(C: np.ndarray, m: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The ``k`` cheapest arcs out of and into every node.
-
-    Returns ``(cand_out, cand_in)``: ``cand_out[u]`` lists tasks ``v`` by
-    increasing ``C[u, v]``; ``cand_in[v]`` lists nodes ``u`` (tasks and depots)
-    by increasing ``C[u, v]`` (rows of depots ``v`` are unused zeros). Arcs
-    into depots are all free and so are left out.
-    """
-    N = C.shape[0]
-    kk = max(0, min(k, m - 1))
-    out = smallest_k(C[:, :m], kk)
-    inn = np.zeros((N, kk), dtype=np.int64)
-    inn[:m] = smallest_k(np.ascontiguousarray(C[:, :m].T), kk)
-    return out, inn
+#: Giant-tour arc costs: ``(T, S, m, big)``.
+Arcs = tuple[np.ndarray, np.ndarray, int, float]
 
 
 @numba.njit(cache=True)
+def arc(C: Arcs, u: int, v: int) -> float:
+    """Cost of the giant-tour arc ``u -> v`` in float64 (``big`` for impossible ones)."""
+    T, S, m, big = C
+    if v >= m:
+        return 0.0
+    if u < m:
+        if u == v:
+            return big
+        x = T[u, v]
+    else:
+        x = S[u - m, v]
+    return float(x) if x < big else big
+
+
+@numba.njit(cache=True)
+def _bound(T: np.ndarray, S: np.ndarray) -> float:
+    """Sum over tasks of the dearest finite arc into it (diagonal of ``T`` left out)."""
+    m = T.shape[1]
+    top = np.zeros(m)
+    for u in range(T.shape[0]):
+        for v in range(m):
+            x = T[u, v]
+            if u != v and x < np.inf and x > top[v]:
+                top[v] = x
+    for u in range(S.shape[0]):
+        for v in range(m):
+            x = S[u, v]
+            if x < np.inf and x > top[v]:
+                top[v] = x
+    return float(top.sum())
+
+
+def giant_costs(costs: CostMatrices) -> tuple[Arcs, float]:
+    """The giant-tour arcs ``C = (T, S, m, big)`` and the ``big`` cost.
+
+    Infinite entries (impossible moves) cost ``big``, a finite cost larger
+    than any plan without them, so local search removes them and never adds
+    one in an improving move. ``T`` and ``S`` are the matrices of ``costs``
+    themselves (no copy).
+    """
+    m = costs.num_tasks
+    T = np.asarray(costs.T)
+    S = np.asarray(costs.S)
+    bound = _bound(T, S) if m else 0.0
+    big = 10.0 * (bound + 1.0)
+    return (T, S, int(m), float(big)), big
+
+
+def dense_arcs(C: Arcs) -> np.ndarray:
+    """The ``N x N`` matrix of :func:`arc` (for inspection and tests on small instances)."""
+    T, S, m, big = C
+    N = m + S.shape[0]
+    D = np.zeros((N, N))
+    D[:m, :m] = T
+    D[m:, :m] = S
+    into = D[:, :m]
+    into[np.arange(m), np.arange(m)] = big
+    into[into >= big] = big
+    return D
+
+
+@numba.njit(cache=True)
+def _insert(val: np.ndarray, idx: np.ndarray, num: int, x: float, c: int) -> int:
+    """Insert ``(x, c)`` into the sorted top list ``val``/``idx`` holding ``num``; new count.
+
+    Ties keep the entry inserted first in front.
+    """
+    k = val.shape[0]
+    if num == k and x >= val[k - 1]:
+        return num
+    q = num if num < k else k - 1
+    while q > 0 and val[q - 1] > x:
+        val[q] = val[q - 1]
+        idx[q] = idx[q - 1]
+        q -= 1
+    val[q] = x
+    idx[q] = c
+    return num + 1 if num < k else num
+
+
+@numba.njit(cache=True)
+def _smallest_rows(M: np.ndarray, k: int, diag: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices and values of the ``k`` smallest entries of each row, cheapest first.
+
+    Column ``r + diag`` of row ``r`` is skipped; ties keep the lower column first.
+    """
+    rows, cols = M.shape
+    out = np.empty((rows, k), dtype=np.int64)
+    val = np.empty((rows, k))
+    if k == 0:
+        return out, val
+    for r in range(rows):
+        num = 0
+        vr = val[r]
+        ir = out[r]
+        for c in range(cols):
+            if c != r + diag:
+                num = _insert(vr, ir, num, float(M[r, c]), c)
+    return out, val
+
+
+@numba.njit(cache=True)
+def _smallest_tiled(M: np.ndarray, k: int, mode: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_smallest_rows` of a square ``M`` transposed (``mode`` 1: entry ``M[c, r]``)
+    or symmetrised (``mode`` 2: ``min(M[r, c], M[c, r])``), the diagonal skipped.
+
+    Reads ``M`` in 64 x 64 tiles, so the transposed reads stay in cache.
+    """
+    m = M.shape[0]
+    out = np.empty((m, k), dtype=np.int64)
+    val = np.empty((m, k))
+    num = np.zeros(m, dtype=np.int64)
+    if k == 0:
+        return out, val
+    B = 64
+    for r0 in range(0, m, B):
+        r1 = min(m, r0 + B)
+        for c0 in range(0, m, B):
+            c1 = min(m, c0 + B)
+            for r in range(r0, r1):
+                vr = val[r]
+                ir = out[r]
+                nr = num[r]
+                for c in range(c0, c1):
+                    if c == r:
+                        continue
+                    x = float(M[c, r])
+                    if mode == 2:
+                        y = float(M[r, c])
+                        if y < x:
+                            x = y
+                    nr = _insert(vr, ir, nr, x, c)
+                num[r] = nr
+    return out, val
+
+
 def smallest_k(M: np.ndarray, k: int) -> np.ndarray:
     """Column indices of the ``k`` smallest entries of each row, cheapest first.
 
     The diagonal (column ``r`` of row ``r``) is skipped; ties keep the lower
     column first.
     """
-    rows, cols = M.shape
-    out = np.empty((rows, k), dtype=np.int64)
-    if k == 0:
-        return out
-    val = np.empty(k)
-    for r in range(rows):
-        num = 0
-        for c in range(cols):
-            if c == r:
-                continue
-            x = M[r, c]
-            if num == k and x >= val[k - 1]:
-                continue
-            q = num if num < k else k - 1
-            while q > 0 and val[q - 1] > x:
-                val[q] = val[q - 1]
-                out[r, q] = out[r, q - 1]
-                q -= 1
-            val[q] = x
-            out[r, q] = c
-            if num < k:
-                num += 1
+    return _smallest_rows(np.ascontiguousarray(M), int(k), 0)[0]
+
+
+def near_lists(T: np.ndarray, k: int) -> np.ndarray:
+    """For each task, the ``k`` nearest tasks by ``min(T[j, k], T[k, j])`` (no copy of ``T``)."""
+    return _smallest_tiled(np.ascontiguousarray(T), int(k), 2)[0]
+
+
+@numba.njit(cache=True)
+def _merge_depots(S: np.ndarray, out: np.ndarray, val: np.ndarray, num: int) -> None:
+    """Insert the depot arcs ``S[i, v]`` (node ``m + i``) into each task's in-list."""
+    n, m = S.shape
+    for v in range(m):
+        cnt = num
+        vv = val[v]
+        iv = out[v]
+        for i in range(n):
+            cnt = _insert(vv, iv, cnt, float(S[i, v]), m + i)
+
+
+def candidate_lists(C: Arcs, m: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` cheapest arcs out of and into every node (``k`` capped at ``m - 1``).
+
+    Returns ``(cand_out, cand_in)``: ``cand_out[u]`` lists tasks ``v`` by
+    increasing ``c(u, v)``; ``cand_in[v]`` lists nodes ``u`` (tasks and depots)
+    by increasing ``c(u, v)`` (rows of depots ``v`` are unused zeros). Arcs
+    into depots are all free and so are left out. Built from ``T`` and ``S``
+    directly: ``O(m**2)`` time, ``O(N k)`` memory.
+    """
+    T, S, _, _ = C
+    N = m + S.shape[0]
+    kk = max(0, min(k, m - 1))
+    out = np.empty((N, kk), dtype=np.int64)
+    inn = np.zeros((N, kk), dtype=np.int64)
+    if kk == 0:
+        return out, inn
+    out[:m] = _smallest_rows(T, kk, 0)[0]
+    out[m:] = _smallest_rows(S, kk, m)[0]
+    # into task v: the kk cheapest tasks (tiled transposed pass), then the depots merged in
+    in_t, in_val = _smallest_tiled(T, kk, 1)
+    _merge_depots(S, in_t, in_val, kk)
+    inn[:m] = in_t
+    return out, inn
+
+
+@numba.njit(cache=True)
+def arc_values(C: Arcs, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """``arc(C, rows[p], cols[p, q])`` for a ``(len(rows), k)`` array of heads ``cols``."""
+    out = np.empty(cols.shape)
+    for p in range(cols.shape[0]):
+        for q in range(cols.shape[1]):
+            out[p, q] = arc(C, rows[p], cols[p, q])
     return out
 
 
@@ -148,7 +280,7 @@ def build_tour(m: int, n: int, order: np.ndarray, counts: np.ndarray, tour: np.n
 
 @numba.njit(cache=True)
 def refresh(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     tour: np.ndarray,
     pos: np.ndarray,
@@ -177,21 +309,21 @@ def refresh(
             F[p] = 0.0
             R[p] = 0.0
         else:
-            F[p] = F[p - 1] + C[tour[p - 1], u]
-            R[p] = R[p - 1] + C[u, tour[p - 1]]
+            F[p] = F[p - 1] + arc(C, tour[p - 1], u)
+            R[p] = R[p - 1] + arc(C, u, tour[p - 1])
         pos[u] = p
         route[u] = r
         p += 1
 
 
 @numba.njit(cache=True)
-def tour_cost(C: np.ndarray, tour: np.ndarray) -> float:
+def tour_cost(C: Arcs, tour: np.ndarray) -> float:
     """Sum of ``C`` over the cycle's arcs."""
     N = tour.shape[0]
     total = 0.0
     for p in range(N - 1):
-        total += C[tour[p], tour[p + 1]]
-    total += C[tour[N - 1], tour[0]]
+        total += arc(C, tour[p], tour[p + 1])
+    total += arc(C, tour[N - 1], tour[0])
     return float(total)
 
 
@@ -242,7 +374,7 @@ def _route_end(m: int, tour: np.ndarray, p: int) -> int:
 
 @numba.njit(cache=True)
 def delta_relocate(
-    C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, s: int, length: int, w: int, rev: bool
+    C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, s: int, length: int, w: int, rev: bool
 ) -> float:
     """Move the string of ``length`` tasks starting at task ``s`` to just after node ``w``.
 
@@ -265,19 +397,19 @@ def delta_relocate(
     p = tour[ps - 1]
     q = tour[pt + 1] if pt + 1 < N else tour[0]
     v = tour[pw + 1] if pw + 1 < N else tour[0]
-    d = C[p, q] - C[p, s] - C[t, q] - C[w, v]
+    d = arc(C, p, q) - arc(C, p, s) - arc(C, t, q) - arc(C, w, v)
     if rev:
-        d += C[w, t] + C[s, v]
+        d += arc(C, w, t) + arc(C, s, v)
         for x in range(ps, pt):
-            d += C[tour[x + 1], tour[x]] - C[tour[x], tour[x + 1]]
+            d += arc(C, tour[x + 1], tour[x]) - arc(C, tour[x], tour[x + 1])
     else:
-        d += C[w, s] + C[t, v]
+        d += arc(C, w, s) + arc(C, t, v)
     return float(d)
 
 
 @numba.njit(cache=True)
 def apply_relocate(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     tour: np.ndarray,
     pos: np.ndarray,
@@ -312,7 +444,7 @@ def apply_relocate(
 
 
 @numba.njit(cache=True)
-def delta_swap(C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, j: int, k: int) -> float:
+def delta_swap(C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, j: int, k: int) -> float:
     """Exchange the places of tasks ``j`` and ``k``."""
     if j >= m or k >= m or j == k:
         return np.inf
@@ -323,14 +455,14 @@ def delta_swap(C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, j: int,
     pk = _pred(tour, pos, k)
     sk = _succ(tour, pos, k)
     if sj == k:
-        return float(C[pj, k] + C[k, j] + C[j, sk] - C[pj, j] - C[j, k] - C[k, sk])
-    gain = C[pj, j] + C[j, sj] + C[pk, k] + C[k, sk]
-    return float(C[pj, k] + C[k, sj] + C[pk, j] + C[j, sk] - gain)
+        return float(arc(C, pj, k) + arc(C, k, j) + arc(C, j, sk) - arc(C, pj, j) - arc(C, j, k) - arc(C, k, sk))
+    gain = arc(C, pj, j) + arc(C, j, sj) + arc(C, pk, k) + arc(C, k, sk)
+    return float(arc(C, pj, k) + arc(C, k, sj) + arc(C, pk, j) + arc(C, j, sk) - gain)
 
 
 @numba.njit(cache=True)
 def apply_swap(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     tour: np.ndarray,
     pos: np.ndarray,
@@ -351,7 +483,7 @@ def apply_swap(
 
 @numba.njit(cache=True)
 def delta_two_opt_star(
-    C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, route: np.ndarray, x: int, y: int
+    C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, route: np.ndarray, x: int, y: int
 ) -> float:
     """Exchange the tail after node ``x`` with the tail after node ``y`` (other routes).
 
@@ -364,12 +496,12 @@ def delta_two_opt_star(
     ys = _succ(tour, pos, y)
     if xs >= m and ys >= m:
         return np.inf
-    return float(C[x, ys] + C[y, xs] - C[x, xs] - C[y, ys])
+    return float(arc(C, x, ys) + arc(C, y, xs) - arc(C, x, xs) - arc(C, y, ys))
 
 
 @numba.njit(cache=True)
 def apply_two_opt_star(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     tour: np.ndarray,
     pos: np.ndarray,
@@ -392,7 +524,7 @@ def apply_two_opt_star(
 
 @numba.njit(cache=True)
 def delta_or3(
-    C: np.ndarray, m: int, tour: np.ndarray, pos: np.ndarray, a: int, c: int, e: int
+    C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, a: int, c: int, e: int
 ) -> float:
     """Or-3opt: remove the arcs leaving ``a``, ``c``, ``e`` (in cycle order) and
     reconnect ``a -> succ(c)``, ``e -> succ(a)``, ``c -> succ(e)``: the blocks
@@ -407,12 +539,12 @@ def delta_or3(
     b = _succ(tour, pos, a)
     d = _succ(tour, pos, c)
     f = _succ(tour, pos, e)
-    return float(C[a, d] + C[e, b] + C[c, f] - C[a, b] - C[c, d] - C[e, f])
+    return float(arc(C, a, d) + arc(C, e, b) + arc(C, c, f) - arc(C, a, b) - arc(C, c, d) - arc(C, e, f))
 
 
 @numba.njit(cache=True)
 def apply_or3(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     tour: np.ndarray,
     pos: np.ndarray,
@@ -441,7 +573,7 @@ def apply_or3(
 
 @numba.njit(cache=True)
 def delta_reverse(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     tour: np.ndarray,
     pos: np.ndarray,
@@ -462,12 +594,12 @@ def delta_reverse(
     a2 = tour[pa + 1]
     b2 = tour[pb + 1] if pb + 1 < N else tour[0]
     inner = (R[pb] - R[pa + 1]) - (F[pb] - F[pa + 1])
-    return float(C[a, b] + C[a2, b2] - C[a, a2] - C[b, b2] + inner)
+    return float(arc(C, a, b) + arc(C, a2, b2) - arc(C, a, a2) - arc(C, b, b2) + inner)
 
 
 @numba.njit(cache=True)
 def apply_reverse(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     tour: np.ndarray,
     pos: np.ndarray,
@@ -500,7 +632,7 @@ def _push(queue: np.ndarray, inq: np.ndarray, qs: np.ndarray, u: int) -> None:
 
 @numba.njit(cache=True)
 def local_search(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     cand_out: np.ndarray,
     cand_in: np.ndarray,
@@ -611,7 +743,7 @@ def local_search(
             # or-3opt: new arcs u -> v and e -> succ(u)
             if c < K3 and v != su:
                 cc = _pred(tour, pos, v)
-                g1 = C[u, su] + C[cc, v] - C[u, v]
+                g1 = arc(C, u, su) + arc(C, cc, v) - arc(C, u, v)
                 if g1 > 0.0 and su < m:
                     for c2 in range(K3):
                         e = cand_in[su, c2]
@@ -692,10 +824,10 @@ class TourState:
         Number of tasks (nodes ``0..m-1``); the remaining nodes are depots.
     """
 
-    def __init__(self, C: np.ndarray, m: int) -> None:
+    def __init__(self, C: Arcs, m: int) -> None:
         self.C = C
         self.m = m
-        N = C.shape[0]
+        N = m + C[1].shape[0]
         self.n = N - m
         self.tour = np.empty(N, dtype=np.int64)
         self.pos = np.empty(N, dtype=np.int64)
@@ -755,7 +887,7 @@ class TourState:
 
 @numba.njit(cache=True)
 def ruin_recreate(
-    C: np.ndarray,
+    C: Arcs,
     m: int,
     tour: np.ndarray,
     near: np.ndarray,
@@ -837,14 +969,14 @@ def ruin_recreate(
             w = cand_in[k, c]
             if not removed[w]:
                 v = succ[w]
-                d = C[w, k] + C[k, v] - C[w, v]
+                d = arc(C, w, k) + arc(C, k, v) - arc(C, w, v)
                 if d < best:
                     best = d
                     bw = w
             v = cand_out[k, c]
             if not removed[v]:
                 w = pred[v]
-                d = C[w, k] + C[k, v] - C[w, v]
+                d = arc(C, w, k) + arc(C, k, v) - arc(C, w, v)
                 if d < best:
                     best = d
                     bw = w
@@ -852,7 +984,7 @@ def ruin_recreate(
             for w in range(N):
                 if not removed[w]:
                     v = succ[w]
-                    d = C[w, k] + C[k, v] - C[w, v]
+                    d = arc(C, w, k) + arc(C, k, v) - arc(C, w, v)
                     if d < best:
                         best = d
                         bw = w
