@@ -36,6 +36,7 @@ def _check_valid(st: ls.TourState) -> None:
     fresh.set_tour(st.tour)
     assert np.array_equal(fresh.route, st.route)
     assert np.allclose(fresh.F, st.F) and np.allclose(fresh.R, st.R)
+    assert np.array_equal(fresh.A, st.A)
 
 
 def _random_move(st: ls.TourState, rng: np.random.Generator) -> tuple[int, tuple[int, ...]]:
@@ -54,18 +55,18 @@ def _random_move(st: ls.TourState, rng: np.random.Generator) -> tuple[int, tuple
 def _delta(st: ls.TourState, kind: int, a: tuple[int, ...]) -> float:
     C, m = st.C, st.m
     if kind == ls.MOVE_RELOCATE:
-        return float(ls.delta_relocate(C, m, st.tour, st.pos, a[0], a[1], a[2], bool(a[3])))
+        return float(ls.delta_relocate(C, m, st.tour, st.pos, st.A, a[0], a[1], a[2], bool(a[3])))
     if kind == ls.MOVE_SWAP:
-        return float(ls.delta_swap(C, m, st.tour, st.pos, a[0], a[1]))
+        return float(ls.delta_swap(C, m, st.tour, st.pos, st.A, a[0], a[1]))
     if kind == ls.MOVE_TWO_OPT_STAR:
-        return float(ls.delta_two_opt_star(C, m, st.tour, st.pos, st.route, a[0], a[1]))
+        return float(ls.delta_two_opt_star(C, m, st.tour, st.pos, st.A, st.route, a[0], a[1]))
     if kind == ls.MOVE_OR3:
-        return float(ls.delta_or3(C, m, st.tour, st.pos, a[0], a[1], a[2]))
-    return float(ls.delta_reverse(C, m, st.tour, st.pos, st.route, st.F, st.R, a[0], a[1]))
+        return float(ls.delta_or3(C, m, st.tour, st.pos, st.A, a[0], a[1], a[2]))
+    return float(ls.delta_reverse(C, m, st.tour, st.pos, st.route, st.F, st.R, st.A, a[0], a[1]))
 
 
 def _apply(st: ls.TourState, kind: int, a: tuple[int, ...]) -> None:
-    args = (st.C, st.m, st.tour, st.pos, st.route, st.F, st.R)
+    args = (st.C, st.m, st.tour, st.pos, st.route, st.F, st.R, st.A)
     if kind == ls.MOVE_RELOCATE:
         ls.apply_relocate(*args, a[0], a[1], a[2], bool(a[3]))
     elif kind == ls.MOVE_SWAP:
@@ -108,8 +109,8 @@ def test_relocate_to_an_idle_robot_and_reversed() -> None:
     st = ls.TourState(C, 3)
     st.set_routes([[0, 1, 2], []])
     # string (1, 2) reversed to just after robot 1's depot (node 4): 0 | 2 1
-    d = ls.delta_relocate(C, 3, st.tour, st.pos, 1, 2, 4, True)
-    ls.apply_relocate(C, 3, st.tour, st.pos, st.route, st.F, st.R, 1, 2, 4, True)
+    d = ls.delta_relocate(C, 3, st.tour, st.pos, st.A, 1, 2, 4, True)
+    ls.apply_relocate(C, 3, st.tour, st.pos, st.route, st.F, st.R, st.A, 1, 2, 4, True)
     assert st.routes() == [[0], [2, 1]]
     assert d == pytest.approx((0 + 7 + 3) - (0 + 1 + 1))
 
@@ -122,7 +123,7 @@ def test_local_search_claims_its_true_gain_and_never_worsens(make_costs: MakeCos
         before = st.cost()
         st.push(np.arange(len(st.tour)))
         delta, moves, done = ls.local_search(
-            st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R,
+            st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R, st.A,
             st.queue, st.inq, st.qs, 10**9,
         )  # fmt: skip
         assert done == 1 and moves > 0
@@ -141,7 +142,7 @@ def test_capped_local_search_resumes_and_keeps_count(make_costs: MakeCosts) -> N
     before = st.cost()
     while True:
         delta, _, done = ls.local_search(
-            st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R,
+            st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R, st.A,
             st.queue, st.inq, st.qs, 50,
         )  # fmt: skip
         total += delta
@@ -159,7 +160,7 @@ def test_local_search_removes_and_never_adds_impossible_moves(make_costs: MakeCo
     st, cand_out, cand_in = _state(costs, 3)
     st.push(np.arange(len(st.tour)))
     ls.local_search(
-        st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R,
+        st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R, st.A,
         st.queue, st.inq, st.qs, 10**9,
     )  # fmt: skip
     assert np.isfinite(costs.total_cost(st.routes()))

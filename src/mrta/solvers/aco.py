@@ -421,6 +421,7 @@ class _Colony:
                 st.route,
                 st.F,
                 st.R,
+                st.A,
                 st.queue,
                 st.inq,
                 st.qs,

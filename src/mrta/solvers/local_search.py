@@ -287,13 +287,16 @@ def refresh(
     route: np.ndarray,
     F: np.ndarray,
     R: np.ndarray,
+    A: np.ndarray,
     lo: int,
     hi: int,
 ) -> None:
     """Recompute positions, route ids and prefix sums of the routes covering ``lo..hi``.
 
     ``F[p]`` is the cost from the route's depot up to position ``p`` along the
-    route, ``R[p]`` the same with every arc taken backwards.
+    route, ``R[p]`` the same with every arc taken backwards, ``A[p]`` the cost
+    of the arc leaving position ``p`` (0 into a depot): the removed arcs of a
+    move are read from ``A`` (a small array) instead of the cost matrix.
     """
     N = tour.shape[0]
     p = lo
@@ -303,17 +306,23 @@ def refresh(
     while p < N:
         u = tour[p]
         if u >= m:
+            if p > 0:
+                A[p - 1] = 0.0
             if p > hi:
                 break
             r = u - m
             F[p] = 0.0
             R[p] = 0.0
         else:
-            F[p] = F[p - 1] + arc(C, tour[p - 1], u)
+            c = arc(C, tour[p - 1], u)
+            A[p - 1] = c
+            F[p] = F[p - 1] + c
             R[p] = R[p - 1] + arc(C, u, tour[p - 1])
         pos[u] = p
         route[u] = r
         p += 1
+    if p == N:
+        A[N - 1] = 0.0
 
 
 @numba.njit(cache=True)
@@ -347,6 +356,34 @@ def _swap_blocks(tour: np.ndarray, a1: int, a2: int, b1: int, b2: int) -> None:
 
 
 @numba.njit(cache=True)
+def _move_blocks(
+    tour: np.ndarray,
+    pos: np.ndarray,
+    F: np.ndarray,
+    R: np.ndarray,
+    A: np.ndarray,
+    a1: int,
+    a2: int,
+    b1: int,
+    b2: int,
+) -> None:
+    """:func:`_swap_blocks` on the tour and, alike, on its prefix sums; positions updated.
+
+    Routes that lie wholly inside a moved stretch keep their prefix sums (they
+    are measured from each route's own depot), so only the routes that a move
+    cuts need :func:`refresh` afterwards: a move between two far-apart routes
+    costs a memory shift of the stretch between them, not a cost lookup per
+    node.
+    """
+    _swap_blocks(tour, a1, a2, b1, b2)
+    _swap_blocks(F, a1, a2, b1, b2)
+    _swap_blocks(R, a1, a2, b1, b2)
+    _swap_blocks(A, a1, a2, b1, b2)
+    for p in range(a1, b2 + 1):
+        pos[tour[p]] = p
+
+
+@numba.njit(cache=True)
 def _succ(tour: np.ndarray, pos: np.ndarray, u: int) -> int:
     p = pos[u] + 1
     return int(tour[p] if p < tour.shape[0] else tour[0])
@@ -374,7 +411,15 @@ def _route_end(m: int, tour: np.ndarray, p: int) -> int:
 
 @numba.njit(cache=True)
 def delta_relocate(
-    C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, s: int, length: int, w: int, rev: bool
+    C: Arcs,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    A: np.ndarray,
+    s: int,
+    length: int,
+    w: int,
+    rev: bool,
 ) -> float:
     """Move the string of ``length`` tasks starting at task ``s`` to just after node ``w``.
 
@@ -397,11 +442,11 @@ def delta_relocate(
     p = tour[ps - 1]
     q = tour[pt + 1] if pt + 1 < N else tour[0]
     v = tour[pw + 1] if pw + 1 < N else tour[0]
-    d = arc(C, p, q) - arc(C, p, s) - arc(C, t, q) - arc(C, w, v)
+    d = arc(C, p, q) - A[ps - 1] - A[pt] - A[pw]
     if rev:
         d += arc(C, w, t) + arc(C, s, v)
         for x in range(ps, pt):
-            d += arc(C, tour[x + 1], tour[x]) - arc(C, tour[x], tour[x + 1])
+            d += arc(C, tour[x + 1], tour[x]) - A[x]
     else:
         d += arc(C, w, s) + arc(C, t, v)
     return float(d)
@@ -416,6 +461,7 @@ def apply_relocate(
     route: np.ndarray,
     F: np.ndarray,
     R: np.ndarray,
+    A: np.ndarray,
     s: int,
     length: int,
     w: int,
@@ -427,24 +473,26 @@ def apply_relocate(
     pw = pos[w]
     if pw > pt:
         # [s..t][pt+1..pw] -> [pt+1..pw][s..t]
-        _reverse(tour, ps, pt)
-        _reverse(tour, pt + 1, pw)
-        _reverse(tour, ps, pw)
+        _move_blocks(tour, pos, F, R, A, ps, pt, pt + 1, pw)
         if rev:
             _reverse(tour, pw - length + 1, pw)
-        refresh(C, m, tour, pos, route, F, R, ps, pw)
+        # the source route (s's old predecessor stays at ps - 1), then the target
+        refresh(C, m, tour, pos, route, F, R, A, ps - 1, ps - 1)
+        refresh(C, m, tour, pos, route, F, R, A, pw, pw)
     else:
         # [pw+1..ps-1][s..t] -> [s..t][pw+1..ps-1]
-        _reverse(tour, pw + 1, ps - 1)
-        _reverse(tour, ps, pt)
-        _reverse(tour, pw + 1, pt)
+        _move_blocks(tour, pos, F, R, A, pw + 1, ps - 1, ps, pt)
         if rev:
             _reverse(tour, pw + 1, pw + length)
-        refresh(C, m, tour, pos, route, F, R, pw + 1, pt)
+        # the target route (w stays at pw), then the source (s's old predecessor is at pt)
+        refresh(C, m, tour, pos, route, F, R, A, pw, pw)
+        refresh(C, m, tour, pos, route, F, R, A, pt, pt)
 
 
 @numba.njit(cache=True)
-def delta_swap(C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, j: int, k: int) -> float:
+def delta_swap(
+    C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, A: np.ndarray, j: int, k: int
+) -> float:
     """Exchange the places of tasks ``j`` and ``k``."""
     if j >= m or k >= m or j == k:
         return np.inf
@@ -454,9 +502,10 @@ def delta_swap(C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, j: int, k: in
     sj = _succ(tour, pos, j)
     pk = _pred(tour, pos, k)
     sk = _succ(tour, pos, k)
+    gain = A[pos[pj]] + A[pos[j]] + A[pos[k]]
     if sj == k:
-        return float(arc(C, pj, k) + arc(C, k, j) + arc(C, j, sk) - arc(C, pj, j) - arc(C, j, k) - arc(C, k, sk))
-    gain = arc(C, pj, j) + arc(C, j, sj) + arc(C, pk, k) + arc(C, k, sk)
+        return float(arc(C, pj, k) + arc(C, k, j) + arc(C, j, sk) - gain)
+    gain += A[pos[pk]]
     return float(arc(C, pj, k) + arc(C, k, sj) + arc(C, pk, j) + arc(C, j, sk) - gain)
 
 
@@ -469,6 +518,7 @@ def apply_swap(
     route: np.ndarray,
     F: np.ndarray,
     R: np.ndarray,
+    A: np.ndarray,
     j: int,
     k: int,
 ) -> None:
@@ -477,13 +527,20 @@ def apply_swap(
     pk = pos[k]
     tour[pj] = k
     tour[pk] = j
-    refresh(C, m, tour, pos, route, F, R, pj, pj)
-    refresh(C, m, tour, pos, route, F, R, pk, pk)
+    refresh(C, m, tour, pos, route, F, R, A, pj, pj)
+    refresh(C, m, tour, pos, route, F, R, A, pk, pk)
 
 
 @numba.njit(cache=True)
 def delta_two_opt_star(
-    C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, route: np.ndarray, x: int, y: int
+    C: Arcs,
+    m: int,
+    tour: np.ndarray,
+    pos: np.ndarray,
+    A: np.ndarray,
+    route: np.ndarray,
+    x: int,
+    y: int,
 ) -> float:
     """Exchange the tail after node ``x`` with the tail after node ``y`` (other routes).
 
@@ -496,7 +553,7 @@ def delta_two_opt_star(
     ys = _succ(tour, pos, y)
     if xs >= m and ys >= m:
         return np.inf
-    return float(arc(C, x, ys) + arc(C, y, xs) - arc(C, x, xs) - arc(C, y, ys))
+    return float(arc(C, x, ys) + arc(C, y, xs) - A[pos[x]] - A[pos[y]])
 
 
 @numba.njit(cache=True)
@@ -508,6 +565,7 @@ def apply_two_opt_star(
     route: np.ndarray,
     F: np.ndarray,
     R: np.ndarray,
+    A: np.ndarray,
     x: int,
     y: int,
 ) -> None:
@@ -518,13 +576,15 @@ def apply_two_opt_star(
     py = pos[y]
     ex = _route_end(m, tour, px)
     ey = _route_end(m, tour, py)
-    _swap_blocks(tour, px + 1, ex, py + 1, ey)
-    refresh(C, m, tour, pos, route, F, R, px, ey)
+    _move_blocks(tour, pos, F, R, A, px + 1, ex, py + 1, ey)
+    # x's route now ends in y's tail; y's route (still ending at ey) in x's
+    refresh(C, m, tour, pos, route, F, R, A, px, px)
+    refresh(C, m, tour, pos, route, F, R, A, ey, ey)
 
 
 @numba.njit(cache=True)
 def delta_or3(
-    C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, a: int, c: int, e: int
+    C: Arcs, m: int, tour: np.ndarray, pos: np.ndarray, A: np.ndarray, a: int, c: int, e: int
 ) -> float:
     """Or-3opt: remove the arcs leaving ``a``, ``c``, ``e`` (in cycle order) and
     reconnect ``a -> succ(c)``, ``e -> succ(a)``, ``c -> succ(e)``: the blocks
@@ -539,7 +599,8 @@ def delta_or3(
     b = _succ(tour, pos, a)
     d = _succ(tour, pos, c)
     f = _succ(tour, pos, e)
-    return float(arc(C, a, d) + arc(C, e, b) + arc(C, c, f) - arc(C, a, b) - arc(C, c, d) - arc(C, e, f))
+    removed = A[pa] + A[pos[c]] + A[pos[e]]
+    return float(arc(C, a, d) + arc(C, e, b) + arc(C, c, f) - removed)
 
 
 @numba.njit(cache=True)
@@ -551,6 +612,7 @@ def apply_or3(
     route: np.ndarray,
     F: np.ndarray,
     R: np.ndarray,
+    A: np.ndarray,
     a: int,
     c: int,
     e: int,
@@ -567,8 +629,11 @@ def apply_or3(
         j, k = k, j
     if i > j:
         i, j = j, i
-    _swap_blocks(tour, i + 1, j, j + 1, k)
-    refresh(C, m, tour, pos, route, F, R, i + 1, k)
+    _move_blocks(tour, pos, F, R, A, i + 1, j, j + 1, k)
+    # only the routes holding one of the three new junctions changed
+    refresh(C, m, tour, pos, route, F, R, A, i, i)
+    refresh(C, m, tour, pos, route, F, R, A, i + k - j, i + k - j)
+    refresh(C, m, tour, pos, route, F, R, A, k, k)
 
 
 @numba.njit(cache=True)
@@ -580,6 +645,7 @@ def delta_reverse(
     route: np.ndarray,
     F: np.ndarray,
     R: np.ndarray,
+    A: np.ndarray,
     a: int,
     b: int,
 ) -> float:
@@ -594,7 +660,7 @@ def delta_reverse(
     a2 = tour[pa + 1]
     b2 = tour[pb + 1] if pb + 1 < N else tour[0]
     inner = (R[pb] - R[pa + 1]) - (F[pb] - F[pa + 1])
-    return float(arc(C, a, b) + arc(C, a2, b2) - arc(C, a, a2) - arc(C, b, b2) + inner)
+    return float(arc(C, a, b) + arc(C, a2, b2) - A[pa] - A[pb] + inner)
 
 
 @numba.njit(cache=True)
@@ -606,6 +672,7 @@ def apply_reverse(
     route: np.ndarray,
     F: np.ndarray,
     R: np.ndarray,
+    A: np.ndarray,
     a: int,
     b: int,
 ) -> None:
@@ -613,7 +680,7 @@ def apply_reverse(
     lo = pos[a] + 1
     hi = pos[b]
     _reverse(tour, lo, hi)
-    refresh(C, m, tour, pos, route, F, R, lo, hi)
+    refresh(C, m, tour, pos, route, F, R, A, lo, hi)
 
 
 # ---------------------------------------------------------------------------
@@ -642,6 +709,7 @@ def local_search(
     route: np.ndarray,
     F: np.ndarray,
     R: np.ndarray,
+    A: np.ndarray,
     queue: np.ndarray,
     inq: np.ndarray,
     qs: np.ndarray,
@@ -688,39 +756,39 @@ def local_search(
                 t = tour[pt]
                 for c in range(K):
                     w = cand_in[u, c]
-                    d = delta_relocate(C, m, tour, pos, u, length, w, False)
+                    d = delta_relocate(C, m, tour, pos, A, u, length, w, False)
                     evals += 1
                     if d < best:
                         best, btype, b1, b2, b3, brev = d, MOVE_RELOCATE, u, length, w, False
                     v = cand_out[t, c]
                     w = _pred(tour, pos, v)
-                    d = delta_relocate(C, m, tour, pos, u, length, w, False)
+                    d = delta_relocate(C, m, tour, pos, A, u, length, w, False)
                     evals += 1
                     if d < best:
                         best, btype, b1, b2, b3, brev = d, MOVE_RELOCATE, u, length, w, False
                     if length > 1:
                         w = cand_in[t, c]
-                        d = delta_relocate(C, m, tour, pos, u, length, w, True)
+                        d = delta_relocate(C, m, tour, pos, A, u, length, w, True)
                         evals += 1
                         if d < best:
                             best, btype, b1, b2, b3, brev = d, MOVE_RELOCATE, u, length, w, True
                         v = cand_out[u, c]
                         w = _pred(tour, pos, v)
-                        d = delta_relocate(C, m, tour, pos, u, length, w, True)
+                        d = delta_relocate(C, m, tour, pos, A, u, length, w, True)
                         evals += 1
                         if d < best:
                             best, btype, b1, b2, b3, brev = d, MOVE_RELOCATE, u, length, w, True
             # swap u with a task that fits after u's predecessor or before u's successor
             for c in range(K):
                 k = cand_out[pu_pred, c]
-                d = delta_swap(C, m, tour, pos, u, k)
+                d = delta_swap(C, m, tour, pos, A, u, k)
                 evals += 1
                 if d < best:
                     best, btype, b1, b2 = d, MOVE_SWAP, u, k
                 if su < m:
                     k = cand_in[su, c]
                     if k < m:
-                        d = delta_swap(C, m, tour, pos, u, k)
+                        d = delta_swap(C, m, tour, pos, A, u, k)
                         evals += 1
                         if d < best:
                             best, btype, b1, b2 = d, MOVE_SWAP, u, k
@@ -729,25 +797,25 @@ def local_search(
             # 2-opt*: new arc u -> v, v in another route
             if route[v] != route[u]:
                 y = _pred(tour, pos, v)
-                d = delta_two_opt_star(C, m, tour, pos, route, u, y)
+                d = delta_two_opt_star(C, m, tour, pos, A, route, u, y)
                 evals += 1
                 if d < best:
                     best, btype, b1, b2 = d, MOVE_TWO_OPT_STAR, u, y
             else:
                 # 2-opt inside the route: new arc u -> v, reverse succ(u)..v
                 if pos[v] > pu + 1:
-                    d = delta_reverse(C, m, tour, pos, route, F, R, u, v)
+                    d = delta_reverse(C, m, tour, pos, route, F, R, A, u, v)
                     evals += 1
                     if d < best:
                         best, btype, b1, b2 = d, MOVE_REVERSE, u, v
             # or-3opt: new arcs u -> v and e -> succ(u)
             if c < K3 and v != su:
                 cc = _pred(tour, pos, v)
-                g1 = arc(C, u, su) + arc(C, cc, v) - arc(C, u, v)
+                g1 = A[pu] + A[pos[cc]] - arc(C, u, v)
                 if g1 > 0.0 and su < m:
                     for c2 in range(K3):
                         e = cand_in[su, c2]
-                        d = delta_or3(C, m, tour, pos, u, cc, e)
+                        d = delta_or3(C, m, tour, pos, A, u, cc, e)
                         evals += 1
                         if d < best:
                             best, btype, b1, b2, b3 = d, MOVE_OR3, u, cc, e
@@ -765,7 +833,7 @@ def local_search(
             touched[4] = s
             touched[5] = tour[pt]
             nt = 6
-            apply_relocate(C, m, tour, pos, route, F, R, s, length, w, brev)
+            apply_relocate(C, m, tour, pos, route, F, R, A, s, length, w, brev)
         elif btype == MOVE_SWAP:
             j, k = b1, b2
             touched[0] = _pred(tour, pos, j)
@@ -775,7 +843,7 @@ def local_search(
             touched[4] = j
             touched[5] = k
             nt = 6
-            apply_swap(C, m, tour, pos, route, F, R, j, k)
+            apply_swap(C, m, tour, pos, route, F, R, A, j, k)
         elif btype == MOVE_TWO_OPT_STAR:
             x, y = b1, b2
             touched[0] = x
@@ -783,7 +851,7 @@ def local_search(
             touched[2] = y
             touched[3] = _succ(tour, pos, y)
             nt = 4
-            apply_two_opt_star(C, m, tour, pos, route, F, R, x, y)
+            apply_two_opt_star(C, m, tour, pos, route, F, R, A, x, y)
         elif btype == MOVE_OR3:
             a, cc, e = b1, b2, b3
             touched[0] = a
@@ -793,7 +861,7 @@ def local_search(
             touched[4] = e
             touched[5] = _succ(tour, pos, e)
             nt = 6
-            apply_or3(C, m, tour, pos, route, F, R, a, cc, e)
+            apply_or3(C, m, tour, pos, route, F, R, A, a, cc, e)
         else:
             a, b = b1, b2
             touched[0] = a
@@ -801,7 +869,7 @@ def local_search(
             touched[2] = b
             touched[3] = _succ(tour, pos, b)
             nt = 4
-            apply_reverse(C, m, tour, pos, route, F, R, a, b)
+            apply_reverse(C, m, tour, pos, route, F, R, A, a, b)
         total += best
         moves += 1
         for q in range(nt):
@@ -834,6 +902,7 @@ class TourState:
         self.route = np.empty(N, dtype=np.int64)
         self.F = np.zeros(N)
         self.R = np.zeros(N)
+        self.A = np.zeros(N)
         self.queue = np.empty(N, dtype=np.int64)
         self.inq = np.zeros(N, dtype=np.bool_)
         self.qs = np.zeros(2, dtype=np.int64)
@@ -856,7 +925,9 @@ class TourState:
 
     def reset(self) -> None:
         """Recompute the bookkeeping of the whole tour and empty the queue."""
-        refresh(self.C, self.m, self.tour, self.pos, self.route, self.F, self.R, 0, len(self.tour))
+        refresh(
+            self.C, self.m, self.tour, self.pos, self.route, self.F, self.R, self.A, 0, len(self.tour)
+        )
         self.inq[:] = False
         self.qs[:] = 0
 
