@@ -45,28 +45,29 @@ def _readonly(a: np.ndarray, allow_float32: bool = False) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _count_bad(a: np.ndarray) -> tuple[int, int]:
-    """Numbers of NaN and of negative entries of ``a`` (any shape, one pass)."""
-    nan = 0
-    neg = 0
-    for x in a.ravel():
-        if x != x:
-            nan += 1
-        elif x < 0:
-            neg += 1
-    return nan, neg
+def _count_bad(a: np.ndarray) -> int:
+    """Number of NaN or negative entries of the 2-D array ``a`` (one pass, no temporary)."""
+    bad = 0
+    for i in range(a.shape[0]):
+        row = a[i]
+        for j in range(row.shape[0]):
+            x = row[j]
+            if not x >= 0:  # NaN or negative
+                bad += 1
+    return bad
 
 
 @numba.njit(cache=True)
-def _pairwise(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """``out[i, j] = |a[i] - b[j]|`` for ``(k, 2)`` point arrays, in float64 then cast."""
-    for i in range(a.shape[0]):
-        ax = a[i, 0]
-        ay = a[i, 1]
-        for j in range(b.shape[0]):
-            dx = ax - b[j, 0]
-            dy = ay - b[j, 1]
-            out[i, j] = math.sqrt(dx * dx + dy * dy)
+def _pairwise(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, out: np.ndarray) -> None:
+    """``out[i, j] = |a_i - b_j|`` (coordinates as 1-D arrays), in float64 then cast."""
+    for i in range(ax.shape[0]):
+        x = ax[i]
+        y = ay[i]
+        row = out[i]
+        for j in range(bx.shape[0]):
+            dx = x - bx[j]
+            dy = y - by[j]
+            row[j] = math.sqrt(dx * dx + dy * dy)
 
 
 def pairwise_distances(a: np.ndarray, b: np.ndarray, dtype: type = np.float64) -> np.ndarray:
@@ -75,10 +76,11 @@ def pairwise_distances(a: np.ndarray, b: np.ndarray, dtype: type = np.float64) -
     Each entry is ``sqrt(dx * dx + dy * dy)`` in float64 (bit for bit what
     ``numpy.linalg.norm`` gives), stored as ``dtype``.
     """
-    a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
-    b = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
     out = np.empty((len(a), len(b)), dtype=dtype)
-    _pairwise(a, b, out)
+    cols = [np.ascontiguousarray(p[:, k]) for p in (a, b) for k in (0, 1)]
+    _pairwise(*cols, out)
     return out
 
 
@@ -121,7 +123,7 @@ class CostMatrices:
         if L.shape != (m,):
             raise InputError(f"L must have shape ({m},), got {L.shape}")
         for name, a in (("S", S), ("T", T), ("L", L)):
-            if a.size and sum(_count_bad(a)):
+            if a.size and _count_bad(a.reshape(len(a), -1)):
                 raise InputError(f"{name} must hold non-negative costs (inf allowed), not NaN")
         if not np.isfinite(L).all():
             j = int(np.flatnonzero(~np.isfinite(L))[0])

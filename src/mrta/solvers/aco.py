@@ -85,6 +85,13 @@ class ACOParams:
         Share of the tasks removed by one ruin (at least 2, at most ``ruin_max``).
     ruin_max
         Most tasks removed by one ruin.
+    focus
+        Focused ants: once a best plan exists, each ant chooses about this
+        many of its steps by the colony's rule and follows the best plan in
+        the others, so an iteration costs ``O(focus)`` local search instead of
+        ``O(m)``. 0: every step is chosen (the paper's construction). ``None``
+        (default): 0 up to :data:`FOCUS_ABOVE_TASKS` tasks, else
+        :data:`FOCUS_STEPS`.
     """
 
     ants: int = 8
@@ -99,6 +106,7 @@ class ACOParams:
     stall: int = 5
     ruin_fraction: float = 0.15
     ruin_max: int = 30
+    focus: int | None = None
 
     def __post_init__(self) -> None:
         check_positive("ants", self.ants)
@@ -113,6 +121,8 @@ class ACOParams:
         check_positive("stall", self.stall)
         check_fraction("ruin_fraction", self.ruin_fraction)
         check_positive("ruin_max", self.ruin_max)
+        if self.focus is not None:
+            check_positive("focus", self.focus, allow_zero=True)
         for name in (
             "ants",
             "iterations",
@@ -121,10 +131,17 @@ class ACOParams:
             "candidates",
             "stall",
             "ruin_max",
+            "focus",
         ):
-            if int(getattr(self, name)) != getattr(self, name):
+            if getattr(self, name) is not None and int(getattr(self, name)) != getattr(self, name):
                 value = getattr(self, name)
                 raise InputError(f"parameter {name!r} must be an integer, got {value}")
+
+
+#: Above this many tasks the ants are focused by default (see ``ACOParams.focus``).
+FOCUS_ABOVE_TASKS = 2000
+#: Freely chosen steps per focused ant by default.
+FOCUS_STEPS = 100
 
 
 @numba.njit(cache=True)
@@ -139,6 +156,8 @@ def _construct(
     tau_rest: float,
     beta: float,
     q0: float,
+    best_succ: np.ndarray,
+    p_free: float,
     u: np.ndarray,
     order: np.ndarray,
     counts: np.ndarray,
@@ -148,7 +167,14 @@ def _construct(
     ``cand[x]`` are the candidate next tasks after node ``x`` (a task or a
     depot), ``eta[x, c]`` their heuristic values ``(1 / c(x, cand))**beta``
     and ``tau_seq[x, c]`` their sequence pheromone; an arc off the candidate
-    lists has pheromone ``tau_rest``. Writes ``order[a]`` (tasks robot by robot) and ``counts[a]`` (route lengths).
+    lists has pheromone ``tau_rest``.
+
+    Focused ants (``p_free < 1``, after Skinderowicz's focused ACO for large
+    TSPs): a step is chosen by the rule above only with probability
+    ``p_free`` (``u[a, step, 2] < p_free``); otherwise a robot whose route
+    end has an open successor in the best plan (``best_succ``) takes it, so
+    the ant differs from the best plan in about ``p_free * m`` places and its
+    local search has only those to repair. Writes ``order[a]`` (tasks robot by robot) and ``counts[a]`` (route lengths).
     """
     A = u.shape[0]
     K = cand.shape[1]
@@ -175,6 +201,23 @@ def _construct(
         for step in range(m):
             ua = u[a, step, 0]
             ub = u[a, step, 1]
+            ci = -1
+            ck = -1
+            if p_free < 1.0 and u[a, step, 2] >= p_free:
+                # follow the best plan: the first robot (from a random one on)
+                # whose route end's successor there is still open
+                i0 = min(int(ub * n), n - 1)
+                for di in range(n):
+                    i = (i0 + di) % n
+                    k = best_succ[ends[i]]
+                    if k >= 0 and not visited[k]:
+                        ci = i
+                        ck = k
+                        break
+            if ci >= 0:
+                num_unv = _take(ci, ck, m, visited, unv, where, num_unv, ends, first, nxt)
+                counts[a, ci] += 1
+                continue
             total = 0.0
             nb = 0
             for i in range(n):
@@ -191,8 +234,6 @@ def _construct(
                     bw[nb] = w
                     total += w
                     nb += 1
-            ci = -1
-            ck = -1
             if nb > 0 and total > 0.0:
                 if ua < q0:
                     best = -1.0
@@ -232,18 +273,7 @@ def _construct(
                     if acc >= target:
                         ci = i
                         break
-            visited[ck] = True
-            wpos = where[ck]
-            last = unv[num_unv - 1]
-            unv[wpos] = last
-            where[last] = wpos
-            num_unv -= 1
-            x = ends[ci]
-            if x >= m:
-                first[ci] = ck
-            else:
-                nxt[x] = ck
-            ends[ci] = ck
+            num_unv = _take(ci, ck, m, visited, unv, where, num_unv, ends, first, nxt)
             counts[a, ci] += 1
         p = 0
         for i in range(n):
@@ -252,6 +282,34 @@ def _construct(
                 order[a, p] = x
                 p += 1
                 x = nxt[x]
+
+
+@numba.njit(cache=True)
+def _take(
+    ci: int,
+    ck: int,
+    m: int,
+    visited: np.ndarray,
+    unv: np.ndarray,
+    where: np.ndarray,
+    num_unv: int,
+    ends: np.ndarray,
+    first: np.ndarray,
+    nxt: np.ndarray,
+) -> int:
+    """Append task ``ck`` to robot ``ci``'s route; the open list's new length."""
+    visited[ck] = True
+    wpos = where[ck]
+    last = unv[num_unv - 1]
+    unv[wpos] = last
+    where[last] = wpos
+    x = ends[ci]
+    if x >= m:
+        first[ci] = ck
+    else:
+        nxt[x] = ck
+    ends[ci] = ck
+    return num_unv - 1
 
 
 @numba.njit(cache=True)
@@ -458,12 +516,14 @@ class _Colony:
         """One iteration of ``A`` ants; the iteration-best tour and cost (None if stopped)."""
         p = self.params
         m, n = self.m, self.n
-        u = self.rng.random((A, m, 2))
+        focus = p.focus if p.focus is not None else (FOCUS_STEPS if m > FOCUS_ABOVE_TASKS else 0)
+        p_free = min(1.0, focus / m) if focus and math.isfinite(self.best_cost) else 1.0
+        u = self.rng.random((A, m, 2 if p_free >= 1.0 else 3))
         order = np.empty((A, m), dtype=np.int64)
         counts = np.empty((A, n), dtype=np.int64)
         _construct(
             self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq, self.tau_rest,
-            float(p.beta), float(p.q0), u, order, counts,
+            float(p.beta), float(p.q0), self.best_succ, p_free, u, order, counts,
         )  # fmt: skip
         st = self.state
         ib_cost = math.inf

@@ -1,0 +1,187 @@
+"""Large instances: ``mrta solve`` against PyVRP at the same wall-clock budget.
+
+For each size (robots = tasks / 100, uniform points in 1000 x 1000 m, as
+``mrta generate --scenario random`` makes them), in one run and on the same
+instance:
+
+- *build*: seconds to build the cost matrices and the colony's candidate
+  lists (measured in this process, after a warm-up);
+- *aco*: the whole command ``python -m mrta solve INSTANCE --time-limit B``
+  in a fresh process: wall time (start-up, reading, set-up, search,
+  evaluation, writing the plan), peak RSS (``os.wait4``), iterations and the
+  total distance;
+- *f32*: how far the plan's distance on float32 matrices (used above
+  ``FLOAT32_ABOVE_TASKS`` tasks) is from the same plan measured in float64
+  from the coordinates (relative);
+- *pyvrp*: PyVRP's ``solve`` with ``MaxRuntime(B)`` in a fresh process, its
+  whole wall time (building its dense integer matrices included) and peak
+  RSS. The model: one vehicle type per robot starting at its start and
+  ending at a dummy depot reached at no cost; the arc into a task costs the
+  drop-off-to-pickup (or start-to-pickup) distance plus the task's loaded
+  leg, in integer millimetres. Its plan is scored on our matrices;
+- *ratio*: aco's distance / PyVRP's.
+
+Timings are wall-clock seconds on whatever shares the CPU.
+
+Usage::
+
+    python benchmarks/scale.py                          # 1000 ... 20 000 tasks
+    python benchmarks/scale.py --sizes 1000,2000        # a quick run
+    python benchmarks/scale.py --sizes 10000 --time-limit 20 --no-pyvrp
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+PYVRP = """
+import json, sys, time
+import numpy as np
+from mrta.costs import euclidean_costs
+from mrta.problem import read_instance
+import pyvrp
+from pyvrp.stop import MaxRuntime
+
+t0 = time.perf_counter()
+problem = read_instance(sys.argv[1])
+budget, seed = float(sys.argv[2]), int(sys.argv[3])
+costs = euclidean_costs(problem, dtype=np.float64)
+n, m = costs.num_robots, costs.num_tasks
+S, T, L = np.asarray(costs.S), np.asarray(costs.T), np.asarray(costs.L)
+# locations: robot starts 0..n-1, the free end n, tasks n+1..n+m
+N = n + 1 + m
+big = 10**12
+D = np.full((N, N), big, dtype=np.int64)
+D[:, n] = 0
+D[:n, n + 1:] = np.round((S + L[None, :]) * 1000.0)
+for a in range(0, m, 1000):  # in row blocks, without an N x N float temporary
+    b = min(m, a + 1000)
+    D[n + 1 + a:n + 1 + b, n + 1:] = np.round((T[a:b] + L[None, :]) * 1000.0)
+np.fill_diagonal(D, 0)
+del costs, T
+locs = [pyvrp.Location(0.0, 0.0) for _ in range(N)]
+depots = [pyvrp.Depot(location=i) for i in range(n + 1)]
+clients = [pyvrp.Client(location=n + 1 + j) for j in range(m)]
+vts = [pyvrp.VehicleType(1, start_depot=i, end_depot=n) for i in range(n)]
+data = pyvrp.ProblemData(locs, clients, depots, vts, [D], [np.zeros((N, N), dtype=np.int64)])
+del D
+t1 = time.perf_counter()
+res = pyvrp.solve(data, MaxRuntime(budget), seed=seed)
+routes = [[] for _ in range(n)]
+for route in res.best.routes():
+    routes[route.vehicle_type()] = [a.idx for a in route if a.is_client()]  # client index
+print(json.dumps({"routes": routes, "cost_mm": res.cost(), "setup_s": t1 - t0}))
+"""
+
+
+def run_measured(cmd: list[str], env: dict[str, str]) -> tuple[str, float, float]:
+    """Run ``cmd``; its stdout, wall seconds and peak RSS in MB (``os.wait4``)."""
+    with tempfile.TemporaryFile() as out:
+        t = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.DEVNULL, env=env)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        text = out.read().decode()
+    if proc.returncode != 0:
+        raise RuntimeError(f"{cmd[:4]} failed with exit code {proc.returncode}")
+    return text, wall, usage.ru_maxrss / 1024.0
+
+
+def exact_distance(problem: object, routes: list[list[int]]) -> float:
+    """Total distance of index ``routes`` in float64 from the coordinates."""
+    s, p, d = problem.starts(), problem.pickups(), problem.dropoffs()  # type: ignore[attr-defined]
+    total = float(np.linalg.norm(p - d, axis=1).sum())
+    for i, r in enumerate(routes):
+        if r:
+            idx = np.asarray(r)
+            total += float(np.linalg.norm(s[i] - p[idx[0]]))
+            total += float(np.linalg.norm(d[idx[:-1]] - p[idx[1:]], axis=1).sum())
+    return total
+
+
+def build_time(problem: object) -> float:
+    """Seconds to build the cost matrices and the colony's candidate lists."""
+    from mrta.costs import euclidean_costs
+    from mrta.solvers import local_search as ls
+
+    t = time.perf_counter()
+    costs = euclidean_costs(problem)  # type: ignore[arg-type]
+    C, _ = ls.giant_costs(costs)
+    ls.candidate_lists(C, costs.num_tasks, 10)
+    return time.perf_counter() - t
+
+
+def main() -> None:
+    """Print the table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="1000,2000,5000,10000,20000", help="tasks, comma-separated")
+    ap.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        help="seconds for both solvers (default: 20, and 60 from 20 000 tasks on)",
+    )
+    ap.add_argument("--seed", type=int, default=1, help="instance and solver seed")
+    ap.add_argument("--no-pyvrp", action="store_true", help="leave PyVRP out")
+    args = ap.parse_args()
+    sys.path.insert(0, SRC)
+    from mrta.generate import random_scenario
+    from mrta.plan import read_plan
+    from mrta.problem import write_instance
+    from mrta.solvers import aco
+
+    aco.warm_up()
+    env = dict(os.environ, PYTHONPATH=SRC)
+    header = (
+        f"{'tasks':>6} {'robots':>6} {'limit':>5} {'build s':>7} | {'aco wall':>8} {'RSS MB':>7} "
+        f"{'iters':>6} {'distance':>12} {'f32':>8} | {'pyvrp wall':>10} {'RSS MB':>7} "
+        f"{'distance':>12} | {'ratio':>6}"
+    )
+    print(header)
+    print("-" * len(header), flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        for m in (int(s) for s in args.sizes.split(",")):
+            n = max(1, m // 100)
+            limit = args.time_limit or (60.0 if m >= 20000 else 20.0)
+            problem = random_scenario(n, m, 1000.0, 1000.0, args.seed)
+            inst = Path(tmp) / f"{m}.json"
+            plan_path = Path(tmp) / f"{m}.plan.json"
+            write_instance(problem, inst)
+            build = build_time(problem)
+            cmd = [sys.executable, "-m", "mrta", "solve", str(inst), "--seed", str(args.seed)]
+            cmd += ["--time-limit", str(limit), "--out", str(plan_path)]
+            _, wall, rss = run_measured(cmd, env)
+            data = json.loads(plan_path.read_text(encoding="utf-8"))
+            routes = read_plan(plan_path).to_indices(problem)
+            dist = float(data["total_distance"])
+            f32 = dist / exact_distance(problem, routes) - 1.0
+            cells = (
+                f"{m:>6} {n:>6} {limit:>5g} {build:>7.2f} | {wall:>8.1f} {rss:>7.0f} "
+                f"{data['num_iterations']:>6} {dist:>12.0f} {f32:>8.1e} | "
+            )
+            if args.no_pyvrp:
+                print(cells + f"{'-':>10} {'-':>7} {'-':>12} | {'-':>6}", flush=True)
+                continue
+            py = [sys.executable, "-c", PYVRP, str(inst), str(limit), str(args.seed)]
+            text, pwall, prss = run_measured(py, env)
+            pdist = exact_distance(problem, json.loads(text)["routes"])
+            ratio = dist / pdist if pdist > 0 else math.nan
+            print(cells + f"{pwall:>10.1f} {prss:>7.0f} {pdist:>12.0f} | {ratio:>6.3f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
