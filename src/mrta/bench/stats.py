@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from scipy import stats as sps  # type: ignore[import-untyped]
 
 
 class RunRecord(Protocol):
@@ -106,6 +105,10 @@ def wilcoxon_p(values: Sequence[float], reference: Sequence[float]) -> float:
         # scipy warns about small samples (normal approximation); the exact
         # distribution it then uses is what we want.
         warnings.simplefilter("ignore")
+        # imported here: scipy.stats takes about a second to load, and every
+        # ``mrta`` command builds the bench sub-parser
+        from scipy import stats as sps  # type: ignore[import-untyped]
+
         res = sps.wilcoxon(diff)
     return float(res.pvalue)
 
