@@ -61,7 +61,7 @@ def run():
     st.push(np.arange(m + n))
     t = time.perf_counter()
     _, moves, _ = ls.local_search(C, m, cand_out, cand_in, 8, st.tour, st.pos, st.route,
-                                  st.F, st.R, st.queue, st.inq, st.qs, 10**12)
+                                  st.F, st.R, st.A, st.queue, st.inq, st.qs, 10**12)
     return time.perf_counter() - t, moves, st.cost()
 run()  # compile or load outside the timing
 print(*run())

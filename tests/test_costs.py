@@ -56,3 +56,39 @@ def test_infinite_loaded_leg_rejected() -> None:
     """A task whose drop-off cannot be reached from its pickup is rejected up front."""
     with pytest.raises(InputError, match=r"L\[1\] is infinite"):
         CostMatrices(np.ones((1, 2)), np.ones((2, 2)), np.array([1.0, np.inf]))
+
+
+def test_large_instances_get_a_float32_T_and_float64_sums() -> None:
+    """Above FLOAT32_ABOVE_TASKS tasks T is float32; route costs still sum in float64."""
+    from mrta.costs import FLOAT32_ABOVE_TASKS
+    from mrta.generate import random_scenario
+
+    small = euclidean_costs(random_scenario(2, FLOAT32_ABOVE_TASKS, 100, 100, 0))
+    assert small.T.dtype == np.float64
+    p = random_scenario(2, FLOAT32_ABOVE_TASKS + 1, 1000, 1000, 0)
+    c = euclidean_costs(p)
+    assert c.T.dtype == np.float32 and c.S.dtype == np.float64 and not c.T.flags.writeable
+    exact = euclidean_costs(p, dtype=np.float64)
+    route = list(range(p.num_tasks))
+    # float32 entries are within 6e-8 relative of float64 ones; so is a long sum of them
+    assert c.route_cost(0, route) == pytest.approx(exact.route_cost(0, route), rel=1e-7)
+    assert np.allclose(c.T, exact.T, rtol=1e-7, atol=0)
+
+
+def test_float32_T_is_kept_and_checked() -> None:
+    """A float32 T given to CostMatrices stays float32; NaN in it is still rejected."""
+    T = np.ones((2, 2), dtype=np.float32)
+    assert CostMatrices(np.ones((1, 2)), T, np.ones(2)).T.dtype == np.float32
+    T = np.ones((2, 2), dtype=np.float32)
+    T[0, 1] = np.nan
+    with pytest.raises(InputError, match="NaN"):
+        CostMatrices(np.ones((1, 2)), T, np.ones(2))
+
+
+def test_pairwise_distances_match_numpy_bit_for_bit() -> None:
+    """The compiled kernel gives exactly numpy's norm (geodesic relies on it)."""
+    from mrta.costs import pairwise_distances
+
+    rng = np.random.default_rng(0)
+    a, b = rng.random((7, 2)) * 100, rng.random((9, 2)) * 100
+    assert np.array_equal(pairwise_distances(a, b), np.linalg.norm(a[:, None] - b[None], axis=2))

@@ -187,3 +187,36 @@ def test_ctrl_c_in_cli_solve_prints_and_saves_the_best_plan(
     plan = json.loads(out.read_text())
     assert plan["solver"] == "aco"
     assert sum(len(r) for r in plan["routes"].values()) == 400
+
+
+def test_focused_ants_give_valid_plans_and_improve() -> None:
+    """With focus on (as above FOCUS_ABOVE_TASKS tasks), plans stay valid and get no worse."""
+    costs = euclidean_costs(random_scenario(4, 120, 100, 100, 3))
+    out = _run(costs, 0, iterations=15, focus=10, patience=0)
+    _check_routes(costs, out.routes)
+    assert out.cost == pytest.approx(costs.total_cost(out.routes))
+    assert out.history == sorted(out.history, reverse=True)
+    assert out.num_iterations == 15
+
+
+def test_a_focused_ant_without_free_steps_rebuilds_the_best_plan() -> None:
+    """An ant that chooses no step itself follows the best plan exactly."""
+    from mrta.solvers import aco
+
+    costs = euclidean_costs(random_scenario(3, 40, 100, 100, 1))
+    col = aco._Colony(costs, ACOParams(), 0, Budget(None))
+    tour, cost = col._ants(1)
+    col._offer(tour, cost)
+    m, n = col.m, col.n
+    u = np.random.default_rng(0).random((1, m, 3))
+    u[:, :, 2] = 0.5  # every step >= p_free: follow the best plan
+    order = np.empty((1, m), dtype=np.int64)
+    counts = np.empty((1, n), dtype=np.int64)
+    aco._construct(
+        col.C, m, n, col.cand, col.eta, col.tau_assign, col.tau_seq, col.tau_rest,
+        2.0, 0.0, col.best_succ, 0.1, u, order, counts,
+    )  # fmt: skip
+    col.state.set_order(order[0], counts[0])
+    ant = col.state.routes()
+    col.state.set_tour(col.best_tour)
+    assert ant == col.state.routes()

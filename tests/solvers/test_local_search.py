@@ -216,3 +216,51 @@ def test_ruin_recreate_returns_a_valid_tour(make_costs: MakeCosts) -> None:
         assert sorted(out.tolist()) == list(range(33))
         assert out[0] == 30
         st.set_tour(out)
+
+
+def test_near_lists_are_the_nearest_by_the_shorter_direction() -> None:
+    """near_lists(T, k) = the k smallest of min(T[j, k], T[k, j]), diagonal left out."""
+    rng = np.random.default_rng(4)
+    T = rng.random((150, 150))  # over two 64-wide tiles
+    got = ls.near_lists(T, 6)
+    sym = np.minimum(T, T.T) + np.diag(np.full(150, np.inf))
+    assert np.array_equal(got, np.argsort(sym, axis=1, kind="stable")[:, :6])
+
+
+def test_candidate_lists_of_float32_matrices_match_float64() -> None:
+    """Candidate lists read from a float32 T (large instances) agree with float64 ones."""
+    p = random_scenario(3, 200, 100, 100, 2)
+    c64 = euclidean_costs(p, dtype=np.float64)
+    c32 = euclidean_costs(p, dtype=np.float32)
+    a = ls.candidate_lists(ls.giant_costs(c64)[0], 200, 8)
+    b = ls.candidate_lists(ls.giant_costs(c32)[0], 200, 8)
+    # near-ties may swap order after rounding; the chosen sets agree almost everywhere
+    same = np.mean([set(x) == set(y) for x, y in zip(a[0], b[0], strict=True)])
+    assert same > 0.98
+    assert b[1].shape == (203, 8) and b[1][:200].max() < 203
+
+
+def test_large_instance_arcs_read_in_place_agree_with_the_dense_matrix(
+    make_costs: MakeCosts, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Above DENSE_MAX_BYTES arcs come from S and T: same candidates, same exact deltas."""
+    costs = make_costs(4, 70, 11, inf_fraction=0.1)
+    dense, big = ls.giant_costs(costs)
+    monkeypatch.setattr(ls, "DENSE_MAX_BYTES", 0)
+    C, big2 = ls.giant_costs(costs)
+    assert isinstance(C, tuple) and big2 == big and C[0] is costs.T
+    assert np.array_equal(ls.dense_arcs(C), dense)
+    for a, b in zip(ls.candidate_lists(C, 70, 6), ls.candidate_lists(dense, 70, 6), strict=True):
+        assert np.array_equal(a, b)
+    st, _, _ = _state(costs, 2)
+    assert isinstance(st.C, tuple)
+    rng = np.random.default_rng(5)
+    for _ in range(1500):
+        kind, a = _random_move(st, rng)
+        d = _delta(st, kind, a)
+        if not np.isfinite(d):
+            continue
+        before = st.cost()
+        _apply(st, kind, a)
+        _check_valid(st)
+        assert st.cost() - before == pytest.approx(d, abs=1e-6)

@@ -44,8 +44,12 @@ when ``T`` is float32.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 from mrta.costs import CostMatrices
 
@@ -58,23 +62,60 @@ MOVE_TWO_OPT_STAR = 3
 MOVE_OR3 = 4
 MOVE_REVERSE = 5
 
-#: Giant-tour arc costs: ``(T, S, m, big)``.
-Arcs = tuple[np.ndarray, np.ndarray, int, float]
+#: Giant-tour arc costs: the dense ``N x N`` matrix (small instances) or
+#: ``(T, S, m, big)`` read in place (large ones); see :func:`giant_costs`.
+Arcs = np.ndarray | tuple[np.ndarray, np.ndarray, int, float]
+
+#: Up to this size (bytes) the giant-tour arcs are one dense matrix.
+DENSE_MAX_BYTES = 1 << 25
 
 
-@numba.njit(cache=True)
 def arc(C: Arcs, u: int, v: int) -> float:
-    """Cost of the giant-tour arc ``u -> v`` in float64 (``big`` for impossible ones)."""
+    """Cost of the giant-tour arc ``u -> v`` in float64 (``big`` for impossible ones).
+
+    Compiled code gets the same through :func:`_arc_overload`, specialised on
+    the kind of ``C``.
+    """
+    if isinstance(C, np.ndarray):
+        return float(C[u, v])
     T, S, m, big = C
     if v >= m:
         return 0.0
-    if u < m:
-        if u == v:
-            return big
-        x = T[u, v]
-    else:
-        x = S[u - m, v]
+    x = big if u == v else (T[u, v] if u < m else S[u - m, v])
     return float(x) if x < big else big
+
+
+@overload(arc)
+def _arc_overload(C: Any, u: Any, v: Any) -> Any:
+    # the compiled versions must repeat this signature exactly, annotations included
+    if isinstance(C, types.Array):
+
+        def dense(C: Any, u: Any, v: Any) -> Any:  # pragma: no cover - compiled
+            return float(C[u, v])
+
+        return dense
+
+    def lookup(C: Any, u: Any, v: Any) -> Any:  # pragma: no cover - compiled
+        m = C[2]
+        if v >= m:
+            return 0.0
+        big = C[3]
+        if u < m:
+            if u == v:
+                return big
+            x = C[0][u, v]
+        else:
+            x = C[1][u - m, v]
+        return float(x) if x < big else big
+
+    return lookup
+
+
+def num_nodes(C: Arcs) -> int:
+    """Number of giant-tour nodes ``N = m + n``."""
+    if isinstance(C, np.ndarray):
+        return int(C.shape[0])
+    return int(C[0].shape[0] + C[1].shape[0])
 
 
 @numba.njit(cache=True)
@@ -96,23 +137,33 @@ def _bound(T: np.ndarray, S: np.ndarray) -> float:
 
 
 def giant_costs(costs: CostMatrices) -> tuple[Arcs, float]:
-    """The giant-tour arcs ``C = (T, S, m, big)`` and the ``big`` cost.
+    """The giant-tour arcs ``C`` and the ``big`` cost.
 
     Infinite entries (impossible moves) cost ``big``, a finite cost larger
     than any plan without them, so local search removes them and never adds
-    one in an improving move. ``T`` and ``S`` are the matrices of ``costs``
-    themselves (no copy).
+    one in an improving move. While the ``N x N`` matrix of all arcs fits in
+    :data:`DENSE_MAX_BYTES` (up to about 2000 tasks) ``C`` is that matrix:
+    one load per arc keeps the search about four times faster than looking
+    arcs up in ``S`` and ``T`` (``benchmarks/scale.py``), at a small memory
+    cost. Above, ``C = (T, S, m, big)`` holds the matrices of ``costs``
+    themselves: no copy of ``T``.
     """
     m = costs.num_tasks
     T = np.asarray(costs.T)
     S = np.asarray(costs.S)
     bound = _bound(T, S) if m else 0.0
     big = 10.0 * (bound + 1.0)
-    return (T, S, int(m), float(big)), big
+    C: Arcs = (T, S, int(m), float(big))
+    N = m + costs.num_robots
+    if N * N * 8 <= DENSE_MAX_BYTES:
+        C = dense_arcs(C)
+    return C, big
 
 
 def dense_arcs(C: Arcs) -> np.ndarray:
-    """The ``N x N`` matrix of :func:`arc` (for inspection and tests on small instances)."""
+    """The ``N x N`` matrix of :func:`arc`."""
+    if isinstance(C, np.ndarray):
+        return C
     T, S, m, big = C
     N = m + S.shape[0]
     D = np.zeros((N, N))
@@ -234,13 +285,18 @@ def candidate_lists(C: Arcs, m: int, k: int) -> tuple[np.ndarray, np.ndarray]:
     into depots are all free and so are left out. Built from ``T`` and ``S``
     directly: ``O(m**2)`` time, ``O(N k)`` memory.
     """
-    T, S, _, _ = C
-    N = m + S.shape[0]
+    N = num_nodes(C)
     kk = max(0, min(k, m - 1))
     out = np.empty((N, kk), dtype=np.int64)
     inn = np.zeros((N, kk), dtype=np.int64)
     if kk == 0:
         return out, inn
+    if isinstance(C, np.ndarray):
+        into = np.ascontiguousarray(C[:, :m])
+        out[:] = _smallest_rows(into, kk, 0)[0]
+        inn[:m] = _smallest_rows(np.ascontiguousarray(into.T), kk, 0)[0]
+        return out, inn
+    T, S, _, _ = C
     out[:m] = _smallest_rows(T, kk, 0)[0]
     out[m:] = _smallest_rows(S, kk, m)[0]
     # into task v: the kk cheapest tasks (tiled transposed pass), then the depots merged in
@@ -895,7 +951,7 @@ class TourState:
     def __init__(self, C: Arcs, m: int) -> None:
         self.C = C
         self.m = m
-        N = m + C[1].shape[0]
+        N = num_nodes(C)
         self.n = N - m
         self.tour = np.empty(N, dtype=np.int64)
         self.pos = np.empty(N, dtype=np.int64)
