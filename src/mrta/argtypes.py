@@ -10,6 +10,8 @@ import argparse
 import math
 from collections.abc import Callable
 
+from mrta.objectives import Objective, parse_objective
+
 
 def _number(text: str) -> float:
     try:
@@ -54,3 +56,13 @@ def int_at_least(low: int) -> Callable[[str], int]:
 
 #: An integer >= 0 (counts, seeds).
 non_negative_int = int_at_least(0)
+
+
+def objective(text: str) -> Objective:
+    """An objective name or weights (``makespan``, ``distance=1,makespan=0.5``)."""
+    from mrta.errors import InputError
+
+    try:
+        return parse_objective(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

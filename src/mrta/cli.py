@@ -17,9 +17,10 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
-from mrta.argtypes import non_negative_float, non_negative_int, positive_float
+from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
 from mrta.errors import MrtaError, MrtaWarning
 from mrta.generate import paper_scenario, random_scenario
+from mrta.objectives import parse_objective
 from mrta.plan import Evaluation, Plan, evaluate, plan_from_dict
 from mrta.problem import Problem, read_instance, read_json, write_instance
 from mrta.result import Result, solve
@@ -58,29 +59,41 @@ def _format_route(tasks: Sequence[str], limit: int = 12) -> str:
 
 
 def format_plan_table(problem: Problem, plan: Plan, evaluation: Evaluation) -> str:
-    """The table ``mrta solve`` prints: robot, tasks in order, distance, time."""
-    rows = [("robot", "tasks (in order)", "distance (m)", "time (s)")]
+    """The table ``mrta solve`` prints: robot, tasks in order, distance, driving and finish time."""
+    rows = [("robot", "tasks (in order)", "distance (m)", "driving (s)", "finish (s)")]
     for robot in problem.robots:
         s = evaluation.robots[robot.id]
         rows.append(
-            (robot.id, _format_route(plan.route(robot.id)), f"{s.distance:.2f}", f"{s.time:.1f}")
+            (
+                robot.id,
+                _format_route(plan.route(robot.id)),
+                f"{s.distance:.2f}",
+                f"{s.time:.1f}",
+                f"{s.finish:.1f}" if s.num_tasks else "-",
+            )
         )
     rows.append(
         (
             "total",
             f"{problem.num_tasks} tasks",
             f"{evaluation.total_distance:.2f}",
+            f"{evaluation.total_time:.1f}",
             f"makespan {evaluation.makespan:.1f}",
         )
     )
-    widths = [max(len(r[c]) for r in rows) for c in range(4)]
+    widths = [max(len(r[c]) for r in rows) for c in range(5)]
     lines = []
     for k, r in enumerate(rows):
-        lines.append(
-            f"{r[0]:<{widths[0]}}  {r[1]:<{widths[1]}}  {r[2]:>{widths[2]}}  {r[3]:>{widths[3]}}"
-        )
+        cells = [f"{r[0]:<{widths[0]}}", f"{r[1]:<{widths[1]}}"]
+        cells += [f"{r[c]:>{widths[c]}}" for c in range(2, 5)]
+        lines.append("  ".join(cells))
         if k == 0 or k == len(rows) - 2:
             lines.append("-" * len(lines[-1]))
+    if problem.num_tasks:
+        lines.append(
+            f"mean delivery time {evaluation.mean_delivery_time:.1f} s "
+            f"(sum {evaluation.total_delivery_time:.1f} s over {problem.num_tasks} tasks)"
+        )
     return "\n".join(lines)
 
 
@@ -109,7 +122,9 @@ def _stop_on_ctrl_c(budget: Budget) -> Iterator[None]:
 
 
 @contextmanager
-def _progress_bar(solver: str, time_limit: float | None) -> Iterator[Callable[[int, float], None]]:
+def _progress_bar(
+    solver: str, time_limit: float | None, unit: str = "m"
+) -> Iterator[Callable[[int, float], None]]:
     """A progress bar on stderr that appears once a solve has run for a second."""
     from tqdm import tqdm
 
@@ -124,7 +139,7 @@ def _progress_bar(solver: str, time_limit: float | None) -> Iterator[Callable[[i
 
     def update(iteration: int, best: float) -> None:
         bar.n = iteration
-        bar.set_postfix_str(f"best {best:.2f} m{limit}", refresh=False)
+        bar.set_postfix_str(f"best {best:.2f} {unit}{limit}", refresh=False)
         bar.update(0)
 
     try:
@@ -175,13 +190,25 @@ def _report(
             from mrta.paths import plan_waypoints
 
             waypoints = plan_waypoints(problem, result.plan, space)
+        ev = result.evaluation
         title = (
-            f"{problem.name}: {result.solver}, seed {result.seed}\n"
-            f"total distance {result.cost:.2f} m, makespan {result.evaluation.makespan:.0f} s"
+            f"{problem.name}: {result.solver}, objective {result.objective.name}, "
+            f"seed {result.seed}\n"
+            f"total distance {result.cost:.2f} m, makespan {ev.makespan:.0f} s, "
+            f"mean delivery {ev.mean_delivery_time:.0f} s"
         )
         if space is not None:
             title += " (geodesic)"
-        plot_routes(problem, result.plan, plot, title=title, grid=space, waypoints=waypoints)
+        finish = {rid: s.finish for rid, s in ev.robots.items()}
+        plot_routes(
+            problem,
+            result.plan,
+            plot,
+            title=title,
+            grid=space,
+            waypoints=waypoints,
+            finish=finish,
+        )
         print(f"route picture written to {plot}")
 
 
@@ -194,11 +221,18 @@ def cmd_solve(args: argparse.Namespace) -> int:
     costs = _map_costs(problem, space)
     params = _parse_params(args.param)
     get_solver(args.solver)  # load compiled code before the clock starts
-    with _progress_bar(args.solver, args.time_limit) as progress:
+    unit = "m" if args.objective.is_distance else ""
+    with _progress_bar(args.solver, args.time_limit, unit) as progress:
         budget = Budget(args.time_limit, on_progress=progress)
         with _stop_on_ctrl_c(budget):
             result = solve(
-                problem, args.solver, seed=args.seed, params=params, budget=budget, costs=costs
+                problem,
+                args.solver,
+                seed=args.seed,
+                params=params,
+                budget=budget,
+                costs=costs,
+                objective=args.objective,
             )
     _report(problem, result, args.out, args.plot, space)
     return 0
@@ -237,7 +271,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"demo: {problem.name} ({problem.num_robots} robots at (0,0), (5,0), (0,4); "
         f"{problem.num_tasks} tasks {where})"
     )
-    result = solve(problem, args.solver, seed=args.seed, costs=_map_costs(problem, space))
+    result = solve(
+        problem,
+        args.solver,
+        seed=args.seed,
+        costs=_map_costs(problem, space),
+        objective=args.objective,
+    )
     _report(problem, result, None, args.plot, space)
     return 0
 
@@ -248,12 +288,21 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     data = read_json(args.plan, "plan")
     plan = plan_from_dict(data)
     space = _free_space(args)
-    evaluation = evaluate(problem, plan, _map_costs(problem, space))
+    obj = args.objective
+    if obj is None:  # score by the objective the plan file names, if it names a valid one
+        stored = data.get("objective")
+        name = stored.get("weights") if isinstance(stored, dict) else None
+        try:
+            obj = parse_objective(name) if isinstance(name, dict) else None
+        except MrtaError:
+            obj = None
+    evaluation = evaluate(problem, plan, _map_costs(problem, space), obj)
     _warn_on_mismatch(problem, data, evaluation)
     print(format_plan_table(problem, plan, evaluation))
     print(
         f"plan is valid: total distance {evaluation.total_distance:.2f} m "
-        f"({evaluation.metric}), makespan {evaluation.makespan:.1f} s"
+        f"({evaluation.metric}), makespan {evaluation.makespan:.1f} s, "
+        f"{evaluation.objective.name} {evaluation.objective_value:.2f}"
     )
     if space is not None:
         straight = evaluate(problem, plan).total_distance
@@ -283,18 +332,46 @@ def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evalua
             MrtaWarning,
             stacklevel=2,
         )
-    stored = data.get("total_distance")
-    if (
-        metric in (None, evaluation.metric)
-        and isinstance(stored, (int, float))
-        and not math.isclose(stored, evaluation.total_distance, rel_tol=1e-6, abs_tol=1e-6)
-    ):
-        warnings.warn(
-            f"the plan file says total distance {stored}, recomputed "
-            f"{evaluation.total_distance:.6g}",
-            MrtaWarning,
-            stacklevel=2,
-        )
+    if metric not in (None, evaluation.metric):
+        return
+    obj = data.get("objective")
+    checks: list[tuple[str, Any, float]] = [
+        ("total distance", data.get("total_distance"), evaluation.total_distance),
+        ("makespan", data.get("makespan"), evaluation.makespan),
+        ("total delivery time", data.get("total_delivery_time"), evaluation.total_delivery_time),
+    ]
+    if isinstance(obj, dict) and obj.get("name") == evaluation.objective.name:
+        checks.append((f"{evaluation.objective.name} value", obj.get("value"),
+                       evaluation.objective_value))  # fmt: skip
+    schedule = data.get("schedule")
+    if isinstance(schedule, dict):
+        for tid, times in evaluation.schedule.items():
+            entry = schedule.get(tid)
+            if not isinstance(entry, dict):
+                continue
+            if entry.get("robot") != times.robot:
+                checks.append((f"robot of {tid!r}", None, 0.0))
+                warnings.warn(
+                    f"the plan file's schedule gives task {tid!r} to {entry.get('robot')!r}, "
+                    f"its route to {times.robot!r}",
+                    MrtaWarning,
+                    stacklevel=2,
+                )
+                break
+            checks.append((f"pickup time of {tid!r}", entry.get("pickup_s"), times.pickup_s))
+            checks.append((f"drop-off time of {tid!r}", entry.get("dropoff_s"), times.dropoff_s))
+    for what, stored, recomputed in checks:
+        if (
+            isinstance(stored, (int, float))
+            and not isinstance(stored, bool)
+            and not math.isclose(stored, recomputed, rel_tol=1e-6, abs_tol=1e-6)
+        ):
+            warnings.warn(
+                f"the plan file says {what} {stored}, recomputed {recomputed:.6g}",
+                MrtaWarning,
+                stacklevel=2,
+            )
+            return
 
 
 def _check_output(path: str | None, what: str) -> None:
@@ -338,6 +415,20 @@ def _add_map_options(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def _add_objective_option(
+    p: argparse.ArgumentParser, default: str | None = "distance", extra: str = ""
+) -> None:
+    p.add_argument(
+        "--objective",
+        type=objective,
+        default=None if default is None else objective(default),
+        metavar="NAME|WEIGHTS",
+        help="what to minimise: distance (total metres), makespan (last drop-off done), "
+        "delivery (sum of drop-off times), or weights such as distance=1,makespan=0.5"
+        + (extra or f" (default {default})"),
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mrta`` (solvers come from the registry)."""
     parser = _Parser(prog="mrta", description="Plan fleets of pickup-and-delivery robots.")
@@ -366,6 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="set a solver parameter (repeatable)",
     )
+    _add_objective_option(p)
     p.add_argument("--out", metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--plot", metavar="ROUTES.png", help="write a route picture")
     _add_map_options(p, "plan on geodesic distances around the obstacles of this map")
@@ -394,12 +486,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--solver", default=DEFAULT_SOLVER, choices=list(SOLVERS))
     p.add_argument("--plot", default="demo_routes.png", metavar="PNG")
+    _add_objective_option(p)
     _add_map_options(p, "tasks in the map's free space, planned and drawn around obstacles")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("evaluate", help="validate and score a plan")
     p.add_argument("instance")
     p.add_argument("plan")
+    _add_objective_option(
+        p, default=None, extra=" (default: the one the plan file names, else distance)"
+    )
     _add_map_options(p, "score on geodesic distances (the Euclidean score is printed beside)")
     p.set_defaults(func=cmd_evaluate)
 

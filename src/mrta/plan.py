@@ -16,6 +16,7 @@ from typing import Any
 
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError
+from mrta.objectives import DISTANCE, Objective, evaluator_for
 from mrta.problem import Problem, read_json
 
 
@@ -96,11 +97,34 @@ def check_plan(problem: Problem, plan: Plan) -> None:
 
 @dataclass(frozen=True)
 class RobotStats:
-    """Distance (m) and travel time (s, at the robot's speed) of one robot."""
+    """One robot's share of a plan.
+
+    Attributes
+    ----------
+    distance
+        Metres driven.
+    time
+        Seconds of driving at the robot's speed (no service, no ``ready``).
+    num_tasks
+        Tasks on its route.
+    finish
+        Seconds from the start at which its last drop-off is complete
+        (service times and ``ready`` included; ``ready`` if it has no task).
+    """
 
     distance: float
     time: float
     num_tasks: int
+    finish: float = 0.0
+
+
+@dataclass(frozen=True)
+class TaskTimes:
+    """When a task is served: its robot, arrival at the pickup, completion of the drop-off."""
+
+    robot: str
+    pickup_s: float
+    dropoff_s: float
 
 
 @dataclass(frozen=True)
@@ -112,31 +136,54 @@ class Evaluation:
     total_distance
         Sum of all robots' distances in metres (paper eqs. 4-5).
     robots
-        Per-robot distance and travel time.
+        Per-robot distance, travel time and finish time.
     makespan
-        Largest per-robot travel time in seconds (no dwell times).
+        Seconds until the last drop-off is complete (services included).
     metric
         The metric of the matrices used.
+    total_delivery_time
+        Sum over tasks of the drop-off completion times, seconds.
+    objective
+        The objective the plan is scored by.
+    objective_value
+        Its value for this plan.
+    schedule
+        Task id -> :class:`TaskTimes`.
     """
 
     total_distance: float
     robots: dict[str, RobotStats] = field(default_factory=dict)
     makespan: float = 0.0
     metric: str = "euclidean"
+    total_delivery_time: float = 0.0
+    objective: Objective = DISTANCE
+    objective_value: float = 0.0
+    schedule: dict[str, TaskTimes] = field(default_factory=dict)
 
     @property
     def total_time(self) -> float:
         """Sum of the robots' travel times in seconds."""
         return float(sum(s.time for s in self.robots.values()))
 
+    @property
+    def mean_delivery_time(self) -> float:
+        """Mean drop-off completion time over tasks, seconds (0 without tasks)."""
+        return self.total_delivery_time / len(self.schedule) if self.schedule else 0.0
 
-def evaluate(problem: Problem, plan: Plan, costs: CostMatrices | None = None) -> Evaluation:
+
+def evaluate(
+    problem: Problem,
+    plan: Plan,
+    costs: CostMatrices | None = None,
+    objective: str | Objective | Mapping[str, float] | None = None,
+) -> Evaluation:
     """Validate ``plan`` and score it on ``costs`` (Euclidean if not given).
 
     Raises
     ------
     InputError
-        If the plan is invalid for the problem (see :func:`check_plan`).
+        If the plan is invalid for the problem (see :func:`check_plan`), gives
+        a task to a robot without its skills, or uses an impossible leg.
 
     Examples
     --------
@@ -151,17 +198,39 @@ def evaluate(problem: Problem, plan: Plan, costs: CostMatrices | None = None) ->
     if costs.num_robots != problem.num_robots or costs.num_tasks != problem.num_tasks:
         raise InputError("cost matrices do not match the problem's robots and tasks")
     index_routes = plan.to_indices(problem)
+    ev = evaluator_for(problem, costs, objective)
     robots = {}
     for i, (robot, route) in enumerate(zip(problem.robots, index_routes, strict=True)):
-        dist = costs.route_cost(i, route)
+        for j in route:
+            if not ev.allowed[i, j]:
+                task = problem.tasks[j]
+                raise InputError(
+                    f"plan: robot {robot.id!r} lacks skill(s) "
+                    f"{sorted(set(task.skills) - set(robot.skills))} needed by task {task.id!r}"
+                )
+        dist, finish, _ = ev.route_stats(i, route)
         if not math.isfinite(dist):
             raise InputError(
                 f"plan: robot {robot.id!r} {_impossible_leg(problem, costs, i, route)}"
             )
-        robots[robot.id] = RobotStats(dist, dist / robot.speed, len(route))
-    total = float(sum(s.distance for s in robots.values()))
-    makespan = max((s.time for s in robots.values()), default=0.0)
-    return Evaluation(total, robots, makespan, costs.metric)
+        robots[robot.id] = RobotStats(dist, dist / robot.speed, len(route), finish)
+    dist, makespan, delivery = ev.components(index_routes)
+    arrive, done = ev.schedule(index_routes)
+    schedule = {}
+    for robot, route in zip(problem.robots, index_routes, strict=True):
+        for j in route:
+            schedule[problem.tasks[j].id] = TaskTimes(robot.id, float(arrive[j]), float(done[j]))
+    schedule = {t.id: schedule[t.id] for t in problem.tasks}
+    return Evaluation(
+        total_distance=float(sum(s.distance for s in robots.values())),
+        robots=robots,
+        makespan=makespan,
+        metric=costs.metric,
+        total_delivery_time=delivery,
+        objective=ev.objective,
+        objective_value=ev.combine(dist, makespan, delivery),
+        schedule=schedule,
+    )
 
 
 def _impossible_leg(problem: Problem, costs: CostMatrices, robot: int, route: list[int]) -> str:
@@ -195,9 +264,17 @@ def plan_to_dict(
     out["metric"] = evaluation.metric
     out["total_distance"] = evaluation.total_distance
     out["robots"] = {
-        rid: {"distance": s.distance, "time": s.time} for rid, s in evaluation.robots.items()
+        rid: {"distance": s.distance, "time": s.time, "finish": s.finish}
+        for rid, s in evaluation.robots.items()
     }
+    out["objective"] = evaluation.objective.to_dict(evaluation.objective_value)
     out["makespan"] = evaluation.makespan
+    out["total_delivery_time"] = evaluation.total_delivery_time
+    out["mean_delivery_time"] = evaluation.mean_delivery_time
+    out["schedule"] = {
+        tid: {"robot": t.robot, "pickup_s": t.pickup_s, "dropoff_s": t.dropoff_s}
+        for tid, t in evaluation.schedule.items()
+    }
     out.update({k: v for k, v in extra.items() if k not in ("solver", "seed")})
     return out
 

@@ -78,6 +78,7 @@ def draw_routes(
     title: str | None = None,
     grid: OccupancyGrid | FreeSpace | None = None,
     waypoints: dict[str, list[Waypoint]] | None = None,
+    finish: dict[str, float] | None = None,
 ) -> None:
     """Draw starts, pickups, drop-offs and each robot's route on ``ax``.
 
@@ -86,7 +87,8 @@ def draw_routes(
     labelled with the task id, drop-offs with the id and a prime. With
     ``grid``, the map is drawn underneath (see :func:`draw_map`); with
     ``waypoints`` (from :func:`mrta.paths.plan_waypoints`), each robot's real
-    path is drawn instead of straight legs.
+    path is drawn instead of straight legs. With ``finish`` (robot id ->
+    seconds), each robot's last drop-off is marked with its finish time.
     """
     if grid is not None:
         draw_map(ax, grid)
@@ -103,8 +105,22 @@ def draw_routes(
             mec="black",
             zorder=5,
             ls="none",
-            label=f"{robot.id}: {len(route)} task{'s' if len(route) != 1 else ''}",
+            label=f"{robot.id}: {len(route)} task{'s' if len(route) != 1 else ''}"
+            + (f", done {finish[robot.id]:.0f} s" if finish and route else ""),
         )
+        if finish and route:
+            last = problem.tasks[problem.task_index(route[-1])].dropoff
+            ax.annotate(
+                f"{robot.id} done {finish[robot.id]:.0f} s",
+                last,
+                xytext=(6, 6),
+                textcoords="offset points",
+                fontsize=8,
+                fontweight="bold",
+                color=color,
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": color, "alpha": 0.85},
+                zorder=7,
+            )
         ax.annotate(
             robot.id,
             robot.start,
@@ -150,13 +166,14 @@ def plot_routes(
     title: str | None = None,
     grid: OccupancyGrid | FreeSpace | None = None,
     waypoints: dict[str, list[Waypoint]] | None = None,
+    finish: dict[str, float] | None = None,
 ) -> Figure:
     """Write a route picture of ``plan`` to ``path`` (PNG, SVG, ... by suffix).
 
-    ``grid`` and ``waypoints`` are passed to :func:`draw_routes`.
+    ``grid``, ``waypoints`` and ``finish`` are passed to :func:`draw_routes`.
     """
     fig, ax = plt.subplots(figsize=(8, 9))
-    draw_routes(ax, problem, plan, title=title, grid=grid, waypoints=waypoints)
+    draw_routes(ax, problem, plan, title=title, grid=grid, waypoints=waypoints, finish=finish)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -29,8 +29,8 @@ DEFAULT_SPEED_MPS = 0.22
 Point = tuple[float, float]
 
 _TOP_LEVEL_KEYS = {"name", "robots", "tasks"}
-_ROBOT_KEYS = {"id", "start", "speed"}
-_TASK_KEYS = {"id", "pickup", "dropoff"}
+_ROBOT_KEYS = {"id", "start", "speed", "skills", "ready"}
+_TASK_KEYS = {"id", "pickup", "dropoff", "skills", "pickup_service", "dropoff_service", "release"}
 
 
 def _point(value: Any, where: str) -> Point:
@@ -49,6 +49,31 @@ def _point(value: Any, where: str) -> Point:
     if not all(math.isfinite(c) for c in coords):
         raise InputError(f"{where}: ({coords[0]}, {coords[1]}) is not a finite point")
     return coords[0], coords[1]
+
+
+def _seconds(value: Any, where: str) -> float:
+    """Return ``value`` as a finite number of seconds >= 0 or raise naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{where} must be a number of seconds, got {value!r}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise InputError(f"{where} is too large ({str(value)[:20]}...)") from None
+    if not math.isfinite(x) or x < 0:
+        raise InputError(f"{where} must be a finite number of seconds >= 0, got {x}")
+    return x
+
+
+def _skills(value: Any, where: str) -> tuple[str, ...]:
+    """Return ``value`` as a sorted tuple of distinct non-empty strings."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, set, frozenset)):
+        raise InputError(f"{where}: skills must be a list of strings, got {value!r}")
+    out = set()
+    for s in value:
+        if not isinstance(s, str) or not s:
+            raise InputError(f"{where}: skill {s!r} is not a non-empty string")
+        out.add(s)
+    return tuple(sorted(out))
 
 
 def _check_id(value: Any, where: str) -> str:
@@ -70,11 +95,19 @@ class Robot:
     speed
         Travel speed in metres per second, used to turn distance into time
         (default 0.22, the TurtleBot3 Burger's maximum).
+    skills
+        What the robot can do (e.g. ``("lift",)``); a task that lists skills
+        may only go to a robot that has all of them.
+    ready
+        Seconds from the plan's start at which the robot is free at ``start``
+        (default 0; the dispatcher uses it for a robot finishing a carried item).
     """
 
     id: str
     start: Point
     speed: float = DEFAULT_SPEED_MPS
+    skills: tuple[str, ...] = ()
+    ready: float = 0.0
 
     def __post_init__(self) -> None:
         where = f"robot {self.id!r}"
@@ -86,21 +119,46 @@ class Robot:
         if not math.isfinite(speed) or speed <= 0:
             raise InputError(f"{where}: speed must be positive and finite, got {speed}")
         object.__setattr__(self, "speed", float(speed))
+        object.__setattr__(self, "skills", _skills(self.skills, where))
+        object.__setattr__(self, "ready", _seconds(self.ready, f"{where}: ready"))
 
 
 @dataclass(frozen=True)
 class Task:
-    """A pickup-and-delivery task: drive to ``pickup``, then to ``dropoff``."""
+    """A pickup-and-delivery task: drive to ``pickup``, then to ``dropoff``.
+
+    Parameters
+    ----------
+    id
+        Unique, non-empty name of the task.
+    pickup, dropoff
+        Points ``(x, y)`` in metres.
+    skills
+        Skills a robot needs to do this task (all of them).
+    pickup_service, dropoff_service
+        Seconds spent at the pickup and at the drop-off (default 0). A
+        drop-off is complete at its arrival plus ``dropoff_service``.
+    release
+        Seconds at which the task becomes known (online dispatch); static
+        solvers plan every task from time 0.
+    """
 
     id: str
     pickup: Point
     dropoff: Point
+    skills: tuple[str, ...] = ()
+    pickup_service: float = 0.0
+    dropoff_service: float = 0.0
+    release: float = 0.0
 
     def __post_init__(self) -> None:
         where = f"task {self.id!r}"
         _check_id(self.id, where)
         object.__setattr__(self, "pickup", _point(self.pickup, f"{where}: pickup"))
         object.__setattr__(self, "dropoff", _point(self.dropoff, f"{where}: dropoff"))
+        object.__setattr__(self, "skills", _skills(self.skills, where))
+        for name in ("pickup_service", "dropoff_service", "release"):
+            object.__setattr__(self, name, _seconds(getattr(self, name), f"{where}: {name}"))
 
 
 @dataclass(frozen=True)
@@ -151,6 +209,13 @@ class Problem:
         object.__setattr__(self, "tasks", tasks)
         object.__setattr__(self, "_robot_index", _index(robots, "robot"))
         object.__setattr__(self, "_task_index", _index(tasks, "task"))
+        if any(t.skills for t in tasks):
+            have = [set(r.skills) for r in robots]
+            for t in tasks:
+                if not any(set(t.skills) <= h for h in have):
+                    raise InputError(
+                        f"task {t.id!r} needs skills {list(t.skills)} that no robot has"
+                    )
 
     @property
     def num_robots(self) -> int:
@@ -185,6 +250,15 @@ class Problem:
     def speeds(self) -> np.ndarray:
         """Robot speeds in m/s as an ``(n,)`` array."""
         return np.array([r.speed for r in self.robots], dtype=float)
+
+    def allowed(self) -> np.ndarray:
+        """``(n, m)`` bool array: may robot ``i`` do task ``j`` (it has the skills)?"""
+        out = np.ones((self.num_robots, self.num_tasks), dtype=bool)
+        for j, t in enumerate(self.tasks):
+            if t.skills:
+                need = set(t.skills)
+                out[:, j] = [need <= set(r.skills) for r in self.robots]
+        return out
 
 
 def _index(items: Sequence[Robot | Task], kind: str) -> dict[str, int]:
@@ -240,7 +314,15 @@ def problem_from_dict(data: Any) -> Problem:
         where = f"robot {rid!r}"
         _check_keys(rd, _ROBOT_KEYS, where)
         start = _require(rd, "start", where)
-        robots.append(Robot(rid, start, rd.get("speed", DEFAULT_SPEED_MPS)))
+        robots.append(
+            Robot(
+                rid,
+                start,
+                rd.get("speed", DEFAULT_SPEED_MPS),
+                rd.get("skills", ()),
+                rd.get("ready", 0.0),
+            )
+        )
     tasks = []
     for k, td in enumerate(raw_tasks):
         where = f"tasks[{k}]"
@@ -249,20 +331,40 @@ def problem_from_dict(data: Any) -> Problem:
         tid = _check_id(_require(td, "id", where), where)
         where = f"task {tid!r}"
         _check_keys(td, _TASK_KEYS, where)
-        tasks.append(Task(tid, _require(td, "pickup", where), _require(td, "dropoff", where)))
+        tasks.append(
+            Task(
+                tid,
+                _require(td, "pickup", where),
+                _require(td, "dropoff", where),
+                td.get("skills", ()),
+                td.get("pickup_service", 0.0),
+                td.get("dropoff_service", 0.0),
+                td.get("release", 0.0),
+            )
+        )
     return Problem(tuple(robots), tuple(tasks), name)
 
 
 def problem_to_dict(problem: Problem) -> dict[str, Any]:
-    """Inverse of :func:`problem_from_dict`."""
-    return {
-        "name": problem.name,
-        "robots": [{"id": r.id, "start": list(r.start), "speed": r.speed} for r in problem.robots],
-        "tasks": [
-            {"id": t.id, "pickup": list(t.pickup), "dropoff": list(t.dropoff)}
-            for t in problem.tasks
-        ],
-    }
+    """Inverse of :func:`problem_from_dict`; optional fields only when not default."""
+    robots = []
+    for r in problem.robots:
+        rd: dict[str, Any] = {"id": r.id, "start": list(r.start), "speed": r.speed}
+        if r.skills:
+            rd["skills"] = list(r.skills)
+        if r.ready:
+            rd["ready"] = r.ready
+        robots.append(rd)
+    tasks = []
+    for t in problem.tasks:
+        td: dict[str, Any] = {"id": t.id, "pickup": list(t.pickup), "dropoff": list(t.dropoff)}
+        if t.skills:
+            td["skills"] = list(t.skills)
+        for name in ("pickup_service", "dropoff_service", "release"):
+            if getattr(t, name):
+                td[name] = getattr(t, name)
+        tasks.append(td)
+    return {"name": problem.name, "robots": robots, "tasks": tasks}
 
 
 def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:

@@ -13,9 +13,11 @@ from typing import Any
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError, MrtaError
 from mrta.generate import check_seed
+from mrta.objectives import Objective, evaluator_for, parse_objective
 from mrta.plan import Evaluation, Plan, evaluate, plan_to_dict
 from mrta.problem import Problem
 from mrta.solvers import DEFAULT_SOLVER, Budget, get_solver, make_params
+from mrta.solvers.base import check_objective
 
 
 @dataclass(frozen=True)
@@ -37,7 +39,7 @@ class Result:
     status
         ``"optimal"`` (proven), ``"feasible"``, ``"time_limit"``, ``"interrupted"``.
     lower_bound
-        Proven lower bound on the optimal total distance, if known.
+        Proven lower bound on the optimal objective value, if known.
     """
 
     plan: Plan
@@ -57,17 +59,35 @@ class Result:
         return self.evaluation.total_distance
 
     @property
+    def objective(self) -> Objective:
+        """The objective the plan was optimised for."""
+        return self.evaluation.objective
+
+    @property
+    def value(self) -> float:
+        """The plan's objective value (the total distance for ``distance``)."""
+        return self.evaluation.objective_value
+
+    @property
     def gap(self) -> float | None:
-        """Relative gap ``(cost - lower_bound) / cost``, if a bound is known."""
-        if self.lower_bound is None or self.cost <= 0:
+        """Relative gap ``(value - lower_bound) / value``, if a bound is known."""
+        if self.lower_bound is None or self.value <= 0:
             return None if self.lower_bound is None else 0.0
-        return max(0.0, (self.cost - self.lower_bound) / self.cost)
+        return max(0.0, (self.value - self.lower_bound) / self.value)
 
     def summary(self) -> str:
-        """One line: solver, cost, status, runtime."""
+        """One line: solver, objective value, status, runtime."""
         gap = "" if self.gap is None else f", gap {100 * self.gap:.2f}%"
+        ev = self.evaluation
+        if self.objective.is_distance:
+            head = f"total distance {self.cost:.2f} m"
+        else:
+            head = (
+                f"{self.objective.name} {self.value:.2f} (distance {self.cost:.2f} m, "
+                f"makespan {ev.makespan:.1f} s, mean delivery {ev.mean_delivery_time:.1f} s)"
+            )
         return (
-            f"{self.solver}: total distance {self.cost:.2f} m ({self.status}{gap}), "
+            f"{self.solver}: {head} ({self.status}{gap}), "
             f"{self.num_iterations} iterations in {self.runtime_s:.3f} s"
         )
 
@@ -102,6 +122,8 @@ def solve(
     params: Mapping[str, Any] | None = None,
     costs: CostMatrices | None = None,
     budget: Budget | None = None,
+    objective: str | Objective | Mapping[str, float] | None = None,
+    initial: Plan | None = None,
 ) -> Result:
     """Plan ``problem`` with a registered solver.
 
@@ -123,11 +145,17 @@ def solve(
     budget
         A :class:`~mrta.solvers.Budget` to use instead of ``time_limit`` (lets
         a caller request a clean stop, e.g. on Ctrl-C).
+    objective
+        ``"distance"`` (default), ``"makespan"``, ``"delivery"`` or weights
+        such as ``"distance=1,makespan=0.5"`` (see :mod:`mrta.objectives`).
+    initial
+        A plan to start from (warm start); solvers that cannot use one ignore it.
 
     Raises
     ------
     InputError
-        For an unknown solver, parameter or bad value.
+        For an unknown solver, parameter or bad value, or an objective the
+        solver cannot optimise.
 
     Examples
     --------
@@ -139,21 +167,25 @@ def solve(
     impl = get_solver(solver)
     prm = make_params(impl.Params, params)
     seed = check_seed(seed)
+    obj = parse_objective(objective)
     if costs is None:
         costs = euclidean_costs(problem)
     if costs.num_robots != problem.num_robots or costs.num_tasks != problem.num_tasks:
         raise InputError("cost matrices do not match the problem's robots and tasks")
+    evaluator = evaluator_for(problem, costs, obj)
+    check_objective(impl, evaluator)
+    start = None if initial is None else initial.to_indices(problem)
     if budget is None:
         budget = Budget(time_limit)
     t0 = time.perf_counter()
-    out = impl.solve(costs, prm, seed, budget)
+    out = impl.solve(costs, prm, seed, budget, evaluator, start)
     runtime = time.perf_counter() - t0
     plan = Plan.from_indices(problem, out.routes)
-    evaluation = evaluate(problem, plan, costs)
-    if not math.isclose(out.cost, evaluation.total_distance, rel_tol=1e-9, abs_tol=1e-6):
+    evaluation = evaluate(problem, plan, costs, obj)
+    if not math.isclose(out.cost, evaluation.objective_value, rel_tol=1e-9, abs_tol=1e-6):
         raise MrtaError(
-            f"internal error: {solver} reported cost {out.cost} but its plan costs "
-            f"{evaluation.total_distance}; please report this"
+            f"internal error: {solver} reported {obj.name} {out.cost} but its plan scores "
+            f"{evaluation.objective_value}; please report this"
         )
     return Result(
         plan=plan,

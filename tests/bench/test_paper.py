@@ -195,8 +195,17 @@ class _FailingSolver:
     name: ClassVar[str] = "failing"
     Params: ClassVar[type[Any]] = _NoParams
     is_stochastic: ClassVar[bool] = False
+    objectives: ClassVar[frozenset[str]] = frozenset({"distance"})
 
-    def solve(self, costs: CostMatrices, params: Any, seed: int, budget: Budget) -> SolverOutput:
+    def solve(
+        self,
+        costs: CostMatrices,
+        params: Any,
+        seed: int,
+        budget: Budget,
+        evaluator: Any = None,
+        initial: Any = None,
+    ) -> SolverOutput:
         """Always give up."""
         raise NoSolutionError("no plan within the time limit")
 

@@ -50,8 +50,18 @@ import numpy as np
 
 from mrta.costs import CostMatrices
 from mrta.errors import InputError, NoSolutionError
+from mrta.objectives import CostEvaluator
 from mrta.solvers import local_search as ls
-from mrta.solvers.base import Budget, SolverOutput, check_fraction, check_positive
+from mrta.solvers.aco_timed import TimedColony
+from mrta.solvers.base import (
+    ALL_OBJECTIVES,
+    Budget,
+    SolverOutput,
+    check_fraction,
+    check_positive,
+    default_evaluator,
+    usable_initial,
+)
 
 
 @dataclass(frozen=True)
@@ -306,6 +316,9 @@ def warm_up() -> float:
     costs = CostMatrices(rng.random((n, m)), rng.random((m, m)), rng.random(m))
     params = ACOParams(ants=2, iterations=3, stall=1, candidates=4)
     _Colony(costs, params, 0, Budget(None)).run()
+    for objective in ("makespan", "delivery"):
+        ev = CostEvaluator(costs, objective, speed=np.ones(n))
+        TimedColony(costs, params, 0, Budget(None), ev, None).run()
     _warmed_up = True
     return time.perf_counter() - t0
 
@@ -316,15 +329,31 @@ class ACO:
     name: ClassVar[str] = "aco"
     Params: ClassVar[type[ACOParams]] = ACOParams
     is_stochastic: ClassVar[bool] = True
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
 
     def __init__(self) -> None:
         warm_up()
 
     def solve(
-        self, costs: CostMatrices, params: ACOParams, seed: int, budget: Budget
+        self,
+        costs: CostMatrices,
+        params: ACOParams,
+        seed: int,
+        budget: Budget,
+        evaluator: CostEvaluator | None = None,
+        initial: list[list[int]] | None = None,
     ) -> SolverOutput:
-        """Run the colony until ``params.iterations``, ``patience`` or the budget ends."""
-        return _Colony(costs, params, seed, budget).run()
+        """Run the colony until ``params.iterations``, ``patience`` or the budget ends.
+
+        Distance with every robot free to do every task runs the giant-tour
+        colony of this module; any other objective, or skills, runs
+        :class:`~mrta.solvers.aco_timed.TimedColony` (moves priced exactly).
+        ``initial`` (task indices per robot) seeds the best plan.
+        """
+        evaluator = default_evaluator(costs, evaluator)
+        if evaluator.is_distance:
+            return _Colony(costs, params, seed, budget, usable_initial(initial, evaluator)).run()
+        return TimedColony(costs, params, seed, budget, evaluator, initial).run()
 
 
 class _Colony:
@@ -333,7 +362,15 @@ class _Colony:
     #: Local-search evaluations between two looks at the clock.
     EVALS_PER_CHECK = 50_000
 
-    def __init__(self, costs: CostMatrices, params: ACOParams, seed: int, budget: Budget) -> None:
+    def __init__(
+        self,
+        costs: CostMatrices,
+        params: ACOParams,
+        seed: int,
+        budget: Budget,
+        initial: list[list[int]] | None = None,
+    ) -> None:
+        self.initial = initial
         self.costs = costs
         self.params = params
         self.budget = budget
@@ -505,6 +542,11 @@ class _Colony:
         stall = 0
         it = 0
         status = "feasible"
+        if self.initial is not None:
+            self.state.set_routes(self.initial)
+            self.state.push(np.arange(self.N))
+            self._search()
+            self._offer(self.state.tour, self.state.cost())
         while it < p.iterations:
             # the first iteration is one ant, so that a short budget still gets a plan
             res = self._ants(int(p.ants) if it else 1)

@@ -33,7 +33,16 @@ import numpy as np
 
 from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
-from mrta.solvers.base import Budget, SolverOutput, check_fraction, check_positive
+from mrta.objectives import CostEvaluator
+from mrta.solvers import route_search as rs
+from mrta.solvers.base import (
+    ALL_OBJECTIVES,
+    Budget,
+    SolverOutput,
+    check_fraction,
+    check_positive,
+    default_evaluator,
+)
 
 
 @dataclass(frozen=True)
@@ -246,17 +255,33 @@ class PaperACO:
     name: ClassVar[str] = "aco-paper"
     Params: ClassVar[type[PaperACOParams]] = PaperACOParams
     is_stochastic: ClassVar[bool] = True
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
 
     def __init__(self) -> None:
         warm_up()
 
     def solve(
-        self, costs: CostMatrices, params: PaperACOParams, seed: int, budget: Budget
+        self,
+        costs: CostMatrices,
+        params: PaperACOParams,
+        seed: int,
+        budget: Budget,
+        evaluator: CostEvaluator | None = None,
+        initial: list[list[int]] | None = None,
     ) -> SolverOutput:
-        """Run the colony until ``params.iterations`` or the budget ends."""
+        """Run the colony until ``params.iterations`` or the budget ends.
+
+        For an objective other than distance, the cost ``C(a)`` of an ant in
+        eq. (14) is that objective's value; a robot never draws a task it
+        lacks the skills for. ``initial`` is not used (the paper has no warm start).
+        """
+        evaluator = default_evaluator(costs, evaluator)
         n, m = costs.num_robots, costs.num_tasks
         if m == 0:
             return SolverOutput([[] for _ in range(n)], 0.0, status="optimal")
+        timed = not evaluator.is_distance
+        if timed:
+            _, _, L_, inv_v, ready, tt, allowed, W = rs.kernel_arrays(evaluator)
         rng = np.random.default_rng(seed)
         S, T = costs.S, costs.T
         L_sum = float(costs.L.sum())
@@ -264,7 +289,7 @@ class PaperACO:
             eta_assign_b = _powered(1.0 / (S.T + params.epsilon), params.beta)
             eta_seq_b = _powered(1.0 / (T + params.epsilon), params.beta)
         # An impossible move keeps weight 0 whatever beta is (0**0 would be 1).
-        eta_assign_b = np.where(np.isinf(S.T), 0.0, eta_assign_b)
+        eta_assign_b = np.where(np.isinf(S.T) | ~evaluator.allowed.T, 0.0, eta_assign_b)
         eta_seq_b = np.where(np.isinf(T), 0.0, eta_seq_b)
         tau_assign = np.full((m, n), params.tau0)
         tau_seq = np.full((m, m), params.tau0)
@@ -286,6 +311,9 @@ class PaperACO:
             u_assign = rng.random((A, m))
             u_seq = rng.random((A, m))
             _construct(w_assign, w_seq, S, T, L_sum, u_assign, u_seq, robot_of, order, counts, cost)
+            if timed:
+                robot = np.array([np.repeat(np.arange(n), c) for c in counts], dtype=np.int64)
+                cost[:] = rs.sequence_values(order, robot, S, T, L_, inv_v, ready, tt, allowed, W)
             a = int(np.argmin(cost))
             if cost[a] < best_cost:
                 best_cost = float(cost[a])
@@ -300,7 +328,7 @@ class PaperACO:
             )
         return SolverOutput(
             best_routes,
-            costs.total_cost(best_routes),
+            evaluator.value(best_routes),
             num_iterations=len(history),
             history=history,
             status=status,

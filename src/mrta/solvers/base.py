@@ -1,9 +1,11 @@
 """The one shape every solver has, and the pieces they share.
 
 A solver is a class with a ``name``, a frozen ``Params`` dataclass (checked in
-``__post_init__``) and a ``solve(costs, params, seed, budget)`` method that
-sees only :class:`~mrta.costs.CostMatrices` and returns a
-:class:`SolverOutput` of task indices. :func:`mrta.solve` wraps it into a
+``__post_init__``), the set of objective components it can optimise
+(``objectives``) and a ``solve(costs, params, seed, budget, evaluator,
+initial)`` method that sees only :class:`~mrta.costs.CostMatrices` and the
+:class:`~mrta.objectives.CostEvaluator` and returns a :class:`SolverOutput`
+of task indices. :func:`mrta.solve` wraps it into a
 :class:`~mrta.result.Result` with a :class:`~mrta.plan.Plan`.
 """
 
@@ -20,6 +22,7 @@ from typing import Any, ClassVar, Protocol
 
 from mrta.costs import CostMatrices
 from mrta.errors import InputError
+from mrta.objectives import CostEvaluator
 
 
 class Budget:
@@ -83,7 +86,8 @@ class SolverOutput:
     routes
         One list of task indices per robot.
     cost
-        Total distance of ``routes`` under the solver's matrices.
+        Objective value of ``routes`` (``evaluator.value``; the total
+        distance for the ``distance`` objective).
     num_iterations
         Iterations (or equivalent) performed.
     history
@@ -92,7 +96,7 @@ class SolverOutput:
         ``"optimal"`` (proven), ``"feasible"``, ``"time_limit"`` or
         ``"interrupted"``.
     lower_bound
-        A proven lower bound on the optimum, if the solver has one.
+        A proven lower bound on the optimal objective value, if the solver has one.
     """
 
     routes: list[list[int]]
@@ -110,12 +114,52 @@ class Solver(Protocol):
     Params: ClassVar[type[Any]]
     #: True for solvers whose result depends on the seed.
     is_stochastic: ClassVar[bool]
+    #: Objective components the solver optimises (see :mod:`mrta.objectives`).
+    objectives: ClassVar[frozenset[str]]
 
     def solve(
-        self, costs: CostMatrices, params: Any, seed: int, budget: Budget
+        self,
+        costs: CostMatrices,
+        params: Any,
+        seed: int,
+        budget: Budget,
+        evaluator: CostEvaluator | None = None,
+        initial: list[list[int]] | None = None,
     ) -> SolverOutput:  # pragma: no cover - protocol
-        """Solve the problem given by ``costs``."""
+        """Solve the problem given by ``costs`` for ``evaluator``'s objective (distance if None)."""
         ...
+
+
+#: Every objective component.
+ALL_OBJECTIVES = frozenset({"distance", "makespan", "delivery"})
+
+
+def default_evaluator(costs: CostMatrices, evaluator: CostEvaluator | None) -> CostEvaluator:
+    """``evaluator``, or the distance evaluator of ``costs`` when it is None."""
+    return CostEvaluator(costs) if evaluator is None else evaluator
+
+
+def check_objective(solver: Any, evaluator: CostEvaluator) -> None:
+    """Raise ``InputError`` if ``solver`` cannot optimise ``evaluator``'s objective."""
+    missing = sorted(evaluator.objective.components - solver.objectives)
+    if missing:
+        raise InputError(
+            f"solver {solver.name!r} cannot optimise {', '.join(missing)}; it supports "
+            f"{', '.join(sorted(solver.objectives))} (try aco, greedy, pso or aco-paper)"
+        )
+
+
+def usable_initial(
+    initial: list[list[int]] | None, evaluator: CostEvaluator
+) -> list[list[int]] | None:
+    """``initial`` if it is a complete plan the evaluator can score finitely, else None."""
+    if initial is None:
+        return None
+    n, m = evaluator.costs.num_robots, evaluator.costs.num_tasks
+    if len(initial) != n or sorted(j for r in initial for j in r) != list(range(m)):
+        return None
+    routes = [list(map(int, r)) for r in initial]
+    return routes if evaluator.feasible(routes) else None
 
 
 def check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:

@@ -19,6 +19,14 @@ Every node (robot start or task) owns exactly one gap, the one after it, so
 the insertion costs are kept in a ``tasks x nodes`` matrix; an insertion
 changes two of its columns, and only tasks whose best gap was the changed one
 are rescanned. 1000 tasks and 50 robots take well under a second.
+
+For the time objectives (``makespan``, ``delivery``, weighted sums) and
+fleets with skills the same rule runs on the exact objective instead of
+the distance (:func:`mrta.solvers.route_search.insert_tasks`): each step
+inserts the task whose best insertion raises the objective least, on a robot
+allowed to do it. That costs O(tasks x plan) per step; the clock is checked
+every few steps, and when it runs out the remaining tasks are inserted in
+index order, each at its best place, so a plan always comes back.
 """
 
 from __future__ import annotations
@@ -30,7 +38,9 @@ import numpy as np
 
 from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
-from mrta.solvers.base import Budget, SolverOutput
+from mrta.objectives import CostEvaluator
+from mrta.solvers import route_search as rs
+from mrta.solvers.base import ALL_OBJECTIVES, Budget, SolverOutput, default_evaluator
 
 
 @dataclass(frozen=True)
@@ -110,21 +120,57 @@ class Greedy:
     name: ClassVar[str] = "greedy"
     Params: ClassVar[type[GreedyParams]] = GreedyParams
     is_stochastic: ClassVar[bool] = False
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
 
     def solve(
-        self, costs: CostMatrices, params: GreedyParams, seed: int, budget: Budget
+        self,
+        costs: CostMatrices,
+        params: GreedyParams,
+        seed: int,
+        budget: Budget,
+        evaluator: CostEvaluator | None = None,
+        initial: list[list[int]] | None = None,
     ) -> SolverOutput:
-        """Build one plan by cheapest insertion (the seed and budget are not used).
+        """Build one plan by cheapest insertion (the seed and ``initial`` are not used).
 
         Raises
         ------
         NoSolutionError
             If some task cannot be inserted with finite-cost moves.
         """
-        routes = cheapest_insertion(costs)
-        if routes is None:
+        evaluator = default_evaluator(costs, evaluator)
+        status = "feasible"
+        if evaluator.is_distance:
+            routes = cheapest_insertion(costs)
+        else:
+            routes, status = exact_insertion(evaluator, budget)
+        if routes is None or not evaluator.feasible(routes):
             raise NoSolutionError(
                 "greedy: some task cannot be inserted into any route with finite-cost moves"
             )
-        cost = costs.total_cost(routes)
-        return SolverOutput(routes, cost, num_iterations=1, history=[cost], status="feasible")
+        cost = evaluator.value(routes)
+        return SolverOutput(routes, cost, num_iterations=1, history=[cost], status=status)
+
+
+def exact_insertion(
+    evaluator: CostEvaluator, budget: Budget | None = None
+) -> tuple[list[list[int]], str]:
+    """Global cheapest insertion priced by ``evaluator``'s objective; routes and status.
+
+    When ``budget`` runs out, the tasks left are inserted in index order
+    (status ``"time_limit"`` or ``"interrupted"``).
+    """
+    n, m = evaluator.costs.num_robots, evaluator.costs.num_tasks
+    arrays = rs.kernel_arrays(evaluator)
+    R, K = rs.to_arrays([[] for _ in range(n)], n, m)
+    tasks = np.arange(m, dtype=np.int64)
+    status = "feasible"
+    chunk = max(1, 200_000 // max(1, m * max(1, m // n)))
+    while (tasks >= 0).any():
+        cheapest = budget is None or not budget.exhausted()
+        steps = chunk if cheapest else m
+        if not cheapest and status == "feasible":
+            status = "interrupted" if budget is not None and budget.stop_requested else "time_limit"
+        if rs.insert_tasks(R, K, tasks, cheapest, steps, *arrays) == 0:
+            break
+    return rs.from_arrays(R, K), status

@@ -47,7 +47,14 @@ from scipy.sparse.csgraph import breadth_first_order  # type: ignore[import-unty
 
 from mrta.costs import CostMatrices
 from mrta.errors import InputError, NoSolutionError, UnreachableError
-from mrta.solvers.base import Budget, SolverOutput, check_positive
+from mrta.objectives import CostEvaluator
+from mrta.solvers.base import (
+    Budget,
+    SolverOutput,
+    check_positive,
+    default_evaluator,
+    usable_initial,
+)
 from mrta.solvers.greedy import cheapest_insertion
 
 
@@ -381,9 +388,16 @@ class MILP:
     name: ClassVar[str] = "milp"
     Params: ClassVar[type[MILPParams]] = MILPParams
     is_stochastic: ClassVar[bool] = False
+    objectives: ClassVar[frozenset[str]] = frozenset({"distance"})
 
     def solve(
-        self, costs: CostMatrices, params: MILPParams, seed: int, budget: Budget
+        self,
+        costs: CostMatrices,
+        params: MILPParams,
+        seed: int,
+        budget: Budget,
+        evaluator: CostEvaluator | None = None,
+        initial: list[list[int]] | None = None,
     ) -> SolverOutput:
         """Solve to proven optimality, or until the budget or ``max_rounds`` ends.
 
@@ -395,7 +409,10 @@ class MILP:
             If no plan with finite-cost moves exists, or the budget ended before
             any plan was found.
         """
+        evaluator = default_evaluator(costs, evaluator)
         n, m = costs.num_robots, costs.num_tasks
+        if evaluator.restricted:
+            raise InputError("milp does not model robot skills yet; use aco or greedy")
         if m == 0:
             return SolverOutput([[] for _ in range(n)], 0.0, status="optimal", lower_bound=0.0)
         _check_reachable(costs)
@@ -412,7 +429,9 @@ class MILP:
         all_cols = np.arange(model.ny + model.nx, dtype=np.int32)
         state = _State()
         state.lower = _trivial_bound(costs)
-        start = cheapest_insertion(costs) if params.warm_start else None
+        start = usable_initial(initial, evaluator)
+        if start is None and params.warm_start:
+            start = cheapest_insertion(costs)
         if start is not None:
             state.offer(costs, start)
         history: list[float] = []

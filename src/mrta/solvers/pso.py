@@ -43,8 +43,17 @@ import numpy as np
 
 from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
-from mrta.solvers.base import Budget, SolverOutput, check_positive
-from mrta.solvers.greedy import cheapest_insertion
+from mrta.objectives import CostEvaluator
+from mrta.solvers import route_search as rs
+from mrta.solvers.base import (
+    ALL_OBJECTIVES,
+    Budget,
+    SolverOutput,
+    check_positive,
+    default_evaluator,
+    usable_initial,
+)
+from mrta.solvers.greedy import cheapest_insertion, exact_insertion
 
 
 @dataclass(frozen=True)
@@ -125,6 +134,18 @@ def swarm_costs(costs: CostMatrices, order: np.ndarray, robot: np.ndarray) -> np
     return np.asarray(legs.sum(axis=1) + costs.L.sum())
 
 
+def swarm_values(
+    evaluator: CostEvaluator, costs: CostMatrices, order: np.ndarray, robot: np.ndarray
+) -> np.ndarray:
+    """Objective value of every decoded particle (``inf``: impossible move or missing skill)."""
+    if evaluator.is_distance:
+        return swarm_costs(costs, order, robot)
+    _, _, L, inv_v, ready, tt, allowed, W = rs.kernel_arrays(evaluator)
+    return np.asarray(
+        rs.sequence_values(order, robot, costs.S, costs.T, L, inv_v, ready, tt, allowed, W)
+    )
+
+
 def routes_of(order: np.ndarray, robot: np.ndarray, num_robots: int) -> list[list[int]]:
     """One particle's plan as task-index routes."""
     routes: list[list[int]] = [[] for _ in range(num_robots)]
@@ -148,17 +169,29 @@ class PSO:
     name: ClassVar[str] = "pso"
     Params: ClassVar[type[PSOParams]] = PSOParams
     is_stochastic: ClassVar[bool] = True
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
 
     def solve(
-        self, costs: CostMatrices, params: PSOParams, seed: int, budget: Budget
+        self,
+        costs: CostMatrices,
+        params: PSOParams,
+        seed: int,
+        budget: Budget,
+        evaluator: CostEvaluator | None = None,
+        initial: list[list[int]] | None = None,
     ) -> SolverOutput:
         """Run the swarm until ``params.iterations`` or the budget ends.
+
+        A particle's cost is the objective's value; a task decoded to a robot
+        without its skills makes the particle infeasible (``inf``). With
+        ``initial``, particle 0 starts from that plan.
 
         Raises
         ------
         NoSolutionError
             If no particle, nor the greedy plan, uses only finite-cost moves.
         """
+        evaluator = default_evaluator(costs, evaluator)
         n, m = costs.num_robots, costs.num_tasks
         if m == 0:
             return SolverOutput([[] for _ in range(n)], 0.0, status="optimal", lower_bound=0.0)
@@ -168,12 +201,17 @@ class PSO:
         vmax = params.velocity_clamp * n
         x = rng.random((P, m)) * n
         v = rng.uniform(-vmax, vmax, (P, m))
-        cost = swarm_costs(costs, *decode(x, n))
-        if params.greedy_start or not np.isfinite(cost).any():
-            start = cheapest_insertion(costs)
-            if start is not None:
-                x[0] = encode(start, m)
-                cost[0] = swarm_costs(costs, *decode(x[:1], n))[0]
+        cost = swarm_values(evaluator, costs, *decode(x, n))
+        start = usable_initial(initial, evaluator)
+        if start is None and (params.greedy_start or not np.isfinite(cost).any()):
+            start = (
+                cheapest_insertion(costs)
+                if evaluator.is_distance
+                else exact_insertion(evaluator, budget)[0]
+            )
+        if start is not None:
+            x[0] = encode(start, m)
+            cost[0] = swarm_values(evaluator, costs, *decode(x[:1], n))[0]
         pbest, pbest_cost = x.copy(), cost.copy()
         g = int(np.argmin(pbest_cost))
         history: list[float] = []
@@ -190,7 +228,7 @@ class PSO:
             wall = (x < 0.0) | (x > top)
             v[wall] = 0.0
             np.clip(x, 0.0, top, out=x)
-            cost = swarm_costs(costs, *decode(x, n))
+            cost = swarm_values(evaluator, costs, *decode(x, n))
             better = cost < pbest_cost
             pbest[better] = x[better]
             pbest_cost[better] = cost[better]
@@ -205,7 +243,7 @@ class PSO:
         routes = routes_of(order[0], robot[0], n)
         return SolverOutput(
             routes,
-            costs.total_cost(routes),
+            evaluator.value(routes),
             num_iterations=len(history),
             history=history,
             status=status,
