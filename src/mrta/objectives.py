@@ -307,11 +307,13 @@ class CostEvaluator:
 
     def better(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
         """True if key ``a`` is strictly better than key ``b`` (with tolerance)."""
-        if a[0] < b[0] - REL_TOL * max(1.0, abs(b[0])):
-            return True
-        if a[0] > b[0] + REL_TOL * max(1.0, abs(b[0])):
-            return False
-        return a[1] < b[1] - REL_TOL * max(1.0, abs(b[1]))
+        for x, y in zip(a, b, strict=True):
+            tol = REL_TOL * max(1.0, abs(y)) if math.isfinite(y) else 0.0
+            if x < y - tol:
+                return True
+            if x > y + tol:
+                return False
+        return False
 
     def feasible(self, routes: Sequence[Sequence[int]]) -> bool:
         """True if every task is on a robot allowed to do it and every leg is finite."""
