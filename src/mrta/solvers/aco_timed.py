@@ -9,9 +9,13 @@ is improved and compared by the exact objective of the
   (:func:`mrta.solvers.greedy.exact_insertion`), or the warm start;
 - each ant's plan is improved by :func:`mrta.solvers.route_search.search`
   (relocate, swap, 2-opt*, or-opt, 2-opt, all priced exactly);
-- once the colony stagnates, ruin and recreate: a random task and its
-  nearest tasks leave the best plan and go back one by one where the
-  objective rises least, then local search; better plans replace the best;
+- each iteration one ant is built from the pheromone layers and improved,
+  then ``ants`` steps of ruin and recreate run from the current plan: a
+  random task (for makespan often one of the latest robot's) and its
+  nearest tasks leave the plan and go back one by one where the objective
+  rises least, then local search; the result becomes the current plan if it
+  is better or only slightly worse (a threshold that shrinks to zero over
+  the run), and the best plan ever seen feeds the pheromone;
 - the assignment layer is zero for (task, robot) pairs the robot lacks the
   skills for, so no ant draws them and no move makes them.
 
@@ -33,6 +37,10 @@ from mrta.solvers.base import Budget, SolverOutput, usable_initial
 
 #: Moves applied between two looks at the clock.
 MOVES_PER_CHECK = 2_000
+
+#: Ruin and recreate accepts a plan worse than the current one by up to this
+#: share of its value at the start of a run, shrinking to 0 at the end.
+ACCEPT = 0.01
 
 
 class TimedColony:
@@ -78,6 +86,8 @@ class TimedColony:
         self.tau_seq = np.ones((m, m))
         self.best: list[list[int]] | None = None
         self.best_key = (math.inf, math.inf)
+        self.current: list[list[int]] | None = None
+        self.current_key = (math.inf, math.inf)
         self.history: list[float] = []
 
     # -- pieces -------------------------------------------------------------
@@ -123,34 +133,25 @@ class TimedColony:
         rs.insert_tasks(R, K, tasks, False, len(bad), *self.arrays)
         return rs.from_arrays(R, K)
 
-    def _ants(self, A: int) -> tuple[list[list[int]], float] | None:
-        """One iteration; the iteration-best plan and value (None if the budget ended)."""
+    def _ant(self) -> list[list[int]] | None:
+        """One ant's plan, locally improved (None if the budget ended during the search)."""
         from mrta.solvers.aco import _construct
 
         m, n = self.m, self.n
-        u = self.rng.random((A, m, 2))
-        order = np.empty((A, m), dtype=np.int64)
-        counts = np.empty((A, n), dtype=np.int64)
+        u = self.rng.random((1, m, 2))
+        order = np.empty((1, m), dtype=np.int64)
+        counts = np.empty((1, n), dtype=np.int64)
         _construct(
             self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq,
             float(self.p.beta), float(self.p.q0), u, order, counts,
         )  # fmt: skip
-        ib: list[list[int]] | None = None
-        ib_key = (math.inf, math.inf)
-        for a in range(A):
-            routes, pos = [], 0
-            for c in counts[a].tolist():
-                routes.append(order[a, pos : pos + c].tolist())
-                pos += c
-            routes, finished = self._improve(self._repair(routes))
-            key = self._key(routes)
-            if ib is None or self.ev.better(key, ib_key):
-                ib, ib_key = routes, key
-            if not finished:
-                self._offer(routes)
-                return None
-        assert ib is not None
-        return ib, ib_key[0]
+        routes, pos = [], 0
+        for c in counts[0].tolist():
+            routes.append(order[0, pos : pos + c].tolist())
+            pos += c
+        routes, finished = self._improve(self._repair(routes))
+        self._offer(routes)
+        return routes if finished else None
 
     def _update(self, routes: list[list[int]], value: float) -> None:
         rho = float(self.p.rho)
@@ -170,35 +171,47 @@ class TimedColony:
         np.minimum(self.tau_seq, 1.0, out=self.tau_seq)
         self.tau_assign *= self.mask
 
-    def _ruin_recreate(self, rounds: int) -> bool:
-        """``rounds`` ruin-and-recreate steps from the best plan; True if one improved it."""
-        assert self.best is not None
+    def _ruin_recreate(self, frac: float) -> bool:
+        """One ruin-and-recreate step from the current plan; True if it beat the best.
+
+        A random task (for makespan, half of the time one of the latest
+        robot's) and its nearest tasks leave the plan and go back one by one
+        where the objective rises least; local search follows. The result
+        replaces the current plan if it is better, or worse by less than a
+        threshold that shrinks from ``ACCEPT`` to 0 as the run goes on
+        (``frac`` is the share of the run done).
+        """
+        assert self.current is not None
         m = self.m
-        q = max(2, min(int(self.p.ruin_max), round(float(self.p.ruin_fraction) * m)))
+        q = max(3, min(int(self.p.ruin_max), round(float(self.p.ruin_fraction) * m)))
         q = min(q, m)
-        improved = False
-        for _ in range(rounds):
+        cur = self.current
+        if self.ev.w_makespan > 0 and self.rng.random() < 0.5:
+            fin = [self.ev.route_stats(i, r)[1] if r else -1.0 for i, r in enumerate(cur)]
+            late = cur[int(np.argmax(fin))]
+            seed_task = int(late[int(self.rng.integers(len(late)))])
+        else:
             seed_task = int(self.rng.integers(m))
-            pool = [seed_task] + [int(x) for x in self.near[seed_task] if x >= 0]
-            removed = set(pool[:q])
-            if len(removed) < q:  # few neighbours: top up at random
-                extra = self.rng.permutation(m)
-                for x in extra.tolist():
-                    if len(removed) >= q:
-                        break
-                    removed.add(int(x))
-            kept = [[j for j in r if j not in removed] for r in self.best]
-            R, K = rs.to_arrays(kept, self.n, m)
-            tasks = self.rng.permutation(np.array(sorted(removed), dtype=np.int64))
-            rs.insert_tasks(R, K, tasks, False, len(tasks), *self.arrays)
-            routes, finished = self._improve(rs.from_arrays(R, K))
-            if self._offer(routes):
-                improved = True
-            if not finished or self.budget.exhausted():
-                break
-        return improved
+        pool = [seed_task] + [int(x) for x in self.near[seed_task] if x >= 0]
+        removed = set(pool[:q])
+        kept = [[j for j in r if j not in removed] for r in cur]
+        R, K = rs.to_arrays(kept, self.n, m)
+        tasks = self.rng.permutation(np.array(sorted(removed), dtype=np.int64))
+        rs.insert_tasks(R, K, tasks, False, len(tasks), *self.arrays)
+        routes, _ = self._improve(rs.from_arrays(R, K))
+        key = self._key(routes)
+        threshold = ACCEPT * max(0.0, 1.0 - frac) * abs(self.current_key[0])
+        if self.ev.better(key, self.current_key) or key[0] < self.current_key[0] + threshold:
+            self.current, self.current_key = routes, key
+        return self._offer(routes)
 
     # -- main loop ------------------------------------------------------------
+
+    def _done_share(self, it: int) -> float:
+        limit = self.budget.time_limit
+        if limit is not None:
+            return min(1.0, self.budget.elapsed() / limit)
+        return it / max(1, int(self.p.iterations))
 
     def run(self) -> SolverOutput:
         from mrta.solvers.greedy import exact_insertion
@@ -213,27 +226,26 @@ class TimedColony:
         self._offer(start)
         routes, _ = self._improve(start)
         self._offer(routes)
+        assert self.best is not None
+        self.current, self.current_key = self.best, self.best_key
         stall = 0
         it = 0
         while it < p.iterations and not self.budget.exhausted():
-            res = self._ants(int(p.ants))
-            if res is None:
+            before = self.best_key
+            ant = self._ant()
+            if ant is None:
                 break
-            ib, ib_value = res
-            improved = self._offer(ib)
+            improved = self.ev.better(self.best_key, before)
+            ant_key = self._key(ant)
+            if self.ev.better(ant_key, self.current_key):
+                self.current, self.current_key = ant, ant_key
+            for _ in range(int(p.ants)):
+                if self.budget.exhausted():
+                    break
+                improved |= self._ruin_recreate(self._done_share(it))
             it += 1
             stall = 0 if improved else stall + 1
-            if (
-                stall >= p.stall
-                and not self.budget.exhausted()
-                and self._ruin_recreate(max(1, int(p.ants)))
-            ):
-                stall = 0
-            assert self.best is not None
-            if it % p.best_every == 0:
-                self._update(self.best, self.best_key[0])
-            else:
-                self._update(ib, ib_value)
+            self._update(self.best, self.best_key[0])
             self.history.append(self.best_key[0])
             self.budget.report(it, self.best_key[0])
             if p.patience and stall >= p.patience:

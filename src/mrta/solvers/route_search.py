@@ -12,7 +12,9 @@ of drop-off completion times and each task's completion time), so that
   two tasks of different routes are priced in O(1) (a removal or insertion
   shifts the completions after it by one constant; the sum over them is that
   constant times their number);
-- **2-opt*** (tail exchange between two routes) and the intra-route moves
+- **2-opt*** (tail exchange between two routes), **string relocate** (2-3
+  consecutive tasks, optionally reversed, next to a near task of another
+  route) and the intra-route moves
   (**or-opt** of strings of 1-3 tasks, **2-opt** reversal) rebuild the one
   or two changed routes in a scratch buffer, O(route length);
 - the makespan of a candidate plan is the larger of the changed routes'
@@ -34,6 +36,9 @@ import numpy as np
 from mrta.objectives import CostEvaluator
 
 EPS = 1e-9
+
+#: Near tasks tried as neighbours by the string relocate (it costs O(length) each).
+STRING_NEAR = 4
 
 
 def kernel_arrays(
@@ -415,6 +420,57 @@ def search(
                 if _better(dv - best_dv, dd - best_dd, sv, sd):
                     best_dv, best_dd = dv, dd
                     best_kind, best_b, best_q = 3, b, q
+            # --- string of 2-3 tasks from u moves next to a near task of another route,
+            #     optionally reversed (O(length))
+            for length in range(2, 4):
+                if p + length > ka:
+                    break
+                for c in range(min(Kn, STRING_NEAR)):
+                    x = near[u, c]
+                    if x < 0:
+                        break
+                    b = where_r[x]
+                    if b == a:
+                        continue
+                    ok = True
+                    for z in range(p, p + length):
+                        if not allowed[b, R[a, z]]:
+                            ok = False
+                            break
+                    if not ok:
+                        continue
+                    kb = K[b]
+                    la = 0
+                    for z in range(ka):
+                        if p <= z < p + length:
+                            continue
+                        bufa[la] = R[a, z]
+                        la += 1
+                    da, fa, sa = eval_seq(a, bufa, la, S, T, L, inv_v, ready, tt)
+                    for side in range(2):
+                        qb = where_p[x] + side
+                        for rev in range(2):
+                            lb = 0
+                            for z in range(qb):
+                                bufb[lb] = R[b, z]
+                                lb += 1
+                            for z in range(length):
+                                bufb[lb] = R[a, p + length - 1 - z] if rev else R[a, p + z]
+                                lb += 1
+                            for z in range(qb, kb):
+                                bufb[lb] = R[b, z]
+                                lb += 1
+                            db, fb, sb = eval_seq(b, bufb, lb, S, T, L, inv_v, ready, tt)
+                            dd = da + db - dist[a] - dist[b]
+                            dv = wd * dd + wl * (sa + sb - sumc[a] - sumc[b])
+                            if wm > 0.0:
+                                fa_e = fa if la > 0 else 0.0
+                                new_mk = max(_max_other(top, topv, a, b), fa_e, fb)
+                                dv += wm * (new_mk - mk)
+                            if _better(dv - best_dv, dd - best_dd, sv, sd):
+                                best_dv, best_dd = dv, dd
+                                best_kind, best_b, best_q = 6, b, qb
+                                best_x = length * 2 + rev
             # --- intra-route: or-opt of strings of 1-3 from u, and 2-opt from u (O(length^2))
             for length in range(1, 4):
                 if p + length > ka:
@@ -525,6 +581,33 @@ def search(
                         la += 1
                 for s in range(ka):
                     R[a, s] = bufa[s]
+            elif best_kind == 6:
+                b, qb = best_b, best_q
+                length, rev = best_x // 2, best_x % 2
+                kb = K[b]
+                lb = 0
+                for z in range(qb):
+                    bufb[lb] = R[b, z]
+                    lb += 1
+                for z in range(length):
+                    bufb[lb] = R[a, p + length - 1 - z] if rev else R[a, p + z]
+                    lb += 1
+                for z in range(qb, kb):
+                    bufb[lb] = R[b, z]
+                    lb += 1
+                la = 0
+                for z in range(ka):
+                    if p <= z < p + length:
+                        continue
+                    bufa[la] = R[a, z]
+                    la += 1
+                for z in range(la):
+                    R[a, z] = bufa[z]
+                for z in range(lb):
+                    R[b, z] = bufb[z]
+                K[a] = la
+                K[b] = lb
+                touched_b = b
             else:
                 e = best_q
                 i0, i1 = p, e
