@@ -11,10 +11,10 @@ of drop-off completion times and each task's completion time), so that
 - **relocate** of one task to any position of another route and **swap** of
   two tasks of different routes are priced in O(1) (a removal or insertion
   shifts the completions after it by one constant; the sum over them is that
-  constant times their number);
-- **2-opt*** (tail exchange between two routes), **string relocate** (2-3
-  consecutive tasks, optionally reversed, next to a near task of another
-  route) and the intra-route moves
+  constant times their number), a **string relocate** of 2-3 consecutive
+  tasks (optionally reversed) next to a near task of another route in
+  O(string);
+- **2-opt*** (tail exchange between two routes) and the intra-route moves
   (**or-opt** of strings of 1-3 tasks, **2-opt** reversal) rebuild the one
   or two changed routes in a scratch buffer, O(route length);
 - the makespan of a candidate plan is the larger of the changed routes'
@@ -36,9 +36,6 @@ import numpy as np
 from mrta.objectives import CostEvaluator
 
 EPS = 1e-9
-
-#: Near tasks tried as neighbours by the string relocate (it costs O(length) each).
-STRING_NEAR = 4
 
 
 def kernel_arrays(
@@ -420,12 +417,38 @@ def search(
                 if _better(dv - best_dv, dd - best_dd, sv, sd):
                     best_dv, best_dd = dv, dd
                     best_kind, best_b, best_q = 3, b, q
-            # --- string of 2-3 tasks from u moves next to a near task of another route,
-            #     optionally reversed (O(length))
+            # --- string of 2-3 tasks from u moves just before or after a near task of
+            #     another route, optionally reversed (O(string length) each)
             for length in range(2, 4):
                 if p + length > ka:
                     break
-                for c in range(min(Kn, STRING_NEAR)):
+                last_a = R[a, p + length - 1]
+                nxt_s = R[a, p + length] if p + length < ka else -1
+                fwd = 0.0  # internal arcs of the string, forwards and backwards
+                bwd = 0.0
+                lsum = 0.0
+                for z in range(length):
+                    lsum += L[R[a, p + z]]
+                    if z > 0:
+                        fwd += T[R[a, p + z - 1], R[a, p + z]]
+                        bwd += T[R[a, p + z], R[a, p + z - 1]]
+                done_s = 0.0
+                for z in range(length):
+                    done_s += D[a, p + z]
+                if nxt_s >= 0:
+                    bridge = _leg(S, T, a, prev, nxt_s)
+                    srd_a = bridge - in_u - fwd - lsum - T[last_a, nxt_s]
+                    sdt = (bridge - in_u - fwd - T[last_a, nxt_s]) * inv_v[a]
+                    for z in range(length):
+                        sdt -= tt[a, R[a, p + z]]
+                    srs_a = -done_s + sdt * (ka - p - length)
+                    srf_a = fin[a] + sdt
+                else:
+                    srd_a = -(in_u + fwd + lsum)
+                    srs_a = -done_s
+                    srf_a = t_before
+                srf_a_eff = srf_a if ka > length else 0.0
+                for c in range(Kn):
                     x = near[u, c]
                     if x < 0:
                         break
@@ -440,36 +463,43 @@ def search(
                     if not ok:
                         continue
                     kb = K[b]
-                    la = 0
-                    for z in range(ka):
-                        if p <= z < p + length:
-                            continue
-                        bufa[la] = R[a, z]
-                        la += 1
-                    da, fa, sa = eval_seq(a, bufa, la, S, T, L, inv_v, ready, tt)
-                    for side in range(2):
-                        qb = where_p[x] + side
-                        for rev in range(2):
-                            lb = 0
-                            for z in range(qb):
-                                bufb[lb] = R[b, z]
-                                lb += 1
+                    other = _max_other(top, topv, a, b) if wm > 0.0 else 0.0
+                    for rev in range(2):
+                        first = last_a if rev else u
+                        last = u if rev else last_a
+                        inner = bwd if rev else fwd
+                        for q in range(where_p[x], where_p[x] + 2):
+                            pb = R[b, q - 1] if q > 0 else -1
+                            nb = R[b, q] if q < kb else -1
+                            t0 = D[b, q - 1] if q > 0 else ready[b]
+                            enter = _leg(S, T, b, pb, first)
+                            # completions of the string on robot b
+                            tc = t0 + enter * inv_v[b]
+                            csum = 0.0
                             for z in range(length):
-                                bufb[lb] = R[a, p + length - 1 - z] if rev else R[a, p + z]
-                                lb += 1
-                            for z in range(qb, kb):
-                                bufb[lb] = R[b, z]
-                                lb += 1
-                            db, fb, sb = eval_seq(b, bufb, lb, S, T, L, inv_v, ready, tt)
-                            dd = da + db - dist[a] - dist[b]
-                            dv = wd * dd + wl * (sa + sb - sumc[a] - sumc[b])
+                                j = R[a, p + length - 1 - z] if rev else R[a, p + z]
+                                if z > 0:
+                                    jp = R[a, p + length - z] if rev else R[a, p + z - 1]
+                                    tc += T[jp, j] * inv_v[b]
+                                tc += tt[b, j]
+                                csum += tc
+                            if nb >= 0:
+                                old = _leg(S, T, b, pb, nb)
+                                idd = enter + inner + lsum + T[last, nb] - old
+                                dtb = tc + (T[last, nb] - old) * inv_v[b] - t0
+                                isum = csum + dtb * (kb - q)
+                                ifin = fin[b] + dtb
+                            else:
+                                idd = enter + inner + lsum
+                                isum = csum
+                                ifin = tc
+                            dd = srd_a + idd
+                            dv = wd * dd + wl * (srs_a + isum)
                             if wm > 0.0:
-                                fa_e = fa if la > 0 else 0.0
-                                new_mk = max(_max_other(top, topv, a, b), fa_e, fb)
-                                dv += wm * (new_mk - mk)
+                                dv += wm * (max(other, srf_a_eff, ifin) - mk)
                             if _better(dv - best_dv, dd - best_dd, sv, sd):
                                 best_dv, best_dd = dv, dd
-                                best_kind, best_b, best_q = 6, b, qb
+                                best_kind, best_b, best_q = 6, b, q
                                 best_x = length * 2 + rev
             # --- intra-route: or-opt of strings of 1-3 from u, and 2-opt from u (O(length^2))
             for length in range(1, 4):
