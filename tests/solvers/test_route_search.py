@@ -29,7 +29,8 @@ def test_each_move_lowers_the_evaluators_key_and_keeps_skills(objective: str, se
     applied = 0
     while True:
         order = rng.permutation(14).astype(np.int64)
-        moves, _ = rs.search(R, K, S, T, L, inv_v, ready, tt, allowed, W, near, order, 1)
+        active = np.ones(14, dtype=np.bool_)
+        moves, _ = rs.search(R, K, S, T, L, inv_v, ready, tt, allowed, W, near, order, 1, active)
         if moves == 0:
             break
         applied += 1

@@ -10,7 +10,7 @@ is improved and compared by the exact objective of the
 - each ant's plan is improved by :func:`mrta.solvers.route_search.search`
   (relocate, swap, 2-opt*, or-opt, 2-opt, all priced exactly);
 - each iteration one ant is built from the pheromone layers and improved,
-  then ``ants`` steps of ruin and recreate run from the current plan: a
+  then ``4 * ants`` steps of ruin and recreate run from the current plan: a
   random task (for makespan often one of the latest robot's) and its
   nearest tasks leave the plan and go back one by one where the objective
   rises least, then local search; the result becomes the current plan if it
@@ -37,6 +37,15 @@ from mrta.solvers.base import Budget, SolverOutput, usable_initial
 
 #: Moves applied between two looks at the clock.
 MOVES_PER_CHECK = 2_000
+
+#: Most tasks one ruin removes here (each step is priced exactly, so many small
+#: ruins beat few large ones: at 100 and 500 tasks, sizes of 3-10 found better
+#: plans per CPU second than 15-30).
+RUIN_MAX = 10
+
+#: Ruin-and-recreate steps per iteration, per ``ants``: one ant's construction
+#: and search costs about as much as a dozen small ruins at 100 tasks.
+RUINS_PER_ANT = 4
 
 #: Ruin and recreate accepts a plan worse than the current one by up to this
 #: share of its value at the start of a run, shrinking to 0 at the end.
@@ -92,15 +101,26 @@ class TimedColony:
 
     # -- pieces -------------------------------------------------------------
 
-    def _improve(self, routes: list[list[int]]) -> tuple[list[list[int]], bool]:
-        """Local search from ``routes``; (result, finished before the budget ended)."""
+    def _improve(
+        self, routes: list[list[int]], wake: np.ndarray | None = None
+    ) -> tuple[list[list[int]], bool]:
+        """Local search from ``routes``; (result, finished before the budget ended).
+
+        ``wake`` lists the tasks to look at first (default all).
+        """
         R, K = rs.to_arrays(routes, self.n, self.m)
         S, T, L, inv_v, ready, tt, allowed, W = self.arrays
+        if wake is None:
+            active = np.ones(self.m, dtype=np.bool_)
+        else:
+            active = np.zeros(self.m, dtype=np.bool_)
+            active[wake] = True
         while True:
             order = self.rng.permutation(self.m).astype(np.int64)
             _, done = rs.search(
-                R, K, S, T, L, inv_v, ready, tt, allowed, W, self.near, order, MOVES_PER_CHECK
-            )
+                R, K, S, T, L, inv_v, ready, tt, allowed, W, self.near, order,
+                MOVES_PER_CHECK, active,
+            )  # fmt: skip
             if done:
                 return rs.from_arrays(R, K), True
             if self.budget.exhausted():
@@ -183,8 +203,8 @@ class TimedColony:
         """
         assert self.current is not None
         m = self.m
-        q = max(3, min(int(self.p.ruin_max), round(float(self.p.ruin_fraction) * m)))
-        q = min(q, m)
+        top = max(3, min(int(self.p.ruin_max), RUIN_MAX, round(float(self.p.ruin_fraction) * m)))
+        q = min(int(self.rng.integers(3, top + 1)), m)
         cur = self.current
         if self.ev.w_makespan > 0 and self.rng.random() < 0.5:
             fin = [self.ev.route_stats(i, r)[1] if r else -1.0 for i, r in enumerate(cur)]
@@ -197,8 +217,11 @@ class TimedColony:
         kept = [[j for j in r if j not in removed] for r in cur]
         R, K = rs.to_arrays(kept, self.n, m)
         tasks = self.rng.permutation(np.array(sorted(removed), dtype=np.int64))
-        rs.insert_tasks(R, K, tasks, False, len(tasks), *self.arrays)
-        routes, _ = self._improve(rs.from_arrays(R, K))
+        rs.insert_tasks(R, K, tasks.copy(), False, len(tasks), *self.arrays)
+        rebuilt = rs.from_arrays(R, K)
+        changed = {i for i, (x, y) in enumerate(zip(rebuilt, cur, strict=True)) if x != y}
+        wake = np.array([j for i in changed for j in rebuilt[i]], dtype=np.int64)
+        routes, _ = self._improve(rebuilt, wake)
         key = self._key(routes)
         threshold = ACCEPT * max(0.0, 1.0 - frac) * abs(self.current_key[0])
         if self.ev.better(key, self.current_key) or key[0] < self.current_key[0] + threshold:
@@ -239,7 +262,7 @@ class TimedColony:
             ant_key = self._key(ant)
             if self.ev.better(ant_key, self.current_key):
                 self.current, self.current_key = ant, ant_key
-            for _ in range(int(p.ants)):
+            for _ in range(RUINS_PER_ANT * int(p.ants)):
                 if self.budget.exhausted():
                     break
                 improved |= self._ruin_recreate(self._done_share(it))

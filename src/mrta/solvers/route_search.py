@@ -8,7 +8,8 @@ the largest route. This module keeps the plan as routes (``R[i, :K[i]]``
 are robot ``i``'s tasks) with per-route caches (distance, finish time, sum
 of drop-off completion times and each task's completion time), so that
 
-- **relocate** of one task to any position of another route and **swap** of
+- **relocate** of one task to the start of any route or next to one of its
+  near tasks in another route, and **swap** of
   two tasks of different routes are priced in O(1) (a removal or insertion
   shifts the completions after it by one constant; the sum over them is that
   constant times their number), a **string relocate** of 2-3 consecutive
@@ -229,13 +230,18 @@ def search(
     near: np.ndarray,
     order: np.ndarray,
     max_moves: int,
+    active: np.ndarray,
 ) -> tuple[int, bool]:
     """Improve routes ``R``/``K`` in place until no move improves or ``max_moves`` applied.
 
-    ``near[u]`` are the tasks tried for swaps and tail exchanges with ``u``;
-    ``order`` is the order in which tasks are visited each pass. Returns
-    ``(moves applied, finished)``: ``finished`` is False when the move cap cut
-    the search short (call again to go on).
+    ``near[u]`` are the tasks tried for swaps, tail exchanges and string
+    moves with ``u``; ``order`` is the order in which tasks are visited each
+    pass. ``active`` (don't-look bits, updated in place) marks the tasks to
+    look at: a task whose moves all fail goes inactive; a move wakes the
+    tasks around the places it changed, the near tasks of the moved one and,
+    for makespan, the tasks of a route that became the latest. Returns ``(moves applied,
+    finished)``: ``finished`` is False when the move cap cut the search short
+    (call again to go on).
     """
     n = R.shape[0]
     m = L.shape[0]
@@ -266,6 +272,8 @@ def search(
             if moves >= max_moves:
                 return moves, False
             u = order[oi]
+            if not active[u]:
+                continue
             a = where_r[u]
             p = where_p[u]
             ka = K[a]
@@ -295,36 +303,45 @@ def search(
             best_b = -1
             best_q = -1
             best_x = -1
-            # --- relocate u into another route b at position q (O(1) each)
-            for b in range(n):
+            # --- relocate u into another route b at position q (O(1) each): at the
+            #     start of every route, and just before or after each near task
+            for c in range(n + 2 * Kn):
+                if c < n:
+                    b = c
+                    q = 0
+                else:
+                    x = near[u, (c - n) // 2]
+                    if x < 0:
+                        continue
+                    b = where_r[x]
+                    q = where_p[x] + (c - n) % 2
                 if b == a or not allowed[b, u]:
                     continue
                 kb = K[b]
                 other = _max_other(top, topv, a, b) if wm > 0.0 else 0.0
-                for q in range(kb + 1):
-                    pb = R[b, q - 1] if q > 0 else -1
-                    nb = R[b, q] if q < kb else -1
-                    enter = _leg(S, T, b, pb, u)
-                    t0 = D[b, q - 1] if q > 0 else ready[b]
-                    done_u = t0 + enter * inv_v[b] + tt[b, u]
-                    if nb >= 0:
-                        old = _leg(S, T, b, pb, nb)
-                        idd = enter + L[u] + T[u, nb] - old
-                        dtb = (enter + T[u, nb] - old) * inv_v[b] + tt[b, u]
-                        isum = done_u + dtb * (kb - q)
-                        ifin = fin[b] + dtb
-                    else:
-                        idd = enter + L[u]
-                        isum = done_u
-                        ifin = done_u
-                    dd = rd_a + idd
-                    dv = wd * dd + wl * (rs_a + isum)
-                    if wm > 0.0:
-                        new_mk = max(other, rf_a_eff, ifin)
-                        dv += wm * (new_mk - mk)
-                    if _better(dv - best_dv, dd - best_dd, sv, sd):
-                        best_dv, best_dd = dv, dd
-                        best_kind, best_b, best_q = 1, b, q
+                pb = R[b, q - 1] if q > 0 else -1
+                nb = R[b, q] if q < kb else -1
+                enter = _leg(S, T, b, pb, u)
+                t0 = D[b, q - 1] if q > 0 else ready[b]
+                done_u = t0 + enter * inv_v[b] + tt[b, u]
+                if nb >= 0:
+                    old = _leg(S, T, b, pb, nb)
+                    idd = enter + L[u] + T[u, nb] - old
+                    dtb = (enter + T[u, nb] - old) * inv_v[b] + tt[b, u]
+                    isum = done_u + dtb * (kb - q)
+                    ifin = fin[b] + dtb
+                else:
+                    idd = enter + L[u]
+                    isum = done_u
+                    ifin = done_u
+                dd = rd_a + idd
+                dv = wd * dd + wl * (rs_a + isum)
+                if wm > 0.0:
+                    new_mk = max(other, rf_a_eff, ifin)
+                    dv += wm * (new_mk - mk)
+                if _better(dv - best_dv, dd - best_dd, sv, sd):
+                    best_dv, best_dd = dv, dd
+                    best_kind, best_b, best_q = 1, b, q
             # --- swap u with a near task x of another route (O(1))
             for c in range(Kn):
                 x = near[u, c]
@@ -550,6 +567,7 @@ def search(
                     best_dv, best_dd = dv, dd
                     best_kind, best_q = 5, e
             if best_kind == 0:
+                active[u] = False
                 continue
             # --- apply the best move
             touched_b = -1
@@ -654,7 +672,29 @@ def search(
                 for s in range(K[r]):
                     where_r[R[r, s]] = r
                     where_p[R[r, s]] = s
+            old_top = top[0]
             _top3(fin, K, top, topv)
+            # wake the tasks next to where the move cut or joined routes
+            if prev >= 0:
+                active[prev] = True
+            if nxt >= 0:
+                active[nxt] = True
+            for r in (a, touched_b):
+                if r < 0:
+                    continue
+                lo = best_q - 2 if r == touched_b else p - 2
+                for z in range(max(0, lo), min(K[r], lo + 6)):
+                    active[R[r, z]] = True
+            pu = where_p[u]
+            ru = where_r[u]
+            for z in range(max(0, pu - 1), min(K[ru], pu + 2)):
+                active[R[ru, z]] = True
+            for c in range(Kn):
+                if near[u, c] >= 0:
+                    active[near[u, c]] = True
+            if wm > 0.0 and top[0] >= 0 and top[0] != old_top:
+                for z in range(K[top[0]]):  # a new latest route: its tasks matter now
+                    active[R[top[0], z]] = True
             moves += 1
             improved = True
     return moves, True
