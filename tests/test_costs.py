@@ -58,7 +58,7 @@ def test_infinite_loaded_leg_rejected() -> None:
         CostMatrices(np.ones((1, 2)), np.ones((2, 2)), np.array([1.0, np.inf]))
 
 
-def test_large_instances_get_a_float32_T_and_float64_sums() -> None:
+def test_large_instances_get_a_float32_t_and_float64_sums() -> None:
     """Above FLOAT32_ABOVE_TASKS tasks T is float32; route costs still sum in float64."""
     from mrta.costs import FLOAT32_ABOVE_TASKS
     from mrta.generate import random_scenario
@@ -75,7 +75,7 @@ def test_large_instances_get_a_float32_T_and_float64_sums() -> None:
     assert np.allclose(c.T, exact.T, rtol=1e-7, atol=0)
 
 
-def test_float32_T_is_kept_and_checked() -> None:
+def test_float32_t_is_kept_and_checked() -> None:
     """A float32 T given to CostMatrices stays float32; NaN in it is still rejected."""
     T = np.ones((2, 2), dtype=np.float32)
     assert CostMatrices(np.ones((1, 2)), T, np.ones(2)).T.dtype == np.float32

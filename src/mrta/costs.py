@@ -31,7 +31,6 @@ import numpy as np
 from mrta.errors import InputError
 from mrta.problem import Problem
 
-
 #: Instances with more tasks than this get a float32 ``T`` (see the module docstring).
 FLOAT32_ABOVE_TASKS = 1000
 
@@ -58,7 +57,9 @@ def _count_bad(a: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def _pairwise(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, out: np.ndarray) -> None:
+def _pairwise(
+    ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, out: np.ndarray
+) -> None:
     """``out[i, j] = |a_i - b_j|`` (coordinates as 1-D arrays), in float64 then cast."""
     for i in range(ax.shape[0]):
         x = ax[i]
@@ -78,9 +79,9 @@ def pairwise_distances(a: np.ndarray, b: np.ndarray, dtype: type = np.float64) -
     """
     a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
     b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
-    out = np.empty((len(a), len(b)), dtype=dtype)
-    cols = [np.ascontiguousarray(p[:, k]) for p in (a, b) for k in (0, 1)]
-    _pairwise(*cols, out)
+    out: np.ndarray = np.empty((len(a), len(b)), dtype=dtype)
+    ax, ay, bx, by = (np.ascontiguousarray(p[:, k]) for p in (a, b) for k in (0, 1))
+    _pairwise(ax, ay, bx, by, out)
     return out
 
 

@@ -184,7 +184,8 @@ def _construct(
     ``p_free`` (``u[a, step, 2] < p_free``); otherwise a robot whose route
     end has an open successor in the best plan (``best_succ``) takes it, so
     the ant differs from the best plan in about ``p_free * m`` places and its
-    local search has only those to repair. Writes ``order[a]`` (tasks robot by robot) and ``counts[a]`` (route lengths).
+    local search has only those to repair. Writes ``order[a]`` (tasks robot
+    by robot) and ``counts[a]`` (route lengths).
     """
     A = u.shape[0]
     K = cand.shape[1]

@@ -84,8 +84,7 @@ class TimedColony:
         self.cand[:, :kc] = cand_out
         self.eta = np.zeros((n + m, kc + 1))
         if kc:
-            rows = np.arange(n + m)[:, None]
-            c = self.C[rows, cand_out]
+            c = ls.arc_values(self.C, np.arange(n + m), cand_out)
             with np.errstate(divide="ignore", over="ignore"):
                 e = (1.0 / (c + 1e-9)) ** params.beta
             self.eta[:, :kc] = np.where(c >= self.big, 0.0, e)
@@ -93,6 +92,7 @@ class TimedColony:
         self.mask = np.asarray(evaluator.allowed.T, dtype=float)  # (m, n)
         self.tau_assign = self.mask.copy()
         self.tau_seq = np.ones((m, m))
+        self.tau_rest = 1.0  # arcs never deposited on (what the construction's fallback reads)
         self.best: list[list[int]] | None = None
         self.best_key = (math.inf, math.inf)
         self.current: list[list[int]] | None = None
@@ -161,9 +161,14 @@ class TimedColony:
         u = self.rng.random((1, m, 2))
         order = np.empty((1, m), dtype=np.int64)
         counts = np.empty((1, n), dtype=np.int64)
+        # the construction reads sequence pheromone per candidate slot
+        slots = self.cand[:m]
+        seq = np.ones(self.cand.shape)
+        seq[:m] = np.where(slots >= 0, self.tau_seq[np.arange(m)[:, None], slots.clip(0)], 1.0)
+        no_best = np.full(n + m, -1, dtype=np.int64)
         _construct(
-            self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq,
-            float(self.p.beta), float(self.p.q0), u, order, counts,
+            self.C, m, n, self.cand, self.eta, self.tau_assign, seq, self.tau_rest,
+            float(self.p.beta), float(self.p.q0), no_best, 1.0, u, order, counts,
         )  # fmt: skip
         routes, pos = [], 0
         for c in counts[0].tolist():
@@ -179,6 +184,7 @@ class TimedColony:
         for tau in (self.tau_assign, self.tau_seq):
             tau *= 1.0 - rho
             np.maximum(tau, lo, out=tau)
+        self.tau_rest = max(lo, self.tau_rest * (1.0 - rho))
         amount = rho * self.best_key[0] / value if value > 0 else rho
         for i, r in enumerate(routes):
             prev = -1

@@ -982,7 +982,16 @@ class TourState:
     def reset(self) -> None:
         """Recompute the bookkeeping of the whole tour and empty the queue."""
         refresh(
-            self.C, self.m, self.tour, self.pos, self.route, self.F, self.R, self.A, 0, len(self.tour)
+            self.C,
+            self.m,
+            self.tour,
+            self.pos,
+            self.route,
+            self.F,
+            self.R,
+            self.A,
+            0,
+            len(self.tour),
         )
         self.inq[:] = False
         self.qs[:] = 0
