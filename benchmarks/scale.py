@@ -19,7 +19,9 @@ instance:
   ending at a dummy depot reached at no cost; the arc into a task costs the
   drop-off-to-pickup (or start-to-pickup) distance plus the task's loaded
   leg, in integer millimetres. Its plan is scored on our matrices;
-- *ratio*: aco's distance / PyVRP's.
+- *ratio*: aco's distance / PyVRP's;
+- *bound*: a lower bound on any plan's distance (the loaded legs plus each
+  task's cheapest way in) and aco's distance over it.
 
 Timings are wall-clock seconds on whatever shares the CPU.
 
@@ -28,6 +30,7 @@ Usage::
     python benchmarks/scale.py                          # 1000 ... 20 000 tasks
     python benchmarks/scale.py --sizes 1000,2000        # a quick run
     python benchmarks/scale.py --sizes 10000 --time-limit 20 --no-pyvrp
+    python benchmarks/scale.py --sizes 20000 --pyvrp-max-tasks 20000  # needs > 13 GB
 """
 
 from __future__ import annotations
@@ -113,16 +116,24 @@ def exact_distance(problem: object, routes: list[list[int]]) -> float:
     return total
 
 
-def build_time(problem: object) -> float:
-    """Seconds to build the cost matrices and the colony's candidate lists."""
+def build(problem: object) -> tuple[float, float]:
+    """Seconds to build the cost matrices and the colony's candidate lists, and a bound.
+
+    The bound: every task is entered once, from a start or a drop-off, so the
+    loaded legs plus each task's cheapest way in bound every plan's distance
+    from below.
+    """
     from mrta.costs import euclidean_costs
     from mrta.solvers import local_search as ls
 
     t = time.perf_counter()
     costs = euclidean_costs(problem)  # type: ignore[arg-type]
+    m = costs.num_tasks
     C, _ = ls.giant_costs(costs)
-    ls.candidate_lists(C, costs.num_tasks, 10)
-    return time.perf_counter() - t
+    _, cand_in = ls.candidate_lists(C, m, 10)
+    seconds = time.perf_counter() - t
+    cheapest_in = ls.arc_values(C, np.arange(m), cand_in[:m, :1])
+    return seconds, float(np.sum(costs.L) + cheapest_in.sum())
 
 
 def main() -> None:
@@ -137,6 +148,13 @@ def main() -> None:
     )
     ap.add_argument("--seed", type=int, default=1, help="instance and solver seed")
     ap.add_argument("--no-pyvrp", action="store_true", help="leave PyVRP out")
+    ap.add_argument(
+        "--pyvrp-max-tasks",
+        type=int,
+        default=10000,
+        help="run PyVRP only up to this size (its two dense int64 matrices need about "
+        "6.5 GB at 20 000 tasks, before its own copies)",
+    )
     args = ap.parse_args()
     sys.path.insert(0, SRC)
     from mrta.generate import random_scenario
@@ -149,7 +167,7 @@ def main() -> None:
     header = (
         f"{'tasks':>6} {'robots':>6} {'limit':>5} {'build s':>7} | {'aco wall':>8} {'RSS MB':>7} "
         f"{'iters':>6} {'distance':>12} {'f32':>8} | {'pyvrp wall':>10} {'RSS MB':>7} "
-        f"{'distance':>12} | {'ratio':>6}"
+        f"{'distance':>12} | {'ratio':>6} | {'bound':>12} {'aco/bd':>6}"
     )
     print(header)
     print("-" * len(header), flush=True)
@@ -161,7 +179,7 @@ def main() -> None:
             inst = Path(tmp) / f"{m}.json"
             plan_path = Path(tmp) / f"{m}.plan.json"
             write_instance(problem, inst)
-            build = build_time(problem)
+            build_s, bound = build(problem)
             cmd = [sys.executable, "-m", "mrta", "solve", str(inst), "--seed", str(args.seed)]
             cmd += ["--time-limit", str(limit), "--out", str(plan_path)]
             _, wall, rss = run_measured(cmd, env)
@@ -170,17 +188,19 @@ def main() -> None:
             dist = float(data["total_distance"])
             f32 = dist / exact_distance(problem, routes) - 1.0
             cells = (
-                f"{m:>6} {n:>6} {limit:>5g} {build:>7.2f} | {wall:>8.1f} {rss:>7.0f} "
+                f"{m:>6} {n:>6} {limit:>5g} {build_s:>7.2f} | {wall:>8.1f} {rss:>7.0f} "
                 f"{data['num_iterations']:>6} {dist:>12.0f} {f32:>8.1e} | "
             )
-            if args.no_pyvrp:
-                print(cells + f"{'-':>10} {'-':>7} {'-':>12} | {'-':>6}", flush=True)
+            tail = f" | {bound:>12.0f} {dist / bound:>6.3f}"
+            if args.no_pyvrp or m > args.pyvrp_max_tasks:
+                print(cells + f"{'-':>10} {'-':>7} {'-':>12} | {'-':>6}" + tail, flush=True)
                 continue
             py = [sys.executable, "-c", PYVRP, str(inst), str(limit), str(args.seed)]
             text, pwall, prss = run_measured(py, env)
             pdist = exact_distance(problem, json.loads(text)["routes"])
             ratio = dist / pdist if pdist > 0 else math.nan
-            print(cells + f"{pwall:>10.1f} {prss:>7.0f} {pdist:>12.0f} | {ratio:>6.3f}", flush=True)
+            pcells = f"{pwall:>10.1f} {prss:>7.0f} {pdist:>12.0f} | {ratio:>6.3f}"
+            print(cells + pcells + tail, flush=True)
 
 
 if __name__ == "__main__":

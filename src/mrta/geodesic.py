@@ -45,7 +45,7 @@ import numba
 import numpy as np
 
 from mrta import _grid_kernels as kernels
-from mrta.costs import CostMatrices
+from mrta.costs import CostMatrices, matrix_dtype
 from mrta.errors import UnreachableError
 from mrta.maps import FreeSpace, OccupancyGrid, as_free_space
 from mrta.problem import Problem
@@ -189,9 +189,12 @@ def geodesic_costs(
     targets = np.vstack([starts, dropoffs])
     # One search per pickup (columns): the map is symmetric, c(a, b) == c(b, a).
     cols = _distances(space, pickups, targets, exact_visible=exact_visible, progress=progress)
-    S = cols[:, :n].T
-    T = cols[:, n:].T
-    L = np.diag(T).copy() if m else np.zeros(0)
+    S = np.ascontiguousarray(cols[:, :n].T)
+    L = np.diag(cols[:, n:]).copy() if m else np.zeros(0)
+    # T in the dtype euclidean_costs uses at this size, copied once and the
+    # float64 columns dropped, so the peak is one float64 matrix plus T
+    T = np.ascontiguousarray(cols[:, n:].T, dtype=matrix_dtype(m))
+    del cols
     _check_reachable(problem, S, L)
     return CostMatrices(S, T, L, metric="geodesic")
 

@@ -5,8 +5,10 @@ pheromone layers that guide every ant and are learned across iterations:
 
 - the *assignment layer* ``tau_assign[j, i]``: how good it has been for robot
   ``i`` to do task ``j``;
-- the *sequence layer* ``tau_seq[j, k]``: how good it has been to do task
-  ``k`` right after task ``j``.
+- the *sequence layer*: how good it has been to do task ``k`` right after
+  task ``j``, kept on the construction's candidate arcs only
+  (``tau_seq[j, c]`` for ``k = cand[j, c]``; every other arc shares one
+  value), so it takes ``O(m k)`` memory, not ``O(m**2)``.
 
 What differs, and why it reaches the optimum:
 
@@ -16,7 +18,10 @@ What differs, and why it reaches the optimum:
    plus the best plan's own successor) with probability proportional to
    ``tau_assign[k, i] * tau_seq[u, k] * (1 / C[u, k])**beta``: the assignment
    heuristic is the distance from where the robot *is* at that point of its
-   route, not from its start, so loads balance themselves.
+   route, not from its start, so loads balance themselves. Above
+   ``FOCUS_ABOVE_TASKS`` tasks the ants are *focused*: each follows the
+   best plan except in about ``focus`` freely chosen steps, so an iteration
+   stays cheap at 10 000 tasks (see ``docs/scale.md``).
 2. **MAX-MIN pheromone** (Stuetzle & Hoos): both layers live in
    ``[tau_min, 1]``, evaporate by ``rho`` and receive deposits from the
    iteration-best ant, and every ``best_every``-th iteration from the best
