@@ -132,8 +132,8 @@ def build(problem: object) -> tuple[float, float]:
     C, _ = ls.giant_costs(costs)
     _, cand_in = ls.candidate_lists(C, m, 10)
     seconds = time.perf_counter() - t
-    cheapest_in = ls.arc_values(C, np.arange(m), cand_in[:m, :1])
-    return seconds, float(np.sum(costs.L) + cheapest_in.sum())
+    cheapest_in = sum(ls.arc(C, int(cand_in[v, 0]), v) for v in range(m)) if m > 1 else 0.0
+    return seconds, float(np.sum(costs.L) + cheapest_in)
 
 
 def main() -> None:

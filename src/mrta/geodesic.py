@@ -193,7 +193,7 @@ def geodesic_costs(
     L = np.diag(cols[:, n:]).copy() if m else np.zeros(0)
     # T in the dtype euclidean_costs uses at this size, copied once and the
     # float64 columns dropped, so the peak is one float64 matrix plus T
-    T = np.ascontiguousarray(cols[:, n:].T, dtype=matrix_dtype(m))
+    T: np.ndarray = np.ascontiguousarray(cols[:, n:].T, dtype=matrix_dtype(m))
     del cols
     _check_reachable(problem, S, L)
     return CostMatrices(S, T, L, metric="geodesic")
