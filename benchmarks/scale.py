@@ -8,7 +8,7 @@ instance:
   lists (measured in this process, after a warm-up);
 - *aco*: the whole command ``python -m mrta solve INSTANCE --time-limit B``
   in a fresh process: wall time (start-up, reading, set-up, search,
-  evaluation, writing the plan), peak RSS (``os.wait4``), iterations and the
+  evaluation, writing the plan), peak RSS (``/usr/bin/time``), iterations and the
   total distance;
 - *f32*: how far the plan's distance on float32 matrices (used above
   ``FLOAT32_ABOVE_TASKS`` tasks) is from the same plan measured in float64
@@ -18,7 +18,9 @@ instance:
   RSS. The model: one vehicle type per robot starting at its start and
   ending at a dummy depot reached at no cost; the arc into a task costs the
   drop-off-to-pickup (or start-to-pickup) distance plus the task's loaded
-  leg, in integer millimetres. Its plan is scored on our matrices;
+  leg, in integer millimetres. Its plan is scored on our matrices (PyVRP
+  only up to ``--pyvrp-max-tasks``: its dense matrices need about 13 GB at
+  20 000 tasks);
 - *ratio*: aco's distance / PyVRP's;
 - *bound*: a lower bound on any plan's distance (the loaded legs plus each
   task's cheapest way in) and aco's distance over it.
@@ -48,6 +50,7 @@ from pathlib import Path
 import numpy as np
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
+TIME = "/usr/bin/time"
 
 PYVRP = """
 import json, sys, time
@@ -90,18 +93,26 @@ print(json.dumps({"routes": routes, "cost_mm": res.cost(), "setup_s": t1 - t0}))
 
 
 def run_measured(cmd: list[str], env: dict[str, str]) -> tuple[str, float, float]:
-    """Run ``cmd``; its stdout, wall seconds and peak RSS in MB (``os.wait4``)."""
-    with tempfile.TemporaryFile() as out:
+    """Run ``cmd``; its stdout, wall seconds and peak RSS in MB.
+
+    The peak comes from ``/usr/bin/time`` where it exists: a child forked
+    straight from this (large) process would count this process's memory
+    too, since Linux keeps the peak across ``exec``. Elsewhere ``os.wait4``
+    gives that upper bound.
+    """
+    with tempfile.TemporaryFile() as out, tempfile.NamedTemporaryFile("r") as peak:
+        timer = ["/usr/bin/time", "-f", "%M", "-o", peak.name] if os.path.exists(TIME) else []
         t = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.DEVNULL, env=env)
+        proc = subprocess.Popen(timer + cmd, stdout=out, stderr=subprocess.DEVNULL, env=env)
         _, status, usage = os.wait4(proc.pid, 0)
         wall = time.perf_counter() - t
         proc.returncode = os.waitstatus_to_exitcode(status)
         out.seek(0)
         text = out.read().decode()
+        rss_kb = float(peak.read().split()[-1]) if timer else float(usage.ru_maxrss)
     if proc.returncode != 0:
         raise RuntimeError(f"{cmd[:4]} failed with exit code {proc.returncode}")
-    return text, wall, usage.ru_maxrss / 1024.0
+    return text, wall, rss_kb / 1024.0
 
 
 def exact_distance(problem: object, routes: list[list[int]]) -> float:
