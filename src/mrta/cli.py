@@ -19,15 +19,15 @@ from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, non_negative_int, positive_float
 from mrta.errors import MrtaError, MrtaWarning
-from mrta.generate import paper_scenario, random_scenario
-from mrta.plan import Evaluation, Plan, evaluate, plan_from_dict
-from mrta.problem import Problem, read_instance, read_json, write_instance
-from mrta.result import Result, solve
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver
 
+# The library is imported inside the commands, so that ``mrta --help`` stays fast.
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
     from mrta.maps import FreeSpace
+    from mrta.plan import Evaluation, Plan
+    from mrta.problem import Problem
+    from mrta.result import Result
 
 EXIT_USAGE = 2
 
@@ -187,6 +187,9 @@ def _report(
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
+    from mrta.problem import read_instance
+    from mrta.result import solve
+
     problem = read_instance(args.instance)
     _check_output(args.out, "--out")
     _check_output(args.plot, "--plot")
@@ -206,6 +209,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """``mrta generate``: write a random instance."""
+    from mrta.generate import paper_scenario, random_scenario
+    from mrta.problem import write_instance
+
     space = _free_space(args)
     if args.scenario == "paper":
         if args.robots is not None or args.width is not None or args.height is not None:
@@ -229,6 +235,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``mrta demo``: the paper's scenario with 10 tasks, solved and drawn."""
+    from mrta.generate import paper_scenario
+    from mrta.result import solve
+
     _check_output(args.plot, "--plot")
     space = _free_space(args)
     problem = paper_scenario(args.tasks, args.seed, space)
@@ -244,6 +253,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
+    from mrta.plan import evaluate, plan_from_dict
+    from mrta.problem import read_instance, read_json
+
     problem = read_instance(args.instance)
     data = read_json(args.plan, "plan")
     plan = plan_from_dict(data)

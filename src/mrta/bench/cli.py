@@ -8,13 +8,12 @@ import sys
 from typing import Any
 
 from mrta.argtypes import int_at_least, non_negative_float, positive_float
-from mrta.bench.paper import (
+from mrta.bench.defaults import (
     DEFAULT_OUT_DIR,
     PAPER_RUNS,
     PAPER_SIZES,
     PREFERRED_SOLVERS,
     default_solvers,
-    run_paper_bench,
 )
 from mrta.errors import InputError
 from mrta.solvers import SOLVERS
@@ -81,6 +80,8 @@ def cmd_bench_paper(args: argparse.Namespace) -> int:
     Exit code 1 (after writing everything) when a simulated run collided or a
     robot got stuck, as ``mrta simulate``.
     """
+    from mrta.bench.paper import run_paper_bench
+
     result = run_paper_bench(
         sizes=args.sizes,
         runs=args.runs,

@@ -40,6 +40,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from tqdm import tqdm
 
+from mrta.bench.defaults import (
+    DEFAULT_OUT_DIR,
+    OPTIMUM_SOLVER,
+    PAPER_RUNS,
+    PAPER_SIZES,
+    default_solvers,
+)
 from mrta.bench.simulation import SimTotals, make_sim_hook, sim_totals, table_columns
 from mrta.bench.stats import SummaryRow, extra_columns, format_table, summarize
 from mrta.costs import CostMatrices
@@ -53,18 +60,6 @@ from mrta.solvers import SOLVERS, Budget, make_params
 if TYPE_CHECKING:
     from mrta.maps import FreeSpace
 
-#: Task counts of the paper's Table 1.
-PAPER_SIZES = (5, 10, 20)
-#: Runs per size in the paper.
-PAPER_RUNS = 10
-#: Solvers benchmarked by default, where registered: the paper's three, the improved ACO,
-#: and greedy as the cheap reference.
-PREFERRED_SOLVERS = ("aco", "aco-paper", "pso", "greedy", "milp")
-#: The solver whose proven optima define the gap column.
-OPTIMUM_SOLVER = "milp"
-#: Default output folder of ``mrta bench paper``.
-DEFAULT_OUT_DIR = "bench-paper"
-
 #: ``evaluate_run(problem, plan) -> {column: value}``: extra per-run columns.
 #: Must be a module-level function when ``workers > 1`` (it is pickled).
 EvaluateRun = Callable[[Problem, Plan], Mapping[str, float]]
@@ -73,11 +68,6 @@ MakeInstance = Callable[[int, int], Problem]
 #: ``make_costs(problem) -> CostMatrices``: the matrices every solver plans on
 #: (Euclidean when not given). Must be picklable when ``workers > 1``.
 MakeCosts = Callable[[Problem], CostMatrices]
-
-
-def default_solvers() -> list[str]:
-    """Those of :data:`PREFERRED_SOLVERS` that are registered, in that order."""
-    return [s for s in PREFERRED_SOLVERS if s in SOLVERS]
 
 
 def _derive_seed(seed: int, size: int, run: int, stream: int) -> int:

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from scipy import stats as sps  # type: ignore[import-untyped]
 
 
 class RunRecord(Protocol):
@@ -106,6 +105,8 @@ def wilcoxon_p(values: Sequence[float], reference: Sequence[float]) -> float:
         # scipy warns about small samples (normal approximation); the exact
         # distribution it then uses is what we want.
         warnings.simplefilter("ignore")
+        from scipy import stats as sps  # type: ignore[import-untyped]
+
         res = sps.wilcoxon(diff)
     return float(res.pvalue)
 

@@ -11,10 +11,27 @@
 Nothing here imports ``rclpy``.
 """
 
-from mrta.ros.nav2 import export_nav2, robot_mission_dict
-from mrta.ros.node import MissionError, RobotMission, load_mission, read_robot_mission
-from mrta.ros.poses import PlannedPose, ros_namespace, waypoint_poses
-from mrta.ros.rosbag import BagPath, bag_info, export_rosbag, read_rosbag
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from mrta._lazy import attach
+
+if TYPE_CHECKING:
+    from mrta.ros.nav2 import export_nav2, robot_mission_dict
+    from mrta.ros.node import MissionError, RobotMission, load_mission, read_robot_mission
+    from mrta.ros.poses import PlannedPose, ros_namespace, waypoint_poses
+    from mrta.ros.rosbag import BagPath, bag_info, export_rosbag, read_rosbag
+
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "mrta.ros.nav2": ["export_nav2", "robot_mission_dict"],
+        "mrta.ros.node": ["MissionError", "RobotMission", "load_mission", "read_robot_mission"],
+        "mrta.ros.poses": ["PlannedPose", "ros_namespace", "waypoint_poses"],
+        "mrta.ros.rosbag": ["BagPath", "bag_info", "export_rosbag", "read_rosbag"],
+    },
+)
 
 __all__ = [
     "BagPath",

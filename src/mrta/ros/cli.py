@@ -3,21 +3,26 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from mrta.paths import Waypoint, plan_waypoints
-from mrta.plan import Plan
-from mrta.problem import Problem, read_instance
 from mrta.sim.cli import load_grid, load_plan_for
+
+if TYPE_CHECKING:
+    from mrta.paths import Waypoint
+    from mrta.plan import Plan
+    from mrta.problem import Problem
 
 
 def _waypoints(problem: Problem, plan: Plan, spec: str | None) -> dict[str, list[Waypoint]]:
     """Straight lines, or paths around the walls of the map named by ``--map``."""
+    from mrta.paths import plan_waypoints
+
     return plan_waypoints(problem, plan, load_grid(spec))
 
 
 def cmd_export_nav2(args: argparse.Namespace) -> int:
     """``mrta export nav2``: one Nav2 waypoint YAML per robot namespace."""
+    from mrta.problem import read_instance
     from mrta.ros.nav2 import export_nav2
 
     problem = read_instance(args.instance)
@@ -42,6 +47,7 @@ def cmd_export_nav2(args: argparse.Namespace) -> int:
 
 def cmd_export_rosbag(args: argparse.Namespace) -> int:
     """``mrta export rosbag``: a rosbag2 folder with one nav_msgs/Path per robot."""
+    from mrta.problem import read_instance
     from mrta.ros.rosbag import bag_info, export_rosbag
 
     problem = read_instance(args.instance)

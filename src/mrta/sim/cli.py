@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, positive_float
 from mrta.errors import InputError
-from mrta.plan import Plan, check_plan, plan_from_dict
-from mrta.problem import Problem, read_instance, read_json
+
+if TYPE_CHECKING:
+    from mrta.plan import Plan
+    from mrta.problem import Problem
 
 
 def load_plan_for(problem: Problem, path: str | Path) -> Plan:
@@ -21,6 +23,9 @@ def load_plan_for(problem: Problem, path: str | Path) -> Plan:
         If the file names another instance, or the plan does not fit the
         problem (unknown robot or task, a task missed or done twice).
     """
+    from mrta.plan import check_plan, plan_from_dict
+    from mrta.problem import read_json
+
     data: Any = read_json(path, "plan")
     plan = plan_from_dict(data)
     made_for = data.get("instance") if isinstance(data, dict) else None
@@ -43,6 +48,7 @@ def load_grid(spec: str | None) -> Any:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``mrta simulate``: drive a plan and print measured against planned figures."""
+    from mrta.problem import read_instance
     from mrta.sim import SimConfig, format_sim_table, simulate
     from mrta.sim.render import animate, plot_final
 
