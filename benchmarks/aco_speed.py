@@ -11,7 +11,9 @@ Each figure comes from a fresh Python process:
   vectorise it, since every move changes what the next one sees;
 - *time limits*: the solver's own wall time (``Result.runtime_s``) for short
   limits on small to large instances (the issue asks for the limit held
-  within 10 % or 0.05 s).
+  within 10 % or 0.05 s);
+- *stop request*: how long a solve of 500 tasks runs on after
+  ``Budget.request_stop()`` (what Ctrl-C calls), asked 0.3 s into the solve.
 
 Timings are wall-clock seconds on whatever shares the CPU; the script prints
 medians of ``--repeat`` processes.
@@ -95,6 +97,23 @@ for size in sys.argv[1].split(","):
         print(n, m, limit, r.runtime_s)
 """
 
+STOP = """
+import threading
+from mrta.costs import euclidean_costs
+from mrta.generate import random_scenario
+from mrta.solvers import Budget
+from mrta.solvers.aco import ACO, ACOParams
+solver = ACO()
+costs = euclidean_costs(random_scenario(20, 500, 100, 100, 1))
+budget = Budget(None)
+timer = threading.Timer(0.3, budget.request_stop)
+timer.start()
+out = solver.solve(costs, ACOParams(iterations=100000, patience=0), 0, budget)
+timer.join()
+assert out.status == "interrupted", out.status
+print(budget.elapsed() - 0.3)
+"""
+
 
 def main() -> None:
     """Print compile, cache-load and local-search timings."""
@@ -142,6 +161,12 @@ def main() -> None:
     for k in range(0, len(out), 4):
         n, m, limit, runtime = out[k : k + 4]
         print(f"{n:>6.0f} {m:>6.0f} {limit:>9g} {runtime:>11.3f} {runtime - limit:>9.3f}")
+    print()
+    late = [_python(STOP, {})[0] for _ in range(args.repeat)]
+    print(
+        f"stop request 0.3 s into a 20 x 500 solve: it ends {statistics.median(late):.3f} s "
+        f"later (median of {args.repeat}; max {max(late):.3f} s)"
+    )
 
 
 if __name__ == "__main__":

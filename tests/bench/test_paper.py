@@ -44,6 +44,7 @@ def tiny(out: Path, *extra: str) -> list[str]:
     ]
 
 
+@pytest.mark.slow
 def test_tiny_bench_writes_csv_summary_and_plots(tmp_path: Path, capsys: Any) -> None:
     """Sizes 3, runs 2: CSV, summary and one PNG per size, and the tables match the CSV."""
     out = tmp_path / "bench"

@@ -32,6 +32,7 @@ def tiny(out: Path, *extra: str) -> list[str]:
     ]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_map_bench_simulates_and_the_table_matches_the_csv(tmp_path: Path, capsys: Any) -> None:
     """--map default: geodesic rows with sim columns, a sim box plot, and table == CSV."""
     out = tmp_path / "bench"
@@ -208,6 +209,7 @@ def test_bad_map_and_simulation_options_exit_2(
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_two_workers_simulate_the_same_runs_as_one() -> None:
     """With two workers, preparation and simulation run in them and give the same rows as one."""
     kw: dict[str, Any] = {"sizes": [2], "runs": 2, "solvers": ["milp"], "map_spec": "default"}

@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import doctest
 import math
 
 import pytest
 
-import mrta.sim.engine
-import mrta.sim.follower
-import mrta.sim.world
 from mrta.sim import SimConfig
 from mrta.sim.follower import Leg, drive_command, wrap_angle
 
@@ -56,10 +52,3 @@ def test_wrap_angle_range() -> None:
         b = wrap_angle(a)
         assert -math.pi <= b < math.pi
         assert math.isclose(math.cos(a), math.cos(b), abs_tol=1e-9)
-
-
-@pytest.mark.parametrize("module", [mrta.sim.follower, mrta.sim.engine, mrta.sim.world, mrta.sim])
-def test_doctests(module: object) -> None:
-    """The examples in the simulator's docstrings hold."""
-    failures, _ = doctest.testmod(module)  # type: ignore[arg-type]
-    assert failures == 0

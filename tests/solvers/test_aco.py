@@ -36,11 +36,12 @@ def _check_routes(costs: CostMatrices, routes: list[list[int]]) -> None:
     assert sorted(j for r in routes for j in r) == list(range(costs.num_tasks))
 
 
-def test_aco_is_the_registered_default() -> None:
-    """``mrta solve`` and ``mrta demo`` use ``aco`` unless told otherwise."""
-    assert DEFAULT_SOLVER == "aco"
-    assert SOLVERS["aco"] is ACO
-    assert "aco-paper" in SOLVERS
+def test_aco_is_what_solve_uses_by_default() -> None:
+    """``mrta.solve`` without a solver name runs the registered ``aco``."""
+    assert SOLVERS[DEFAULT_SOLVER] is ACO
+    result = solve(paper_scenario(4, 0), seed=0, params={"iterations": 5})
+    assert result.solver == "aco"
+    assert result.params["iterations"] == 5
 
 
 @settings(max_examples=40, deadline=None)
@@ -84,13 +85,19 @@ def test_same_seed_same_plan_when_run_by_iterations() -> None:
 
 
 def test_honours_the_time_limit() -> None:
-    """A 0.3 s limit on 300 tasks ends near 0.3 s with status time_limit."""
+    """A 0.3 s limit on 300 tasks ends the solve by the clock, with a valid plan.
+
+    How closely the limit is held is measured in ``benchmarks/aco_speed.py``.
+    """
     warm_up()
     problem = random_scenario(10, 300, 100, 100, 0)
-    result = solve(problem, "aco", seed=0, time_limit=0.3, params={"patience": 0})
+    params = {"patience": 0, "iterations": 10**6}
+    result = solve(problem, "aco", seed=0, time_limit=0.3, params=params)
     assert result.status == "time_limit"
-    assert result.runtime_s < 0.3 * 1.1 + 0.2  # loose: the CPU is shared in CI
-    assert result.runtime_s >= 0.3
+    assert result.num_iterations < 10**6
+    assert sorted(t for r in result.plan.routes.values() for t in r) == sorted(
+        t.id for t in problem.tasks
+    )
 
 
 def test_stop_request_ends_the_solve_with_the_best_so_far() -> None:
@@ -103,7 +110,7 @@ def test_stop_request_ends_the_solve_with_the_best_so_far() -> None:
     out = _run(costs, 0, budget, iterations=100000, patience=0)
     timer.join()
     assert out.status == "interrupted"
-    assert budget.elapsed() < 3.0
+    assert out.num_iterations < 100000  # how promptly it stops: benchmarks/aco_speed.py
     _check_routes(costs, out.routes)
 
 

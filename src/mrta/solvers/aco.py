@@ -293,7 +293,7 @@ def warm_up() -> float:
 
     Runs a tiny colony through every kernel once per process. Numba caches
     the machine code on disk (``cache=True``), so only the first process on a
-    machine compiles (see the README for the measured cost); later ones load
+    machine compiles (the docs' Solvers page gives the measured cost); later ones load
     it, which still takes a moment. :class:`ACO` calls this when it is created,
     before a solve's clock starts, so the first solve holds its time limit.
     """
