@@ -4,18 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+from PIL import Image
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-from PIL import Image  # noqa: E402
-
-from mrta.generate import paper_scenario  # noqa: E402
-from mrta.maps import default_map  # noqa: E402
-from mrta.paths import plan_waypoints  # noqa: E402
-from mrta.plotting import draw_routes, plot_routes  # noqa: E402
-from mrta.result import solve  # noqa: E402
+from mrta.generate import paper_scenario
+from mrta.maps import default_map
+from mrta.paths import plan_waypoints
+from mrta.plotting import draw_routes, plot_routes  # selects the Agg backend
+from mrta.result import solve
 
 
 def test_draw_routes_draws_every_task_and_one_legend_entry_per_robot() -> None:
