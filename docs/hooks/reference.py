@@ -22,7 +22,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "src"
-API_MARKER = re.compile(r"<!-- mrta-api: ([\w.]+) -->")
+API_MARKER = re.compile(r"<!-- mrta-api: (mrta[\w.]*) -->")
 CLI_MARKER = "<!-- mrta-cli -->"
 
 
