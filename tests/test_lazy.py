@@ -16,9 +16,9 @@ HEAVY = ("numpy", "numba", "scipy", "matplotlib", "irsim", "highspy", "rosbags",
 PACKAGES = ("mrta", "mrta.sim", "mrta.ros", "mrta.bench")
 
 
-def _heavy_modules_after(code: str) -> list[str]:
-    """Top-level heavy packages imported by running ``code`` in a fresh interpreter."""
-    probe = f"{code}\nimport sys\nprint(sorted({{m.split('.')[0] for m in sys.modules}}))"
+def _modules_after(code: str) -> set[str]:
+    """Modules imported by running ``code`` in a fresh interpreter."""
+    probe = f"{code}\nimport sys\nprint(sorted(sys.modules))"
     out = subprocess.run(
         [sys.executable, "-c", probe],
         env={"PYTHONPATH": str(SRC)},
@@ -26,7 +26,12 @@ def _heavy_modules_after(code: str) -> list[str]:
         text=True,
         check=True,
     )
-    loaded = eval(out.stdout.strip().splitlines()[-1])
+    return set(eval(out.stdout.strip().splitlines()[-1]))
+
+
+def _heavy_modules_after(code: str) -> list[str]:
+    """Top-level heavy packages imported by running ``code`` in a fresh interpreter."""
+    loaded = {m.split(".")[0] for m in _modules_after(code)}
     return [m for m in HEAVY if m in loaded]
 
 
@@ -46,10 +51,12 @@ def test_start_up_imports_no_heavy_dependency(code: str) -> None:
 
 
 def test_solver_registry_imports_a_solver_only_when_used() -> None:
-    """Listing the solvers imports none; looking one up imports only its module."""
-    code = "from mrta.solvers import SOLVERS\nnames = list(SOLVERS)\nSOLVERS['greedy']"
-    heavy = _heavy_modules_after(code)
-    assert "numba" not in heavy and "highspy" not in heavy and "numpy" in heavy
+    """Listing the solvers imports no solver module; looking one up imports only its own."""
+    listed = _modules_after("from mrta.solvers import SOLVERS\nnames = list(SOLVERS)")
+    assert not {m for m in listed if m.startswith("mrta.solvers.")}
+    used = _modules_after("from mrta.solvers import SOLVERS\nSOLVERS['milp']")
+    assert "mrta.solvers.milp" in used and "highspy" in used
+    assert "mrta.solvers.aco" not in used and "mrta.solvers.pso" not in used
 
 
 @pytest.mark.parametrize("package", PACKAGES)

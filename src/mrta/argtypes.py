@@ -9,6 +9,10 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from mrta.objectives import Objective
 
 
 def _number(text: str) -> float:
@@ -54,3 +58,14 @@ def int_at_least(low: int) -> Callable[[str], int]:
 
 #: An integer >= 0 (counts, seeds).
 non_negative_int = int_at_least(0)
+
+
+def objective(text: str) -> Objective:
+    """An objective name or weights (``makespan``, ``distance=1,makespan=0.5``)."""
+    from mrta.errors import InputError
+    from mrta.objectives import parse_objective
+
+    try:
+        return parse_objective(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

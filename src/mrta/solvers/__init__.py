@@ -10,10 +10,18 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Iterator, Mapping, MutableMapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from mrta._lazy import attach
 from mrta.errors import InputError
-from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
+
+if TYPE_CHECKING:
+    from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
+
+# ``mrta.solvers.base`` needs numpy (through the objectives); listing names must not.
+__getattr__, __dir__ = attach(
+    __name__, {"mrta.solvers.base": ["Budget", "Solver", "SolverOutput", "make_params"]}
+)
 
 
 class SolverRegistry(MutableMapping[str, type[Any]]):
