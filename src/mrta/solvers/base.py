@@ -18,13 +18,11 @@ import types
 import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol
 
+from mrta.costs import CostMatrices
 from mrta.errors import InputError
 from mrta.objectives import CostEvaluator
-
-if TYPE_CHECKING:
-    from mrta.costs import CostMatrices
 
 
 class Budget:
