@@ -14,6 +14,7 @@ a new module cannot go undocumented.
 from __future__ import annotations
 
 import argparse
+import ast
 import os
 import re
 import sys
@@ -58,12 +59,38 @@ def modules_of(package: str) -> list[str]:
     return out
 
 
+def own_names(package: str) -> list[str]:
+    """Public names a package's ``__init__.py`` defines itself (not its re-exports)."""
+    tree = ast.parse((SRC.joinpath(*package.split(".")) / "__init__.py").read_text("utf-8"))
+    names = []
+    for node in tree.body:
+        if isinstance(node, (ast.ClassDef, ast.FunctionDef)):
+            names.append(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names += [t.id for t in targets if isinstance(t, ast.Name)]
+    return [n for n in names if not n.startswith("_")]
+
+
+def api_block(module: str) -> str:
+    """One mkdocstrings block; a package shows its docstring and what it defines itself.
+
+    The names a package re-exports are documented in the modules that define
+    them, not a second time under the package.
+    """
+    if not is_package(module):
+        return f"::: {module}"
+    names = own_names(module)
+    members = "[" + ", ".join(names) + "]" if names else "false"
+    return f"::: {module}\n    options:\n      members: {members}"
+
+
 def api_blocks(package: str) -> str:
     """mkdocstrings blocks for the modules of ``package``."""
     modules = modules_of(package)
     if not modules:
         raise ValueError(f"<!-- mrta-api: {package} -->: no such package under src/")
-    return "\n\n".join(f"::: {m}" for m in modules)
+    return "\n\n".join(api_block(m) for m in modules)
 
 
 def _escape(text: str) -> str:
