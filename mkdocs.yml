@@ -51,6 +51,7 @@ nav:
   - Getting started: getting-started.md
   - Instances and plans: formats.md
   - Solvers: solvers.md
+  - Objectives and fleets: objectives.md
   - Maps: maps.md
   - Simulation: simulation.md
   - ROS 2 export: export.md
