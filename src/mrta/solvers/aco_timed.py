@@ -14,8 +14,9 @@ is improved and compared by the exact objective of the
   random task (for makespan often one of the latest robot's) and its
   nearest tasks leave the plan and go back one by one where the objective
   rises least, then local search; the result becomes the current plan if it
-  is better or only slightly worse (a threshold that shrinks to zero over
-  the run), and the best plan ever seen feeds the pheromone;
+  is better or only slightly worse in its summed terms (a threshold that
+  shrinks to zero over the run), and the best plan ever seen feeds the
+  pheromone;
 - the assignment layer is zero for (task, robot) pairs the robot lacks the
   skills for, so no ant draws them and no move makes them.
 
@@ -48,8 +49,11 @@ RUIN_MAX = 10
 RUINS_PER_ANT = 4
 
 #: Ruin and recreate accepts a plan worse than the current one by up to this
-#: share of its value at the start of a run, shrinking to 0 at the end.
-ACCEPT = 0.01
+#: share of its summed part (distance and delivery terms, not the makespan:
+#: one route decides that, so a worse makespan is no small step) at the start
+#: of a run, shrinking to 0 at the end. Measured at 10 x 100 tasks: 0.003
+#: beat 0 and 0.01 for delivery; plain descent was best for makespan.
+ACCEPT = 0.003
 
 
 class TimedColony:
@@ -223,10 +227,18 @@ class TimedColony:
         wake = np.array([j for i in changed for j in rebuilt[i]], dtype=np.int64)
         routes, _ = self._improve(rebuilt, wake)
         key = self._key(routes)
-        threshold = ACCEPT * max(0.0, 1.0 - frac) * abs(self.current_key[0])
+        threshold = ACCEPT * max(0.0, 1.0 - frac) * self._summed(self.current)
         if self.ev.better(key, self.current_key) or key[0] < self.current_key[0] + threshold:
             self.current, self.current_key = routes, key
         return self._offer(routes)
+
+    def _summed(self, routes: list[list[int]]) -> float:
+        """The part of the objective value that sums over tasks (all but the makespan)."""
+        ev = self.ev
+        if ev.w_makespan == 0.0:
+            return abs(self._key(routes)[0])
+        d, _, total = ev.components(routes)
+        return ev.w_distance * d + ev.w_delivery * total
 
     # -- main loop ------------------------------------------------------------
 
