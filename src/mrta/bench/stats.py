@@ -105,8 +105,6 @@ def wilcoxon_p(values: Sequence[float], reference: Sequence[float]) -> float:
         # scipy warns about small samples (normal approximation); the exact
         # distribution it then uses is what we want.
         warnings.simplefilter("ignore")
-        # imported here: scipy.stats takes about a second to load, and every
-        # ``mrta`` command builds the bench sub-parser
         from scipy import stats as sps  # type: ignore[import-untyped]
 
         res = sps.wilcoxon(diff)
