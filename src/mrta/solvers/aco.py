@@ -405,10 +405,31 @@ def warm_up() -> float:
     costs = CostMatrices(rng.random((n, m)), rng.random((m, m)), rng.random(m))
     params = ACOParams(ants=2, iterations=3, stall=1, candidates=4)
     _Colony(costs, params, 0, Budget(None)).run()
+    _warmed_up = True
+    return time.perf_counter() - t0
+
+
+_timed_warmed_up = False
+
+
+def warm_up_timed() -> float:
+    """Like :func:`warm_up`, for the kernels of the time objectives; seconds taken.
+
+    :meth:`ACO.solve` calls it before its first time-objective (or skills)
+    solve in a process, so distance-only work never loads those kernels.
+    """
+    global _timed_warmed_up
+    if _timed_warmed_up:
+        return 0.0
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(0)
+    n, m = 2, 7
+    costs = CostMatrices(rng.random((n, m)), rng.random((m, m)), rng.random(m))
+    params = ACOParams(ants=2, iterations=3, stall=1, candidates=4)
     for objective in ("makespan", "delivery"):
         ev = CostEvaluator(costs, objective, speed=np.ones(n))
         TimedColony(costs, params, 0, Budget(None), ev, None).run()
-    _warmed_up = True
+    _timed_warmed_up = True
     return time.perf_counter() - t0
 
 
@@ -442,6 +463,7 @@ class ACO:
         evaluator = default_evaluator(costs, evaluator)
         if evaluator.is_distance:
             return _Colony(costs, params, seed, budget, usable_initial(initial, evaluator)).run()
+        warm_up_timed()
         return TimedColony(costs, params, seed, budget, evaluator, initial).run()
 
 
