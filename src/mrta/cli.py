@@ -207,16 +207,21 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def cmd_generate(args: argparse.Namespace) -> int:
     """``mrta generate``: write a random instance."""
     space = _free_space(args)
+    stream_only = (args.rate, args.duration, args.failures, args.downtime)
+    if args.scenario == "stream":
+        return _generate_stream(args, space)
+    if any(v is not None for v in stream_only):
+        raise MrtaError("--rate/--duration/--failures/--downtime apply to --scenario stream only")
     if args.scenario == "paper":
         if args.robots is not None or args.width is not None or args.height is not None:
             raise MrtaError("--robots/--width/--height apply to --scenario random only")
-        problem = paper_scenario(args.tasks, args.seed, space)
+        problem = paper_scenario(10 if args.tasks is None else args.tasks, args.seed, space)
     else:
         if space is not None:
             raise MrtaError("--map applies to --scenario paper only")
         problem = random_scenario(
             args.robots if args.robots is not None else 3,
-            args.tasks,
+            10 if args.tasks is None else args.tasks,
             args.width if args.width is not None else 10.0,
             args.height if args.height is not None else 15.0,
             args.seed,
@@ -224,6 +229,32 @@ def cmd_generate(args: argparse.Namespace) -> int:
     out = args.out or f"{problem.name}.json"
     write_instance(problem, out)
     print(f"{problem.name}: {problem.num_robots} robots, {problem.num_tasks} tasks -> {out}")
+    return 0
+
+
+def _generate_stream(args: argparse.Namespace, space: FreeSpace | None) -> int:
+    """``mrta generate --scenario stream``: a dynamic instance with Poisson arrivals."""
+    from mrta.dispatch.scenario import stream_scenario, write_dynamic
+
+    if args.rate is None or args.duration is None:
+        raise MrtaError("--scenario stream needs --rate (tasks per second) and --duration (s)")
+    if args.width is not None or args.height is not None or args.tasks is not None:
+        raise MrtaError("--tasks/--width/--height do not apply to --scenario stream")
+    inst = stream_scenario(
+        args.rate,
+        args.duration,
+        args.seed,
+        num_robots=args.robots if args.robots is not None else 3,
+        grid=space,
+        failures=args.failures or 0,
+        downtime=args.downtime if args.downtime is not None else 200.0,
+    )
+    out = args.out or f"{inst.name}.json"
+    write_dynamic(inst, out)
+    print(
+        f"{inst.name}: {inst.problem.num_robots} robots, {inst.problem.num_tasks} tasks "
+        f"released over {args.duration:g} s, {len(inst.events)} fleet events -> {out}"
+    )
     return 0
 
 
@@ -374,13 +405,31 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("generate", help="write a random instance")
     p.add_argument(
         "--scenario",
-        choices=["paper", "random"],
+        choices=["paper", "random", "stream"],
         default="paper",
-        help="paper: 3 robots at (0,0),(5,0),(0,4) in 10x15 m; random: uniform",
+        help="paper: 3 robots at (0,0),(5,0),(0,4) in 10x15 m; random: uniform; "
+        "stream: tasks arriving at --rate per second for --duration seconds",
     )
-    p.add_argument("--tasks", type=non_negative_int, default=10)
+    p.add_argument("--tasks", type=non_negative_int, default=None, help="(default 10)")
     p.add_argument(
-        "--robots", type=non_negative_int, default=None, help="random scenario only (default 3)"
+        "--robots",
+        type=non_negative_int,
+        default=None,
+        help="random and stream scenarios (default 3)",
+    )
+    p.add_argument("--rate", type=positive_float, default=None, help="stream: tasks per second")
+    p.add_argument("--duration", type=positive_float, default=None, help="stream: seconds")
+    p.add_argument(
+        "--failures",
+        type=non_negative_int,
+        default=None,
+        help="stream: robots that fail once (default 0)",
+    )
+    p.add_argument(
+        "--downtime",
+        type=positive_float,
+        default=None,
+        help="stream: seconds a failed robot is down (default 200)",
     )
     p.add_argument("--width", type=positive_float, default=None, help="metres (default 10)")
     p.add_argument("--height", type=positive_float, default=None, help="metres (default 15)")
@@ -405,12 +454,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     # Further commands live beside their features; each adds its own subparser.
     from mrta.bench.cli import register as register_bench
+    from mrta.dispatch.cli import register as register_dispatch
     from mrta.ros.cli import register as register_export
     from mrta.sim.cli import register as register_simulate
 
     register_bench(sub)
     register_simulate(sub)
     register_export(sub)
+    register_dispatch(sub)
     return parser
 
 

@@ -1,0 +1,194 @@
+"""The dispatcher's state machine, rules, policies and errors."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from mrta.dispatch import POLICIES, Dispatcher, KinematicFleet
+from mrta.errors import InputError
+from mrta.problem import Robot, Task
+
+
+def _fleet(policy: str = "insertion", **kw: object) -> Dispatcher:
+    robots = [Robot("a", (0, 0), speed=1.0), Robot("b", (10, 0), speed=1.0)]
+    return Dispatcher(robots, policy=policy, replan_iterations=20, **kw)  # type: ignore[arg-type]
+
+
+def test_schedule_follows_the_time_rule() -> None:
+    """Arrival = ready + distance / speed; completion adds the loaded leg."""
+    d = _fleet()
+    u = d.release(Task("t0", (3, 4), (3, 0)), 2.0)
+    assert u.plan.route("a") == ("t0",)
+    assert u.schedule["t0"].pickup_s == pytest.approx(7.0)
+    assert u.schedule["t0"].dropoff_s == pytest.approx(11.0)
+
+
+@pytest.mark.parametrize("policy", POLICIES)
+def test_carried_item_stays_with_its_robot(policy: str) -> None:
+    """After a pickup, no later plan moves the item or puts anything before its drop-off."""
+    d = _fleet(policy, batch_window=1.0)
+    d.release(Task("t0", (1, 0), (9, 0)), 0.0)
+    d.tick(1.0)
+    assert d.plan.route("a")[0] == "t0"
+    d.reached_pickup("a", "t0", 1.0)
+    for k in range(6):  # new work right next to robot a and to the drop-off
+        u = d.release(Task(f"n{k}", (1.0 + k, 0.1), (0, 5)), 2.0 + k)
+        d.tick(2.5 + k)
+        assert u.plan.route("a")[:1] == ("t0",)
+        assert "t0" not in u.reassigned
+    assert d.status("a") == "carrying"
+    assert d.next_stop("a").kind == "dropoff"  # type: ignore[union-attr]
+
+
+def test_failure_puts_the_item_down_as_a_new_pickup() -> None:
+    """A failed robot stops; its item becomes a pickup where it stood, same drop-off."""
+    d = _fleet("replan")
+    d.release(Task("t0", (1, 0), (5, 0)), 0.0)
+    d.reached_pickup("a", "t0", 1.0)
+    u = d.fail("a", 3.0, (3.0, 0.0))
+    assert d.status("a") == "failed"
+    assert u.plan.route("a") == ()
+    assert d.task("t0").pickup == (3.0, 0.0)
+    assert d.task("t0").dropoff == (5.0, 0.0)
+    assert u.plan.route("b") == ("t0",)
+    assert u.reassigned == ["t0"]
+    # robot b drives from (10, 0) to (3, 0), then to (5, 0)
+    assert u.schedule["t0"].pickup_s == pytest.approx(10.0)
+    assert u.schedule["t0"].dropoff_s == pytest.approx(12.0)
+    assert d.next_stop("a") is None
+    u = d.recover("a", 4.0)  # it stands on the item: the re-plan gives it back
+    assert u.plan.route("a") == ("t0",)
+    assert u.reassigned == ["t0"]
+    state = d.state()
+    t0 = next(t for t in state["tasks"] if t["id"] == "t0")
+    assert t0["put_down"] == [{"robot": "a", "time": 3.0, "at": [3.0, 0.0]}]
+    assert t0["pickup_s"] == 1.0  # the first pickup is kept
+    assert state["robots"][0]["failures"] == [[3.0, 4.0]]
+
+
+def test_nearest_idle_is_first_in_first_out() -> None:
+    """The oldest open task goes to the nearest idle robot; one task per robot."""
+    d = _fleet("nearest-idle")
+    d.release(Task("old", (9, 0), (9, 1)), 0.0)
+    u = d.release(Task("new", (1, 0), (1, 1)), 0.0)
+    assert u.plan.route("b") == ("old",)  # b is nearest to the oldest
+    assert u.plan.route("a") == ("new",)
+    u = d.release(Task("third", (0, 0), (0, 1)), 1.0)
+    assert "third" not in {t for r in u.plan.routes.values() for t in r}
+    assert d.state()["tasks"][2]["status"] == "open"
+    d.reached_pickup("a", "new", 1.0)
+    u = d.delivered("a", "new", 2.0)
+    assert u.plan.route("a") == ("third",)
+
+
+def test_insertion_never_reorders() -> None:
+    """insertion keeps the relative order of queued tasks."""
+    d = Dispatcher([Robot("a", (0, 0), speed=1.0)], policy="insertion")
+    d.release(Task("t0", (5, 0), (6, 0)), 0.0)
+    d.release(Task("t1", (1, 0), (2, 0)), 0.0)
+    u = d.release(Task("t2", (3, 0), (4, 0)), 0.0)
+    route = u.plan.route("a")
+    assert route.index("t1") < route.index("t0")
+    assert set(route) == {"t0", "t1", "t2"}
+
+
+def test_replan_is_no_worse_than_insertion_on_its_frame() -> None:
+    """A re-plan keeps the solver's plan only when it beats the insertion plan."""
+    ins, rep = _fleet("insertion"), _fleet("replan")
+    tasks = [
+        Task(f"t{k}", ((7 * k) % 10, (3 * k) % 10), ((5 * k) % 10, (k * k) % 10)) for k in range(8)
+    ]
+    for d in (ins, rep):
+        d.release_many(tasks, 0.0)
+    done_ins = sum(t.dropoff_s for t in ins.schedule.values())
+    done_rep = sum(t.dropoff_s for t in rep.schedule.values())
+    assert done_rep <= done_ins + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("event", "message"),
+    [
+        (lambda d: d.release(Task("t0", (0, 0), (1, 1)), 5.0), "released already"),
+        (lambda d: d.release(Task("x", (0, 0), (1, 1)), 1.0), "goes backwards"),
+        (lambda d: d.reached_pickup("zz", "t0", 6.0), "unknown robot 'zz'"),
+        (lambda d: d.reached_pickup("a", "nope", 6.0), "unknown task 'nope'"),
+        (lambda d: d.delivered("b", "t0", 6.0), "robot 'b' carries nothing"),
+        (lambda d: d.recover("a", 6.0), "has not failed"),
+        (lambda d: d.position("a", (float("nan"), 0), 6.0), "not a finite point"),
+        (lambda d: d.reached_pickup("b", "t0", 6.0), "not queued for robot 'b'"),
+    ],
+)
+def test_bad_events_raise_and_change_nothing(event: object, message: str) -> None:
+    """A bad event raises a one-line InputError; the state is as before."""
+    d = _fleet()
+    d.release(Task("t0", (1, 0), (1, 1)), 2.0)
+    before = copy.deepcopy(d.state())
+    with pytest.raises(InputError, match=message):
+        event(d)  # type: ignore[operator]
+    assert d.state() == before
+
+
+def test_failing_twice_is_an_error() -> None:
+    """A robot that is down cannot fail again."""
+    d = _fleet()
+    d.fail("a", 1.0)
+    with pytest.raises(InputError, match="has failed already"):
+        d.fail("a", 2.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"policy": "magic"}, "unknown policy 'magic'"),
+        ({"replan_budget": 0.0}, "replan budget must be > 0"),
+        ({"replan_iterations": 0}, "replan iterations must be an integer >= 1"),
+        ({"objective": "speed"}, "objective 'speed'"),
+        ({"seed": -1}, "seed must be an integer >= 0"),
+        ({"batch_window": -3}, "batch window"),
+    ],
+)
+def test_bad_options(kwargs: dict[str, object], message: str) -> None:
+    """Every option is checked when the dispatcher is made."""
+    with pytest.raises(InputError, match=message):
+        Dispatcher([Robot("a", (0, 0))], **kwargs)  # type: ignore[arg-type]
+
+
+def test_all_robots_down_leaves_tasks_open_then_reported() -> None:
+    """With every robot failed tasks wait; close() reports them with the reason."""
+    d = _fleet()
+    d.fail("a", 0.0)
+    d.fail("b", 0.0)
+    u = d.release(Task("t0", (1, 0), (1, 1)), 1.0)
+    assert all(not r for r in u.plan.routes.values())
+    u = d.close(2.0)
+    assert u.rejected and "has failed" in u.rejected[0][1]
+    assert d.state()["tasks"][0]["status"] == "undelivered"
+
+
+def test_batch_waits_for_its_window() -> None:
+    """batch plans released tasks only at the end of each window."""
+    d = _fleet("batch", batch_window=10.0)
+    d.tick(0.0)
+    u = d.release(Task("t0", (1, 0), (1, 1)), 1.0)
+    assert not u.replanned and u.plan.route("a") == ()
+    assert d.next_wakeup() == 10.0
+    u = d.tick(10.0)
+    assert u.replanned and u.plan.route("a") == ("t0",)
+    assert d.next_wakeup() is None
+
+
+def test_kinematic_fleet_drives_exactly() -> None:
+    """Events come at distance / speed, delivered once, in time order."""
+    d = _fleet("insertion")
+    fleet = KinematicFleet(d)
+    d.release(Task("t0", (3, 4), (3, 0)), 0.0)
+    events = fleet.advance_to(100.0)
+    assert [(e["type"], e["robot"], e["time"]) for e in events] == [
+        ("pickup", "a", 5.0),
+        ("dropoff", "a", 9.0),
+    ]
+    assert fleet.distances()["a"] == pytest.approx(9.0)
+    assert fleet.busy_times()["a"] == pytest.approx(9.0)
+    assert fleet.next_event_time() is None
