@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mrta.costs import euclidean_costs
-from mrta.dispatch.pointcosts import PointCosts, geodesic_metric
+from mrta.dispatch.pointcosts import GeodesicCosts, PointCosts
 from mrta.generate import paper_scenario
 from mrta.geodesic import geodesic_costs
 from mrta.maps import default_map
@@ -33,15 +33,16 @@ def test_euclidean_matches_static_costs() -> None:
 
 
 def test_geodesic_matches_static_costs() -> None:
-    """On the warehouse map the store gives geodesic_costs' matrices.
-
-    The store marches from whichever end of a pair it meets first, geodesic_costs
-    always from the pickup; fast marching is symmetric to within its error (< 0.5 %).
-    """
+    """On the warehouse map the fields give geodesic_costs' matrices (both march from pickups)."""
     space = default_map().inflate()
-    problem = paper_scenario(8, seed=1, grid=space)
-    c = _store(problem, PointCosts(geodesic_metric(space), "geodesic", space.check_point))
+    problem = paper_scenario(30, seed=1, grid=space)
+    store = GeodesicCosts(space)
+    for k in range(20):  # fill and empty the store so that it grows and reuses slots
+        store.add(f"x{k}", problem.tasks[k].pickup, problem.tasks[k].dropoff)
+    for k in range(20):
+        store.remove(f"x{k}")
+    c = _store(problem, store)
     ref = geodesic_costs(problem, space)
-    assert pytest.approx(ref.S, rel=5e-3) == c.S
-    assert pytest.approx(ref.T, rel=5e-3) == c.T
-    assert pytest.approx(ref.L, rel=5e-3) == c.L
+    assert pytest.approx(ref.S, rel=1e-9) == c.S
+    assert pytest.approx(ref.T, rel=1e-9) == c.T
+    assert pytest.approx(ref.L, rel=1e-9) == c.L

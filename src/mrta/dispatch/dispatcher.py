@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
@@ -261,6 +262,11 @@ class Dispatcher:
         self.num_replans = 0
         self.latencies: list[float] = []
         self.num_reassignments = 0
+        self._event_t0 = 0.0
+        # Wall time an event takes beyond its solver's limit (recent maximum), so
+        # that the whole event, not only the solver, keeps to the budget.
+        self._overheads: deque[float] = deque([0.02], maxlen=20)
+        self._solve_mark: tuple[float, float] | None = None
 
     # ----------------------------------------------------------------- queries
     @property
@@ -646,6 +652,7 @@ class Dispatcher:
         rejected: list[tuple[str, str]] | None = None,
     ) -> Update:
         """Let the policy act on the event, then report."""
+        self._event_t0 = t0
         plan_now = False
         if self.policy == "nearest-idle":
             plan_now = not event_only
@@ -689,7 +696,12 @@ class Dispatcher:
         for tid, _ in rejected:
             if tid in self._costs:
                 self._costs.remove(tid)
-        latency = _time.perf_counter() - t0
+        end = _time.perf_counter()
+        latency = end - t0
+        if self._solve_mark is not None:
+            limit, started = self._solve_mark
+            self._overheads.append(max(0.0, end - started - limit))
+            self._solve_mark = None
         if replanned:
             self.num_replans += 1
             self.latencies.append(latency)
@@ -718,9 +730,14 @@ class Dispatcher:
             ready[k] = self._carry_done(r, rec) - now
         tasks = [self._tasks[t].current for t in task_ids]
         service = np.array([sum(_service(t)) for t in tasks])
-        allowed = np.array(
-            [[set(_skills(t)) <= set(_skills(r.spec)) for t in tasks] for r in robots], dtype=bool
-        ).reshape(len(robots), m)
+        allowed = np.ones((len(robots), m), dtype=bool)
+        by_need: dict[frozenset[str], list[int]] = {}
+        for j, t in enumerate(tasks):
+            if _skills(t):
+                by_need.setdefault(frozenset(_skills(t)), []).append(j)
+        for need, cols in by_need.items():
+            able = np.array([need <= set(_skills(r.spec)) for r in robots], dtype=bool)
+            allowed[:, cols] = able[:, None]
         return Frame(
             now=now,
             robot_ids=tuple(r.spec.id for r in robots),
@@ -737,13 +754,9 @@ class Dispatcher:
         """When ``r`` will have completed the drop-off of the item it carries (absolute s)."""
         pick_service, drop_service = _service(rec.current)
         assert rec.last_pickup_s is not None
-        leave = max(r.time, rec.last_pickup_s + pick_service)
-        here = np.array([r.position], float)
-        if r.position == rec.current.pickup:
-            rest = self._costs.loaded_leg(rec.task.id)
-        else:
-            rest = float(self._costs.metric(here, np.array([rec.current.dropoff], float))[0, 0])
-        return max(self._now, leave + rest / r.spec.speed + drop_service)
+        leave = rec.last_pickup_s + pick_service
+        leg = self._costs.loaded_leg(rec.task.id)
+        return max(self._now, leave + leg / r.spec.speed + drop_service)
 
     def _current_routes(self, frame: Frame) -> Routes:
         col = {t: j for j, t in enumerate(frame.task_ids)}
@@ -785,8 +798,13 @@ class Dispatcher:
         remap = {int(j): k for k, j in enumerate(keep)}
         initial = [[remap[j] for j in r] for r in routes]
         seed = int(self._rng.integers(2**31 - 1))
+        limit = None
+        if self.replan_iterations is None:
+            spent = _time.perf_counter() - self._event_t0
+            limit = max(0.1 * self.replan_budget, self.replan_budget - spent - max(self._overheads))
+            self._solve_mark = (limit, _time.perf_counter())
         candidate = _solve_frame(
-            sub_frame, self.solver, initial, seed, self.replan_budget, self.replan_iterations
+            sub_frame, self.solver, initial, seed, limit, self.replan_iterations
         )
         if candidate is None or not sub_frame.feasible(candidate):
             return routes
@@ -867,7 +885,7 @@ def _solve_frame(
     solver: str,
     initial: Routes,
     seed: int,
-    budget: float,
+    time_limit: float | None,
     iterations: int | None,
 ) -> Routes | None:
     """Solve a frame with a registered static solver; ``None`` if it finds no plan."""
@@ -886,7 +904,7 @@ def _solve_frame(
             problem,
             solver,
             seed=seed,
-            time_limit=None if iterations is not None else budget,
+            time_limit=time_limit,
             params=params,
             costs=frame.costs,
         )
@@ -902,10 +920,10 @@ def _point_costs(costs: OccupancyGrid | FreeSpace | Metric | None) -> PointCosts
     if costs is None:
         return PointCosts(euclidean_metric, "euclidean")
     if isinstance(costs, (OccupancyGrid, FreeSpace)):
-        from mrta.dispatch.pointcosts import geodesic_metric
+        from mrta.dispatch.pointcosts import GeodesicCosts
 
         space = as_free_space(costs, None, None) if isinstance(costs, OccupancyGrid) else costs
-        return PointCosts(geodesic_metric(space), "geodesic", space.check_point)
+        return GeodesicCosts(space)
     if callable(costs):
         return PointCosts(costs, getattr(costs, "__name__", "custom"))
     raise InputError(f"costs must be None, a map or a distance function, got {costs!r}")
