@@ -11,8 +11,5 @@ from mrta.dispatch.scenario import DynamicInstance, FleetEvent, stream_scenario
 def failing_stream() -> DynamicInstance:
     """3 robots at ~80 % load, 40-odd tasks, robot r1 down from 200 s to 400 s."""
     inst = stream_scenario(0.047, 850.0, seed=3)
-    return DynamicInstance(
-        inst.problem,
-        inst.releases,
-        (FleetEvent(200.0, "r1", "fail"), FleetEvent(400.0, "r1", "recover")),
-    )
+    events = (FleetEvent(200.0, "r1", "fail"), FleetEvent(400.0, "r1", "recover"))
+    return DynamicInstance(inst.problem, events)

@@ -48,11 +48,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mrta.dispatch.frame import Frame, Routes, parse_weights
+from mrta.dispatch.frame import Frame, Routes
 from mrta.dispatch.pointcosts import Metric, PointCosts, euclidean_metric
 from mrta.errors import InputError, MrtaError
 from mrta.generate import check_seed
-from mrta.plan import Plan
+from mrta.objectives import parse_objective
+from mrta.plan import Plan, TaskTimes
 from mrta.problem import Problem, Robot, Task, _point
 
 if TYPE_CHECKING:
@@ -69,15 +70,6 @@ TASK_STATES = ("open", "assigned", "picked", "delivered", "rejected", "undeliver
 #: Iterations without improvement after which a re-plan's solver stops early.
 REPLAN_PATIENCE = 25
 _EPS = 1e-9
-
-
-@dataclass(frozen=True)
-class TaskTimes:
-    """Planned times of one task: its robot, arrival at pickup, drop-off completion (s)."""
-
-    robot: str
-    pickup_s: float
-    dropoff_s: float
 
 
 @dataclass(frozen=True)
@@ -154,14 +146,6 @@ class _Task:
     reassignments: int = 0
     owner: str | None = None  # last robot it was planned on or carried by
     put_down: list[dict[str, Any]] = field(default_factory=list)
-
-
-def _skills(item: Robot | Task) -> tuple[str, ...]:
-    return tuple(getattr(item, "skills", ()))
-
-
-def _service(task: Task) -> tuple[float, float]:
-    return float(getattr(task, "pickup_service", 0.0)), float(getattr(task, "dropoff_service", 0.0))
 
 
 def _percentile(values: Sequence[float], q: float) -> float | None:
@@ -243,8 +227,7 @@ class Dispatcher:
         from mrta.solvers import get_solver
 
         get_solver(solver)
-        self.objective = objective
-        self.weights = parse_weights(objective)
+        self.objective = parse_objective(objective)
         self.policy = policy
         self.replan_budget = float(replan_budget)
         self.replan_iterations = replan_iterations
@@ -308,10 +291,10 @@ class Dispatcher:
             return None
         if r.carrying is not None:
             t = self._tasks[r.carrying].current
-            return Stop(t.id, "dropoff", t.dropoff, _service(t)[1])
+            return Stop(t.id, "dropoff", t.dropoff, t.dropoff_service)
         if r.route:
             t = self._tasks[r.route[0]].current
-            return Stop(t.id, "pickup", t.pickup, _service(t)[0])
+            return Stop(t.id, "pickup", t.pickup, t.pickup_service)
         return None
 
     def next_wakeup(self) -> float | None:
@@ -401,7 +384,7 @@ class Dispatcher:
             if task.id in self._tasks or task.id in seen:
                 raise InputError(f"task {task.id!r} was released already")
             seen.add(task.id)
-            release = float(getattr(task, "release", 0.0))
+            release = task.release
             if release > time + _EPS:
                 raise InputError(
                     f"task {task.id!r} is released at {time} s, before its release {release} s"
@@ -604,8 +587,8 @@ class Dispatcher:
     def _admit(self, rec: _Task) -> str | None:
         """Store a task's distances; the reason it can never be done, if so."""
         task = rec.current
-        need = set(_skills(task))
-        if need and not any(need <= set(_skills(r.spec)) for r in self._robots.values()):
+        need = set(task.skills)
+        if need and not any(need <= set(r.spec.skills) for r in self._robots.values()):
             return f"no robot has the skills {sorted(need)}"
         for what, point in (("pickup", task.pickup), ("drop-off", task.dropoff)):
             why = self._costs.check_point(point, f"task {task.id!r}: {what}")
@@ -622,8 +605,8 @@ class Dispatcher:
         return None
 
     def _why_undone(self, rec: _Task) -> str:
-        need = set(_skills(rec.current))
-        able = [r for r in self._robots.values() if need <= set(_skills(r.spec))]
+        need = set(rec.current.skills)
+        able = [r for r in self._robots.values() if need <= set(r.spec.skills)]
         if all(r.failed for r in able):
             names = ", ".join(r.spec.id for r in able)
             return f"every robot that can do it ({names}) has failed"
@@ -634,11 +617,11 @@ class Dispatcher:
 
     def _waiting_tasks(self) -> list[_Task]:
         """Open tasks that a working robot can do, oldest first."""
-        skills = {frozenset(_skills(r.spec)) for r in self._working()}
+        skills = {frozenset(r.spec.skills) for r in self._working()}
         return [
             rec
             for rec in self._tasks.values()
-            if rec.status == "open" and any(set(_skills(rec.current)) <= s for s in skills)
+            if rec.status == "open" and any(set(rec.current.skills) <= s for s in skills)
         ]
 
     def _after_change(
@@ -716,47 +699,35 @@ class Dispatcher:
         now = self._now
         m = len(task_ids)
         S = np.zeros((len(robots), m))
-        ready = np.zeros(len(robots))
         loose = [k for k, r in enumerate(robots) if r.carrying is None]
         if loose and m:
-            S[loose] = self._costs.from_points(
-                np.array([robots[k].position for k in loose]), task_ids
-            )
+            points = np.array([robots[k].position for k in loose], float)
+            S[loose] = self._costs.from_points(points, task_ids)
+        specs = []
         for k, r in enumerate(robots):
             if r.carrying is None:
+                ready = max(0.0, r.spec.ready - now)  # busy until its ready time
+                specs.append(replace(r.spec, start=r.position, ready=ready))
                 continue
             rec = self._tasks[r.carrying]
             S[k] = self._costs.from_dropoff(r.carrying, task_ids)
-            ready[k] = self._carry_done(r, rec) - now
-        tasks = [self._tasks[t].current for t in task_ids]
-        service = np.array([sum(_service(t)) for t in tasks])
-        allowed = np.ones((len(robots), m), dtype=bool)
-        by_need: dict[frozenset[str], list[int]] = {}
-        for j, t in enumerate(tasks):
-            if _skills(t):
-                by_need.setdefault(frozenset(_skills(t)), []).append(j)
-        for need, cols in by_need.items():
-            able = np.array([need <= set(_skills(r.spec)) for r in robots], dtype=bool)
-            allowed[:, cols] = able[:, None]
-        return Frame(
-            now=now,
-            robot_ids=tuple(r.spec.id for r in robots),
-            task_ids=tuple(task_ids),
-            costs=self._costs.matrices(S, task_ids),
-            speed=np.array([r.spec.speed for r in robots], float),
-            ready=ready,
-            service=service,
-            allowed=allowed,
-            weights=self.weights,
-        )
+            ready = self._carry_done(r, rec) - now
+            specs.append(replace(r.spec, start=rec.current.dropoff, ready=ready))
+        tasks = tuple(self._tasks[t].current for t in task_ids)
+        problem = Problem(tuple(specs), tasks, "dispatch")
+        return Frame.build(now, problem, self._costs.matrices(S, task_ids), self.objective)
 
     def _carry_done(self, r: _Robot, rec: _Task) -> float:
-        """When ``r`` will have completed the drop-off of the item it carries (absolute s)."""
-        pick_service, drop_service = _service(rec.current)
+        """When ``r`` will have completed the drop-off it carries (absolute s, not before now).
+
+        The robot leaves the pickup when its service ends and drives the loaded
+        leg at its speed (the time rule of :mod:`mrta.objectives`).
+        """
         assert rec.last_pickup_s is not None
-        leave = rec.last_pickup_s + pick_service
+        task = rec.current
+        leave = rec.last_pickup_s + task.pickup_service
         leg = self._costs.loaded_leg(rec.task.id)
-        return max(self._now, leave + leg / r.spec.speed + drop_service)
+        return max(self._now, leave + leg / r.spec.speed + task.dropoff_service)
 
     def _current_routes(self, frame: Frame) -> Routes:
         col = {t: j for j, t in enumerate(frame.task_ids)}
@@ -771,11 +742,7 @@ class Dispatcher:
         planned = [t for r in self._working() for t in r.route]
         waiting = [rec.task.id for rec in self._waiting_tasks()]
         frame = self._frame(planned + waiting)
-        routes = self._current_routes(frame)
-        for j in range(len(planned), frame.num_tasks):
-            spot = frame.insertion(routes, j)
-            if spot is not None:
-                routes[spot[0]].insert(spot[1], j)
+        routes = frame.insert(self._current_routes(frame), range(len(planned), frame.num_tasks))
         if self.policy in ("replan", "batch"):
             routes = self._optimise(frame, routes)
         self._apply(frame, routes)
@@ -785,17 +752,12 @@ class Dispatcher:
         """Re-optimise the frame's open tasks with the static solver, warm-started."""
         placed = sorted(j for r in routes for j in r)
         if len(placed) == 1:  # one task: its cheapest insertion is the best plan
-            alone: Routes = [[] for _ in routes]
-            spot = frame.insertion(alone, placed[0])
-            if spot is not None:
-                alone[spot[0]].append(placed[0])
-                return alone
+            return frame.insert([[] for _ in routes], placed)
         if len(placed) < 2:
             return routes
         # Solve only the tasks that are placed (others wait for a robot with their skills).
-        keep = np.array(placed, dtype=np.intp)
-        sub_frame = _restrict(frame, keep)
-        remap = {int(j): k for k, j in enumerate(keep)}
+        sub = frame.restrict(placed)
+        remap = {j: k for k, j in enumerate(placed)}
         initial = [[remap[j] for j in r] for r in routes]
         seed = int(self._rng.integers(2**31 - 1))
         limit = None
@@ -803,13 +765,11 @@ class Dispatcher:
             spent = _time.perf_counter() - self._event_t0
             limit = max(0.1 * self.replan_budget, self.replan_budget - spent - max(self._overheads))
             self._solve_mark = (limit, _time.perf_counter())
-        candidate = _solve_frame(
-            sub_frame, self.solver, initial, seed, limit, self.replan_iterations
-        )
-        if candidate is None or not sub_frame.feasible(candidate):
+        candidate = _solve_frame(sub, self.solver, initial, seed, limit, self.replan_iterations)
+        if candidate is None or not sub.feasible(candidate):
             return routes
-        if sub_frame.value(candidate) < sub_frame.value(initial):
-            return [[int(keep[j]) for j in r] for r in candidate]
+        if sub.evaluator.better(sub.key(candidate), sub.key(initial)):
+            return [[placed[j] for j in r] for r in candidate]
         return routes
 
     def _assign_nearest_idle(self) -> bool:
@@ -822,10 +782,9 @@ class Dispatcher:
         D = self._costs.from_points(np.array([r.position for r in idle], float), ids)
         free = np.ones(len(idle), dtype=bool)
         for j, rec in enumerate(waiting):
-            need = set(_skills(rec.current))
-            ok = (
-                free & np.array([need <= set(_skills(r.spec)) for r in idle]) & np.isfinite(D[:, j])
-            )
+            need = set(rec.current.skills)
+            able = np.array([need <= set(r.spec.skills) for r in idle])
+            ok = free & able & np.isfinite(D[:, j])
             if not ok.any():
                 continue
             k = int(np.argmin(np.where(ok, D[:, j], np.inf)))
@@ -855,29 +814,18 @@ class Dispatcher:
 
     def _set_schedule(self, frame: Frame, routes: Routes) -> None:
         schedule: dict[str, TaskTimes] = {}
-        for i, rid in enumerate(frame.robot_ids):
-            r = self._robots[rid]
+        arrive, done = frame.times(routes)
+        for i, robot in enumerate(frame.problem.robots):
+            r = self._robots[robot.id]
             if r.carrying is not None:
                 rec = self._tasks[r.carrying]
                 assert rec.last_pickup_s is not None
                 schedule[r.carrying] = TaskTimes(
-                    rid, rec.last_pickup_s, frame.now + float(frame.ready[i])
+                    robot.id, rec.last_pickup_s, frame.now + robot.ready
                 )
-            for j, (arrive, done) in zip(routes[i], frame.route_times(i, routes[i]), strict=True):
-                schedule[frame.task_ids[j]] = TaskTimes(rid, frame.now + arrive, frame.now + done)
+            for j in routes[i]:
+                schedule[frame.task_ids[j]] = TaskTimes(robot.id, float(arrive[j]), float(done[j]))
         self._schedule = schedule
-
-
-def _restrict(frame: Frame, keep: np.ndarray) -> Frame:
-    c = frame.costs
-    costs = type(c)(c.S[:, keep], c.T[np.ix_(keep, keep)], c.L[keep], metric=c.metric)
-    return replace(
-        frame,
-        task_ids=tuple(frame.task_ids[j] for j in keep),
-        costs=costs,
-        service=frame.service[keep],
-        allowed=frame.allowed[:, keep],
-    )
 
 
 def _solve_frame(
@@ -888,29 +836,26 @@ def _solve_frame(
     time_limit: float | None,
     iterations: int | None,
 ) -> Routes | None:
-    """Solve a frame with a registered static solver; ``None`` if it finds no plan."""
+    """Solve a frame with a registered static solver, warm-started; ``None`` if it fails."""
     from mrta.result import solve
 
-    robots = tuple(
-        Robot(rid, (0.0, 0.0), float(frame.speed[i])) for i, rid in enumerate(frame.robot_ids)
-    )
-    tasks = tuple(Task(tid, (0.0, 0.0), (0.0, 0.0)) for tid in frame.task_ids)
-    problem = Problem(robots, tasks, "dispatch")
     params: dict[str, Any] = {"patience": REPLAN_PATIENCE}
     if iterations is not None:
         params["iterations"] = iterations
     try:
         result = solve(
-            problem,
+            frame.problem,
             solver,
             seed=seed,
             time_limit=time_limit,
             params=params,
-            costs=frame.costs,
+            costs=frame.evaluator.costs,
+            objective=frame.evaluator.objective,
+            initial=Plan.from_indices(frame.problem, initial),
         )
     except MrtaError:
         return None
-    return result.plan.to_indices(problem)
+    return result.plan.to_indices(frame.problem)
 
 
 def _point_costs(costs: OccupancyGrid | FreeSpace | Metric | None) -> PointCosts:

@@ -36,6 +36,7 @@ class _Mover:
     rid: str
     speed: float
     position: Point
+    free_at: float = 0.0  # the robot's ready time: it stands until then
     stop: Stop | None = None
     path: list[Point] = field(default_factory=list)  # points still to drive through
     dwell_end: float | None = None
@@ -88,7 +89,9 @@ class KinematicFleet:
         if unknown:
             raise InputError(f"starts name unknown robot(s) {', '.join(map(repr, unknown))}")
         self._movers = {
-            r.id: _Mover(r.id, r.speed, _point(starts.get(r.id, r.start), f"robot {r.id!r}: start"))
+            r.id: _Mover(
+                r.id, r.speed, _point(starts.get(r.id, r.start), f"robot {r.id!r}: start"), r.ready
+            )
             for r in dispatcher.robots
         }
 
@@ -154,7 +157,7 @@ class KinematicFleet:
             return m.dwell_end
         if m.stop is None:
             return None
-        return self.time + m.remaining() / m.speed
+        return max(self.time, m.free_at) + m.remaining() / m.speed
 
     def _sync(self) -> None:
         """Follow the dispatcher: new stops, failures, recoveries."""
@@ -194,8 +197,10 @@ class KinematicFleet:
                 continue
             if m.stop is None:
                 continue
-            m.busy_s += dt
-            self._drive(m, m.speed * dt)
+            drive = t - max(self.time, m.free_at)
+            if drive > 0:
+                m.busy_s += drive
+                self._drive(m, m.speed * drive)
         self.time = t
 
     @staticmethod

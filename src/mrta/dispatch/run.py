@@ -221,7 +221,7 @@ def run_dispatch(
         if should_stop is not None and should_stop():
             interrupted = True
             break
-        t_rel = instance.releases[releases[k_rel].id] if k_rel < total else math.inf
+        t_rel = releases[k_rel].release if k_rel < total else math.inf
         t_ev = events[k_ev].time if k_ev < len(events) else math.inf
         wake = dispatcher.next_wakeup()
         t_next = min(t_rel, t_ev, math.inf if wake is None else wake)
@@ -246,7 +246,7 @@ def run_dispatch(
                 stops.append({"time": now, "robot": ev.robot, "task": None, "type": ev.type})
             elif t_rel <= t_next:
                 group = []
-                while k_rel < total and instance.releases[releases[k_rel].id] <= now:
+                while k_rel < total and releases[k_rel].release <= now:
                     group.append(releases[k_rel])
                     k_rel += 1
                 dispatcher.release_many(group, now)
@@ -281,7 +281,7 @@ def run_dispatch(
     return RunResult(
         instance=instance.name,
         policy=d.policy,
-        objective=d.objective,
+        objective=d.objective.name,
         executor=executor_name,
         settings={
             "replan_budget_s": d.replan_budget,

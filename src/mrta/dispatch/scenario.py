@@ -54,31 +54,21 @@ class FleetEvent:
 
 @dataclass(frozen=True)
 class DynamicInstance:
-    """Robots, tasks with release times, and fleet events.
+    """Robots, tasks with release times (``Task.release``), and fleet events.
 
     Attributes
     ----------
     problem
         Robots and every task of the run.
-    releases
-        Release time (s) of each task id.
     events
-        Failures and recoveries, in time order.
+        Failures and recoveries, in time order (checked: known robots, a
+        robot fails only while up and recovers only while down).
     """
 
     problem: Problem
-    releases: Mapping[str, float]
     events: tuple[FleetEvent, ...] = ()
 
     def __post_init__(self) -> None:
-        for task in self.problem.tasks:
-            t = self.releases.get(task.id, 0.0)
-            _check_time(t, f"task {task.id!r}: release")
-        object.__setattr__(
-            self,
-            "releases",
-            {t.id: float(self.releases.get(t.id, 0.0)) for t in self.problem.tasks},
-        )
         object.__setattr__(self, "events", _check_events(self.problem, self.events))
 
     @property
@@ -86,13 +76,15 @@ class DynamicInstance:
         """The instance name."""
         return self.problem.name
 
+    @property
+    def releases(self) -> dict[str, float]:
+        """Release time (s) of each task id."""
+        return {t.id: t.release for t in self.problem.tasks}
+
     def release_order(self) -> list[Task]:
         """Tasks by release time (file order among equal times)."""
-        order = sorted(
-            range(self.problem.num_tasks),
-            key=lambda k: (self.releases[self.problem.tasks[k].id], k),
-        )
-        return [self.problem.tasks[k] for k in order]
+        tasks = self.problem.tasks
+        return [tasks[k] for k in sorted(range(len(tasks)), key=lambda k: (tasks[k].release, k))]
 
 
 def _check_time(value: Any, where: str) -> float:
@@ -136,19 +128,6 @@ def dynamic_from_dict(data: Any) -> DynamicInstance:
     raw_events = data.pop("events", [])
     if not isinstance(raw_events, list):
         raise InputError("instance 'events' must be a list")
-    releases: dict[str, float] = {}
-    raw_tasks = data.get("tasks")
-    if isinstance(raw_tasks, list):
-        tasks = []
-        for k, td in enumerate(raw_tasks):
-            if isinstance(td, Mapping) and "release" in td:
-                td = dict(td)
-                tid = td.get("id")
-                releases[str(tid)] = _check_time(
-                    td.pop("release"), f"task {tid!r}: release" if tid else f"tasks[{k}]: release"
-                )
-            tasks.append(td)
-        data["tasks"] = tasks
     problem = problem_from_dict(data)
     events = []
     for k, ed in enumerate(raw_events):
@@ -164,14 +143,12 @@ def dynamic_from_dict(data: Any) -> DynamicInstance:
         events.append(
             FleetEvent(_check_time(ed["time"], f"{where}: time"), ed["robot"], ed["type"])
         )
-    return DynamicInstance(problem, releases, tuple(events))
+    return DynamicInstance(problem, tuple(events))
 
 
 def dynamic_to_dict(instance: DynamicInstance) -> dict[str, Any]:
     """Inverse of :func:`dynamic_from_dict`."""
     out = problem_to_dict(instance.problem)
-    for td in out["tasks"]:
-        td["release"] = instance.releases[td["id"]]
     out["events"] = [{"time": e.time, "robot": e.robot, "type": e.type} for e in instance.events]
     return out
 
@@ -263,7 +240,10 @@ def stream_scenario(
         times = np.concatenate([times, times[-1] + np.cumsum(rng.exponential(1.0 / rate, 64))])
     times = np.round(times[times < duration], 3)
     pts = sample(2 * len(times), [r.start for r in robots]).reshape(-1, 4)
-    tasks = tuple(Task(f"t{j}", (p[0], p[1]), (p[2], p[3])) for j, p in enumerate(pts))
+    tasks = tuple(
+        Task(f"t{j}", (p[0], p[1]), (p[2], p[3]), release=float(at))
+        for j, (p, at) in enumerate(zip(pts, times, strict=True))
+    )
     events: list[FleetEvent] = []
     for k in sorted(rng.choice(num_robots, size=failures, replace=False).tolist()):
         at = round(float(rng.uniform(0.0, 0.7 * duration)), 3)
@@ -271,9 +251,7 @@ def stream_scenario(
     map_tag = "" if grid is None else "-map"
     name = f"stream-{num_robots}r-{rate:g}per_s-{duration:g}s-s{seed}{map_tag}"
     problem = Problem(robots, tasks, name)
-    return DynamicInstance(
-        problem, {t.id: float(s) for t, s in zip(tasks, times, strict=True)}, tuple(events)
-    )
+    return DynamicInstance(problem, tuple(events))
 
 
 def _sampler(

@@ -31,8 +31,10 @@ from mrta.solvers import local_search as ls
 from mrta.solvers import route_search as rs
 from mrta.solvers.base import Budget, SolverOutput, usable_initial
 
-#: Moves applied between two looks at the clock.
-MOVES_PER_CHECK = 2_000
+#: Moves applied between two looks at the clock. Between two moves the search
+#: may scan long (about a millisecond a move at 200 tasks), so a small number
+#: keeps a solve within its time limit (the dispatcher re-plans in 0.2 s).
+MOVES_PER_CHECK = 50
 
 
 class TimedColony:
