@@ -166,7 +166,8 @@ class Dispatcher:
     policy
         One of :data:`POLICIES`.
     replan_budget
-        Seconds the solver may spend per re-plan (``replan`` and ``batch``).
+        Seconds one re-planning event may take (``replan`` and ``batch``); the
+        solver gets what is left after building the sub-problem.
     replan_iterations
         Bound re-plans by solver iterations instead of time (reproducible).
     costs
@@ -325,7 +326,8 @@ class Dispatcher:
             entry: dict[str, Any] = {
                 "id": rec.task.id,
                 "status": rec.status,
-                "robot": rec.robot,
+                # who carries or delivered it; for a queued task, who it is planned on
+                "robot": rec.robot or (rec.owner if rec.status == "assigned" else None),
                 "release_s": rec.release_s,
                 "pickup_s": rec.pickup_s,
                 "dropoff_s": rec.dropoff_s,
@@ -358,6 +360,9 @@ class Dispatcher:
     # ------------------------------------------------------------------ events
     def release(self, task: Task, time: float) -> Update:
         """A task arrives at ``time``; it is planned (or rejected with the reason).
+
+        Its release time (from which its delivery time counts) is the task's
+        ``release`` when that is set (> 0, at most ``time``), else ``time``.
 
         Raises
         ------
@@ -392,7 +397,7 @@ class Dispatcher:
         self._now = time
         rejected = []
         for task in tasks:
-            rec = _Task(task, task, time)
+            rec = _Task(task, task, task.release if task.release > 0 else time)
             self._tasks[task.id] = rec
             reason = self._admit(rec)
             if reason is not None:
@@ -510,7 +515,9 @@ class Dispatcher:
             rec.current = replace(rec.current, pickup=point)
             rec.status, rec.robot = "open", None
             self._schedule.pop(rec.task.id, None)
-            reason = self._admit(rec)
+            # where a robot stood, a robot can stand: no point check (on a map the
+            # distances start from the nearest free cell if traffic pushed it aside)
+            reason = self._admit(rec, check_points=False)
             if reason is not None:
                 rec.status, rec.reason = "rejected", reason
                 rejected.append((rec.task.id, reason))
@@ -584,13 +591,14 @@ class Dispatcher:
         except (KeyError, TypeError):
             raise InputError(f"unknown task {task_id!r}") from None
 
-    def _admit(self, rec: _Task) -> str | None:
+    def _admit(self, rec: _Task, *, check_points: bool = True) -> str | None:
         """Store a task's distances; the reason it can never be done, if so."""
         task = rec.current
         need = set(task.skills)
         if need and not any(need <= set(r.spec.skills) for r in self._robots.values()):
             return f"no robot has the skills {sorted(need)}"
-        for what, point in (("pickup", task.pickup), ("drop-off", task.dropoff)):
+        stops = (("pickup", task.pickup), ("drop-off", task.dropoff)) if check_points else ()
+        for what, point in stops:
             why = self._costs.check_point(point, f"task {task.id!r}: {what}")
             if why is not None:
                 return why
