@@ -192,3 +192,54 @@ def test_kinematic_fleet_drives_exactly() -> None:
     assert fleet.distances()["a"] == pytest.approx(9.0)
     assert fleet.busy_times()["a"] == pytest.approx(9.0)
     assert fleet.next_event_time() is None
+
+
+def test_service_times_and_ready_are_driven_as_planned() -> None:
+    """Service times and a late-ready robot: the fleet's events match the planned schedule."""
+    robots = [Robot("a", (0, 0), speed=1.0, ready=10.0)]
+    d = Dispatcher(robots, policy="insertion")
+    fleet = KinematicFleet(d)
+    u = d.release(Task("t0", (3, 4), (3, 0), pickup_service=2.0, dropoff_service=3.0), 0.0)
+    planned = u.schedule["t0"]
+    assert (planned.pickup_s, planned.dropoff_s) == (15.0, 24.0)
+    events = fleet.advance_to(100.0)
+    assert [(e["type"], e["time"]) for e in events] == [("pickup", 15.0), ("dropoff", 24.0)]
+    assert fleet.busy_times()["a"] == pytest.approx(14.0)
+
+
+def test_fleet_starts_tell_the_dispatcher() -> None:
+    """A robot that starts away from its instance start is planned from where it is."""
+    d = Dispatcher([Robot("a", (0, 0), speed=1.0)], policy="insertion")
+    KinematicFleet(d, starts={"a": (3, 0)})
+    u = d.release(Task("t0", (3, 4), (3, 0)), 0.0)
+    assert u.schedule["t0"].pickup_s == pytest.approx(4.0)
+
+
+def test_skills_reject_and_restrict() -> None:
+    """A task nobody can do is rejected with the reason; one with skills goes to a robot with them."""
+    robots = [Robot("a", (0, 0), speed=1.0), Robot("b", (9, 0), speed=1.0, skills=("lift",))]
+    for policy in POLICIES:
+        d = Dispatcher(robots, policy=policy, replan_iterations=5, batch_window=1.0)
+        u = d.release(Task("x", (0, 1), (0, 2), skills=("fly",)), 0.0)
+        assert u.rejected == [("x", "no robot has the skills ['fly']")]
+        d.release(Task("t", (0, 1), (0, 2), skills=("lift",)), 0.5)
+        u = d.tick(1.0)
+        assert u.plan.route("b") == ("t",) and u.plan.route("a") == ()
+
+
+def test_map_points_in_obstacles_are_rejected() -> None:
+    """On a map, a task whose pickup lies in a wall is rejected with the map's reason."""
+    import numpy as np
+
+    from mrta.maps import OccupancyGrid
+
+    blocked = np.zeros((100, 100), bool)
+    blocked[:80, 48:52] = True  # a wall x 2.4..2.6 m, y 0..4 m
+    grid = OccupancyGrid.from_blocked(blocked, 0.05)
+    d = Dispatcher([Robot("a", (1.0, 1.0), speed=1.0)], policy="insertion", costs=grid)
+    u = d.release(Task("in_wall", (2.5, 1.0), (1.0, 4.5)), 0.0)
+    assert u.rejected and "lies in an obstacle" in u.rejected[0][1]
+    u = d.release(Task("around", (4.0, 1.0), (1.0, 4.5)), 0.0)
+    assert u.plan.route("a") == ("around",)
+    # the wall makes the robot drive around it: more than the straight 3 m
+    assert u.schedule["around"].pickup_s > 6.0

@@ -94,6 +94,10 @@ class KinematicFleet:
             )
             for r in dispatcher.robots
         }
+        for r in dispatcher.robots:  # tell the dispatcher where robots start elsewhere
+            here = self._movers[r.id].position
+            if here != r.start and dispatcher.status(r.id) != "failed":
+                dispatcher.position(r.id, here, self.time)
 
     def positions(self) -> dict[str, Point]:
         """Where every robot is now."""

@@ -239,10 +239,12 @@ def run_dispatch(
                 ev = events[k_ev]
                 k_ev += 1
                 pos = executor.positions()[ev.robot]
-                if ev.type == "fail":
+                down = dispatcher.status(ev.robot) == "failed"
+                if ev.type == "fail" and not down:
                     dispatcher.fail(ev.robot, now, pos)
-                else:
+                elif ev.type == "recover" and down:
                     dispatcher.recover(ev.robot, now, pos)
+                # else: the executor reported the robot failed (stuck) before the event
                 stops.append({"time": now, "robot": ev.robot, "task": None, "type": ev.type})
             elif t_rel <= t_next:
                 group = []
