@@ -216,7 +216,7 @@ def test_fleet_starts_tell_the_dispatcher() -> None:
 
 
 def test_skills_reject_and_restrict() -> None:
-    """A task nobody can do is rejected with the reason; one with skills goes to a robot with them."""
+    """A task nobody can do is rejected with the reason; a skilled task goes to a skilled robot."""
     robots = [Robot("a", (0, 0), speed=1.0), Robot("b", (9, 0), speed=1.0, skills=("lift",))]
     for policy in POLICIES:
         d = Dispatcher(robots, policy=policy, replan_iterations=5, batch_window=1.0)
