@@ -248,7 +248,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise MrtaError("--rate/--duration/--failures/--downtime apply to --scenario stream only")
     if args.scenario == "paper":
         if args.robots is not None or args.width is not None or args.height is not None:
-            raise MrtaError("--robots/--width/--height apply to --scenario random only")
+            raise MrtaError(
+                "--robots/--width/--height apply to --scenario random (--robots also to stream)"
+            )
         problem = paper_scenario(10 if args.tasks is None else args.tasks, args.seed, space)
     else:
         if space is not None:
