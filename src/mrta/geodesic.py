@@ -298,12 +298,3 @@ def shortest_path(space: FreeSpace, a: tuple[float, float], b: tuple[float, floa
     pts = grid.to_world(uv)
     pts[0], pts[-1] = a, b
     return pts
-
-
-def geodesic_distances(space: FreeSpace, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """``(k, l)`` geodesic distances in metres from ``k`` sources to ``l`` targets.
-
-    One fast march per source (``inf`` where walled off). The points must lie
-    in free space (see :meth:`mrta.maps.FreeSpace.check_point`).
-    """
-    return _distances(space, sources, targets)

@@ -59,7 +59,7 @@ class PointCosts:
         name: str = "euclidean",
         check: Callable[[Point, str], None] | None = None,
     ) -> None:
-        self.metric = metric
+        self._metric = metric
         self.name = name
         self._check = check
         self._slot: dict[str, int] = {}
@@ -117,7 +117,7 @@ class PointCosts:
         """Distances from the new drop-off to the pickups ``used`` and from their
         drop-offs to the new pickup (``used`` includes the new slot ``s``)."""
         # The metric is symmetric: c(a, b) = c(b, a), so both come from the new points.
-        both = self.metric(
+        both = self._metric(
             np.array([self._drop[s], self._pick[s]]),
             np.vstack([self._pick[used], self._drop[used]]),
         )
@@ -144,7 +144,7 @@ class PointCosts:
         return self._to_pickups(np.asarray(points, float).reshape(-1, 2), cols)
 
     def _to_pickups(self, points: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        return self.metric(points, self._pick[cols])
+        return self._metric(points, self._pick[cols])
 
     def from_dropoff(self, task_id: str, task_ids: list[str]) -> np.ndarray:
         """Distances from a stored task's drop-off to the pickups of ``task_ids``."""
@@ -175,11 +175,10 @@ class GeodesicCosts(PointCosts):
         from scipy import ndimage  # type: ignore[import-untyped]
 
         from mrta import _grid_kernels as kernels
-        from mrta.geodesic import SEED_RADIUS_CELLS, geodesic_distances
+        from mrta.geodesic import SEED_RADIUS_CELLS
 
-        super().__init__(
-            lambda a, b: geodesic_distances(space, a, b), "geodesic", space.check_point
-        )
+        # Every distance comes from the fields (the straight line only where visible).
+        super().__init__(euclidean_metric, "geodesic", space.check_point)
         self.space = space
         self._k = kernels
         self._seed_radius = SEED_RADIUS_CELLS
