@@ -88,3 +88,45 @@ def test_run_json_and_csv(tmp_path: object, failing_stream: DynamicInstance) -> 
     csv_path = tmp_path / "tasks.csv"  # type: ignore[operator]
     run.write_csv(csv_path)
     assert len(csv_path.read_text().splitlines()) == len(failing_stream.problem.tasks) + 1
+
+
+def test_batch_run_ends_when_nobody_can_reach_the_work() -> None:
+    """A batch run whose last task no working robot can do still ends, reporting it."""
+    from mrta.dispatch.scenario import FleetEvent
+    from mrta.problem import Problem, Robot, Task
+
+    problem = Problem(
+        (Robot("a", (0, 0), speed=1.0, skills=("lift",)), Robot("b", (1, 0), speed=1.0)),
+        (
+            Task("t0", (1, 1), (2, 2), release=1.0),
+            Task("lift", (3, 3), (4, 4), ("lift",), release=50.0),
+        ),
+    )
+    inst = DynamicInstance(problem, (FleetEvent(10.0, "a", "fail"),))
+    run = _run(inst, "batch", batch_window=5.0)
+    status = {t["id"]: (t["status"], t["reason"]) for t in run.tasks}
+    assert status["t0"][0] == "delivered"
+    assert status["lift"][0] == "undelivered" and "has failed" in status["lift"][1]
+    assert run.metrics()["lost_tasks"] == 0
+
+
+def test_batch_run_ends_when_the_work_is_walled_off() -> None:
+    """Work only a failed robot could reach: the batch run ends and reports it."""
+    import numpy as np
+
+    from mrta.dispatch.scenario import FleetEvent
+    from mrta.maps import OccupancyGrid
+    from mrta.problem import Problem, Robot, Task
+
+    blocked = np.zeros((60, 100), bool)
+    blocked[:, 48:52] = True  # a wall from bottom to top at x 2.4..2.6 m
+    grid = OccupancyGrid.from_blocked(blocked, 0.05)
+    problem = Problem(
+        (Robot("a", (1.0, 1.0), speed=1.0), Robot("b", (4.0, 1.0), speed=1.0)),
+        (Task("far", (4.0, 2.0), (4.5, 2.5), release=20.0),),
+    )
+    inst = DynamicInstance(problem, (FleetEvent(10.0, "b", "fail"),))
+    d = Dispatcher(problem.robots, policy="batch", batch_window=5.0, costs=grid)
+    run = run_dispatch(inst, d, KinematicFleet(d))
+    assert run.tasks[0]["status"] == "undelivered"
+    assert run.metrics()["lost_tasks"] == 0

@@ -94,14 +94,27 @@ class Frame:
     def insert(self, routes: Sequence[Sequence[int]], tasks: Sequence[int]) -> Routes:
         """``routes`` with ``tasks`` inserted in turn, each where it raises the objective least.
 
-        Tasks no robot of the frame may do are left out.
+        Tasks no robot of the frame may do, or that no robot can reach by
+        finite legs (walled off on a map), are left out.
         """
         ev = self.evaluator
         R, K = rs.to_arrays([list(r) for r in routes], self.num_robots, self.num_tasks)
         todo = np.array([j for j in tasks if ev.allowed[:, j].any()], dtype=np.int64)
+        new = set(todo.tolist())  # (the kernel marks inserted tasks -1 in todo)
         if len(todo):
             rs.insert_tasks(R, K, todo, False, len(todo), *rs.kernel_arrays(ev))
-        return rs.from_arrays(R, K)
+        out = rs.from_arrays(R, K)
+        # The kernels price impossible legs as a large finite cost: drop what they forced in.
+        S, T = ev.costs.S, ev.costs.T
+        for i, route in enumerate(out):
+            kept: list[int] = []
+            for j in route:
+                leg = S[i, j] if not kept else T[kept[-1], j]
+                if j in new and not np.isfinite(leg):
+                    continue
+                kept.append(j)
+            out[i] = kept
+        return out
 
     def restrict(self, keep: Sequence[int]) -> Frame:
         """The frame with only the tasks ``keep`` (in that order)."""

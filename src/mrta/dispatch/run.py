@@ -203,6 +203,7 @@ def run_dispatch(
     next_snap = 0.0 if snapshot_every else math.inf
     interrupted = False
     now = 0.0
+    idle_ticks = 0
 
     def settled() -> int:
         m = dispatcher.metrics()
@@ -224,6 +225,8 @@ def run_dispatch(
         t_rel = releases[k_rel].release if k_rel < total else math.inf
         t_ev = events[k_ev].time if k_ev < len(events) else math.inf
         wake = dispatcher.next_wakeup()
+        if wake is not None and t_rel == t_ev == math.inf and idle_ticks >= 1:
+            wake = None  # a batch solve left the fleet standing: nothing more will happen
         t_next = min(t_rel, t_ev, math.inf if wake is None else wake)
         if t_next == math.inf:
             t_exec = executor.next_event_time()
@@ -231,11 +234,13 @@ def run_dispatch(
                 break
             drive(t_exec)
             now = t_exec
+            idle_ticks = 0
         else:
             t_next = max(t_next, now)
             drive(t_next)
             now = t_next
             if t_ev <= t_next and t_ev <= t_rel:  # failures before releases at one time
+                idle_ticks = 0
                 ev = events[k_ev]
                 k_ev += 1
                 pos = executor.positions()[ev.robot]
@@ -247,6 +252,7 @@ def run_dispatch(
                 # else: the executor reported the robot failed (stuck) before the event
                 stops.append({"time": now, "robot": ev.robot, "task": None, "type": ev.type})
             elif t_rel <= t_next:
+                idle_ticks = 0
                 group = []
                 while k_rel < total and releases[k_rel].release <= now:
                     group.append(releases[k_rel])
@@ -254,6 +260,7 @@ def run_dispatch(
                 dispatcher.release_many(group, now)
             else:
                 dispatcher.tick(now)
+                idle_ticks = idle_ticks + 1 if executor.next_event_time() is None else 0
         if on_progress is not None:
             on_progress(now, settled(), total)
     if interrupted:
