@@ -243,3 +243,15 @@ def test_map_points_in_obstacles_are_rejected() -> None:
     assert u.plan.route("a") == ("around",)
     # the wall makes the robot drive around it: more than the straight 3 m
     assert u.schedule["around"].pickup_s > 6.0
+
+
+def test_replan_after_an_objective_change() -> None:
+    """replan(t) plans at once, with the objective as it is now."""
+    from mrta.objectives import parse_objective
+
+    d = _fleet("replan")
+    d.release_many([Task("near", (1, 0), (1, 1)), Task("far", (0, 8), (0, 9))], 0.0)
+    d.objective = parse_objective("distance")
+    u = d.replan(0.0)
+    assert u.replanned
+    assert sorted(t for r in u.plan.routes.values() for t in r) == ["far", "near"]

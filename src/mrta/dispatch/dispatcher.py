@@ -474,6 +474,15 @@ class Dispatcher:
             r.position, r.time = point, time
         return self._after_change(t0, event_only=True)
 
+    def replan(self, time: float) -> Update:
+        """Let the policy plan now, as on a release (e.g. after changing :attr:`objective`).
+
+        ``batch`` still waits for its window; ``nearest-idle`` assigns idle robots.
+        """
+        t0 = _time.perf_counter()
+        self._now = self._check_time(time)
+        return self._after_change(t0, release_event=True)
+
     def tick(self, time: float) -> Update:
         """Let time pass (``batch`` solves when its window has ended)."""
         t0 = _time.perf_counter()
