@@ -9,8 +9,10 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-from mrta.objectives import Objective, parse_objective
+if TYPE_CHECKING:
+    from mrta.objectives import Objective
 
 
 def _number(text: str) -> float:
@@ -61,6 +63,7 @@ non_negative_int = int_at_least(0)
 def objective(text: str) -> Objective:
     """An objective name or weights (``makespan``, ``distance=1,makespan=0.5``)."""
     from mrta.errors import InputError
+    from mrta.objectives import parse_objective
 
     try:
         return parse_objective(text)
