@@ -68,7 +68,7 @@ ROBOT_STATES = ("idle", "to_pickup", "carrying", "failed")
 #: Task states reported by :meth:`Dispatcher.state`.
 TASK_STATES = ("open", "assigned", "picked", "delivered", "rejected", "undelivered")
 #: Iterations without improvement after which a re-plan's solver stops early.
-REPLAN_PATIENCE = 25
+REPLAN_PATIENCE = 10
 _EPS = 1e-9
 
 
