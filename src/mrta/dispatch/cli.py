@@ -176,7 +176,7 @@ def cmd_dispatch(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     """Add the ``dispatch`` subcommand."""
     from mrta.cli import _add_map_options
-    from mrta.dispatch.dispatcher import POLICIES
+    from mrta.dispatch.policies import POLICIES
 
     p = sub.add_parser("dispatch", help="play a dynamic instance through the online dispatcher")
     p.add_argument("instance", help="instance JSON (task 'release' times, top-level 'events')")

@@ -50,6 +50,7 @@ import numpy as np
 
 from mrta.dispatch.frame import Frame, Routes
 from mrta.dispatch.pointcosts import Metric, PointCosts, euclidean_metric
+from mrta.dispatch.policies import POLICIES
 from mrta.errors import InputError, MrtaError
 from mrta.generate import check_seed
 from mrta.objectives import parse_objective
@@ -61,8 +62,6 @@ if TYPE_CHECKING:
 
 Point = tuple[float, float]
 
-#: Dispatch policies, in the order shown to users.
-POLICIES = ("replan", "insertion", "nearest-idle", "batch")
 #: Robot states reported by :meth:`Dispatcher.state`.
 ROBOT_STATES = ("idle", "to_pickup", "carrying", "failed")
 #: Task states reported by :meth:`Dispatcher.state`.
