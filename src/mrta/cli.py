@@ -406,11 +406,13 @@ def build_parser() -> argparse.ArgumentParser:
     # Further commands live beside their features; each adds its own subparser.
     from mrta.bench.cli import register as register_bench
     from mrta.ros.cli import register as register_export
+    from mrta.serve.cli import register as register_serve
     from mrta.sim.cli import register as register_simulate
 
     register_bench(sub)
     register_simulate(sub)
     register_export(sub)
+    register_serve(sub)
     return parser
 
 

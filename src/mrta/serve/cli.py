@@ -1,0 +1,82 @@
+"""``mrta serve``: run the HTTP planning service and its web page."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from typing import Any
+
+from mrta.argtypes import int_at_least, non_negative_int, positive_float
+from mrta.errors import MrtaError
+from mrta.serve.config import TOKEN_ENV, ServeConfig
+
+INSTALL_HINT = 'mrta serve needs the serve extra: pip install "mrta[serve]" (FastAPI and uvicorn)'
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    """``mrta serve``: load the maps, then serve until Ctrl-C."""
+    try:
+        import uvicorn
+
+        from mrta.serve.app import create_app
+    except ImportError:
+        raise MrtaError(INSTALL_HINT) from None
+    config = ServeConfig(
+        host=args.host,
+        port=args.port,
+        maps=tuple(args.map or ["default"]),
+        token=args.token if args.token is not None else os.environ.get(TOKEN_ENV) or None,
+        max_tasks=args.max_tasks,
+        max_robots=args.max_robots,
+        max_body_bytes=args.max_body_bytes,
+        max_time_limit=args.max_time_limit,
+        workers=args.workers,
+        max_queue=args.max_queue,
+    )
+    app = create_app(config)
+    where = f"http://{config.host}:{config.port}"
+    print(f"mrta serve: {where}/ (page), {where}/docs (API); maps: {', '.join(app.state.maps)}")
+    if config.token is None and config.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"mrta serve: warning: listening on {config.host} without a token (--token)")
+    uvicorn.run(app, host=config.host, port=config.port, log_level="warning")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``serve`` to the ``mrta`` subcommands."""
+    p = sub.add_parser("serve", help="HTTP planning service and live web page of the fleet")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int_at_least(0), default=8000, help="port (default 8000)")
+    p.add_argument(
+        "--map",
+        action="append",
+        metavar="default|MAP.yaml",
+        help="a map requests may name (repeatable; named 'default' or by the file's stem); "
+        "the first is the page's map (default: the embedded warehouse)",
+    )
+    p.add_argument(
+        "--token",
+        default=None,
+        help=f"bearer token required on every request (default: ${TOKEN_ENV}, else none)",
+    )
+    p.add_argument("--max-tasks", type=int_at_least(1), default=1000, metavar="N")
+    p.add_argument("--max-robots", type=int_at_least(1), default=100, metavar="N")
+    p.add_argument("--max-body-bytes", type=int_at_least(1), default=2 * 1024 * 1024, metavar="B")
+    p.add_argument(
+        "--max-time-limit",
+        type=positive_float,
+        default=60.0,
+        metavar="S",
+        help="largest time_limit a request may ask for, in seconds (default 60)",
+    )
+    p.add_argument(
+        "--workers", type=int_at_least(1), default=2, metavar="N", help="solves at once (default 2)"
+    )
+    p.add_argument(
+        "--max-queue",
+        type=non_negative_int,
+        default=64,
+        metavar="N",
+        help="solves waiting for a worker before the server answers 503 (default 64)",
+    )
+    p.set_defaults(func=cmd_serve)

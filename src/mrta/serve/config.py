@@ -1,0 +1,77 @@
+"""Settings of a server: where it listens, its maps and its limits."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from mrta.errors import InputError
+
+#: Environment variable holding the bearer token when ``--token`` is not given.
+TOKEN_ENV = "MRTA_SERVE_TOKEN"
+
+
+@dataclass(frozen=True)
+class ServeConfig:
+    """What ``mrta serve`` was started with.
+
+    Parameters
+    ----------
+    host, port
+        Where to listen (``127.0.0.1`` unless told otherwise).
+    maps
+        Map specs the server offers, as for ``--map``: ``"default"`` (the
+        embedded warehouse) or a map YAML path. Requests name a map by its
+        name (``"default"`` or the YAML file's stem), never by path. The first
+        one is the web page's map.
+    token
+        Bearer token required on every request, or ``None`` for none.
+    max_tasks, max_robots
+        Largest instance accepted (413 beyond).
+    max_body_bytes
+        Largest request body accepted (413 beyond).
+    max_time_limit
+        Largest ``time_limit`` in seconds a request may ask for; also the
+        limit of a solve that gives none.
+    workers
+        Solves running at once (threads).
+    max_queue
+        Solves (``/solve`` and jobs) waiting for a worker before the server
+        answers 503.
+    max_jobs
+        Jobs kept (finished ones are forgotten oldest first beyond this).
+    max_fleets
+        Live fleets kept at once.
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    maps: tuple[str, ...] = ("default",)
+    token: str | None = field(default=None, repr=False)
+    max_tasks: int = 1000
+    max_robots: int = 100
+    max_body_bytes: int = 2 * 1024 * 1024
+    max_time_limit: float = 60.0
+    workers: int = 2
+    max_queue: int = 64
+    max_jobs: int = 1000
+    max_fleets: int = 16
+
+    def __post_init__(self) -> None:
+        for name in ("max_tasks", "max_robots", "max_body_bytes", "workers", "max_jobs"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InputError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("max_queue", "max_fleets"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise InputError(f"{name} must be an integer >= 0, got {value!r}")
+        if not (0 <= self.port <= 65535):
+            raise InputError(f"port must lie in 0..65535, got {self.port}")
+        limit = self.max_time_limit
+        if not math.isfinite(limit) or limit <= 0:
+            raise InputError(f"max_time_limit must be a positive number of seconds, got {limit}")
+        if not self.maps:
+            raise InputError("a server needs at least one map (e.g. 'default')")
+        if self.token is not None and not self.token.strip():
+            raise InputError("the token must not be empty")

@@ -1,0 +1,241 @@
+"""Request bodies -> library objects, with the library's own validation and messages.
+
+Nothing here knows HTTP beyond the status each refusal maps to
+(:mod:`mrta.serve.errors`): malformed JSON is a 400, a body or instance over the
+server's caps a 413, and anything the library refuses (an
+:class:`~mrta.errors.InputError` naming the field) a 422.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from mrta.errors import InputError, MrtaError, MrtaWarning
+from mrta.generate import check_seed
+from mrta.problem import Problem, _no_duplicate_keys, problem_from_dict
+from mrta.serve.config import ServeConfig
+from mrta.serve.errors import RequestError, bad_request, invalid, too_large
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver, make_params
+
+T = TypeVar("T")
+
+#: Fields of a ``POST /solve`` or ``POST /jobs`` body.
+SOLVE_FIELDS = ("instance", "solver", "objective", "time_limit", "seed", "map", "params")
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not valid JSON (numbers must be finite)")
+
+
+def parse_json(body: bytes, limit: int) -> Any:
+    """Decode a request body as strict JSON.
+
+    Raises
+    ------
+    RequestError
+        413 if ``body`` is longer than ``limit`` bytes; 400 if it is not UTF-8
+        JSON, holds ``NaN``/``Infinity`` or repeats a key in one object.
+    """
+    if len(body) > limit:
+        raise too_large(f"request body of {len(body)} bytes exceeds this server's {limit} bytes")
+    try:
+        text = body.decode("utf-8")
+    except UnicodeDecodeError:
+        raise bad_request("request body is not UTF-8 text") from None
+    if not text.strip():
+        raise bad_request("request body is empty; expected a JSON object")
+    try:
+        return json.loads(
+            text, object_pairs_hook=_no_duplicate_keys, parse_constant=_reject_constant
+        )
+    except RecursionError:
+        raise bad_request("request body is nested too deeply to be read") from None
+    except json.JSONDecodeError as exc:
+        raise bad_request(
+            f"request body is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
+        ) from None
+    except ValueError as exc:  # a duplicate key (InputError) or NaN / Infinity
+        raise bad_request(f"request body: {exc}") from None
+
+
+def json_object(data: Any, what: str = "request body") -> dict[str, Any]:
+    """``data`` if it is a JSON object, else a 400."""
+    if not isinstance(data, dict):
+        raise bad_request(f"{what} must be a JSON object, got {_json_type(data)}")
+    return data
+
+
+def _json_type(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "an array"
+    return "an object"
+
+
+def check_fields(data: Mapping[str, Any], allowed: tuple[str, ...], what: str) -> None:
+    """422 naming the first field of ``data`` that is not in ``allowed``.
+
+    Request options are checked strictly: a misspelt ``time_limt`` silently
+    ignored would change what the caller gets without saying so.
+    """
+    unknown = [k for k in data if k not in allowed]
+    if unknown:
+        raise invalid(
+            f"{what}: unknown field {unknown[0]!r}; expected some of {', '.join(allowed)}"
+        )
+
+
+@contextmanager
+def library_errors() -> Iterator[None]:
+    """Turn the library's refusals (InputError, other MrtaErrors) into 422s."""
+    try:
+        yield
+    except RequestError:
+        raise
+    except (MrtaError, ValueError) as exc:
+        raise invalid(str(exc)) from None
+
+
+def collect_warnings(fn: Callable[[], T]) -> tuple[T, list[str]]:
+    """Run ``fn`` and return its value with the texts of the MrtaWarnings it raised.
+
+    The library warns (and goes on) about legal but suspicious input, such as
+    an unknown key in an instance; the service passes these texts back to the
+    caller instead of printing them.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", MrtaWarning)
+        value = fn()
+    return value, [str(w.message) for w in caught if issubclass(w.category, MrtaWarning)]
+
+
+def check_instance_size(data: Any, config: ServeConfig) -> None:
+    """413 if instance JSON has more robots or tasks than the server accepts."""
+    if not isinstance(data, Mapping):
+        return  # problem_from_dict names the error
+    for key, cap, flag in (
+        ("tasks", config.max_tasks, "--max-tasks"),
+        ("robots", config.max_robots, "--max-robots"),
+    ):
+        items = data.get(key)
+        if isinstance(items, list) and len(items) > cap:
+            raise too_large(
+                f"instance has {len(items)} {key}; this server accepts at most {cap} ({flag})"
+            )
+
+
+def parse_problem(data: Any, config: ServeConfig) -> tuple[Problem, list[str]]:
+    """Instance JSON -> :class:`~mrta.problem.Problem` (413 if too large, 422 if invalid)."""
+    check_instance_size(data, config)
+    with library_errors():
+        return collect_warnings(lambda: problem_from_dict(data))
+
+
+def parse_time_limit(value: Any, config: ServeConfig) -> float:
+    """The time limit of a solve: the request's, within the server's cap (the cap if none)."""
+    if value is None:
+        return config.max_time_limit
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise invalid(f"time_limit must be a number of seconds, got {value!r}")
+    if not math.isfinite(value) or value <= 0:
+        raise invalid(f"time_limit must be a positive number of seconds, got {value}")
+    if value > config.max_time_limit:
+        raise invalid(
+            f"time_limit {value:g} s exceeds this server's limit of "
+            f"{config.max_time_limit:g} s (--max-time-limit)"
+        )
+    return float(value)
+
+
+def parse_map_name(value: Any, names: tuple[str, ...]) -> str | None:
+    """A map the server offers, by name; never a path."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or value not in names:
+        raise invalid(f"unknown map {value!r}; this server offers: {', '.join(names)}")
+    return value
+
+
+@dataclass(frozen=True)
+class SolveRequest:
+    """A parsed ``POST /solve`` or ``POST /jobs`` body.
+
+    Attributes
+    ----------
+    problem
+        The instance.
+    solver, seed, params
+        As for :func:`mrta.solve`; ``params`` already checked by the solver's
+        ``Params``.
+    time_limit
+        Seconds, within the server's cap.
+    objective
+        Objective name.
+    map
+        Name of a server map to plan on (geodesic distances), or ``None``
+        (Euclidean).
+    warnings
+        What the library warned about while reading the instance.
+    """
+
+    problem: Problem
+    solver: str
+    seed: int
+    time_limit: float
+    params: dict[str, Any]
+    objective: str
+    map: str | None
+    warnings: tuple[str, ...]
+
+
+def parse_solve_request(data: Any, config: ServeConfig, map_names: tuple[str, ...]) -> SolveRequest:
+    """Check a solve body: ``{"instance": {...}, "solver", "objective", "time_limit", ...}``.
+
+    Raises
+    ------
+    RequestError
+        400, 413 or 422 naming what is wrong.
+    """
+    body = json_object(data)
+    check_fields(body, SOLVE_FIELDS, "request")
+    if "instance" not in body:
+        raise invalid("request: missing field 'instance' (the instance JSON, as in files)")
+    solver = body.get("solver", DEFAULT_SOLVER)
+    if not isinstance(solver, str):
+        raise invalid(f"solver must be a string naming one of {', '.join(SOLVERS)}")
+    raw_params = body.get("params", {})
+    if not isinstance(raw_params, dict):
+        raise invalid(f"params must be an object of NAME: VALUE, got {_json_type(raw_params)}")
+    with library_errors():
+        impl = get_solver(solver)
+        prm = make_params(impl.Params, raw_params)
+        seed = check_seed(body.get("seed", 0))
+        objective = body.get("objective", "distance")
+        if objective != "distance":
+            raise InputError(f"unknown objective {objective!r}; this version plans 'distance'")
+    time_limit = parse_time_limit(body.get("time_limit"), config)
+    map_name = parse_map_name(body.get("map"), map_names)
+    problem, notes = parse_problem(body["instance"], config)
+    return SolveRequest(
+        problem=problem,
+        solver=solver,
+        seed=seed,
+        time_limit=time_limit,
+        params={k: getattr(prm, k) for k in prm.__dataclass_fields__},
+        objective=objective,
+        map=map_name,
+        warnings=tuple(notes),
+    )

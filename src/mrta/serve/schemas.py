@@ -1,0 +1,59 @@
+"""Request body schemas, for the OpenAPI document and the interactive docs only.
+
+Bodies are parsed by :mod:`mrta.serve.requests` with the library's validation
+(so that errors name the field in the library's words); these models only
+describe them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, Field
+
+from mrta.solvers import DEFAULT_SOLVER
+
+_EXAMPLE_INSTANCE = {
+    "name": "two-tasks",
+    "robots": [{"id": "r0", "start": [0.0, 0.0]}, {"id": "r1", "start": [5.0, 0.0]}],
+    "tasks": [
+        {"id": "t0", "pickup": [1.0, 2.0], "dropoff": [4.0, 6.0]},
+        {"id": "t1", "pickup": [6.0, 1.0], "dropoff": [8.0, 9.0]},
+    ],
+}
+
+
+class SolveBody(BaseModel):
+    """Body of ``POST /solve`` and ``POST /jobs``."""
+
+    instance: dict[str, Any] = Field(
+        description="The instance JSON, as in instance files", examples=[_EXAMPLE_INSTANCE]
+    )
+    solver: str = Field(DEFAULT_SOLVER, description="Solver name (see GET /info)")
+    objective: str = Field("distance", description="What to minimise")
+    time_limit: float | None = Field(
+        None, description="Seconds for the solver (at most the server's cap; the cap if omitted)"
+    )
+    seed: int = Field(0, description="Seed of the solver's random generator")
+    map: str | None = Field(
+        None, description="Name of a server map to plan around its obstacles (GET /maps)"
+    )
+    params: dict[str, Any] = Field(default_factory=dict, description="Solver parameters by name")
+
+
+class WaypointsBody(BaseModel):
+    """Body of ``POST /waypoints``."""
+
+    instance: dict[str, Any] = Field(description="The instance JSON")
+    plan: dict[str, Any] = Field(description="A plan JSON (at least its 'routes')")
+    map: str | None = Field(None, description="Name of a server map")
+
+
+def request_body(model: type[BaseModel]) -> dict[str, Any]:
+    """``openapi_extra`` describing a JSON request body of ``model``."""
+    return {
+        "requestBody": {
+            "required": True,
+            "content": {"application/json": {"schema": model.model_json_schema()}},
+        }
+    }

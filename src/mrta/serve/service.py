@@ -1,0 +1,338 @@
+"""What the endpoints call: the server's maps, a bounded pool of solver threads and jobs.
+
+Kept apart from the web framework so that it reads (and is tested) as plain
+Python. Solves run in threads: the compiled solver kernels do their work with
+little Python in between, and a thread can be asked to stop through its
+:class:`~mrta.solvers.Budget`, which keeps the best plan found so far.
+"""
+
+from __future__ import annotations
+
+import io
+import threading
+import time
+import uuid
+from collections import OrderedDict
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
+
+from mrta.errors import InputError, MrtaError
+from mrta.maps import FreeSpace, OccupancyGrid, as_free_space, load_map
+from mrta.result import solve
+from mrta.serve.errors import RequestError, invalid, not_found, queue_full
+from mrta.serve.requests import SolveRequest
+from mrta.solvers import Budget
+
+if TYPE_CHECKING:
+    from mrta.costs import CostMatrices
+    from mrta.problem import Problem
+
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class ServerMap:
+    """A map the server offers, by name, with its free space computed once."""
+
+    name: str
+    grid: OccupancyGrid
+    space: FreeSpace
+
+    def info(self) -> dict[str, Any]:
+        """JSON description: name, bounds, size, and where its picture is."""
+        x0, x1, y0, y1 = self.grid.bounds
+        return {
+            "name": self.name,
+            "bounds": [x0, x1, y0, y1],
+            "resolution": self.grid.resolution,
+            "width_m": x1 - x0,
+            "height_m": y1 - y0,
+            "image": f"/maps/{self.name}.png",
+        }
+
+    @cached_property
+    def png(self) -> bytes:
+        """The map as a PNG, north up: free cells transparent, walls dark, unknown grey."""
+        from PIL import Image
+
+        data = self.grid.data[::-1]  # row 0 of the grid is the bottom row
+        rgba = [(0, 0, 0, 0), (51, 65, 85, 255), (148, 163, 184, 150)]
+        import numpy as np
+
+        kind = np.where(data < 0, 2, np.where(data >= 65, 1, 0))
+        pixels = np.array(rgba, dtype=np.uint8)[kind]
+        out = io.BytesIO()
+        Image.fromarray(pixels, "RGBA").save(out, format="PNG", optimize=True)
+        return out.getvalue()
+
+    def costs(self, problem: Problem) -> CostMatrices:
+        """Geodesic cost matrices of ``problem`` on this map."""
+        from mrta.geodesic import geodesic_costs
+
+        return geodesic_costs(problem, self.space)
+
+
+def map_name(spec: str) -> str:
+    """The name requests use for the map given as ``spec`` (``default`` or the file's stem)."""
+    return "default" if spec == "default" else Path(spec).stem
+
+
+def load_maps(specs: Iterable[str]) -> dict[str, ServerMap]:
+    """Read the maps named on the command line, inflated by the default robot radius.
+
+    Raises
+    ------
+    InputError
+        If a map cannot be read or two maps would share a name.
+    """
+    maps: dict[str, ServerMap] = {}
+    for spec in specs:
+        name = map_name(spec)
+        if name in maps:
+            raise InputError(f"two maps are both named {name!r}; rename one of the files")
+        grid = load_map(spec)
+        maps[name] = ServerMap(name, grid, as_free_space(grid))
+    return maps
+
+
+def run_solve(
+    request: SolveRequest,
+    maps: dict[str, ServerMap],
+    budget_for: Callable[[float], Budget] = Budget,
+) -> dict[str, Any]:
+    """Solve ``request`` as ``mrta solve --out`` would and return its plan JSON.
+
+    ``budget_for(time_limit)`` makes the solver's budget once the cost
+    matrices are ready (as in the CLI, they do not count against the limit).
+
+    Raises
+    ------
+    RequestError
+        422 for what the library refuses (a point in a wall, ...).
+    """
+    problem = request.problem
+    try:
+        costs = None if request.map is None else maps[request.map].costs(problem)
+        result = solve(
+            problem,
+            request.solver,
+            seed=request.seed,
+            params=request.params,
+            costs=costs,
+            budget=budget_for(request.time_limit),
+        )
+    except (MrtaError, ValueError) as exc:
+        raise invalid(str(exc)) from None
+    return result.to_dict(problem)
+
+
+class SolvePool:
+    """A fixed number of solver threads and a bounded queue in front of them.
+
+    Parameters
+    ----------
+    workers
+        Threads solving at once.
+    max_queue
+        Solves allowed to wait; :meth:`submit` raises a 503 beyond.
+    """
+
+    def __init__(self, workers: int, max_queue: int) -> None:
+        self.workers = workers
+        self.capacity = workers + max_queue
+        self._executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="mrta-solve")
+        self._lock = threading.Lock()
+        self._in_flight = 0
+        self._running = 0
+
+    def submit(self, fn: Callable[[], T]) -> Future[T]:
+        """Queue ``fn``; 503 if every worker is busy and the queue is full."""
+        with self._lock:
+            if self._in_flight >= self.capacity:
+                raise queue_full(
+                    f"all {self.workers} workers are busy and {self.capacity - self.workers} "
+                    "solves are waiting; retry later"
+                )
+            self._in_flight += 1
+        future = self._executor.submit(self._run, fn)
+        future.add_done_callback(self._release)  # also runs when a queued solve is cancelled
+        return future
+
+    def _run(self, fn: Callable[[], T]) -> T:
+        with self._lock:
+            self._running += 1
+        try:
+            return fn()
+        finally:
+            with self._lock:
+                self._running -= 1
+
+    def _release(self, future: Future[Any]) -> None:
+        with self._lock:
+            self._in_flight -= 1
+
+    def load(self) -> dict[str, int]:
+        """Workers, solves running and solves waiting."""
+        with self._lock:
+            return {
+                "workers": self.workers,
+                "running": self._running,
+                "queued": self._in_flight - self._running,
+            }
+
+    def shutdown(self) -> None:
+        """Stop taking work; wait for the running solves."""
+        self._executor.shutdown(wait=True, cancel_futures=True)
+
+
+#: States of a job. ``cancelled`` jobs that had started keep their best plan.
+JOB_STATES = ("queued", "running", "done", "failed", "cancelled")
+
+
+@dataclass
+class Job:
+    """One asynchronous solve and what is known of it."""
+
+    id: str
+    request: SolveRequest
+    status: str = "queued"
+    created: float = field(default_factory=time.time)
+    started: float | None = None
+    finished: float | None = None
+    iteration: int = 0
+    best: float | None = None
+    result: dict[str, Any] | None = None
+    error: dict[str, str] | None = None
+    budget: Budget | None = None
+    cancel_requested: bool = False
+    future: Future[None] | None = None
+
+    @property
+    def is_finished(self) -> bool:
+        """True once done, failed or cancelled."""
+        return self.status in ("done", "failed", "cancelled")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON view: status, progress, the plan (when there is one), the error (if any)."""
+        elapsed = None
+        if self.started is not None:
+            elapsed = (self.finished or time.time()) - self.started
+        limit = self.request.time_limit
+        return {
+            "id": self.id,
+            "status": self.status,
+            "instance": self.request.problem.name,
+            "solver": self.request.solver,
+            "num_tasks": self.request.problem.num_tasks,
+            "created": self.created,
+            "progress": {
+                "iteration": self.iteration,
+                "best_total_distance": self.best,
+                "elapsed_s": elapsed,
+                "time_limit_s": limit,
+                "fraction": None if elapsed is None else min(1.0, elapsed / limit),
+            },
+            "warnings": list(self.request.warnings),
+            "result": self.result,
+            "error": self.error,
+        }
+
+
+class JobStore:
+    """Jobs by id: started on a :class:`SolvePool`, cancelled on request, kept up to a cap."""
+
+    def __init__(self, pool: SolvePool, maps: dict[str, ServerMap], max_jobs: int) -> None:
+        self._pool = pool
+        self._maps = maps
+        self._max_jobs = max_jobs
+        self._jobs: OrderedDict[str, Job] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def submit(self, request: SolveRequest) -> Job:
+        """Queue a job (503 if the pool's queue or this store is full)."""
+        job = Job(uuid.uuid4().hex, request)
+        with self._lock:
+            self._make_room()
+            self._jobs[job.id] = job
+        try:
+            job.future = self._pool.submit(lambda: self._run(job))
+        except RequestError:
+            with self._lock:
+                del self._jobs[job.id]
+            raise
+        return job
+
+    def _make_room(self) -> None:
+        while len(self._jobs) >= self._max_jobs:
+            oldest = next((k for k, j in self._jobs.items() if j.is_finished), None)
+            if oldest is None:
+                raise queue_full(f"{len(self._jobs)} jobs are unfinished; retry later")
+            del self._jobs[oldest]
+
+    def get(self, job_id: str) -> Job:
+        """The job ``job_id`` (404 if unknown or forgotten)."""
+        with self._lock:
+            job = self._jobs.get(job_id)
+        if job is None:
+            raise not_found(f"unknown job {job_id!r}")
+        return job
+
+    def cancel(self, job_id: str) -> Job:
+        """Stop a job: a queued one never runs, a running one keeps its best plan so far."""
+        job = self.get(job_id)
+        with self._lock:
+            if job.is_finished:
+                return job
+            job.cancel_requested = True
+            if job.budget is not None:
+                job.budget.request_stop()
+            if job.status == "queued" and job.future is not None and job.future.cancel():
+                job.status = "cancelled"
+                job.finished = time.time()
+        return job
+
+    def _run(self, job: Job) -> None:
+        with self._lock:
+            if job.cancel_requested:
+                job.status, job.finished = "cancelled", time.time()
+                return
+            job.status, job.started = "running", time.time()
+
+        def progress(iteration: int, best: float) -> None:
+            job.iteration, job.best = iteration, best
+
+        def budget_for(limit: float) -> Budget:
+            budget = Budget(limit, on_progress=progress)
+            with self._lock:
+                job.budget = budget
+                if job.cancel_requested:
+                    budget.request_stop()
+            return budget
+
+        try:
+            plan = run_solve(job.request, self._maps, budget_for)
+        except RequestError as exc:
+            outcome: tuple[str, dict[str, Any] | None, dict[str, str] | None] = (
+                "failed",
+                None,
+                exc.body(),
+            )
+        except Exception as exc:  # never lose a job to an unexpected error; report it
+            outcome = ("failed", None, {"error": "internal_error", "detail": str(exc)})
+        else:
+            outcome = ("cancelled" if job.cancel_requested else "done", plan, None)
+            job.best = plan["total_distance"]
+        with self._lock:
+            job.status, job.result, job.error = outcome
+            job.finished = time.time()
+            job.budget = None
+
+    def counts(self) -> dict[str, int]:
+        """Number of jobs in each state."""
+        with self._lock:
+            states = [j.status for j in self._jobs.values()]
+        return {s: states.count(s) for s in JOB_STATES}

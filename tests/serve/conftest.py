@@ -1,0 +1,49 @@
+"""Fixtures of the HTTP service tests: an app on small limits and its test client."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import pytest
+
+pytest.importorskip("fastapi", reason="the serve extra (FastAPI) is not installed")
+
+from fastapi.testclient import TestClient
+
+from mrta.generate import paper_scenario
+from mrta.problem import problem_to_dict
+from mrta.serve.app import create_app
+from mrta.serve.config import ServeConfig
+from mrta.serve.service import load_maps
+
+
+@pytest.fixture(scope="session")
+def server_maps() -> Any:
+    """The embedded warehouse map, loaded once for every test app."""
+    return load_maps(["default"])
+
+
+@pytest.fixture(scope="session")
+def make_client(server_maps: Any) -> Callable[..., TestClient]:
+    """Factory: a test client of an app with ``settings`` (small caps by default)."""
+
+    def make(**settings: Any) -> TestClient:
+        base: dict[str, Any] = {"max_tasks": 50, "max_body_bytes": 200_000, "max_time_limit": 10.0}
+        base.update(settings)
+        return TestClient(create_app(ServeConfig(**base), server_maps))
+
+    return make
+
+
+@pytest.fixture
+def client(make_client: Callable[..., TestClient]) -> Iterator[TestClient]:
+    """A client of an app with two workers and small caps."""
+    with make_client() as c:
+        yield c
+
+
+@pytest.fixture(scope="session")
+def paper10() -> dict[str, Any]:
+    """Instance JSON of the paper's scenario with 10 tasks (seed 1)."""
+    return problem_to_dict(paper_scenario(10, 1))
