@@ -65,13 +65,18 @@ def test_solve_returns_the_cli_plan(
 
 
 def test_solve_finds_the_optimum_at_20_tasks(client: TestClient) -> None:
-    """The default solver with time_limit 0.1 gives the proven optimum of a 20-task instance."""
-    problem = mrta.paper_scenario(20, 4)
+    """The default solver gives the library's plan, here the proven optimum of 20 tasks.
+
+    Stopped by iterations rather than time, so that a loaded machine cannot change it.
+    """
+    problem = mrta.paper_scenario(20, 1)
     optimum = mrta.solve(problem, "milp").cost
-    r = client.post(
-        "/solve", json={"instance": mrta.problem_to_dict(problem), "time_limit": 0.1, "seed": 0}
-    )
+    params = {"iterations": 40}
+    library = mrta.solve(problem, seed=0, params=params)
+    body = {"instance": mrta.problem_to_dict(problem), "seed": 0, "params": params}
+    r = client.post("/solve", json=body)
     assert r.status_code == 200
+    assert r.json()["routes"] == {k: list(v) for k, v in library.plan.routes.items()}
     assert r.json()["total_distance"] == pytest.approx(optimum, rel=1e-9)
 
 
@@ -157,7 +162,10 @@ def test_malformed_bodies_are_400(client: TestClient, body: bytes, words: list[s
         ({"params": {"colony": 3}}, ["unknown parameter 'colony'"]),
         ({"params": [1]}, ["params must be an object"]),
         ({"time_limt": 1}, ["unknown field 'time_limt'"]),
-        ({"objective": "fun"}, ["objective"]),
+        ({"objective": "fun"}, ["unknown objective 'fun'"]),
+        ({"objective": 3}, ["objective must be a name or weights"]),
+        ({"objective": {"makespan": -1}}, ["weight of 'makespan' must be >= 0"]),
+        ({"objective": "makespan", "solver": "milp"}, ["'milp' cannot optimise makespan"]),
     ],
 )
 def test_invalid_options_are_422(
@@ -209,7 +217,7 @@ def test_job_runs_to_done(client: TestClient, paper10: dict[str, Any]) -> None:
     job = _wait(client, r.json()["id"], ("done",))
     assert job["result"]["routes"] == client.post("/solve", json=body).json()["routes"]
     assert job["progress"]["iteration"] > 0
-    assert job["progress"]["best_total_distance"] == job["result"]["total_distance"]
+    assert job["progress"]["best_value"] == job["result"]["objective"]["value"]
 
 
 def _wait(client: TestClient, job_id: str, states: tuple[str, ...]) -> dict[str, Any]:

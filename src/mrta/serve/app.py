@@ -25,6 +25,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import mrta
 from mrta.generate import paper_scenario
+from mrta.objectives import COMPONENTS
 from mrta.paths import plan_waypoints
 from mrta.plan import plan_from_dict
 from mrta.serve.config import ServeConfig
@@ -227,7 +228,7 @@ def create_app(
             "version": mrta.__version__,
             "solvers": list(SOLVERS),
             "default_solver": DEFAULT_SOLVER,
-            "objectives": ["distance"],
+            "objectives": list(COMPONENTS),
             "maps": [m.info() for m in maps.values()],
             "limits": {
                 "max_tasks": config.max_tasks,

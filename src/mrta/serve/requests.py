@@ -16,14 +16,22 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from mrta.errors import InputError, MrtaError, MrtaWarning
+import numpy as np
+
+from mrta.costs import CostMatrices
+from mrta.errors import MrtaError, MrtaWarning
 from mrta.generate import check_seed
+from mrta.objectives import CostEvaluator, Objective, parse_objective
 from mrta.problem import Problem, _no_duplicate_keys, problem_from_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import RequestError, bad_request, invalid, too_large
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver, make_params
+from mrta.solvers.base import check_objective
 
 T = TypeVar("T")
+
+#: Cost matrices of one robot and no task, to check a solver against an objective early.
+_NO_COSTS = CostMatrices(np.zeros((1, 0)), np.zeros((0, 0)), np.zeros(0))
 
 #: Fields of a ``POST /solve`` or ``POST /jobs`` body.
 SOLVE_FIELDS = ("instance", "solver", "objective", "time_limit", "seed", "map", "params")
@@ -183,7 +191,7 @@ class SolveRequest:
     time_limit
         Seconds, within the server's cap.
     objective
-        Objective name.
+        What to minimise.
     map
         Name of a server map to plan on (geodesic distances), or ``None``
         (Euclidean).
@@ -196,7 +204,7 @@ class SolveRequest:
     seed: int
     time_limit: float
     params: dict[str, Any]
-    objective: str
+    objective: Objective
     map: str | None
     warnings: tuple[str, ...]
 
@@ -223,9 +231,10 @@ def parse_solve_request(data: Any, config: ServeConfig, map_names: tuple[str, ..
         impl = get_solver(solver)
         prm = make_params(impl.Params, raw_params)
         seed = check_seed(body.get("seed", 0))
-        objective = body.get("objective", "distance")
-        if objective != "distance":
-            raise InputError(f"unknown objective {objective!r}; this version plans 'distance'")
+        objective = parse_objective(body.get("objective"))
+        missing = sorted(objective.components - impl.objectives)
+        if missing:  # found before a job is queued; mrta.solve would refuse it the same way
+            check_objective(impl, CostEvaluator(_NO_COSTS, objective))
     time_limit = parse_time_limit(body.get("time_limit"), config)
     map_name = parse_map_name(body.get("map"), map_names)
     problem, notes = parse_problem(body["instance"], config)

@@ -30,7 +30,11 @@ class SolveBody(BaseModel):
         description="The instance JSON, as in instance files", examples=[_EXAMPLE_INSTANCE]
     )
     solver: str = Field(DEFAULT_SOLVER, description="Solver name (see GET /info)")
-    objective: str = Field("distance", description="What to minimise")
+    objective: str | dict[str, float] = Field(
+        "distance",
+        description="What to minimise: distance, makespan, delivery, or weights such as "
+        "'distance=1,makespan=0.5' or {'distance': 1, 'makespan': 0.5}",
+    )
     time_limit: float | None = Field(
         None, description="Seconds for the solver (at most the server's cap; the cap if omitted)"
     )

@@ -124,6 +124,7 @@ def run_solve(
             params=request.params,
             costs=costs,
             budget=budget_for(request.time_limit),
+            objective=request.objective,
         )
     except (MrtaError, ValueError) as exc:
         raise invalid(str(exc)) from None
@@ -227,11 +228,12 @@ class Job:
             "status": self.status,
             "instance": self.request.problem.name,
             "solver": self.request.solver,
+            "objective": self.request.objective.name,
             "num_tasks": self.request.problem.num_tasks,
             "created": self.created,
             "progress": {
                 "iteration": self.iteration,
-                "best_total_distance": self.best,
+                "best_value": self.best,
                 "elapsed_s": elapsed,
                 "time_limit_s": limit,
                 "fraction": None if elapsed is None else min(1.0, elapsed / limit),
@@ -325,7 +327,7 @@ class JobStore:
             outcome = ("failed", None, {"error": "internal_error", "detail": str(exc)})
         else:
             outcome = ("cancelled" if job.cancel_requested else "done", plan, None)
-            job.best = plan["total_distance"]
+            job.best = plan["objective"]["value"]
         with self._lock:
             job.status, job.result, job.error = outcome
             job.finished = time.time()
