@@ -17,19 +17,21 @@ from urllib.parse import parse_qs, quote, unquote
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.datastructures import Headers, MutableHeaders
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import mrta
+from mrta.dispatch import POLICIES
 from mrta.generate import paper_scenario
 from mrta.objectives import COMPONENTS
 from mrta.paths import plan_waypoints
 from mrta.plan import plan_from_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import RequestError, invalid, not_found, too_large, unauthorized
+from mrta.serve.fleet import FleetStore, LiveFleet
 from mrta.serve.requests import (
     check_fields,
     json_object,
@@ -39,7 +41,14 @@ from mrta.serve.requests import (
     parse_problem,
     parse_solve_request,
 )
-from mrta.serve.schemas import SolveBody, WaypointsBody, request_body
+from mrta.serve.schemas import (
+    FleetBody,
+    FleetChange,
+    SolveBody,
+    TaskBody,
+    WaypointsBody,
+    request_body,
+)
 from mrta.serve.service import JobStore, ServerMap, SolvePool, load_maps, run_solve
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS
 
@@ -136,6 +145,42 @@ def _warnings_header(notes: tuple[str, ...] | list[str]) -> dict[str, str]:
     return {"X-Mrta-Warnings": json.dumps(list(notes))} if notes else {}
 
 
+#: Wall-clock seconds between two steps of the running shifts.
+CLOCK_TICK_S = 0.1
+
+
+async def _run_clock(fleets: FleetStore) -> None:
+    """Step every running shift about ten times a second, in a thread each."""
+    while True:
+        await asyncio.sleep(CLOCK_TICK_S)
+        for fleet in fleets.running():
+            await asyncio.to_thread(fleet.step)
+
+
+async def _event_stream(
+    fleet: LiveFleet, request: Request, limit: int | None
+) -> AsyncIterator[str]:
+    """SSE: the fleet's state at each change; a comment every 15 s keeps proxies open."""
+    fleet.subscribers += 1
+    try:
+        last, sent, quiet = -1, 0, 0.0
+        while limit is None or sent < limit:
+            if fleet.version != last:
+                last = fleet.version
+                state = await asyncio.to_thread(fleet.state)
+                yield f"id: {last}\nevent: state\ndata: {json.dumps(state)}\n\n"
+                sent, quiet = sent + 1, 0.0
+            elif quiet >= 15:
+                yield ": keep-alive\n\n"
+                quiet = 0.0
+            if await request.is_disconnected():
+                return
+            await asyncio.sleep(CLOCK_TICK_S)
+            quiet += CLOCK_TICK_S
+    finally:
+        fleet.subscribers -= 1
+
+
 def create_app(
     config: ServeConfig | None = None, maps: dict[str, ServerMap] | None = None
 ) -> FastAPI:
@@ -159,10 +204,16 @@ def create_app(
     pool = SolvePool(config.workers, config.max_queue)
     jobs = JobStore(pool, maps, config.max_jobs)
 
+    fleets = FleetStore(maps, config.max_fleets)
+
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        yield
-        pool.shutdown()
+        clock = asyncio.create_task(_run_clock(fleets))
+        try:
+            yield
+        finally:
+            clock.cancel()
+            pool.shutdown()
 
     app = FastAPI(
         title="mrta",
@@ -179,6 +230,7 @@ def create_app(
     app.state.pool = pool
     app.state.jobs = jobs
     app.state.maps = maps
+    app.state.fleets = fleets
 
     @app.exception_handler(RequestError)
     async def on_request_error(request: Request, exc: RequestError) -> Response:
@@ -219,7 +271,13 @@ def create_app(
     @app.get("/health", tags=["service"], summary="Liveness and load")
     async def health() -> dict[str, Any]:
         """``ok`` while the server answers, with its solver load and job counts."""
-        return {"status": "ok", "version": mrta.__version__, **pool.load(), "jobs": jobs.counts()}
+        return {
+            "status": "ok",
+            "version": mrta.__version__,
+            **pool.load(),
+            "jobs": jobs.counts(),
+            "fleets": len(fleets),
+        }
 
     @app.get("/info", tags=["service"], summary="Solvers, maps and limits of this server")
     async def info() -> dict[str, Any]:
@@ -229,6 +287,7 @@ def create_app(
             "solvers": list(SOLVERS),
             "default_solver": DEFAULT_SOLVER,
             "objectives": list(COMPONENTS),
+            "policies": list(POLICIES),
             "maps": [m.info() for m in maps.values()],
             "limits": {
                 "max_tasks": config.max_tasks,
@@ -366,6 +425,120 @@ def create_app(
     async def delete_job(job_id: str) -> dict[str, Any]:
         """A queued job never runs; a running one stops and keeps its best plan so far."""
         return jobs.cancel(job_id).to_dict()
+
+    # --- live fleets -----------------------------------------------------------------
+
+    def fleet_of(fleet_id: str) -> LiveFleet:
+        return fleets.get(fleet_id)
+
+    @app.post(
+        "/fleets",
+        tags=["fleets"],
+        status_code=201,
+        summary="Create a live fleet (a simulated shift, paused)",
+        openapi_extra=request_body(FleetBody),
+    )
+    async def post_fleet(request: Request) -> Response:
+        """Robots (default: the paper's three), map, objective, policy, speed; ``tasks`` at 0 s."""
+        body = json_object(await read_body(request, config.max_body_bytes))
+        fleet = await asyncio.to_thread(fleets.create, body, config.max_robots, config.max_tasks)
+        return JSONResponse(
+            fleet.state(), status_code=201, headers={"Location": f"/fleets/{fleet.id}"}
+        )
+
+    @app.get("/fleets/{fleet_id}", tags=["fleets"], summary="State and plan of a fleet")
+    async def get_fleet(fleet_id: str) -> dict[str, Any]:
+        """Robots, tasks (with planned ``eta_*`` and done ``pickup_s``/``dropoff_s``), paths."""
+        return await asyncio.to_thread(fleet_of(fleet_id).state)
+
+    @app.patch(
+        "/fleets/{fleet_id}",
+        tags=["fleets"],
+        summary="Change speed, running or objective",
+        openapi_extra=request_body(FleetChange),
+    )
+    async def patch_fleet(fleet_id: str, request: Request) -> dict[str, Any]:
+        """``objective`` applies from the fleet's next re-plan."""
+        body = json_object(await read_body(request, config.max_body_bytes))
+        fleet = fleet_of(fleet_id)
+        return await asyncio.to_thread(fleet.configure, body)
+
+    @app.delete("/fleets/{fleet_id}", tags=["fleets"], summary="Forget a fleet")
+    async def delete_fleet(fleet_id: str) -> dict[str, Any]:
+        """The fleet stops and is forgotten."""
+        fleets.delete(fleet_id)
+        return {"deleted": fleet_id}
+
+    @app.post("/fleets/{fleet_id}/start", tags=["fleets"], summary="Start the shift clock")
+    async def start_fleet(fleet_id: str) -> dict[str, Any]:
+        """Simulated time runs at ``speed`` seconds per second; robots drive."""
+        fleet = fleet_of(fleet_id)
+        return await asyncio.to_thread(fleet.configure, {"running": True})
+
+    @app.post("/fleets/{fleet_id}/pause", tags=["fleets"], summary="Pause the shift clock")
+    async def pause_fleet(fleet_id: str) -> dict[str, Any]:
+        """Robots stand where they are until started again."""
+        fleet = fleet_of(fleet_id)
+        return await asyncio.to_thread(fleet.configure, {"running": False})
+
+    @app.post(
+        "/fleets/{fleet_id}/tasks",
+        tags=["fleets"],
+        status_code=201,
+        summary="Release tasks now",
+        openapi_extra=request_body(TaskBody),
+    )
+    async def post_tasks(fleet_id: str, request: Request) -> Response:
+        """One task object, or a list of them; ``id`` is optional (``c1``, ``c2``, ...)."""
+        body = await read_body(request, config.max_body_bytes)
+        tasks = body if isinstance(body, list) else [json_object(body, "a task")]
+        if len(tasks) > config.max_tasks:
+            raise too_large(f"{len(tasks)} tasks at once; this server accepts {config.max_tasks}")
+        fleet = fleet_of(fleet_id)
+        result = await asyncio.to_thread(fleet.release, tasks)
+        return JSONResponse(result, status_code=201, headers=_warnings_header(result["warnings"]))
+
+    @app.post(
+        "/fleets/{fleet_id}/robots/{robot_id}/fail",
+        tags=["fleets"],
+        summary="A robot fails where it is",
+    )
+    async def fail_robot(fleet_id: str, robot_id: str) -> dict[str, Any]:
+        """Its queued tasks, and an item it carries (put down there), go to the others."""
+        fleet = fleet_of(fleet_id)
+        return await asyncio.to_thread(fleet.fail, robot_id)
+
+    @app.post(
+        "/fleets/{fleet_id}/robots/{robot_id}/recover",
+        tags=["fleets"],
+        summary="A failed robot works again",
+    )
+    async def recover_robot(fleet_id: str, robot_id: str) -> dict[str, Any]:
+        """It is planned again from where it stopped."""
+        fleet = fleet_of(fleet_id)
+        return await asyncio.to_thread(fleet.recover, robot_id)
+
+    @app.get(
+        "/fleets/{fleet_id}/events",
+        tags=["fleets"],
+        summary="Server-Sent Events: the fleet's state whenever it changes",
+        response_class=StreamingResponse,
+        responses={200: {"content": {"text/event-stream": {}}}},
+    )
+    async def fleet_events(fleet_id: str, request: Request) -> StreamingResponse:
+        """``event: state`` with the JSON of ``GET /fleets/{id}``, about ten a second while
+        the shift runs. ``?limit=N`` ends the stream after N events.
+        """
+        fleet = fleet_of(fleet_id)
+        text = request.query_params.get("limit")
+        if text is not None and not text.isdigit():
+            raise invalid(f"limit must be an integer >= 0, got {text!r}")
+        limit = None if text is None else int(text)
+        return StreamingResponse(
+            _event_stream(fleet, request, limit),
+            media_type="text/event-stream",
+            headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
+        )
 
     # --- the page -------------------------------------------------------------------
 

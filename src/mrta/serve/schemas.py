@@ -61,3 +61,41 @@ def request_body(model: type[BaseModel]) -> dict[str, Any]:
             "content": {"application/json": {"schema": model.model_json_schema()}},
         }
     }
+
+
+class TaskBody(BaseModel):
+    """A task released into a live fleet (``POST /fleets/{id}/tasks``; a list also works)."""
+
+    id: str | None = Field(None, description="Unique id (default c1, c2, ...)")
+    pickup: list[float] = Field(description="[x, y] in metres", examples=[[2.0, 1.0]])
+    dropoff: list[float] = Field(description="[x, y] in metres", examples=[[8.5, 13.5]])
+    skills: list[str] = Field(default_factory=list, description="Skills a robot needs for it")
+    pickup_service: float = Field(0.0, description="Seconds at the pickup")
+    dropoff_service: float = Field(0.0, description="Seconds at the drop-off")
+
+
+class FleetBody(BaseModel):
+    """Body of ``POST /fleets``."""
+
+    robots: list[dict[str, Any]] | None = Field(
+        None, description="Robots as in instance files (default: the paper's three)"
+    )
+    tasks: list[dict[str, Any]] = Field(
+        default_factory=list, description="Tasks released at time 0"
+    )
+    map: str | None = Field(
+        None, description="A server map (default: the server's first map; null: no map)"
+    )
+    objective: str = Field("delivery", description="What re-planning minimises")
+    policy: str = Field("replan", description="replan, insertion, nearest-idle or batch")
+    speed: float = Field(10.0, description="Simulated seconds per wall-clock second")
+    seed: int = Field(0, description="Seed of the re-planning solver")
+    replan_budget: float = Field(0.2, description="Seconds of solver time per re-plan")
+
+
+class FleetChange(BaseModel):
+    """Body of ``PATCH /fleets/{id}``."""
+
+    speed: float | None = Field(None, description="Simulated seconds per wall-clock second")
+    running: bool | None = Field(None, description="Start (true) or pause (false)")
+    objective: str | None = Field(None, description="Objective of the next re-plans")

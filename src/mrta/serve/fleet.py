@@ -1,0 +1,429 @@
+"""Live fleets: a :class:`~mrta.dispatch.Dispatcher` driven by a :class:`KinematicFleet`.
+
+A :class:`LiveFleet` is one simulated shift. Its clock only runs while the
+shift is started, ``speed`` simulated seconds per wall-clock second, so a
+person can watch robots drive; tasks released, failures and recoveries
+happen at the shift's current time. All planning is the dispatcher's; all
+driving the kinematic executor's. This module only keeps the two in step,
+checks requests with the library's own validation and formats the state.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import threading
+import time
+import uuid
+from collections import OrderedDict
+from collections.abc import Mapping
+from typing import Any
+
+from mrta.dispatch import POLICIES, Dispatcher, KinematicFleet
+from mrta.generate import PAPER_STARTS
+from mrta.objectives import parse_objective
+from mrta.problem import DEFAULT_SPEED_MPS, Robot, Task, problem_from_dict
+from mrta.serve.errors import invalid, not_found, queue_full
+from mrta.serve.requests import check_fields, collect_warnings, library_errors
+from mrta.serve.service import ServerMap
+
+Point = tuple[float, float]
+
+#: Fields of a ``POST /fleets`` body.
+FLEET_FIELDS = ("robots", "tasks", "map", "objective", "policy", "speed", "seed", "replan_budget")
+#: Fields of a task released into a fleet.
+TASK_FIELDS = ("id", "pickup", "dropoff", "skills", "pickup_service", "dropoff_service")
+#: Longest wall-clock step of the shift clock (a stalled server does not jump ahead).
+MAX_WALL_STEP_S = 0.5
+#: Most simulated seconds per wall-clock second.
+MAX_SPEED = 1000.0
+
+
+def _paper_robots() -> list[dict[str, Any]]:
+    return [
+        {"id": f"r{i}", "start": list(s), "speed": DEFAULT_SPEED_MPS}
+        for i, s in enumerate(PAPER_STARTS)
+    ]
+
+
+def _speed(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise invalid(f"speed must be a number of simulated seconds per second, got {value!r}")
+    if not 0 < value <= MAX_SPEED:
+        raise invalid(f"speed must lie in (0, {MAX_SPEED:g}], got {value}")
+    return float(value)
+
+
+def parse_task(data: Any, default_id: str) -> tuple[Task, list[str]]:
+    """A task from JSON (``id`` optional), checked by :func:`mrta.problem_from_dict`."""
+    if not isinstance(data, Mapping):
+        raise invalid(f"a task must be a JSON object, got {data!r}")
+    check_fields(data, TASK_FIELDS, "task")
+    entry = {"id": default_id, **data}
+    placeholder = {"id": "_", "start": [0.0, 0.0]}  # problem_from_dict needs a robot
+    with library_errors():
+        problem, notes = collect_warnings(
+            lambda: problem_from_dict({"robots": [placeholder], "tasks": [entry]})
+        )
+    return problem.tasks[0], notes
+
+
+class LiveFleet:
+    """One simulated shift of a fleet; every method is safe to call from any thread.
+
+    Parameters
+    ----------
+    fleet_id
+        Its id in URLs.
+    robots
+        The fleet.
+    server_map
+        The map robots drive on (paths and distances around its walls), or
+        ``None`` for straight lines.
+    objective, policy, seed, replan_budget
+        As for :class:`~mrta.dispatch.Dispatcher`.
+    speed
+        Simulated seconds per wall-clock second while the shift runs.
+    """
+
+    def __init__(
+        self,
+        fleet_id: str,
+        robots: list[Robot],
+        server_map: ServerMap | None,
+        *,
+        objective: Any = "delivery",
+        policy: str = "replan",
+        seed: int = 0,
+        replan_budget: float = 0.2,
+        speed: float = 10.0,
+    ) -> None:
+        self.id = fleet_id
+        self.map = server_map
+        space = None if server_map is None else server_map.space
+        with library_errors():
+            self.dispatcher = Dispatcher(
+                robots,
+                objective=objective,
+                policy=policy,
+                replan_budget=replan_budget,
+                costs=space,
+                seed=seed,
+            )
+        self._paths = None
+        if space is not None:
+            from mrta.geodesic import shortest_path
+
+            def paths(a: Point, b: Point) -> Any:
+                return shortest_path(space, a, b)
+
+            self._paths = paths
+        self.executor = KinematicFleet(self.dispatcher, paths=self._paths)
+        self.speed = speed
+        self.running = False
+        self.time = 0.0
+        self.version = 0
+        self.subscribers = 0
+        self.error: str | None = None
+        self.touched = time.monotonic()
+        self._wall: float | None = None
+        self._lock = threading.RLock()
+        self._num_added = 0
+        self._events: list[dict[str, Any]] = []
+        self._legs: OrderedDict[tuple[Point, Point], list[list[float]]] = OrderedDict()
+        self._snapshot: tuple[int, dict[str, Any]] | None = None
+
+    # --- events -----------------------------------------------------------------------
+    def release(self, tasks: list[Any]) -> dict[str, Any]:
+        """Release tasks (JSON) now; the dispatcher plans them (or rejects each with why)."""
+        with self._lock:
+            parsed: list[Task] = []
+            notes: list[str] = []
+            for data in tasks:
+                task, more = parse_task(data, f"c{self._num_added + len(parsed) + 1}")
+                parsed.append(task)
+                notes += more
+            with library_errors():
+                update = self.dispatcher.release_many(parsed, self.time)
+            self._num_added += len(parsed)
+            self._changed()
+            return {
+                "released": [t.id for t in parsed],
+                "rejected": [{"task": t, "reason": why} for t, why in update.rejected],
+                "warnings": notes,
+                "state": self.state(),
+            }
+
+    def fail(self, robot_id: str) -> dict[str, Any]:
+        """``robot_id`` stops where it is now; its tasks go to the others."""
+        with self._lock:
+            self._check_robot(robot_id)
+            with library_errors():
+                update = self.dispatcher.fail(robot_id, self.time, self._position(robot_id))
+            self.executor.advance_to(self.time)  # the executor stops the robot
+            self._changed()
+            return {"reassigned": update.reassigned, "state": self.state()}
+
+    def recover(self, robot_id: str) -> dict[str, Any]:
+        """``robot_id`` works again from where it stopped."""
+        with self._lock:
+            self._check_robot(robot_id)
+            with library_errors():
+                self.dispatcher.recover(robot_id, self.time)
+            self.executor.advance_to(self.time)
+            self._changed()
+            return {"state": self.state()}
+
+    def configure(self, changes: Mapping[str, Any]) -> dict[str, Any]:
+        """Change ``speed``, ``running`` or ``objective`` (the latter from the next re-plan)."""
+        check_fields(changes, ("speed", "running", "objective"), "fleet")
+        with self._lock:
+            speed = _speed(changes["speed"]) if "speed" in changes else self.speed
+            running = changes.get("running", self.running)
+            if not isinstance(running, bool):
+                raise invalid(f"running must be true or false, got {running!r}")
+            if "objective" in changes:
+                self._set_objective(changes["objective"])
+            self.speed = speed
+            self.set_running(running)
+            self._changed()
+            return self.state()
+
+    def _set_objective(self, objective: Any) -> None:
+        from mrta.dispatch.frame import parse_weights
+
+        with library_errors():
+            name = parse_objective(objective).name
+            weights = parse_weights(name)
+        # The dispatcher reads these two public attributes at each re-plan.
+        self.dispatcher.objective = name
+        self.dispatcher.weights = weights
+
+    def set_running(self, running: bool) -> None:
+        """Start or pause the shift clock."""
+        with self._lock:
+            if running and not self.running:
+                self._wall = time.monotonic()
+            self.running = running
+            self._changed()
+
+    def step(self) -> None:
+        """Advance the shift by the wall time since the last step, times ``speed``.
+
+        A step that fails (which would be a bug) pauses the shift and keeps
+        the reason in ``error`` rather than killing the clock of every fleet.
+        """
+        with self._lock:
+            if not self.running:
+                return
+            now = time.monotonic()
+            wall = min(MAX_WALL_STEP_S, now - (self._wall or now))
+            self._wall = now
+            target = self.time + wall * self.speed
+            try:
+                events = self.executor.advance_to(target)
+                self.dispatcher.tick(target)
+            except Exception as exc:
+                self.running, self.error = False, f"{type(exc).__name__}: {exc}"
+                self._changed()
+                return
+            self.time = target
+            self._events = (self._events + events)[-50:]
+            self._changed()
+
+    # --- state ------------------------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        """The shift as JSON: robots, tasks with points and ETAs, paths, plan and metrics."""
+        with self._lock:
+            if self._snapshot is not None and self._snapshot[0] == self.version:
+                return self._snapshot[1]
+            d = self.dispatcher
+            raw = d.state()
+            plan = d.plan
+            schedule = d.schedule
+            positions = self.executor.positions()
+            planned_robot = {t: rid for rid, route in plan.routes.items() for t in route}
+            tasks = []
+            for entry in raw["tasks"]:
+                task = d.task(entry["id"])
+                times = schedule.get(task.id)
+                tasks.append(
+                    {
+                        **entry,
+                        "robot": entry["robot"] or planned_robot.get(task.id),
+                        "pickup": list(task.pickup),
+                        "dropoff": list(task.dropoff),
+                        "eta_pickup_s": None if times is None else times.pickup_s,
+                        "eta_dropoff_s": None if times is None else times.dropoff_s,
+                    }
+                )
+            robots = []
+            for entry in raw["robots"]:
+                rid = entry["id"]
+                robots.append({**entry, "position": list(positions[rid])})
+            delivered = [
+                t["dropoff_s"] - t["release_s"]
+                for t in tasks
+                if t["status"] == "delivered" and t["dropoff_s"] is not None
+            ]
+            metrics = {
+                **raw["metrics"],
+                "mean_delivery_s": sum(delivered) / len(delivered) if delivered else None,
+                "distance_m": float(sum(self.executor.distances().values())),
+            }
+            out = {
+                "id": self.id,
+                "map": None if self.map is None else self.map.name,
+                "objective": d.objective,
+                "policy": d.policy,
+                "speed": self.speed,
+                "running": self.running,
+                "time": self.time,
+                "error": self.error,
+                "robots": robots,
+                "tasks": tasks,
+                "paths": {rid: self._path_of(rid, plan.route(rid)) for rid in positions},
+                "plan": {
+                    "routes": {rid: list(r) for rid, r in plan.routes.items()},
+                    "schedule": {
+                        t: {"robot": s.robot, "pickup_s": s.pickup_s, "dropoff_s": s.dropoff_s}
+                        for t, s in schedule.items()
+                    },
+                },
+                "events": list(self._events),
+                "metrics": metrics,
+            }
+            self._snapshot = (self.version, out)
+            return out
+
+    def _path_of(self, rid: str, route: tuple[str, ...]) -> list[list[float]]:
+        """The polyline ``rid`` will drive: the rest of its current leg, then its stops."""
+        d = self.dispatcher
+        if d.status(rid) == "failed":
+            return []
+        here = self._position(rid)
+        stops: list[Point] = []
+        for k, tid in enumerate(route):
+            task = d.task(tid)
+            if not (k == 0 and d.status(rid) == "carrying"):
+                stops.append(task.pickup)
+            stops.append(task.dropoff)
+        if not stops:
+            return []
+        out = [list(here), *self._current_leg(rid, stops[0])]
+        for a, b in itertools.pairwise(stops):
+            out.extend(self._leg(a, b)[1:])
+        return out
+
+    def _current_leg(self, rid: str, stop: Point) -> list[list[float]]:
+        """What is left of the leg ``rid`` drives now (the executor's own path)."""
+        mover = getattr(self.executor, "_movers", {}).get(rid)
+        rest = getattr(mover, "path", None)
+        if rest:
+            return [list(p) for p in rest]
+        return [list(stop)]
+
+    def _leg(self, a: Point, b: Point) -> list[list[float]]:
+        key = (a, b)
+        if key not in self._legs:
+            pts = [list(a), list(b)] if self._paths is None else self._paths(a, b).tolist()
+            self._legs[key] = pts
+            if len(self._legs) > 4096:
+                self._legs.popitem(last=False)
+        return self._legs[key]
+
+    def _position(self, rid: str) -> Point:
+        return self.executor.positions()[rid]
+
+    def _check_robot(self, rid: str) -> None:
+        if rid not in self.executor.positions():
+            raise not_found(f"fleet {self.id!r} has no robot {rid!r}")
+
+    def _changed(self) -> None:
+        self.version += 1
+        self.touched = time.monotonic()
+
+
+class FleetStore:
+    """Live fleets by id, at most ``max_fleets`` (idle ones are forgotten first)."""
+
+    def __init__(self, maps: dict[str, ServerMap], max_fleets: int) -> None:
+        self._maps = maps
+        self._max = max_fleets
+        self._fleets: dict[str, LiveFleet] = {}
+        self._lock = threading.Lock()
+
+    def create(self, body: Mapping[str, Any], max_robots: int, max_tasks: int) -> LiveFleet:
+        """A fleet from a ``POST /fleets`` body; its ``tasks`` are released at time 0."""
+        check_fields(body, FLEET_FIELDS, "fleet")
+        name = body.get("map", next(iter(self._maps)))
+        if name is not None and name not in self._maps:
+            raise invalid(f"unknown map {name!r}; this server offers: {', '.join(self._maps)}")
+        raw_robots = body.get("robots", _paper_robots())
+        if isinstance(raw_robots, list) and len(raw_robots) > max_robots:
+            raise invalid(f"a fleet may have at most {max_robots} robots, got {len(raw_robots)}")
+        raw_tasks = body.get("tasks", [])
+        if not isinstance(raw_tasks, list):
+            raise invalid("fleet 'tasks' must be a list of tasks")
+        if len(raw_tasks) > max_tasks:
+            raise invalid(f"a fleet may start with at most {max_tasks} tasks, got {len(raw_tasks)}")
+        with library_errors():
+            robots = list(problem_from_dict({"robots": raw_robots, "tasks": []}).robots)
+        with library_errors():
+            objective = parse_objective(body.get("objective", "delivery")).name
+        policy = body.get("policy", "replan")
+        if not isinstance(policy, str) or policy not in POLICIES:
+            raise invalid(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
+        fleet = LiveFleet(
+            uuid.uuid4().hex[:12],
+            robots,
+            None if name is None else self._maps[name],
+            objective=objective,
+            policy=policy,
+            seed=body.get("seed", 0),
+            replan_budget=body.get("replan_budget", 0.2),
+            speed=_speed(body.get("speed", 10.0)),
+        )
+        if raw_tasks:
+            fleet.release(raw_tasks)
+        with self._lock:
+            self._make_room()
+            self._fleets[fleet.id] = fleet
+        return fleet
+
+    def _make_room(self) -> None:
+        while len(self._fleets) >= self._max:
+            idle = [f for f in self._fleets.values() if not f.running and f.subscribers == 0]
+            if not idle:
+                raise queue_full(
+                    f"this server runs at most {self._max} fleets and all are in use; "
+                    "delete one (DELETE /fleets/{id}) or retry later"
+                )
+            del self._fleets[min(idle, key=lambda f: f.touched).id]
+
+    def get(self, fleet_id: str) -> LiveFleet:
+        """The fleet ``fleet_id`` (404 if unknown)."""
+        with self._lock:
+            fleet = self._fleets.get(fleet_id)
+        if fleet is None:
+            raise not_found(f"unknown fleet {fleet_id!r}")
+        return fleet
+
+    def delete(self, fleet_id: str) -> None:
+        """Forget a fleet."""
+        fleet = self.get(fleet_id)
+        fleet.set_running(False)
+        with self._lock:
+            self._fleets.pop(fleet_id, None)
+
+    def running(self) -> list[LiveFleet]:
+        """The fleets whose shift clock runs."""
+        with self._lock:
+            return [f for f in self._fleets.values() if f.running]
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._fleets)
+
+
+__all__ = ["FleetStore", "LiveFleet", "parse_task"]
