@@ -76,62 +76,148 @@ def browser() -> Iterator[Any]:
         b.close()
 
 
-@pytest.fixture
-def page(browser: Any, server: str) -> Iterator[Any]:
-    """The page at / , loaded and drawn."""
+def _open(browser: Any, url: str) -> Iterator[Any]:
     context = browser.new_context(viewport={"width": 1400, "height": 860})
     p = context.new_page()
     errors: list[str] = []
     p.on("pageerror", lambda exc: errors.append(str(exc)))
-    p.goto(server + "/")
+    p.goto(url)
     p.wait_for_function("window.mrta && window.mrta.ready", timeout=60_000)
     yield p
     assert not errors, errors
     context.close()
 
 
+@pytest.fixture
+def page(browser: Any, server: str) -> Iterator[Any]:
+    """The page at / (a live fleet of the paper's robots with 8 tasks), loaded and drawn."""
+    yield from _open(browser, server + "/")
+
+
+@pytest.fixture
+def plan_page(browser: Any, server: str) -> Iterator[Any]:
+    """The page in static planning mode (/?mode=plan)."""
+    yield from _open(browser, server + "/?mode=plan")
+
+
 def _assignments(page: Any) -> dict[str, str | None]:
     return dict(page.evaluate("Object.fromEntries(mrta.view.tasks.map(t => [t.id, t.robot]))"))
 
 
-def test_page_draws_the_routes_of_a_solved_instance(page: Any) -> None:
-    """Every task is assigned, each robot with work has a route drawn on the canvas."""
-    tasks = _assignments(page)
-    assert len(tasks) == 8 and all(tasks.values())
-    drawn = page.evaluate("mrta.page.drawn")
-    working = {r for r in tasks.values() if r}
-    assert drawn["routes"] == len(working) and drawn["points"] > 2 * len(tasks)
-    rows = page.locator("#tasks tr")
-    assert rows.count() == 8
-    assert page.locator("#robots li").count() == 3
-    # route pixels: the colour of a robot appears on the canvas
-    SCREENSHOT.parent.mkdir(exist_ok=True)
-    page.screenshot(path=str(SCREENSHOT))
+def _planned(page: Any) -> dict[str, str]:
+    """Task -> robot in the plan the page shows."""
+    routes = page.evaluate("mrta.view.plan.routes")
+    return {t: rid for rid, route in routes.items() for t in route}
 
 
-def test_a_task_added_by_two_clicks_is_in_the_next_plan(page: Any) -> None:
-    """Clicking a pickup and a drop-off adds a task that the next plan assigns."""
-    before = page.evaluate("mrta.view.metrics.replans")
+def _click_task(page: Any, pickup: tuple[float, float], dropoff: tuple[float, float]) -> None:
     box = page.locator("#map").bounding_box()
-    for x, y in ((2.0, 1.0), (8.5, 13.5)):
+    for x, y in (pickup, dropoff):
         px, py = page.evaluate(f"mrta.toScreen({x}, {y})")
         page.mouse.click(box["x"] + px, box["y"] + py)
-    page.wait_for_function(f"mrta.view.metrics.replans > {before}", timeout=30_000)
-    tasks = _assignments(page)
-    assert "c1" in tasks and tasks["c1"] is not None
-    plan_routes = page.evaluate("mrta.view.plan.routes")
-    assert any("c1" in route for route in plan_routes.values())
+
+
+@pytest.mark.parametrize("mode", ["page", "plan_page"])
+def test_page_draws_the_routes_of_a_solved_instance(mode: str, request: Any) -> None:
+    """Every task is planned and each robot with work has its route drawn on the canvas."""
+    page = request.getfixturevalue(mode)
+    planned = _planned(page)
+    assert len(planned) == 8
+    assert _assignments(page) == planned
+    drawn = page.evaluate("mrta.page.drawn")
+    assert drawn["routes"] == len(set(planned.values())) and drawn["points"] > 2 * 8
+    assert page.locator("#tasks tr").count() == 8
+    assert page.locator("#robots li").count() == 3
+    # the canvas holds the robots' colours where routes are drawn (not only the map)
+    colours = page.evaluate(
+        """(() => {
+        const c = document.getElementById('map'), ctx = c.getContext('2d');
+        const d = ctx.getImageData(0, 0, c.width, c.height).data;
+        let n = 0;
+        for (let k = 0; k < d.length; k += 4) {
+            const [r, g, b] = [d[k], d[k + 1], d[k + 2]];
+            if (Math.max(r, g, b) - Math.min(r, g, b) > 80) n++;  // saturated: a route colour
+        }
+        return n;
+    })()"""
+    )
+    assert colours > 2000
+
+
+@pytest.mark.parametrize("mode", ["page", "plan_page"])
+def test_a_task_added_by_two_clicks_is_in_the_next_plan(mode: str, request: Any) -> None:
+    """Clicking a pickup and then a drop-off adds a task that the next plan assigns."""
+    page = request.getfixturevalue(mode)
+    _click_task(page, (2.0, 1.0), (8.5, 13.5))
+    page.wait_for_function("mrta.view.plan.routes && Object.values(mrta.view.plan.routes)"
+                           ".some(r => r.includes('c1'))", timeout=30_000)  # fmt: skip
+    assert _planned(page)["c1"] in {"r0", "r1", "r2"}
     assert page.locator('#tasks tr[data-task="c1"]').count() == 1
 
 
-def test_a_failed_robots_tasks_move(page: Any) -> None:
-    """Failing a robot with work gives its tasks to the others."""
-    tasks = _assignments(page)
-    victim = max(set(tasks.values()), key=lambda r: sum(v == r for v in tasks.values()))
-    mine = {t for t, r in tasks.items() if r == victim}
-    before = page.evaluate("mrta.view.metrics.replans")
+def test_a_click_in_a_wall_is_refused_with_the_reason(page: Any) -> None:
+    """A task whose pickup lies in a shelf is rejected, and the page says why."""
+    _click_task(page, (1.7, 4.0), (8.5, 13.5))
+    page.wait_for_function("!document.getElementById('toast').hidden", timeout=30_000)
+    assert "obstacle" in page.locator("#toast").inner_text()
+    assert page.locator('#tasks tr[data-task="c1"]').get_attribute("data-state") == "rejected"
+
+
+@pytest.mark.parametrize("mode", ["page", "plan_page"])
+def test_a_failed_robots_tasks_move(mode: str, request: Any) -> None:
+    """Failing the robot with the most tasks gives all of them to the others."""
+    page = request.getfixturevalue(mode)
+    planned = _planned(page)
+    victim = max(sorted(set(planned.values())), key=list(planned.values()).count)
+    mine = {t for t, r in planned.items() if r == victim}
     page.locator(f'#robots li[data-robot="{victim}"] button').click()
-    page.wait_for_function(f"mrta.view.metrics.replans > {before}", timeout=30_000)
-    after = _assignments(page)
-    assert all(after[t] not in (None, victim) for t in mine)
+    page.wait_for_function(
+        f"mrta.view.robots.find(r => r.id === '{victim}').status === 'failed'", timeout=30_000
+    )
+    after = _planned(page)
+    assert mine and all(after[t] not in (None, victim) for t in mine)
     assert page.locator(f'#robots li[data-robot="{victim}"]').get_attribute("class") == "failed"
+    page.locator(f'#robots li[data-robot="{victim}"] button').click()  # recover
+    page.wait_for_function(
+        f"mrta.view.robots.find(r => r.id === '{victim}').status !== 'failed'", timeout=30_000
+    )
+
+
+def test_the_shift_runs_and_pauses(page: Any) -> None:
+    """Start moves the robots on the server's clock (events arrive by SSE); pause stops it."""
+    start = page.evaluate("mrta.view.robots.map(r => [r.x, r.y])")
+    page.locator("#run").click()
+    page.wait_for_function("mrta.view.running && mrta.view.time > 20", timeout=30_000)
+    moved = page.evaluate("mrta.view.robots.map(r => [r.x, r.y])")
+    assert moved != start
+    page.locator("#run").click()
+    page.wait_for_function("!mrta.view.running", timeout=30_000)
+    t = page.evaluate("mrta.view.time")
+    page.wait_for_timeout(600)
+    assert page.evaluate("mrta.view.time") == t
+    assert page.locator("#mode").inner_text() == "live fleet · paused"
+
+
+def test_switching_the_objective_reaches_the_fleet(page: Any, server: str) -> None:
+    """Choosing another objective changes the fleet's objective on the server."""
+    page.locator("#objective").select_option("makespan")
+    page.wait_for_function("mrta.page.source.objective === 'makespan'", timeout=30_000)
+    fleet = page.evaluate("mrta.page.source.id")
+    import httpx
+
+    assert httpx.get(f"{server}/fleets/{fleet}").json()["objective"] == "makespan"
+
+
+def test_screenshot_of_a_running_shift(page: Any) -> None:
+    """docs/serve_page.png: the live page a few seconds into a shift, with a task added."""
+    _click_task(page, (2.0, 1.0), (8.5, 13.5))
+    page.wait_for_function("'c1' in Object.fromEntries(Object.values(mrta.view.plan.routes)"
+                           ".flat().map(t => [t, 1]))", timeout=30_000)  # fmt: skip
+    page.locator("#run").click()
+    page.wait_for_function("mrta.view.time > 60 && mrta.view.tasks.some(t => t.status === "
+                           "'delivered')", timeout=60_000)  # fmt: skip
+    page.locator("#run").click()
+    page.wait_for_function("!mrta.view.running", timeout=30_000)
+    SCREENSHOT.parent.mkdir(exist_ok=True)
+    page.screenshot(path=str(SCREENSHOT))
+    assert SCREENSHOT.stat().st_size > 50_000

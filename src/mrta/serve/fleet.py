@@ -139,13 +139,16 @@ class LiveFleet:
         with self._lock:
             parsed: list[Task] = []
             notes: list[str] = []
+            taken = {t["id"] for t in self.dispatcher.state()["tasks"]}
             for data in tasks:
-                task, more = parse_task(data, f"c{self._num_added + len(parsed) + 1}")
+                while f"c{self._num_added + 1}" in taken:
+                    self._num_added += 1
+                task, more = parse_task(data, f"c{self._num_added + 1}")
+                taken.add(task.id)
                 parsed.append(task)
                 notes += more
             with library_errors():
                 update = self.dispatcher.release_many(parsed, self.time)
-            self._num_added += len(parsed)
             self._changed()
             return {
                 "released": [t.id for t in parsed],
@@ -273,6 +276,7 @@ class LiveFleet:
             }
             out = {
                 "id": self.id,
+                "version": self.version,
                 "map": None if self.map is None else self.map.name,
                 "objective": d.objective,
                 "policy": d.policy,

@@ -31,7 +31,7 @@ async function call(method, path, body) {
 const api = {
   get: (p) => call("GET", p),
   post: (p, b) => call("POST", p, b === undefined ? {} : b),
-  put: (p, b) => call("PUT", p, b),
+  patch: (p, b) => call("PATCH", p, b),
   del: (p) => call("DELETE", p),
 };
 
@@ -127,6 +127,92 @@ class PlanSource {
   }
 }
 
+
+// --- the live fleet of the server ---------------------------------------------------
+class FleetSource {
+  constructor(info, map, onState) {
+    this.info = info;
+    this.map = map;
+    this.live = true;
+    this.onState = onState;
+    this.objective = "delivery";
+    this.version = -1;
+  }
+
+  async init() {
+    const m = location.hash.match(/fleet=([0-9a-f]+)/);
+    let state = null;
+    if (m) {
+      try { state = await api.get(`/fleets/${m[1]}`); } catch (e) { state = null; }
+    }
+    if (!state) {
+      const inst = await api.get(`/scenario?tasks=8&seed=1&map=${encodeURIComponent(this.map.name)}`);
+      state = await api.post("/fleets", {
+        map: this.map.name, tasks: inst.tasks, objective: this.objective, speed: Number($("speed").value),
+      });
+      history.replaceState(null, "", `#fleet=${state.id}`);
+    }
+    this.id = state.id;
+    this.events = new EventSource(`/fleets/${this.id}/events`);
+    this.events.addEventListener("state", (e) => {
+      const view = this.toView(JSON.parse(e.data));
+      if (view) this.onState(view);
+    });
+    return this.toView(state, true);
+  }
+
+  toView(s, force) {
+    if (!force && s.version < this.version) return null; // an older state than the one shown
+    this.version = s.version;
+    this.objective = s.objective;
+    $("speed").value = String(s.speed);
+    const tasks = s.tasks.map((t) => ({
+      id: t.id, pickup: t.pickup, dropoff: t.dropoff, status: t.status, robot: t.robot, reason: t.reason,
+      release_s: t.release_s,
+      pickup_s: t.status === "picked" || t.status === "delivered" ? t.pickup_s : t.eta_pickup_s,
+      dropoff_s: t.status === "delivered" ? t.dropoff_s : t.eta_dropoff_s,
+    }));
+    const done = tasks.filter((t) => t.dropoff_s != null && t.status !== "rejected");
+    const m = s.metrics;
+    return {
+      live: true, running: s.running, time: s.time, error: s.error,
+      robots: s.robots.map((r) => ({ id: r.id, x: r.position[0], y: r.position[1], status: r.status, task: r.task })),
+      tasks,
+      routes: s.paths,
+      plan: s.plan,
+      metrics: {
+        replans: m.num_replans,
+        distance_m: m.distance_m,
+        // delivered tasks at their real times, the others at their planned ones
+        mean_delivery_s: done.length ? done.reduce((a, t) => a + t.dropoff_s - t.release_s, 0) / done.length : null,
+      },
+    };
+  }
+
+  async addTask(pickup, dropoff) {
+    const r = await api.post(`/fleets/${this.id}/tasks`, { pickup, dropoff });
+    if (r.rejected.length) throw Object.assign(new Error(r.rejected[0].reason), { view: this.toView(r.state, true) });
+    return this.toView(r.state, true);
+  }
+
+  async setFailed(rid, failed) {
+    const r = await api.post(`/fleets/${this.id}/robots/${encodeURIComponent(rid)}/${failed ? "fail" : "recover"}`);
+    return this.toView(r.state, true);
+  }
+
+  async toggle() {
+    return this.toView(await api.post(`/fleets/${this.id}/${this.lastRunning ? "pause" : "start"}`), true);
+  }
+
+  async setSpeed(speed) {
+    return this.toView(await api.patch(`/fleets/${this.id}`, { speed }), true);
+  }
+
+  async setObjective(objective) {
+    return this.toView(await api.patch(`/fleets/${this.id}`, { objective }), true);
+  }
+}
+
 // --- the page ---------------------------------------------------------------------
 class Page {
   constructor() {
@@ -155,7 +241,8 @@ class Page {
     sel.addEventListener("change", () => this.act(() => this.source.setObjective(sel.value)));
     $("run").addEventListener("click", () => this.act(() => this.source.toggle()));
     $("speed").addEventListener("change", () => this.source.setSpeed && this.act(() => this.source.setSpeed(Number($("speed").value))));
-    this.source = new PlanSource(this.info, this.mapInfo);
+    const plan = new URLSearchParams(location.search).get("mode") === "plan";
+    this.source = plan ? new PlanSource(this.info, this.mapInfo) : new FleetSource(this.info, this.mapInfo, (v) => this.show(v));
     this.show(await this.source.init());
     window.mrta.ready = true;
   }
@@ -167,6 +254,7 @@ class Page {
       const view = await fn();
       if (view) this.show(view);
     } catch (e) {
+      if (e.view) this.show(e.view);
       this.toast(e.message);
     } finally {
       this.busy = false;
@@ -228,6 +316,8 @@ class Page {
 
   show(view) {
     this.view = view;
+    this.source.lastRunning = view.running;
+    if (view.error) this.toast(view.error);
     window.mrta.view = view;
     const mode = $("mode");
     mode.textContent = view.live ? (view.running ? "live fleet · running" : "live fleet · paused") : "static plan";
@@ -258,8 +348,8 @@ class Page {
       const li = document.createElement("li");
       li.dataset.robot = r.id;
       li.className = r.status;
-      const route = this.view.tasks.filter((t) => t.robot === r.id && t.status !== "delivered");
-      const detail = r.status === "failed" ? "failed" : route.length ? `${r.status.replace("_", " ")} · ${route.map((t) => t.id).join(" → ")}` : r.status;
+      const planned = this.view.plan && this.view.plan.routes ? this.view.plan.routes[r.id] || [] : [];
+      const detail = r.status === "failed" ? "failed" : planned.length ? `${r.status.replace("_", " ")} · ${planned.join(" → ")}` : r.status;
       const sw = document.createElement("span");
       sw.className = "swatch";
       sw.style.background = this.colour(r.id);
@@ -289,7 +379,8 @@ class Page {
       tr.dataset.task = t.id;
       tr.dataset.robot = t.robot || "";
       tr.dataset.state = t.status;
-      const cells = [t.id, "", t.robot || "–", t.status === "picked" || t.status === "delivered" ? "done" : eta(t.pickup_s, now), t.status === "delivered" ? fmtS(t.dropoff_s) : eta(t.dropoff_s, now)];
+      if (t.reason) tr.title = t.reason;
+      const cells = [t.id, "", t.robot || "–", t.status === "picked" || t.status === "delivered" ? "done" : eta(t.pickup_s, now), t.status === "delivered" ? `at ${fmtS(t.dropoff_s)}` : eta(t.dropoff_s, now)];
       cells.forEach((c, k) => {
         const td = document.createElement("td");
         if (k === 1) {
@@ -357,21 +448,27 @@ class Page {
       if (t.status === "delivered") continue;
       const col = t.robot ? this.colour(t.robot) : "#64748b";
       const [ax, ay] = this.toScreen(...t.pickup), [bx, by] = this.toScreen(...t.dropoff);
-      ctx.setLineDash([4, 4]);
-      ctx.strokeStyle = col;
-      ctx.globalAlpha = 0.45;
-      ctx.lineWidth = 1.2;
-      ctx.beginPath(); ctx.moveTo(ax, ay); ctx.lineTo(bx, by); ctx.stroke();
-      ctx.setLineDash([]);
-      ctx.globalAlpha = 1;
-      ctx.fillStyle = "#fff";
-      ctx.strokeStyle = col;
-      ctx.lineWidth = 2.2;
-      if (t.status !== "picked") { ctx.fillRect(ax - 5, ay - 5, 10, 10); ctx.strokeRect(ax - 5, ay - 5, 10, 10); }
+      const picked = t.status === "picked";
+      if (!picked) {
+        ctx.setLineDash([4, 4]);
+        ctx.strokeStyle = col;
+        ctx.globalAlpha = 0.45;
+        ctx.lineWidth = 1.2;
+        ctx.beginPath(); ctx.moveTo(ax, ay); ctx.lineTo(bx, by); ctx.stroke();
+        ctx.setLineDash([]);
+        ctx.globalAlpha = 1;
+        ctx.fillStyle = "#fff";
+        ctx.strokeStyle = col;
+        ctx.lineWidth = 2.2;
+        ctx.fillRect(ax - 5, ay - 5, 10, 10); ctx.strokeRect(ax - 5, ay - 5, 10, 10);
+        if (t.status === "rejected") {
+          ctx.beginPath(); ctx.moveTo(ax - 5, ay - 5); ctx.lineTo(ax + 5, ay + 5); ctx.moveTo(ax + 5, ay - 5); ctx.lineTo(ax - 5, ay + 5); ctx.stroke();
+        }
+        this.label(`${t.id} ${eta(t.pickup_s, now, true)}`, ax + 8, ay - 8, col);
+      }
       ctx.beginPath(); ctx.moveTo(bx, by - 7); ctx.lineTo(bx + 7, by); ctx.lineTo(bx, by + 7); ctx.lineTo(bx - 7, by); ctx.closePath();
       ctx.fillStyle = col; ctx.fill();
-      this.label(`${t.id} ${eta(t.pickup_s, now, true)}`, ax + 8, ay - 8, col, t.status === "picked");
-      this.label(`${t.id} ⇣ ${eta(t.dropoff_s, now, true)}`, bx + 9, by + 4, col, false);
+      this.label(`${t.id} ⇣ ${eta(t.dropoff_s, now, true)}`, bx + 9, by + 4, col);
     }
     // robots
     for (const r of v.robots) {
@@ -396,11 +493,11 @@ class Page {
     }
   }
 
-  label(text, x, y, col, faint) {
+  label(text, x, y, col) {
     const ctx = this.ctx;
     ctx.font = "600 11px system-ui, sans-serif";
     const w = ctx.measureText(text).width;
-    ctx.globalAlpha = faint ? 0.5 : 0.92;
+    ctx.globalAlpha = 0.92;
     ctx.fillStyle = "#fff";
     ctx.fillRect(x - 3, y - 11, w + 6, 15);
     ctx.globalAlpha = 1;
