@@ -47,3 +47,20 @@ def client(make_client: Callable[..., TestClient]) -> Iterator[TestClient]:
 def paper10() -> dict[str, Any]:
     """Instance JSON of the paper's scenario with 10 tasks (seed 1)."""
     return problem_to_dict(paper_scenario(10, 1))
+
+
+def check_error(response: Any, status: int, *words: str) -> dict[str, Any]:
+    """The response is a one-line JSON error with ``status`` whose detail holds ``words``."""
+    assert response.status_code == status, response.text
+    body = response.json()
+    assert set(body) == {"error", "detail"}
+    assert "\n" not in body["detail"] and "Traceback" not in body["detail"]
+    for w in words:
+        assert w in body["detail"]
+    return dict(body)
+
+
+@pytest.fixture(scope="session")
+def assert_error() -> Callable[..., dict[str, Any]]:
+    """:func:`check_error`, for the test modules (which cannot import this conftest)."""
+    return check_error

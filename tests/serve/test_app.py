@@ -16,17 +16,6 @@ from mrta.errors import InputError
 from mrta.problem import _no_duplicate_keys, problem_from_dict, read_instance
 
 
-def assert_error(response: Any, status: int, *words: str) -> dict[str, Any]:
-    """The response is a JSON error with ``status`` whose detail holds ``words``."""
-    assert response.status_code == status, response.text
-    body = response.json()
-    assert set(body) == {"error", "detail"}
-    assert "\n" not in body["detail"] and "Traceback" not in body["detail"]
-    for w in words:
-        assert w in body["detail"]
-    return dict(body)
-
-
 def test_health(client: TestClient) -> None:
     """/health answers ok with the pool's load."""
     body = client.get("/health").json()
@@ -104,7 +93,7 @@ def test_unknown_instance_keys_come_back_as_warnings(
 
 @pytest.mark.parametrize("name", sorted(BAD_FILES))
 def test_bad_instance_files_are_refused_like_the_cli(
-    client: TestClient, data_dir: Path, name: str
+    client: TestClient, data_dir: Path, name: str, assert_error: Any
 ) -> None:
     """Every broken instance file gets 400 (not JSON) or 422 with the library's message."""
     raw = (data_dir / "bad" / name).read_bytes()
@@ -142,7 +131,9 @@ def _cli_error(path: Path) -> InputError:
         (b"[" * 100_000, ["nested too deeply"]),
     ],
 )
-def test_malformed_bodies_are_400(client: TestClient, body: bytes, words: list[str]) -> None:
+def test_malformed_bodies_are_400(
+    client: TestClient, body: bytes, words: list[str], assert_error: Any
+) -> None:
     """Bodies that are not strict JSON objects are 400 with a one-line reason."""
     assert_error(client.post("/solve", content=body), 400, *words)
 
@@ -169,19 +160,23 @@ def test_malformed_bodies_are_400(client: TestClient, body: bytes, words: list[s
     ],
 )
 def test_invalid_options_are_422(
-    client: TestClient, paper10: dict[str, Any], change: dict[str, Any], words: list[str]
+    client: TestClient,
+    paper10: dict[str, Any],
+    change: dict[str, Any],
+    words: list[str],
+    assert_error: Any,
 ) -> None:
     """Options of the wrong type or value are 422 naming the field."""
     body = {"instance": paper10, **change}
     assert_error(client.post("/solve", json=body), 422, *words)
 
 
-def test_missing_instance_is_422(client: TestClient) -> None:
+def test_missing_instance_is_422(client: TestClient, assert_error: Any) -> None:
     """A body without "instance" says so."""
     assert_error(client.post("/solve", json={"solver": "aco"}), 422, "missing field 'instance'")
 
 
-def test_point_in_a_wall_is_422(client: TestClient) -> None:
+def test_point_in_a_wall_is_422(client: TestClient, assert_error: Any) -> None:
     """On a map, a pickup inside a shelf is refused with the library's message."""
     inst = {
         "robots": [{"id": "r0", "start": [0.0, 0.0]}],
@@ -191,7 +186,7 @@ def test_point_in_a_wall_is_422(client: TestClient) -> None:
     assert_error(r, 422, "task 't0': pickup", "obstacle")
 
 
-def test_size_caps_are_413(client: TestClient, paper10: dict[str, Any]) -> None:
+def test_size_caps_are_413(client: TestClient, paper10: dict[str, Any], assert_error: Any) -> None:
     """A body over the byte cap, or an instance over the task cap, is 413."""
     big = b'{"instance": "' + b"x" * 20_000_000 + b'"}'
     assert_error(client.post("/solve", content=big), 413, "exceeds")
@@ -200,7 +195,7 @@ def test_size_caps_are_413(client: TestClient, paper10: dict[str, Any]) -> None:
     assert client.get("/health").json()["status"] == "ok"
 
 
-def test_unknown_ids_and_paths_are_404(client: TestClient) -> None:
+def test_unknown_ids_and_paths_are_404(client: TestClient, assert_error: Any) -> None:
     """Unknown jobs, maps and endpoints are 404 in JSON; a wrong method is 405."""
     assert_error(client.get("/jobs/nope"), 404, "unknown job 'nope'")
     assert_error(client.delete("/jobs/nope"), 404, "unknown job")
@@ -231,7 +226,7 @@ def _wait(client: TestClient, job_id: str, states: tuple[str, ...]) -> dict[str,
 
 
 def test_cancel_keeps_the_best_plan_and_a_full_queue_is_503(
-    make_client: Any, paper10: dict[str, Any]
+    make_client: Any, paper10: dict[str, Any], assert_error: Any
 ) -> None:
     """With one worker and no queue, a second solve is 503; cancelling frees the worker."""
     long = {
@@ -286,7 +281,7 @@ def test_failed_job_reports_the_error(client: TestClient) -> None:
     assert job["error"]["error"] == "invalid_input" and "obstacle" in job["error"]["detail"]
 
 
-def test_token_guards_every_endpoint(make_client: Any) -> None:
+def test_token_guards_every_endpoint(make_client: Any, assert_error: Any) -> None:
     """With a token, requests without it or with a wrong one are 401; the query sets a cookie."""
     with make_client(token="s3cret") as client:
         for path in ("/health", "/", "/docs", "/openapi.json", "/maps/default.png", "/jobs/x"):
@@ -299,7 +294,7 @@ def test_token_guards_every_endpoint(make_client: Any) -> None:
         assert client.get("/health").status_code == 200  # the cookie now carries it
 
 
-def test_maps_and_scenario(client: TestClient) -> None:
+def test_maps_and_scenario(client: TestClient, assert_error: Any) -> None:
     """The map picture is a PNG of the grid; /scenario gives a valid instance on the map."""
     png = client.get("/maps/default.png")
     assert png.headers["content-type"] == "image/png" and png.content[:4] == b"\x89PNG"
@@ -315,7 +310,7 @@ def server_maps_space(client: TestClient) -> Any:
     return client.app.state.maps["default"].space  # type: ignore[attr-defined]
 
 
-def test_waypoints_go_around_walls(client: TestClient) -> None:
+def test_waypoints_go_around_walls(client: TestClient, assert_error: Any) -> None:
     """/waypoints gives each robot's stops, with via points on a map."""
     problem = mrta.paper_scenario(5, 3, mrta.default_map())
     inst = mrta.problem_to_dict(problem)

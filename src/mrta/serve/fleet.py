@@ -373,6 +373,9 @@ class FleetStore:
             raise invalid(f"a fleet may start with at most {max_tasks} tasks, got {len(raw_tasks)}")
         with library_errors():
             robots = list(problem_from_dict({"robots": raw_robots, "tasks": []}).robots)
+            if name is not None:  # a robot must stand where it can drive
+                for r in robots:
+                    self._maps[name].space.check_point(r.start, f"robot {r.id!r}: start")
         with library_errors():
             objective = parse_objective(body.get("objective", "delivery")).name
         policy = body.get("policy", "replan")
