@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import socket
+import threading
+import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -9,6 +12,7 @@ import pytest
 
 pytest.importorskip("fastapi", reason="the serve extra (FastAPI) is not installed")
 
+import uvicorn
 from fastapi.testclient import TestClient
 
 from mrta.generate import paper_scenario
@@ -64,3 +68,30 @@ def check_error(response: Any, status: int, *words: str) -> dict[str, Any]:
 def assert_error() -> Callable[..., dict[str, Any]]:
     """:func:`check_error`, for the test modules (which cannot import this conftest)."""
     return check_error
+
+
+@pytest.fixture(scope="session")
+def serve(server_maps: Any) -> Iterator[Callable[..., str]]:
+    """Factory: a real uvicorn server of an app with ``settings`` on 127.0.0.1; its URL."""
+    servers: list[tuple[uvicorn.Server, threading.Thread]] = []
+
+    def start(**settings: Any) -> str:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = int(s.getsockname()[1])
+        app = create_app(ServeConfig(port=port, max_time_limit=10.0, **settings), server_maps)
+        srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="error"))
+        thread = threading.Thread(target=srv.run, daemon=True)
+        thread.start()
+        deadline = time.monotonic() + 20
+        while not srv.started:
+            if time.monotonic() > deadline:
+                raise AssertionError("the test server did not start")
+            time.sleep(0.05)
+        servers.append((srv, thread))
+        return f"http://127.0.0.1:{port}"
+
+    yield start
+    for srv, thread in servers:
+        srv.should_exit = True
+        thread.join(timeout=10)

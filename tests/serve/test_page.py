@@ -8,10 +8,7 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
-import threading
-import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -25,11 +22,6 @@ if not Path(CHROMIUM).exists():
     )
 sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright package is missing")
 
-import uvicorn  # noqa: E402
-
-from mrta.serve.app import create_app  # noqa: E402
-from mrta.serve.config import ServeConfig  # noqa: E402
-
 os.environ.setdefault("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
 CHROMIUM_ARGS = [
     "--headless",
@@ -41,30 +33,6 @@ CHROMIUM_ARGS = [
     "--no-first-run",
 ]
 SCREENSHOT = Path(__file__).parents[2] / "docs" / "serve_page.png"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-@pytest.fixture(scope="module")
-def server(server_maps: Any) -> Iterator[str]:
-    """A uvicorn server of the app on a free port of 127.0.0.1, in a thread."""
-    port = _free_port()
-    app = create_app(ServeConfig(port=port, max_time_limit=10.0), server_maps)
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=srv.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not srv.started:
-        if time.monotonic() > deadline:
-            raise AssertionError("the test server did not start")
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}"
-    srv.should_exit = True
-    thread.join(timeout=10)
 
 
 @pytest.fixture(scope="module")
@@ -86,6 +54,12 @@ def _open(browser: Any, url: str) -> Iterator[Any]:
     yield p
     assert not errors, errors
     context.close()
+
+
+@pytest.fixture(scope="module")
+def server(serve: Callable[..., str]) -> str:
+    """A real server of the page on 127.0.0.1."""
+    return serve()
 
 
 @pytest.fixture
