@@ -496,7 +496,7 @@ def create_app(
             raise too_large(f"{len(tasks)} tasks at once; this server accepts {config.max_tasks}")
         fleet = fleet_of(fleet_id)
         result = await asyncio.to_thread(fleet.release, tasks)
-        return JSONResponse(result, status_code=201, headers=_warnings_header(result["warnings"]))
+        return JSONResponse(result, status_code=201)
 
     @app.post(
         "/fleets/{fleet_id}/robots/{robot_id}/fail",

@@ -24,7 +24,7 @@ from mrta.generate import PAPER_STARTS
 from mrta.objectives import parse_objective
 from mrta.problem import DEFAULT_SPEED_MPS, Robot, Task, problem_from_dict
 from mrta.serve.errors import invalid, not_found, queue_full
-from mrta.serve.requests import check_fields, collect_warnings, library_errors
+from mrta.serve.requests import check_fields, library_errors
 from mrta.serve.service import ServerMap
 
 Point = tuple[float, float]
@@ -54,7 +54,7 @@ def _speed(value: Any) -> float:
     return float(value)
 
 
-def parse_task(data: Any, default_id: str) -> tuple[Task, list[str]]:
+def parse_task(data: Any, default_id: str) -> Task:
     """A task from JSON (``id`` optional), checked by :func:`mrta.problem_from_dict`."""
     if not isinstance(data, Mapping):
         raise invalid(f"a task must be a JSON object, got {data!r}")
@@ -62,10 +62,7 @@ def parse_task(data: Any, default_id: str) -> tuple[Task, list[str]]:
     entry = {"id": default_id, **data}
     placeholder = {"id": "_", "start": [0.0, 0.0]}  # problem_from_dict needs a robot
     with library_errors():
-        problem, notes = collect_warnings(
-            lambda: problem_from_dict({"robots": [placeholder], "tasks": [entry]})
-        )
-    return problem.tasks[0], notes
+        return problem_from_dict({"robots": [placeholder], "tasks": [entry]}).tasks[0]
 
 
 class LiveFleet:
@@ -138,22 +135,19 @@ class LiveFleet:
         """Release tasks (JSON) now; the dispatcher plans them (or rejects each with why)."""
         with self._lock:
             parsed: list[Task] = []
-            notes: list[str] = []
             taken = {t["id"] for t in self.dispatcher.state()["tasks"]}
             for data in tasks:
                 while f"c{self._num_added + 1}" in taken:
                     self._num_added += 1
-                task, more = parse_task(data, f"c{self._num_added + 1}")
+                task = parse_task(data, f"c{self._num_added + 1}")
                 taken.add(task.id)
                 parsed.append(task)
-                notes += more
             with library_errors():
                 update = self.dispatcher.release_many(parsed, self.time)
             self._changed()
             return {
                 "released": [t.id for t in parsed],
                 "rejected": [{"task": t, "reason": why} for t, why in update.rejected],
-                "warnings": notes,
                 "state": self.state(),
             }
 

@@ -20,6 +20,8 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
+import numpy as np
+
 from mrta.errors import InputError, MrtaError
 from mrta.maps import FreeSpace, OccupancyGrid, as_free_space, load_map
 from mrta.result import solve
@@ -32,6 +34,10 @@ if TYPE_CHECKING:
     from mrta.problem import Problem
 
 T = TypeVar("T")
+
+
+#: RGBA of free, occupied and unknown cells in map pictures.
+_MAP_COLOURS = [(0, 0, 0, 0), (51, 65, 85, 255), (148, 163, 184, 150)]
 
 
 @dataclass(frozen=True)
@@ -59,12 +65,9 @@ class ServerMap:
         """The map as a PNG, north up: free cells transparent, walls dark, unknown grey."""
         from PIL import Image
 
-        data = self.grid.data[::-1]  # row 0 of the grid is the bottom row
-        rgba = [(0, 0, 0, 0), (51, 65, 85, 255), (148, 163, 184, 150)]
-        import numpy as np
-
-        kind = np.where(data < 0, 2, np.where(data >= 65, 1, 0))
-        pixels = np.array(rgba, dtype=np.uint8)[kind]
+        # row 0 of the grid is the bottom row, of the picture the top one
+        kind = np.where(self.grid.unknown[::-1], 2, np.where(self.grid.occupied[::-1], 1, 0))
+        pixels = np.array(_MAP_COLOURS, dtype=np.uint8)[kind]
         out = io.BytesIO()
         Image.fromarray(pixels, "RGBA").save(out, format="PNG", optimize=True)
         return out.getvalue()

@@ -519,6 +519,13 @@ function eta(s, now, short) {
   return short ? `${Math.max(0, left).toFixed(0)}s` : fmtS(Math.max(0, left));
 }
 
+// A token given as /?token=T is now a cookie: keep it out of the address bar.
+if (new URLSearchParams(location.search).has("token")) {
+  const q = new URLSearchParams(location.search);
+  q.delete("token");
+  history.replaceState(null, "", location.pathname + (q.toString() ? `?${q}` : "") + location.hash);
+}
+
 window.mrta = { ready: false, view: null };
 const page = new Page();
 window.mrta.page = page;
