@@ -108,6 +108,7 @@ def test_patch_speed_and_objective(
     fid = fleet["id"]
     state = client.patch(f"/fleets/{fid}", json={"speed": 5, "objective": "makespan"}).json()
     assert (state["speed"], state["objective"]) == (5.0, "makespan")
+    assert state["metrics"]["num_replans"] == fleet["metrics"]["num_replans"] + 1
     assert_error(client.patch(f"/fleets/{fid}", json={"speed": 0}), 422, "speed")
     assert_error(client.patch(f"/fleets/{fid}", json={"objective": "fun"}), 422, "'fun'")
     assert_error(client.patch(f"/fleets/{fid}", json={"running": "yes"}), 422, "running")

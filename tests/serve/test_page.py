@@ -173,9 +173,11 @@ def test_the_shift_runs_and_pauses(page: Any) -> None:
 
 
 def test_switching_the_objective_reaches_the_fleet(page: Any, server: str) -> None:
-    """Choosing another objective changes the fleet's objective on the server."""
+    """Choosing another objective changes the fleet's objective on the server and re-plans."""
+    before = page.evaluate("mrta.view.metrics.replans")
     page.locator("#objective").select_option("makespan")
     page.wait_for_function("mrta.page.source.objective === 'makespan'", timeout=30_000)
+    assert page.evaluate("mrta.view.metrics.replans") == before + 1
     fleet = page.evaluate("mrta.page.source.id")
     import httpx
 

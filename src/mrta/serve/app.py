@@ -458,7 +458,7 @@ def create_app(
         openapi_extra=request_body(FleetChange),
     )
     async def patch_fleet(fleet_id: str, request: Request) -> dict[str, Any]:
-        """``objective`` applies from the fleet's next re-plan."""
+        """A new ``objective`` re-plans the fleet's open tasks at once."""
         body = json_object(await read_body(request, config.max_body_bytes))
         fleet = fleet_of(fleet_id)
         return await asyncio.to_thread(fleet.configure, body)

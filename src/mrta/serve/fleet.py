@@ -172,7 +172,7 @@ class LiveFleet:
             return {"state": self.state()}
 
     def configure(self, changes: Mapping[str, Any]) -> dict[str, Any]:
-        """Change ``speed``, ``running`` or ``objective`` (the latter from the next re-plan)."""
+        """Change ``speed``, ``running`` or ``objective`` (the fleet re-plans for it at once)."""
         check_fields(changes, ("speed", "running", "objective"), "fleet")
         with self._lock:
             speed = _speed(changes["speed"]) if "speed" in changes else self.speed
@@ -187,14 +187,11 @@ class LiveFleet:
             return self.state()
 
     def _set_objective(self, objective: Any) -> None:
-        from mrta.dispatch.frame import parse_weights
-
         with library_errors():
-            name = parse_objective(objective).name
-            weights = parse_weights(name)
-        # The dispatcher reads these two public attributes at each re-plan.
-        self.dispatcher.objective = name
-        self.dispatcher.weights = weights
+            parsed = parse_objective(objective)
+        self.dispatcher.objective = parsed  # a public attribute, read at each re-plan
+        with library_errors():
+            self.dispatcher.release_many([], self.time)  # an arrival of nothing: re-plan now
 
     def set_running(self, running: bool) -> None:
         """Start or pause the shift clock."""
@@ -272,7 +269,7 @@ class LiveFleet:
                 "id": self.id,
                 "version": self.version,
                 "map": None if self.map is None else self.map.name,
-                "objective": d.objective,
+                "objective": d.objective.name,
                 "policy": d.policy,
                 "speed": self.speed,
                 "running": self.running,

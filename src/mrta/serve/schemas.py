@@ -98,4 +98,4 @@ class FleetChange(BaseModel):
 
     speed: float | None = Field(None, description="Simulated seconds per wall-clock second")
     running: bool | None = Field(None, description="Start (true) or pause (false)")
-    objective: str | None = Field(None, description="Objective of the next re-plans")
+    objective: str | None = Field(None, description="What re-planning minimises from now on")
