@@ -32,7 +32,9 @@ CHROMIUM_ARGS = [
     "--disable-sync",
     "--no-first-run",
 ]
-SCREENSHOT = Path(__file__).parents[2] / "docs" / "serve_page.png"
+#: Where the screenshot test saves the page; docs/serve_page.png is made with
+#: MRTA_SERVE_SCREENSHOT=docs/serve_page.png python -m pytest tests/serve/test_page.py -k screenshot
+SCREENSHOT_ENV = "MRTA_SERVE_SCREENSHOT"
 
 
 @pytest.fixture(scope="module")
@@ -184,8 +186,8 @@ def test_switching_the_objective_reaches_the_fleet(page: Any, server: str) -> No
     assert httpx.get(f"{server}/fleets/{fleet}").json()["objective"] == "makespan"
 
 
-def test_screenshot_of_a_running_shift(page: Any) -> None:
-    """docs/serve_page.png: the live page a few seconds into a shift, with a task added."""
+def test_screenshot_of_a_running_shift(page: Any, tmp_path: Path) -> None:
+    """The live page a minute into a shift with a task added, as in docs/serve_page.png."""
     _click_task(page, (2.0, 1.0), (8.5, 13.5))
     page.wait_for_function("'c1' in Object.fromEntries(Object.values(mrta.view.plan.routes)"
                            ".flat().map(t => [t, 1]))", timeout=30_000)  # fmt: skip
@@ -194,6 +196,6 @@ def test_screenshot_of_a_running_shift(page: Any) -> None:
                            "'delivered')", timeout=60_000)  # fmt: skip
     page.locator("#run").click()
     page.wait_for_function("!mrta.view.running", timeout=30_000)
-    SCREENSHOT.parent.mkdir(exist_ok=True)
-    page.screenshot(path=str(SCREENSHOT))
-    assert SCREENSHOT.stat().st_size > 50_000
+    shot = Path(os.environ.get(SCREENSHOT_ENV) or tmp_path / "serve_page.png")
+    page.screenshot(path=str(shot))
+    assert shot.stat().st_size > 50_000
