@@ -34,6 +34,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
         max_queue=args.max_queue,
     )
     app = create_app(config)
+    from mrta.serve.service import warm_up
+
+    warm_up()
     where = f"http://{config.host}:{config.port}"
     print(f"mrta serve: {where}/ (page), {where}/docs (API); maps: {', '.join(app.state.maps)}")
     if config.token is None and config.host not in ("127.0.0.1", "localhost", "::1"):

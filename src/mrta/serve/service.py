@@ -27,7 +27,7 @@ from mrta.maps import FreeSpace, OccupancyGrid, as_free_space, load_map
 from mrta.result import solve
 from mrta.serve.errors import RequestError, invalid, not_found, queue_full
 from mrta.serve.requests import SolveRequest
-from mrta.solvers import Budget
+from mrta.solvers import SOLVERS, Budget, get_solver
 
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
@@ -120,6 +120,7 @@ def run_solve(
     problem = request.problem
     try:
         costs = None if request.map is None else maps[request.map].costs(problem)
+        get_solver(request.solver)  # load compiled code before the clock starts, as the CLI
         result = solve(
             problem,
             request.solver,
@@ -132,6 +133,12 @@ def run_solve(
     except (MrtaError, ValueError) as exc:
         raise invalid(str(exc)) from None
     return result.to_dict(problem)
+
+
+def warm_up() -> None:
+    """Load every solver's compiled code, so that no request's time limit pays for it."""
+    for name in SOLVERS:
+        get_solver(name)
 
 
 class SolvePool:
