@@ -204,7 +204,7 @@ def create_app(
     pool = SolvePool(config.workers, config.max_queue)
     jobs = JobStore(pool, maps, config.max_jobs)
 
-    fleets = FleetStore(maps, config.max_fleets)
+    fleets = FleetStore(maps, config)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -441,7 +441,7 @@ def create_app(
     async def post_fleet(request: Request) -> Response:
         """Robots (default: the paper's three), map, objective, policy, speed; ``tasks`` at 0 s."""
         body = json_object(await read_body(request, config.max_body_bytes))
-        fleet = await asyncio.to_thread(fleets.create, body, config.max_robots, config.max_tasks)
+        fleet = await asyncio.to_thread(fleets.create, body)
         return JSONResponse(
             fleet.state(), status_code=201, headers={"Location": f"/fleets/{fleet.id}"}
         )
@@ -492,8 +492,6 @@ def create_app(
         """One task object, or a list of them; ``id`` is optional (``c1``, ``c2``, ...)."""
         body = await read_body(request, config.max_body_bytes)
         tasks = body if isinstance(body, list) else [json_object(body, "a task")]
-        if len(tasks) > config.max_tasks:
-            raise too_large(f"{len(tasks)} tasks at once; this server accepts {config.max_tasks}")
         fleet = fleet_of(fleet_id)
         result = await asyncio.to_thread(fleet.release, tasks)
         return JSONResponse(result, status_code=201)

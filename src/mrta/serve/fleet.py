@@ -23,7 +23,8 @@ from mrta.dispatch import POLICIES, Dispatcher, KinematicFleet
 from mrta.generate import PAPER_STARTS
 from mrta.objectives import parse_objective
 from mrta.problem import DEFAULT_SPEED_MPS, Robot, Task, problem_from_dict
-from mrta.serve.errors import invalid, not_found, queue_full
+from mrta.serve.config import ServeConfig
+from mrta.serve.errors import invalid, not_found, queue_full, too_large
 from mrta.serve.requests import check_fields, library_errors
 from mrta.serve.service import ServerMap
 
@@ -81,6 +82,8 @@ class LiveFleet:
         As for :class:`~mrta.dispatch.Dispatcher`.
     speed
         Simulated seconds per wall-clock second while the shift runs.
+    max_tasks
+        Most tasks released over the shift (413 beyond).
     """
 
     def __init__(
@@ -94,6 +97,7 @@ class LiveFleet:
         seed: int = 0,
         replan_budget: float = 0.2,
         speed: float = 10.0,
+        max_tasks: int = 1000,
     ) -> None:
         self.id = fleet_id
         self.map = server_map
@@ -117,6 +121,7 @@ class LiveFleet:
             self._paths = paths
         self.executor = KinematicFleet(self.dispatcher, paths=self._paths)
         self.speed = speed
+        self.max_tasks = max_tasks
         self.running = False
         self.time = 0.0
         self.version = 0
@@ -136,6 +141,11 @@ class LiveFleet:
         with self._lock:
             parsed: list[Task] = []
             taken = {t["id"] for t in self.dispatcher.state()["tasks"]}
+            if len(taken) + len(tasks) > self.max_tasks:
+                raise too_large(
+                    f"the fleet has {len(taken)} tasks; this server keeps at most "
+                    f"{self.max_tasks} per fleet (--max-tasks)"
+                )
             for data in tasks:
                 while f"c{self._num_added + 1}" in taken:
                     self._num_added += 1
@@ -340,28 +350,32 @@ class LiveFleet:
 
 
 class FleetStore:
-    """Live fleets by id, at most ``max_fleets`` (idle ones are forgotten first)."""
+    """Live fleets by id, at most ``config.max_fleets`` (idle ones are forgotten first)."""
 
-    def __init__(self, maps: dict[str, ServerMap], max_fleets: int) -> None:
+    def __init__(self, maps: dict[str, ServerMap], config: ServeConfig) -> None:
         self._maps = maps
-        self._max = max_fleets
+        self._config = config
+        self._max = config.max_fleets
         self._fleets: dict[str, LiveFleet] = {}
         self._lock = threading.Lock()
 
-    def create(self, body: Mapping[str, Any], max_robots: int, max_tasks: int) -> LiveFleet:
+    def create(self, body: Mapping[str, Any]) -> LiveFleet:
         """A fleet from a ``POST /fleets`` body; its ``tasks`` are released at time 0."""
         check_fields(body, FLEET_FIELDS, "fleet")
+        config = self._config
         name = body.get("map", next(iter(self._maps)))
         if name is not None and name not in self._maps:
             raise invalid(f"unknown map {name!r}; this server offers: {', '.join(self._maps)}")
         raw_robots = body.get("robots", _paper_robots())
-        if isinstance(raw_robots, list) and len(raw_robots) > max_robots:
-            raise invalid(f"a fleet may have at most {max_robots} robots, got {len(raw_robots)}")
+        if isinstance(raw_robots, list) and len(raw_robots) > config.max_robots:
+            raise too_large(
+                f"the fleet has {len(raw_robots)} robots; this server accepts at most "
+                f"{config.max_robots} (--max-robots)"
+            )
         raw_tasks = body.get("tasks", [])
         if not isinstance(raw_tasks, list):
             raise invalid("fleet 'tasks' must be a list of tasks")
-        if len(raw_tasks) > max_tasks:
-            raise invalid(f"a fleet may start with at most {max_tasks} tasks, got {len(raw_tasks)}")
+
         with library_errors():
             robots = list(problem_from_dict({"robots": raw_robots, "tasks": []}).robots)
             if name is not None:  # a robot must stand where it can drive
@@ -369,6 +383,12 @@ class FleetStore:
                     self._maps[name].space.check_point(r.start, f"robot {r.id!r}: start")
         with library_errors():
             objective = parse_objective(body.get("objective", "delivery")).name
+        budget = body.get("replan_budget", 0.2)
+        if isinstance(budget, (int, float)) and budget > config.max_time_limit:
+            raise invalid(
+                f"replan_budget {budget:g} s exceeds this server's limit of "
+                f"{config.max_time_limit:g} s (--max-time-limit)"
+            )
         policy = body.get("policy", "replan")
         if not isinstance(policy, str) or policy not in POLICIES:
             raise invalid(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
@@ -379,8 +399,9 @@ class FleetStore:
             objective=objective,
             policy=policy,
             seed=body.get("seed", 0),
-            replan_budget=body.get("replan_budget", 0.2),
+            replan_budget=budget,
             speed=_speed(body.get("speed", 10.0)),
+            max_tasks=config.max_tasks,
         )
         if raw_tasks:
             fleet.release(raw_tasks)
