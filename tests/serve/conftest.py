@@ -1,4 +1,7 @@
-"""Fixtures of the HTTP service tests: an app on small limits and its test client."""
+"""Fixtures of the HTTP service tests: an app on small limits, its test client, real servers.
+
+They need the ``serve`` extra (FastAPI, uvicorn), which the ``test`` extra includes.
+"""
 
 from __future__ import annotations
 
@@ -9,9 +12,6 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import pytest
-
-pytest.importorskip("fastapi", reason="the serve extra (FastAPI) is not installed")
-
 import uvicorn
 from fastapi.testclient import TestClient
 

@@ -31,7 +31,9 @@ def test_info_and_docs(client: TestClient) -> None:
     assert {"/solve", "/jobs", "/jobs/{job_id}", "/health"} <= set(schema["paths"])
     body = schema["paths"]["/solve"]["post"]["requestBody"]["content"]["application/json"]
     assert "instance" in body["schema"]["properties"]
-    assert "swagger-ui" in client.get("/docs").text.lower()
+    page = client.get("/docs").text
+    assert "/docs-assets/swagger-ui-bundle.js" in page and "cdn" not in page.lower()
+    assert client.get("/docs-assets/swagger-ui-bundle.js").status_code == 200
 
 
 def test_solve_returns_the_cli_plan(

@@ -10,7 +10,9 @@ from mrta.argtypes import int_at_least, non_negative_int, positive_float
 from mrta.errors import MrtaError
 from mrta.serve.config import TOKEN_ENV, ServeConfig
 
-INSTALL_HINT = 'mrta serve needs the serve extra: pip install "mrta[serve]" (FastAPI and uvicorn)'
+INSTALL_HINT = (
+    'mrta serve needs the serve extra: pip install "mrta[serve]" (FastAPI, uvicorn, Swagger UI)'
+)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
