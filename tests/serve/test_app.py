@@ -272,6 +272,20 @@ def test_cancel_a_queued_job(make_client: Any, paper10: dict[str, Any]) -> None:
         assert job["progress"]["elapsed_s"] is None
 
 
+def test_stopping_the_server_cancels_running_jobs(
+    make_client: Any, paper10: dict[str, Any]
+) -> None:
+    """Leaving the app's lifespan stops a running job early, keeping its best plan."""
+    long = {"instance": paper10, "time_limit": 10, "params": {"iterations": 10_000_000}}
+    with make_client(workers=1) as client:
+        job_id = client.post("/jobs", json=long).json()["id"]
+        _wait(client, job_id, ("running",))
+        jobs = client.app.state.jobs  # type: ignore[attr-defined]
+    job = jobs.get(job_id).to_dict()
+    assert job["status"] == "cancelled" and job["progress"]["elapsed_s"] < 10
+    assert job["result"]["status"] == "interrupted"
+
+
 def test_failed_job_reports_the_error(client: TestClient) -> None:
     """A job whose instance cannot be planned on the map ends failed with a 422 body."""
     inst = {

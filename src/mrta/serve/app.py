@@ -215,6 +215,7 @@ def create_app(
             yield
         finally:
             clock.cancel()
+            jobs.cancel_all()  # running solves stop at their next budget check
             pool.shutdown()
 
     app = FastAPI(

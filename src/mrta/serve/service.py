@@ -307,6 +307,13 @@ class JobStore:
                 job.finished = time.time()
         return job
 
+    def cancel_all(self) -> None:
+        """Cancel every unfinished job (when the server stops)."""
+        with self._lock:
+            unfinished = [k for k, j in self._jobs.items() if not j.is_finished]
+        for job_id in unfinished:
+            self.cancel(job_id)
+
     def _run(self, job: Job) -> None:
         with self._lock:
             if job.cancel_requested:
