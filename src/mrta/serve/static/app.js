@@ -48,7 +48,7 @@ class PlanSource {
     this.info = info;
     this.map = map;
     this.live = false;
-    this.objective = info.objectives[0];
+    this.objective = info.objectives.includes("delivery") ? "delivery" : info.objectives[0];
     this.failed = new Set();
     this.replans = 0;
     this.added = 0;
