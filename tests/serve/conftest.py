@@ -79,7 +79,8 @@ def serve(server_maps: Any) -> Iterator[Callable[..., str]]:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = int(s.getsockname()[1])
-        app = create_app(ServeConfig(port=port, max_time_limit=10.0, **settings), server_maps)
+        config = ServeConfig(port=port, max_time_limit=10.0, **settings)
+        app = create_app(config, None if "maps" in settings else server_maps)
         srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="error"))
         thread = threading.Thread(target=srv.run, daemon=True)
         thread.start()

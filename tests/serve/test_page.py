@@ -199,3 +199,23 @@ def test_screenshot_of_a_running_shift(page: Any, tmp_path: Path) -> None:
     shot = Path(os.environ.get(SCREENSHOT_ENV) or tmp_path / "serve_page.png")
     page.screenshot(path=str(shot))
     assert shot.stat().st_size > 50_000
+
+
+def test_a_fleet_on_another_map_is_drawn_on_its_map(
+    browser: Any, serve: Callable[..., str], data_dir: Path
+) -> None:
+    """Opening /#fleet=ID of a fleet made (by the API) on a second map draws that map."""
+    import httpx
+
+    url = serve(maps=("default", str(data_dir / "good" / "map_small.yaml")))
+    body = {
+        "map": "map_small",
+        "robots": [{"id": "a", "start": [0.2, 0.2]}, {"id": "b", "start": [0.5, 1.1]}],
+        "tasks": [{"pickup": [0.2, 1.7], "dropoff": [0.5, 0.5]}],
+    }
+    fleet = httpx.post(url + "/fleets", json=body).json()
+    for page in _open(browser, f"{url}/#fleet={fleet['id']}"):
+        assert page.evaluate("mrta.page.mapInfo.name") == "map_small"
+        assert page.evaluate("mrta.page.source.id") == fleet["id"]
+        assert _planned(page) == {"c1": _planned(page)["c1"]}
+        assert page.evaluate("mrta.page.drawn.routes") == 1

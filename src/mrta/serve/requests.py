@@ -122,7 +122,9 @@ def collect_warnings(fn: Callable[[], T]) -> tuple[T, list[str]]:
 
     The library warns (and goes on) about legal but suspicious input, such as
     an unknown key in an instance; the service passes these texts back to the
-    caller instead of printing them.
+    caller instead of printing them. ``catch_warnings`` is process-wide: this
+    runs in the event loop's thread, where no two requests interleave, and the
+    solver threads warn about nothing.
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MrtaWarning)

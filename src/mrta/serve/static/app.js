@@ -63,7 +63,7 @@ class PlanSource {
     const inst = { ...this.instance, robots: this.instance.robots.filter((r) => !this.failed.has(r.id)) };
     const robotsById = Object.fromEntries(this.instance.robots.map((r) => [r.id, r]));
     const view = {
-      live: false, running: false, time: 0,
+      live: false, running: false, time: 0, map: this.map.name,
       robots: this.instance.robots.map((r) => ({
         id: r.id, x: r.start[0], y: r.start[1], status: this.failed.has(r.id) ? "failed" : "idle", task: null,
       })),
@@ -175,7 +175,7 @@ class FleetSource {
     const done = tasks.filter((t) => t.dropoff_s != null && t.status !== "rejected");
     const m = s.metrics;
     return {
-      live: true, running: s.running, time: s.time, error: s.error,
+      live: true, running: s.running, time: s.time, error: s.error, map: s.map,
       robots: s.robots.map((r) => ({ id: r.id, x: r.position[0], y: r.position[1], status: r.status, task: r.task })),
       tasks,
       routes: s.paths,
@@ -229,13 +229,7 @@ class Page {
 
   async start() {
     this.info = await api.get("/info");
-    this.mapInfo = this.info.maps[0];
-    this.image = await new Promise((resolve) => {
-      const img = new Image();
-      img.onload = () => resolve(img);
-      img.onerror = () => resolve(null);
-      img.src = this.mapInfo.image;
-    });
+    await this.useMap(this.info.maps[0]);
     const sel = $("objective");
     for (const o of this.info.objectives) sel.add(new Option(o, o));
     sel.addEventListener("change", () => this.act(() => this.source.setObjective(sel.value)));
@@ -243,8 +237,21 @@ class Page {
     $("speed").addEventListener("change", () => this.source.setSpeed && this.act(() => this.source.setSpeed(Number($("speed").value))));
     const plan = new URLSearchParams(location.search).get("mode") === "plan";
     this.source = plan ? new PlanSource(this.info, this.mapInfo) : new FleetSource(this.info, this.mapInfo, (v) => this.show(v));
-    this.show(await this.source.init());
+    const first = await this.source.init();
+    const own = this.info.maps.find((m) => m.name === first.map);
+    if (own && own !== this.mapInfo) await this.useMap(own); // a fleet made on another map
+    this.show(first);
     window.mrta.ready = true;
+  }
+
+  async useMap(info) {
+    this.mapInfo = info;
+    this.image = await new Promise((resolve) => {
+      const img = new Image();
+      img.onload = () => resolve(img);
+      img.onerror = () => resolve(null);
+      img.src = info.image;
+    });
   }
 
   async act(fn) {
