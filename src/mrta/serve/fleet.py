@@ -25,7 +25,7 @@ from mrta.objectives import parse_objective
 from mrta.problem import DEFAULT_SPEED_MPS, Robot, Task, problem_from_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import invalid, not_found, queue_full, too_large
-from mrta.serve.requests import check_fields, library_errors
+from mrta.serve.requests import check_fields, library_errors, parse_map_name
 from mrta.serve.service import ServerMap
 
 Point = tuple[float, float]
@@ -363,9 +363,8 @@ class FleetStore:
         """A fleet from a ``POST /fleets`` body; its ``tasks`` are released at time 0."""
         check_fields(body, FLEET_FIELDS, "fleet")
         config = self._config
-        name = body.get("map", next(iter(self._maps)))
-        if name is not None and name not in self._maps:
-            raise invalid(f"unknown map {name!r}; this server offers: {', '.join(self._maps)}")
+        names = tuple(self._maps)
+        name = parse_map_name(body["map"], names) if "map" in body else names[0]
         raw_robots = body.get("robots", _paper_robots())
         if isinstance(raw_robots, list) and len(raw_robots) > config.max_robots:
             raise too_large(
