@@ -19,16 +19,16 @@ from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
 from mrta.errors import MrtaError, MrtaWarning
-from mrta.generate import paper_scenario, random_scenario
-from mrta.objectives import parse_objective
-from mrta.plan import Evaluation, Plan, evaluate, plan_from_dict
-from mrta.problem import Problem, read_instance, read_json, write_instance
-from mrta.result import Result, solve
-from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver
 
+# The library is imported inside the commands, so that ``mrta --help`` stays fast.
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
     from mrta.maps import FreeSpace
+    from mrta.plan import Evaluation, Plan
+    from mrta.problem import Problem
+    from mrta.result import Result
+    from mrta.solvers.base import Budget
 
 EXIT_USAGE = 2
 
@@ -214,6 +214,10 @@ def _report(
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
+    from mrta.problem import read_instance
+    from mrta.result import solve
+    from mrta.solvers import Budget
+
     problem = read_instance(args.instance)
     _check_output(args.out, "--out")
     _check_output(args.plot, "--plot")
@@ -240,6 +244,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """``mrta generate``: write a random instance."""
+    from mrta.generate import paper_scenario, random_scenario
+    from mrta.problem import write_instance
+
     space = _free_space(args)
     stream_only = (args.rate, args.duration, args.failures, args.downtime)
     if args.scenario == "stream":
@@ -294,6 +301,9 @@ def _generate_stream(args: argparse.Namespace, space: FreeSpace | None) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``mrta demo``: the paper's scenario with 10 tasks, solved and drawn."""
+    from mrta.generate import paper_scenario
+    from mrta.result import solve
+
     _check_output(args.plot, "--plot")
     space = _free_space(args)
     problem = paper_scenario(args.tasks, args.seed, space)
@@ -315,6 +325,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
+    from mrta.objectives import parse_objective
+    from mrta.plan import evaluate, plan_from_dict
+    from mrta.problem import read_instance, read_json
+
     problem = read_instance(args.instance)
     data = read_json(args.plan, "plan")
     plan = plan_from_dict(data)
@@ -452,7 +466,7 @@ def _add_objective_option(
     p.add_argument(
         "--objective",
         type=objective,
-        default=None if default is None else objective(default),
+        default=default,  # argparse converts a string default when it is used
         metavar="NAME|WEIGHTS",
         help="what to minimise: distance (total metres), makespan (last drop-off done), "
         "delivery (sum of drop-off times), or weights such as distance=1,makespan=0.5"
