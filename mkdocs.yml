@@ -55,6 +55,7 @@ nav:
   - Maps: maps.md
   - Simulation: simulation.md
   - ROS 2 export: export.md
+  - HTTP service and live page: serve.md
   - Benchmarks and results: benchmarks.md
   - Command line: cli.md
   - API reference:
@@ -63,4 +64,6 @@ nav:
       - mrta.sim: api/sim.md
       - mrta.ros: api/ros.md
       - mrta.bench: api/bench.md
+      - mrta.dispatch: api/dispatch.md
+      - mrta.serve: api/serve.md
   - Development: development.md
