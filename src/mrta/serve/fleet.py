@@ -201,7 +201,7 @@ class LiveFleet:
             parsed = parse_objective(objective)
         self.dispatcher.objective = parsed  # a public attribute, read at each re-plan
         with library_errors():
-            self.dispatcher.release_many([], self.time)  # an arrival of nothing: re-plan now
+            self.dispatcher.replan(self.time)
 
     def set_running(self, running: bool) -> None:
         """Start or pause the shift clock."""
