@@ -173,6 +173,17 @@ def test_invalid_options_are_422(
     assert_error(client.post("/solve", json=body), 422, *words)
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+def test_a_plan_json_cannot_hold_is_422(client: TestClient, assert_error: Any) -> None:
+    """A robot so slow that its times overflow gets a 422 naming the field, not a 500."""
+    inst = {
+        "robots": [{"id": "r0", "start": [0.0, 0.0], "speed": 1e-320}],
+        "tasks": [{"id": "t0", "pickup": [1.0, 1.0], "dropoff": [2.0, 1.0]}],
+    }
+    r = client.post("/solve", json={"instance": inst, "solver": "greedy"})
+    assert_error(r, 422, "robots.r0.time is inf", "speeds")
+
+
 def test_missing_instance_is_422(client: TestClient, assert_error: Any) -> None:
     """A body without "instance" says so."""
     assert_error(client.post("/solve", json={"solver": "aco"}), 422, "missing field 'instance'")

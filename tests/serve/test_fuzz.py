@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import pytest
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -39,9 +40,7 @@ def _check(response: Any) -> None:
         assert set(body) == {"error", "detail"} and "Traceback" not in body["detail"]
 
 
-@settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
+@FUZZ
 @given(field=st.sampled_from(SOLVE_FIELDS), value=JSON)
 def test_solve_options(client: TestClient, field: str, value: Any) -> None:
     """Any JSON value in any field of a solve body is answered without a server error."""
@@ -49,9 +48,8 @@ def test_solve_options(client: TestClient, field: str, value: Any) -> None:
     _check(client.post("/solve", json=body))
 
 
-@settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
+@FUZZ
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 @given(field=st.sampled_from(ROBOT_FIELDS), value=JSON)
 def test_instance_fields(client: TestClient, field: str, value: Any) -> None:
     """Any JSON value in a robot of the instance is a 422 or a plan, never a 500."""
@@ -60,9 +58,7 @@ def test_instance_fields(client: TestClient, field: str, value: Any) -> None:
     _check(client.post("/solve", json=body))
 
 
-@settings(
-    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
+@FUZZ
 @given(field=st.sampled_from(FLEET_FIELDS), value=JSON)
 def test_fleet_options(client: TestClient, field: str, value: Any) -> None:
     """Any JSON value in any field of a fleet body is answered without a server error."""

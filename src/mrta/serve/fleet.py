@@ -66,6 +66,17 @@ def parse_task(data: Any, default_id: str) -> Task:
         return problem_from_dict({"robots": [placeholder], "tasks": [entry]}).tasks[0]
 
 
+def _finite(data: Any) -> Any:
+    """``data`` with every number JSON cannot hold (an ETA of inf: never) as ``None``."""
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_finite(v) for v in data]
+    return data
+
+
 class LiveFleet:
     """One simulated shift of a fleet; every method is safe to call from any thread.
 
@@ -298,8 +309,9 @@ class LiveFleet:
                 "events": list(self._events),
                 "metrics": metrics,
             }
-            self._snapshot = (self.version, out)
-            return out
+            clean: dict[str, Any] = _finite(out)
+            self._snapshot = (self.version, clean)
+            return clean
 
     def _path_of(self, rid: str, route: tuple[str, ...]) -> list[list[float]]:
         """The polyline ``rid`` will drive: the rest of its current leg, then its stops."""

@@ -93,6 +93,23 @@ def _json_type(value: Any) -> str:
     return "an object"
 
 
+def non_finite(data: Any, path: str = "") -> tuple[str, float] | None:
+    """The first number in JSON-able ``data`` that JSON cannot hold (inf, nan), with its path."""
+    if isinstance(data, float) and not math.isfinite(data):
+        return path or "value", data
+    if isinstance(data, dict):
+        items: Any = data.items()
+    elif isinstance(data, (list, tuple)):
+        items = enumerate(data)
+    else:
+        return None
+    for key, value in items:
+        found = non_finite(value, f"{path}.{key}" if path else str(key))
+        if found is not None:
+            return found
+    return None
+
+
 def check_fields(data: Mapping[str, Any], allowed: tuple[str, ...], what: str) -> None:
     """422 naming the first field of ``data`` that is not in ``allowed``.
 

@@ -26,7 +26,7 @@ from mrta.errors import InputError, MrtaError
 from mrta.maps import FreeSpace, OccupancyGrid, as_free_space, load_map
 from mrta.result import solve
 from mrta.serve.errors import RequestError, invalid, not_found, queue_full
-from mrta.serve.requests import SolveRequest
+from mrta.serve.requests import SolveRequest, non_finite
 from mrta.solvers import SOLVERS, Budget, get_solver
 
 if TYPE_CHECKING:
@@ -132,7 +132,14 @@ def run_solve(
         )
     except (MrtaError, ValueError) as exc:
         raise invalid(str(exc)) from None
-    return result.to_dict(problem)
+    plan = result.to_dict(problem)
+    bad = non_finite(plan)
+    if bad is not None:  # e.g. a robot so slow that its times overflow
+        raise invalid(
+            f"the plan's {bad[0]} is {bad[1]}, which JSON cannot hold; "
+            "check the robots' speeds and the tasks' service times"
+        )
+    return plan
 
 
 def warm_up() -> None:
