@@ -568,12 +568,14 @@ def build_parser() -> argparse.ArgumentParser:
     from mrta.bench.cli import register as register_bench
     from mrta.dispatch.cli import register as register_dispatch
     from mrta.ros.cli import register as register_export
+    from mrta.serve.cli import register as register_serve
     from mrta.sim.cli import register as register_simulate
 
     register_bench(sub)
     register_simulate(sub)
     register_export(sub)
     register_dispatch(sub)
+    register_serve(sub)
     return parser
 
 
