@@ -170,17 +170,20 @@ def test_zero_tasks(data_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert code == 0 and "0.00" in out
 
 
-def test_evaluate_warns_about_another_instance(
+def test_evaluate_refuses_another_instance_and_warns_on_a_wrong_total(
     tmp_path: Path, data_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Evaluating a plan made for another instance, or with a wrong total, warns."""
+    """A plan made for another instance is an error (as in simulate and export); a wrong total warns."""
     inst = data_dir / "good" / "paper5.json"
     plan = tmp_path / "p.json"
     routes = {"r0": ["t0", "t1", "t2", "t3", "t4"]}
     plan.write_text(json.dumps({"instance": "other", "routes": routes, "total_distance": 1.0}))
     code, _, err = run(["evaluate", str(inst), str(plan)], capsys)
-    assert code == 0
+    assert code == 2
     assert "made for instance 'other', not 'paper5'" in err
+    plan.write_text(json.dumps({"instance": "paper5", "routes": routes, "total_distance": 1.0}))
+    code, _, err = run(["evaluate", str(inst), str(plan)], capsys)
+    assert code == 0
     assert "the plan file says total distance 1.0" in err
 
 

@@ -1,5 +1,5 @@
 """``python -m mrta`` runs the command line."""
 
-from mrta.cli import _entry
+from mrta.console import main
 
-_entry()
+main()

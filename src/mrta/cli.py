@@ -1,27 +1,34 @@
 """The ``mrta`` command line.
 
-Every user error (bad file, bad field, bad parameter) is printed as one line
-``mrta: error: ...`` on stderr with exit code 2 and no traceback.
+Every failure (bad file, bad field, bad parameter, an output that cannot be
+written, memory, overflow, nesting) is printed as one line ``mrta: error: ...``
+on stderr with exit code 2 and no traceback; Ctrl-C exits with 130. ``--debug``
+(anywhere on the command line, or ``MRTA_DEBUG=1``) shows the traceback too.
+Exit codes: 0 done, 1 ``simulate`` finished with a stuck robot or a
+collision, 2 error, 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
+import traceback
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, non_negative_int, positive_float
 from mrta.errors import MrtaError, MrtaWarning
 from mrta.generate import paper_scenario, random_scenario
-from mrta.plan import Evaluation, Plan, evaluate, plan_from_dict
-from mrta.problem import Problem, read_instance, read_json, write_instance
+from mrta.io import check_output_file, check_picture_file, write_with
+from mrta.loaders import load_free_space, load_instance, load_plan_data
+from mrta.plan import Evaluation, Plan, evaluate
+from mrta.problem import Problem, write_instance
 from mrta.result import Result, solve
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver
 
@@ -135,13 +142,7 @@ def _progress_bar(solver: str, time_limit: float | None) -> Iterator[Callable[[i
 
 def _free_space(args: argparse.Namespace) -> FreeSpace | None:
     """The inflated map named by ``--map`` (``None`` without one)."""
-    if args.map is None:
-        if args.robot_radius is not None or args.safety_margin is not None:
-            raise MrtaError("--robot-radius and --safety-margin need --map")
-        return None
-    from mrta.maps import as_free_space, load_map
-
-    return as_free_space(load_map(args.map), args.robot_radius, args.safety_margin)
+    return load_free_space(args.map, args.robot_radius, args.safety_margin)
 
 
 def _map_costs(problem: Problem, space: FreeSpace | None) -> CostMatrices | None:
@@ -149,6 +150,9 @@ def _map_costs(problem: Problem, space: FreeSpace | None) -> CostMatrices | None
     if space is None:
         return None
     from mrta.geodesic import geodesic_costs
+    from mrta.solvers.memory import check_setup_memory
+
+    check_setup_memory(problem.num_robots, problem.num_tasks)
 
     return geodesic_costs(problem, space, progress=problem.num_tasks >= 200)
 
@@ -168,35 +172,47 @@ def _report(
         result.write(problem, out)
         print(f"plan written to {out}")
     if plot:
-        from mrta.plotting import plot_routes
-
-        waypoints = None
-        if space is not None:
-            from mrta.paths import plan_waypoints
-
-            waypoints = plan_waypoints(problem, result.plan, space)
-        title = (
-            f"{problem.name}: {result.solver}, seed {result.seed}\n"
-            f"total distance {result.cost:.2f} m, makespan {result.evaluation.makespan:.0f} s"
-        )
-        if space is not None:
-            title += " (geodesic)"
-        plot_routes(problem, result.plan, plot, title=title, grid=space, waypoints=waypoints)
+        _plot(problem, result, plot, space)
         print(f"route picture written to {plot}")
+
+
+def _plot(problem: Problem, result: Result, plot: str, space: FreeSpace | None) -> None:
+    """Draw the routes of ``result`` into ``plot`` (written beside, then renamed)."""
+    from mrta.plotting import plot_routes
+
+    waypoints = None
+    if space is not None:
+        from mrta.paths import plan_waypoints
+
+        waypoints = plan_waypoints(problem, result.plan, space)
+    title = (
+        f"{problem.name}: {result.solver}, seed {result.seed}\n"
+        f"total distance {result.cost:.2f} m, makespan {result.evaluation.makespan:.0f} s"
+    )
+    if space is not None:
+        title += " (geodesic)"
+    write_with(
+        plot,
+        "--plot",
+        lambda tmp: plot_routes(
+            problem, result.plan, tmp, title=title, grid=space, waypoints=waypoints
+        ),
+    )
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
-    problem = read_instance(args.instance)
     _check_output(args.out, "--out")
     _check_output(args.plot, "--plot")
-    space = _free_space(args)
-    costs = _map_costs(problem, space)
     params = _parse_params(args.param)
-    get_solver(args.solver)  # load compiled code before the clock starts
+    problem = load_instance(args.instance)
     with _progress_bar(args.solver, args.time_limit) as progress:
+        # the clock starts before the set-up (map, matrices, compilation): the limit covers it
         budget = Budget(args.time_limit, on_progress=progress)
         with _stop_on_ctrl_c(budget):
+            space = _free_space(args)
+            costs = _map_costs(problem, space)
+            get_solver(args.solver)
             result = solve(
                 problem, args.solver, seed=args.seed, params=params, budget=budget, costs=costs
             )
@@ -206,6 +222,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """``mrta generate``: write a random instance."""
+    _check_output(args.out, "--out")
     space = _free_space(args)
     if args.scenario == "paper":
         if args.robots is not None or args.width is not None or args.height is not None:
@@ -222,6 +239,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             args.seed,
         )
     out = args.out or f"{problem.name}.json"
+    _check_output(out, "--out")
     write_instance(problem, out)
     print(f"{problem.name}: {problem.num_robots} robots, {problem.num_tasks} tasks -> {out}")
     return 0
@@ -244,9 +262,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
-    problem = read_instance(args.instance)
-    data = read_json(args.plan, "plan")
-    plan = plan_from_dict(data)
+    problem = load_instance(args.instance)
+    plan, data = load_plan_data(problem, args.plan)
     space = _free_space(args)
     evaluation = evaluate(problem, plan, _map_costs(problem, space))
     _warn_on_mismatch(problem, data, evaluation)
@@ -267,14 +284,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evaluation) -> None:
-    """Warn when a plan file was made for another instance or metric, or scored differently."""
-    name = data.get("instance")
-    if isinstance(name, str) and name != problem.name:
-        warnings.warn(
-            f"the plan was made for instance {name!r}, not {problem.name!r}",
-            MrtaWarning,
-            stacklevel=2,
-        )
+    """Warn when a plan file was scored on another metric, or scored differently.
+
+    (A plan of another instance is an error, in :func:`mrta.loaders.load_plan_data`.)
+    """
     metric = data.get("metric")
     if isinstance(metric, str) and metric != evaluation.metric:
         warnings.warn(
@@ -284,10 +297,14 @@ def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evalua
             stacklevel=2,
         )
     stored = data.get("total_distance")
-    if (
-        metric in (None, evaluation.metric)
-        and isinstance(stored, (int, float))
-        and not math.isclose(stored, evaluation.total_distance, rel_tol=1e-6, abs_tol=1e-6)
+    if isinstance(stored, bool) or not isinstance(stored, (int, float)):
+        return
+    try:
+        stored = float(stored)
+    except OverflowError:
+        stored = math.inf
+    if metric in (None, evaluation.metric) and not math.isclose(
+        stored, evaluation.total_distance, rel_tol=1e-6, abs_tol=1e-6
     ):
         warnings.warn(
             f"the plan file says total distance {stored}, recomputed "
@@ -298,22 +315,11 @@ def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evalua
 
 
 def _check_output(path: str | None, what: str) -> None:
-    """Fail before solving if an output file cannot be written."""
-    if path is None:
-        return
-    parent = Path(path).resolve().parent
-    if not parent.is_dir():
-        raise MrtaError(f"{what} {path!r}: folder {str(parent)!r} does not exist")
+    """Fail before any work if an output file cannot be written."""
     if what == "--plot":
-        from matplotlib.figure import Figure
-
-        suffix = Path(path).suffix.lower().lstrip(".")
-        formats = Figure().canvas.get_supported_filetypes()
-        if suffix not in formats:
-            raise MrtaError(
-                f"--plot {path!r}: unknown picture format {suffix!r}; use one of "
-                f"{', '.join(sorted(formats))}"
-            )
+        check_picture_file(path, what)
+    else:
+        check_output_file(path, what)
 
 
 def _add_map_options(p: argparse.ArgumentParser, what: str) -> None:
@@ -414,25 +420,55 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_INTERRUPTED = 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``mrta`` with ``argv``; return the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run ``mrta`` with ``argv``; return the exit code (see the module docstring)."""
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args_in or os.environ.get("MRTA_DEBUG", "") not in ("", "0")
+    args_in = [a for a in args_in if a != "--debug"]
     try:
+        parser = build_parser()
+        args = parser.parse_args(args_in)
         with warnings.catch_warnings():
             warnings.simplefilter("always")
             warnings.showwarning = _show_warning
             return int(args.func(args))
-    except (MrtaError, ValueError) as exc:
-        print(f"mrta: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except OSError as exc:
-        name = f" {exc.filename!r}" if exc.filename else ""
-        print(f"mrta: error: {exc.strerror or exc}{name}", file=sys.stderr)
-        return EXIT_USAGE
     except KeyboardInterrupt:
-        print("mrta: aborted", file=sys.stderr)
-        return 130
+        if debug:
+            traceback.print_exc()
+        print("mrta: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"mrta: error: {describe_error(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def describe_error(exc: BaseException) -> str:
+    """One line saying what went wrong, for any exception that reaches the CLI."""
+    if isinstance(exc, (MrtaError, ValueError)):
+        text = str(exc)
+    elif isinstance(exc, MemoryError):
+        text = (
+            "out of memory; the problem or a parameter is too large for this machine "
+            "(fewer tasks, a smaller map or smaller solver parameters)"
+        )
+    elif isinstance(exc, RecursionError):
+        text = "an input is nested too deeply to be processed"
+    elif isinstance(exc, OverflowError):
+        text = f"a number is too large to compute with ({exc})"
+    elif isinstance(exc, OSError):
+        name = f" {exc.filename!r}" if exc.filename else ""
+        text = f"{exc.strerror or exc}{name}"
+    else:
+        text = (
+            f"internal error: {type(exc).__name__}: {exc} (run again with --debug for the "
+            "traceback, and please report it)"
+        )
+    return " ".join(text.split()) or type(exc).__name__
 
 
 def _show_warning(
@@ -442,6 +478,7 @@ def _show_warning(
 
 
 def _entry() -> None:
+    """The ``mrta`` console script (see :mod:`mrta.console`, which imports this lazily)."""
     sys.exit(main())
 
 

@@ -16,6 +16,10 @@ class InputError(MrtaError, ValueError):
     """An instance, plan, map or parameter given by the user is invalid."""
 
 
+class OutputError(MrtaError):
+    """A file or folder cannot be written (the path is named; what was there is kept)."""
+
+
 class UnreachableError(MrtaError):
     """A task cannot be reached by any robot (e.g. walled off by obstacles)."""
 

@@ -7,7 +7,6 @@ solver-specific.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -16,7 +15,8 @@ from typing import Any
 
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError
-from mrta.problem import Problem, read_json
+from mrta.io import read_json, write_json
+from mrta.problem import Problem
 
 
 @dataclass(frozen=True)
@@ -218,4 +218,4 @@ def read_plan(path: str | Path) -> Plan:
 
 def write_plan(path: str | Path, data: Mapping[str, Any]) -> None:
     """Write plan JSON made by :func:`plan_to_dict`."""
-    Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    write_json(path, data, "plan")

@@ -11,7 +11,6 @@ Parsing (``dict -> Problem``) is kept apart from file I/O, as in vrplib.
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from collections.abc import Mapping, Sequence
@@ -22,6 +21,10 @@ from typing import Any
 import numpy as np
 
 from mrta.errors import InputError, MrtaWarning
+from mrta.io import read_json as read_json  # re-exported: read_json moved to mrta.io
+from mrta.io import read_text as read_text
+from mrta.io import write_json
+from mrta.limits import MAX_SPEED_MPS, MIN_SPEED_MPS, as_float, coordinate
 
 #: Maximum linear speed of a TurtleBot3 Burger, in metres per second.
 DEFAULT_SPEED_MPS = 0.22
@@ -41,14 +44,13 @@ def _point(value: Any, where: str) -> Point:
         raise InputError(f"{where}: expected a point [x, y], got {value!r}")
     if len(value) != 2:
         raise InputError(f"{where}: expected 2 coordinates [x, y], got {len(value)}")
-    coords = []
     for c in value:
         if isinstance(c, bool) or not isinstance(c, (int, float, np.integer, np.floating)):
             raise InputError(f"{where}: coordinate {c!r} is not a number")
-        coords.append(float(c))
-    if not all(math.isfinite(c) for c in coords):
-        raise InputError(f"{where}: ({coords[0]}, {coords[1]}) is not a finite point")
-    return coords[0], coords[1]
+    x, y = as_float(value[0], f"{where}: x"), as_float(value[1], f"{where}: y")
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InputError(f"{where}: ({x}, {y}) is not a finite point")
+    return coordinate(x, f"{where}: x"), coordinate(y, f"{where}: y")
 
 
 def _check_id(value: Any, where: str) -> str:
@@ -80,12 +82,13 @@ class Robot:
         where = f"robot {self.id!r}"
         _check_id(self.id, where)
         object.__setattr__(self, "start", _point(self.start, f"{where}: start"))
-        speed = self.speed
-        if isinstance(speed, bool) or not isinstance(speed, (int, float, np.number)):
-            raise InputError(f"{where}: speed must be a number, got {speed!r}")
-        if not math.isfinite(speed) or speed <= 0:
-            raise InputError(f"{where}: speed must be positive and finite, got {speed}")
-        object.__setattr__(self, "speed", float(speed))
+        speed = as_float(self.speed, f"{where}: speed")
+        if not (math.isfinite(speed) and MIN_SPEED_MPS <= speed <= MAX_SPEED_MPS):
+            raise InputError(
+                f"{where}: speed must be positive and finite, from {MIN_SPEED_MPS:g} to "
+                f"{MAX_SPEED_MPS:g} m/s, got {speed:g}"
+            )
+        object.__setattr__(self, "speed", speed)
 
 
 @dataclass(frozen=True)
@@ -265,42 +268,6 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
     }
 
 
-def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in out:
-            raise InputError(f"key {key!r} appears twice in one JSON object")
-        out[key] = value
-    return out
-
-
-def read_text(path: str | Path, what: str) -> str:
-    """Read a UTF-8 text file, turning I/O and decoding errors into one-line InputErrors."""
-    path = Path(path)
-    try:
-        return path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{what} {str(path)!r} is not UTF-8 text") from None
-
-
-def read_json(path: str | Path, what: str) -> Any:
-    """Read a JSON file, turning I/O and syntax errors into one-line InputErrors."""
-    text = read_text(path, what)
-    try:
-        return json.loads(text, object_pairs_hook=_no_duplicate_keys)
-    except RecursionError:
-        raise InputError(f"{what} {str(path)!r} is nested too deeply to be read") from None
-    except InputError as exc:  # a duplicate key
-        raise InputError(f"{what} {str(path)!r}: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(
-            f"{what} {str(path)!r} is not valid JSON: {exc.msg} at line {exc.lineno} "
-            f"column {exc.colno}"
-        ) from None
-
-
 def read_instance(path: str | Path) -> Problem:
     """Read an instance JSON file.
 
@@ -314,4 +281,4 @@ def read_instance(path: str | Path) -> Problem:
 
 def write_instance(problem: Problem, path: str | Path) -> None:
     """Write ``problem`` as instance JSON (read back by :func:`read_instance`)."""
-    Path(path).write_text(json.dumps(problem_to_dict(problem), indent=2) + "\n", encoding="utf-8")
+    write_json(path, problem_to_dict(problem), "instance")

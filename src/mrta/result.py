@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Mapping
@@ -13,9 +12,11 @@ from typing import Any
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError, MrtaError
 from mrta.generate import check_seed
+from mrta.io import write_json
 from mrta.plan import Evaluation, Plan, evaluate, plan_to_dict
 from mrta.problem import Problem
 from mrta.solvers import DEFAULT_SOLVER, Budget, get_solver, make_params
+from mrta.solvers.memory import check_setup_memory, check_solver_memory
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,12 @@ class Result:
         ``"optimal"`` (proven), ``"feasible"``, ``"time_limit"``, ``"interrupted"``.
     lower_bound
         Proven lower bound on the optimal total distance, if known.
+    setup_s
+        Seconds from the start of the time budget to the solver's start
+        (cost matrices, compilation): the time limit covers them too.
+    note
+        What the user should know about how the plan came about, e.g. that
+        the time limit ran out during the set-up.
     """
 
     plan: Plan
@@ -50,6 +57,8 @@ class Result:
     history: list[float] = field(default_factory=list)
     status: str = "feasible"
     lower_bound: float | None = None
+    setup_s: float = 0.0
+    note: str | None = None
 
     @property
     def cost(self) -> float:
@@ -66,9 +75,11 @@ class Result:
     def summary(self) -> str:
         """One line: solver, cost, status, runtime."""
         gap = "" if self.gap is None else f", gap {100 * self.gap:.2f}%"
+        setup = f" after {self.setup_s:.1f} s of set-up" if self.setup_s >= 0.1 else ""
+        note = f"; {self.note}" if self.note else ""
         return (
             f"{self.solver}: total distance {self.cost:.2f} m ({self.status}{gap}), "
-            f"{self.num_iterations} iterations in {self.runtime_s:.3f} s"
+            f"{self.num_iterations} iterations in {self.runtime_s:.3f} s{setup}{note}"
         )
 
     def to_dict(self, problem: Problem) -> dict[str, Any]:
@@ -90,7 +101,7 @@ class Result:
 
     def write(self, problem: Problem, path: str | Path) -> None:
         """Write plan JSON to ``path``."""
-        Path(path).write_text(json.dumps(self.to_dict(problem), indent=2) + "\n", encoding="utf-8")
+        write_json(path, self.to_dict(problem), "plan")
 
 
 def solve(
@@ -115,19 +126,25 @@ def solve(
         Seed of the solver's random generator; same seed, same plan when the
         solver is stopped by iterations rather than time.
     time_limit
-        Wall-clock seconds for the solver, or ``None``.
+        Wall-clock seconds for the whole solve, or ``None``. The clock starts
+        when ``solve`` is called, so building the cost matrices counts; when
+        the set-up alone uses the limit up, the solver returns its first
+        construction (status ``"time_limit"``) and :attr:`Result.note` says so.
     params
         Solver parameters by name (values may be strings, as from the CLI).
     costs
         Cost matrices to plan on; Euclidean when not given.
     budget
         A :class:`~mrta.solvers.Budget` to use instead of ``time_limit`` (lets
-        a caller request a clean stop, e.g. on Ctrl-C).
+        a caller request a clean stop, e.g. on Ctrl-C, and start the clock
+        before its own set-up, e.g. geodesic matrices).
 
     Raises
     ------
     InputError
-        For an unknown solver, parameter or bad value.
+        For an unknown solver, parameter or bad value, or a problem or
+        parameter whose memory estimate exceeds the free memory
+        (:mod:`mrta.solvers.memory`).
 
     Examples
     --------
@@ -136,15 +153,24 @@ def solve(
     >>> solve(p, "aco-paper", seed=1).cost
     9.0
     """
+    if budget is None:
+        budget = Budget(time_limit)  # started now: the limit covers the set-up
     impl = get_solver(solver)
     prm = make_params(impl.Params, params)
     seed = check_seed(seed)
     if costs is None:
+        check_setup_memory(problem.num_robots, problem.num_tasks)
         costs = euclidean_costs(problem)
     if costs.num_robots != problem.num_robots or costs.num_tasks != problem.num_tasks:
         raise InputError("cost matrices do not match the problem's robots and tasks")
-    if budget is None:
-        budget = Budget(time_limit)
+    check_solver_memory(solver, prm, costs)
+    setup_s = budget.elapsed()
+    note = None
+    if budget.time_limit is not None and budget.exhausted() and not budget.stop_requested:
+        note = (
+            f"the time limit of {budget.time_limit:g} s ran out during the set-up "
+            f"({setup_s:.1f} s); this is the solver's first construction"
+        )
     t0 = time.perf_counter()
     out = impl.solve(costs, prm, seed, budget)
     runtime = time.perf_counter() - t0
@@ -166,4 +192,6 @@ def solve(
         history=list(out.history),
         status=out.status,
         lower_bound=out.lower_bound,
+        setup_s=setup_s,
+        note=note,
     )

@@ -50,7 +50,15 @@ def test_export_nav2_and_rosbag(files: tuple[Path, Path], tmp_path: Path, capsys
     code, _, err = run(
         ["export", "rosbag", str(inst), str(plan), "--out", str(tmp_path / "b")], capsys
     )
-    assert code == 2 and "already exists" in err
+    assert code == 0, err  # a bag mrta wrote is replaced as a whole
+    assert set(read_rosbag(tmp_path / "b")) == {"/r0/plan", "/r1/plan", "/r2/plan"}
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep me")
+    code, _, err = run(
+        ["export", "rosbag", str(inst), str(plan), "--out", str(tmp_path / "mine")], capsys
+    )
+    assert code == 2 and "notes.txt" in err and "--force" in err
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "keep me"
 
 
 def test_export_refuses_plan_of_other_instance(

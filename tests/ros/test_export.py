@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mrta.errors import InputError, MrtaWarning
+from mrta.errors import InputError, MrtaWarning, OutputError
 from mrta.generate import paper_scenario
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
@@ -130,11 +130,17 @@ def test_rosbag_round_trip(planned: tuple[Problem, Plan], tmp_path: Path, storag
             assert got == pytest.approx(exp)
 
 
-def test_rosbag_refuses_existing_folder(planned: tuple[Problem, Plan], tmp_path: Path) -> None:
-    """rosbag2 never overwrites: an existing folder is an input error."""
+def test_rosbag_refuses_a_foreign_folder(planned: tuple[Problem, Plan], tmp_path: Path) -> None:
+    """A folder with files mrta did not write is kept and refused; force replaces it whole."""
     problem, plan = planned
-    with pytest.raises(InputError, match="already exists"):
-        export_rosbag(problem, plan, tmp_path)
+    (tmp_path / "bag").mkdir()
+    (tmp_path / "bag" / "data.txt").write_text("mine")
+    with pytest.raises(OutputError, match="data.txt"):
+        export_rosbag(problem, plan, tmp_path / "bag")
+    assert (tmp_path / "bag" / "data.txt").read_text() == "mine"
+    export_rosbag(problem, plan, tmp_path / "bag", force=True)
+    assert not (tmp_path / "bag" / "data.txt").exists()
+    assert set(read_rosbag(tmp_path / "bag")) == {"/r0/plan", "/r1/plan", "/r2/plan"}
 
 
 def test_export_rejects_plan_of_another_instance(tmp_path: Path) -> None:

@@ -14,7 +14,8 @@ from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
 from mrta.problem import Problem, Robot, Task
 from mrta.result import solve
-from mrta.sim import SimConfig, SimObstacles, sim_columns, simulate, simulated_times
+from mrta.bench.simulation import sim_columns, simulated_times
+from mrta.sim import SimConfig, SimObstacles, simulate
 
 
 def test_completion_time_at_least_planned_distance_over_speed(paper5_solved) -> None:
@@ -245,7 +246,7 @@ def test_bad_dwell_is_rejected(dwell: object) -> None:
     ("field", "value", "message"),
     [
         ("dt", 0.0, "'dt' must be > 0"),
-        ("dt", 2.0, "at most 1 s"),
+        ("dt", 2.0, r"\[0.001, 1\] s"),
         ("safety_distance", 0.15, "must exceed the robot diameter"),
         ("rotate_speed", 5.0, "exceeds 'max_angular'"),
         ("max_time", -3.0, "'max_time' must be > 0"),

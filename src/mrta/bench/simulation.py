@@ -50,6 +50,86 @@ SIM_COLUMNS = (
 SIM_TABLE_COLUMNS = {"sim_time_s": "Sim time (s)", "sim_makespan_s": "Sim makespan (s)"}
 
 
+@dataclass(frozen=True)
+class SimTimes:
+    """The fleet figures a benchmark needs from one simulated plan (seconds, metres)."""
+
+    makespan: float
+    sum_completion_times: float
+    total_distance: float
+    waiting_time: float
+    collisions: int
+    all_done: bool
+
+    def to_dict(self) -> dict[str, float | int | bool]:
+        """Plain JSON-ready fields."""
+        return {
+            "makespan": self.makespan,
+            "sum_completion_times": self.sum_completion_times,
+            "total_distance": self.total_distance,
+            "waiting_time": self.waiting_time,
+            "collisions": self.collisions,
+            "all_done": self.all_done,
+        }
+
+
+def simulated_times(
+    problem: Problem,
+    plan: Plan,
+    grid: OccupancyGrid | FreeSpace | None = None,
+    *,
+    config: SimConfig | None = None,
+) -> SimTimes:
+    """Simulate ``plan`` and return only the fleet figures (for benchmark tables).
+
+    Examples
+    --------
+    >>> from mrta.problem import Problem, Robot, Task
+    >>> p = Problem([Robot("r0", (0, 0))], [Task("t0", (1, 0), (1, 1))])
+    >>> t = simulated_times(p, Plan({"r0": ["t0"]}))
+    >>> t.all_done, t.makespan > 2 / 0.22
+    (True, True)
+    """
+    from mrta.sim import simulate  # ir-sim only when simulating
+
+    r = simulate(problem, plan, grid=grid, config=config)
+    return SimTimes(
+        r.makespan,
+        r.sum_completion_times,
+        r.total_distance,
+        r.waiting_time,
+        r.collisions,
+        r.all_done,
+    )
+
+
+def sim_columns(
+    problem: Problem,
+    plan: Plan,
+    grid: OccupancyGrid | FreeSpace | None = None,
+    *,
+    config: SimConfig | None = None,
+) -> dict[str, float]:
+    """Benchmark columns of one simulated plan, for ``mrta.bench``'s ``evaluate_run`` hook.
+
+    ``sim_time_s`` is the sum of the robots' completion times (the paper's
+    "Time (s)"), ``sim_makespan_s`` the last completion; then waiting time,
+    collisions and the number of robots that got stuck. Module-level, so a
+    ``functools.partial`` of it (e.g. with ``grid=default_map()``) can be sent
+    to benchmark worker processes.
+    """
+    from mrta.sim import simulate  # ir-sim only when simulating
+
+    r = simulate(problem, plan, grid=grid, config=config)
+    return {
+        "sim_time_s": r.sum_completion_times,
+        "sim_makespan_s": r.makespan,
+        "sim_waiting_s": r.waiting_time,
+        "sim_collisions": float(r.collisions),
+        "sim_stuck": float(len(r.stuck)),
+    }
+
+
 def simulate_run(
     problem: Problem,
     plan: Plan,
@@ -82,8 +162,6 @@ def simulate_run(
     >>> cols["sim_time_s"] >= 2 / 0.22, cols["sim_collisions"], cols["sim_stuck"]
     (True, 0.0, 0.0)
     """
-    from mrta.sim import sim_columns  # ir-sim only when simulating
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MrtaWarning)
         columns = sim_columns(problem, plan, grid, config=config)

@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from mrta.io import check_output_folder
+from mrta.loaders import load_grid, load_instance, load_plan_for
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
-from mrta.problem import Problem, read_instance
-from mrta.sim.cli import load_grid, load_plan_for
+from mrta.problem import Problem
 
 
 def _waypoints(problem: Problem, plan: Plan, spec: str | None) -> dict[str, list[Waypoint]]:
@@ -18,9 +19,11 @@ def _waypoints(problem: Problem, plan: Plan, spec: str | None) -> dict[str, list
 
 def cmd_export_nav2(args: argparse.Namespace) -> int:
     """``mrta export nav2``: one Nav2 waypoint YAML per robot namespace."""
-    from mrta.ros.nav2 import export_nav2
+    from mrta.ros.nav2 import check_namespaces, export_nav2
 
-    problem = read_instance(args.instance)
+    check_output_folder(args.out, "--out", force=args.force)
+    problem = load_instance(args.instance)
+    check_namespaces(problem)
     plan = load_plan_for(problem, args.plan)
     files = export_nav2(
         problem,
@@ -30,6 +33,7 @@ def cmd_export_nav2(args: argparse.Namespace) -> int:
         frame_id=args.frame_id,
         with_via=args.with_via,
         map_name=args.map,
+        force=args.force,
     )
     for path in files:
         print(f"wrote {path}")
@@ -42,9 +46,12 @@ def cmd_export_nav2(args: argparse.Namespace) -> int:
 
 def cmd_export_rosbag(args: argparse.Namespace) -> int:
     """``mrta export rosbag``: a rosbag2 folder with one nav_msgs/Path per robot."""
+    from mrta.ros.nav2 import check_namespaces
     from mrta.ros.rosbag import bag_info, export_rosbag
 
-    problem = read_instance(args.instance)
+    check_output_folder(args.out, "--out", force=args.force)
+    problem = load_instance(args.instance)
+    check_namespaces(problem)
     plan = load_plan_for(problem, args.plan)
     folder = export_rosbag(
         problem,
@@ -53,6 +60,7 @@ def cmd_export_rosbag(args: argparse.Namespace) -> int:
         waypoints=_waypoints(problem, plan, args.map),
         frame_id=args.frame_id,
         storage=args.storage,
+        force=args.force,
     )
     info = bag_info(folder)
     print(
@@ -73,13 +81,13 @@ def register(sub: Any) -> None:
             "nav2",
             cmd_export_nav2,
             "one Nav2 waypoint YAML per robot (geometry_msgs/PoseStamped poses)",
-            "folder for mission.yaml and the robot files",
+            "folder for mission.yaml and the robot files (new, empty or written by mrta)",
         ),
         (
             "rosbag",
             cmd_export_rosbag,
             "a ROS 2 bag with a nav_msgs/Path per robot on /<robot>/plan",
-            "bag folder to create (must not exist)",
+            "bag folder to write (new, empty or written by mrta; others need --force)",
         ),
     ):
         q = kinds.add_parser(name, help=help_text, description=help_text)
@@ -92,6 +100,11 @@ def register(sub: Any) -> None:
             help="ROS map (YAML + image) or 'default': route the paths around its walls",
         )
         q.add_argument("--frame-id", default="map", help="TF frame of the poses (default map)")
+        q.add_argument(
+            "--force",
+            action="store_true",
+            help="replace an --out folder that holds files mrta did not write",
+        )
         if name == "nav2":
             q.add_argument(
                 "--with-via",

@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 
 from mrta.errors import InputError
+from mrta.io import atomic_folder
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan, check_plan
 from mrta.problem import Problem
@@ -73,20 +74,68 @@ def export_nav2(
     frame_id: str = "map",
     with_via: bool = False,
     map_name: str | None = None,
+    force: bool = False,
 ) -> list[Path]:
     """Write ``mission.yaml`` and one waypoint file per robot into ``folder``; return the paths.
+
+    The folder is written beside and renamed into place when complete
+    (:func:`mrta.io.atomic_folder`): a failure leaves no partial folder, and
+    an old mission folder is replaced as a whole (no robot file of another
+    instance stays beside the new ones). A folder holding files mrta did not
+    write is refused unless ``force``.
 
     Raises
     ------
     InputError
-        If the plan does not fit the problem or the frame id is not a frame name.
+        If the plan does not fit the problem, the frame id is not a frame
+        name, or two robots map to one ROS namespace.
+    OutputError
+        If the folder cannot be written (the old one is then kept).
     """
     check_plan(problem, plan)
     check_frame_id(frame_id)
+    check_namespaces(problem)
     wps = plan_waypoints(problem, plan) if waypoints is None else waypoints
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
+    with atomic_folder(folder, "Nav2 mission folder", force=force) as tmp:
+        entries = _write_robot_files(problem, plan, tmp, wps, frame_id, with_via)
+        index = {
+            "mrta_mission": MISSION_VERSION,
+            "instance": problem.name,
+            "frame_id": frame_id,
+            "map": map_name,
+            "robots": entries,
+        }
+        (tmp / MISSION_FILE).write_text(
+            "# mrta mission: run `python3 -m mrta.ros.node THIS_FOLDER` on ROS 2 Humble\n"
+            + yaml.safe_dump(index, sort_keys=False),
+            encoding="utf-8",
+        )
+    return [folder / MISSION_FILE, *(folder / e["file"] for e in entries)]
+
+
+def check_namespaces(problem: Problem) -> None:
+    """Raise :class:`InputError` if two robot ids map to one ROS namespace (``r-1``, ``r_1``)."""
+    seen: dict[str, str] = {}
+    for robot in problem.robots:
+        ns = ros_namespace(robot.id)
+        if ns in seen:
+            raise InputError(
+                f"robots {seen[ns]!r} and {robot.id!r} map to one ROS namespace {ns!r}; "
+                "rename one of them"
+            )
+        seen[ns] = robot.id
+
+
+def _write_robot_files(
+    problem: Problem,
+    plan: Plan,
+    folder: Path,
+    wps: Mapping[str, Sequence[Waypoint]],
+    frame_id: str,
+    with_via: bool,
+) -> list[dict[str, Any]]:
+    """Write one waypoint file per robot into ``folder``; return the mission's robot entries."""
     entries: list[dict[str, Any]] = []
     for robot in problem.robots:
         pts = list(wps.get(robot.id, ()))
@@ -96,8 +145,6 @@ def export_nav2(
             robot.id, pts, frame_id=frame_id, with_via=with_via, instance=problem.name
         )
         name = f"{doc['namespace'].strip('/')}.yaml"
-        if any(e["file"] == name for e in entries):
-            raise InputError(f"robots {entries[-1]['id']!r} and {robot.id!r} map to one namespace")
         path = folder / name
         header = (
             f"# mrta Nav2 waypoints of robot {robot.id} ({problem.name}): "
@@ -105,7 +152,6 @@ def export_nav2(
             "# waypoints: geometry_msgs/PoseStamped for BasicNavigator.followWaypoints\n"
         )
         path.write_text(header + yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
-        written.append(path)
         entries.append(
             {
                 "id": robot.id,
@@ -115,18 +161,4 @@ def export_nav2(
                 "num_waypoints": len(doc["waypoints"]),
             }
         )
-    index = {
-        "mrta_mission": MISSION_VERSION,
-        "instance": problem.name,
-        "frame_id": frame_id,
-        "map": map_name,
-        "robots": entries,
-    }
-    path = folder / MISSION_FILE
-    path.write_text(
-        "# mrta mission: run `python3 -m mrta.ros.node THIS_FOLDER` on ROS 2 Humble\n"
-        + yaml.safe_dump(index, sort_keys=False),
-        encoding="utf-8",
-    )
-    written.insert(0, path)
-    return written
+    return entries

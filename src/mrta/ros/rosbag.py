@@ -17,6 +17,8 @@ subscriber that joins late (RViz) still gets the path. Replay on Humble::
 
 from __future__ import annotations
 
+import errno
+import sqlite3
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -24,9 +26,11 @@ from pathlib import Path
 from typing import Any
 
 from mrta.errors import InputError
+from mrta.io import atomic_folder
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan, check_plan
 from mrta.problem import Problem
+from mrta.ros.nav2 import check_namespaces
 from mrta.ros.node import quaternion_to_yaw, yaw_to_quaternion
 from mrta.ros.poses import check_frame_id, ros_namespace, waypoint_poses
 
@@ -103,50 +107,58 @@ def export_rosbag(
     frame_id: str = "map",
     storage: str = "sqlite3",
     stamp_ns: int | None = None,
+    force: bool = False,
 ) -> Path:
     """Write the plan as a rosbag2 folder (version 8) with ``/<robot>/plan`` topics.
 
     Parameters
     ----------
     folder
-        Bag folder to create; it must not exist yet (rosbag2's rule).
+        Bag folder to write. It is written beside and renamed into place when
+        complete (:func:`mrta.io.atomic_folder`), so a failure (a full disk)
+        leaves no partial bag; an existing folder is refused unless it is an
+        empty or mrta-made one, or ``force``.
     stamp_ns
         Message and bag time in nanoseconds since the epoch (now by default).
 
     Raises
     ------
     InputError
-        If the plan does not fit the problem, the folder exists, or the
-        storage is unknown.
+        If the plan does not fit the problem, two robots map to one topic,
+        or the storage is unknown.
+    OutputError
+        If the folder cannot be written (what was there is kept).
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.errors import WriterError
 
     check_plan(problem, plan)
     check_frame_id(frame_id)
     if storage not in STORAGES:
         raise InputError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
+    check_namespaces(problem)
     folder = Path(folder)
-    if folder.exists():
-        raise InputError(f"bag folder {str(folder)!r} already exists; choose a new one")
     wps = plan_waypoints(problem, plan) if waypoints is None else waypoints
+    for robot in problem.robots:
+        if not wps.get(robot.id):
+            raise InputError(f"no waypoints for robot {robot.id!r}")
     stamp = time.time_ns() if stamp_ns is None else int(stamp_ns)
     ts = _typestore()
     plugin = StoragePlugin.SQLITE3 if storage == "sqlite3" else StoragePlugin.MCAP
-    topics: set[str] = set()
-    with Writer(folder, version=8, storage_plugin=plugin) as writer:
-        for robot in problem.robots:
-            pts = list(wps.get(robot.id, ()))
-            if not pts:
-                raise InputError(f"no waypoints for robot {robot.id!r}")
-            topic = f"{ros_namespace(robot.id)}/plan"
-            if topic in topics:
-                raise InputError(f"two robots map to topic {topic!r}")
-            topics.add(topic)
-            conn = writer.add_connection(
-                topic, PATH_MSGTYPE, typestore=ts, offered_qos_profiles=[_latched_qos()]
-            )
-            msg = path_message(pts, frame_id, stamp, ts)
-            writer.write(conn, stamp, ts.serialize_cdr(msg, PATH_MSGTYPE))
+    with atomic_folder(folder, "bag folder", force=force, create=False) as tmp:
+        try:
+            with Writer(tmp, version=8, storage_plugin=plugin) as writer:
+                for robot in problem.robots:
+                    conn = writer.add_connection(
+                        f"{ros_namespace(robot.id)}/plan",
+                        PATH_MSGTYPE,
+                        typestore=ts,
+                        offered_qos_profiles=[_latched_qos()],
+                    )
+                    msg = path_message(list(wps[robot.id]), frame_id, stamp, ts)
+                    writer.write(conn, stamp, ts.serialize_cdr(msg, PATH_MSGTYPE))
+        except (sqlite3.Error, WriterError) as exc:  # e.g. a full disk inside sqlite
+            raise OSError(errno.EIO, f"the bag writer failed: {exc}") from None
     return folder
 
 

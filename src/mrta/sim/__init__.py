@@ -9,7 +9,7 @@
 """
 
 from mrta.sim.config import SimConfig
-from mrta.sim.engine import SimTimes, sim_columns, simulate, simulated_times
+from mrta.sim.engine import simulate
 from mrta.sim.result import RobotSimStats, SimEvent, SimResult, format_sim_table
 from mrta.sim.world import SimObstacles
 
@@ -19,9 +19,6 @@ __all__ = [
     "SimEvent",
     "SimObstacles",
     "SimResult",
-    "SimTimes",
     "format_sim_table",
-    "sim_columns",
     "simulate",
-    "simulated_times",
 ]

@@ -3,42 +3,29 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from mrta.argtypes import non_negative_float, positive_float
+from mrta.argtypes import int_at_least, non_negative_float, positive_float
 from mrta.errors import InputError
-from mrta.plan import Plan, check_plan, plan_from_dict
-from mrta.problem import Problem, read_instance, read_json
+from mrta.io import check_output_file, check_picture_file, write_with
+from mrta.loaders import load_grid, load_instance, load_plan_for
+
+__all__ = ["cmd_simulate", "load_grid", "load_plan_for", "register"]
 
 
-def load_plan_for(problem: Problem, path: str | Path) -> Plan:
-    """Read plan JSON and check that it belongs to ``problem``.
-
-    Raises
-    ------
-    InputError
-        If the file names another instance, or the plan does not fit the
-        problem (unknown robot or task, a task missed or done twice).
-    """
-    data: Any = read_json(path, "plan")
-    plan = plan_from_dict(data)
-    made_for = data.get("instance") if isinstance(data, dict) else None
-    if isinstance(made_for, str) and made_for != problem.name:
-        raise InputError(
-            f"plan {str(path)!r} was made for instance {made_for!r}, not {problem.name!r}"
-        )
-    check_plan(problem, plan)
-    return plan
-
-
-def load_grid(spec: str | None) -> Any:
-    """The map named by ``--map`` (a ROS map YAML, or ``default``), or ``None``."""
-    if spec is None:
-        return None
-    from mrta.maps import load_map
-
-    return load_map(spec)
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Fail before the run if an output cannot be written or has the wrong kind of name."""
+    check_output_file(args.out, "--out")
+    if args.out is not None and Path(args.out).suffix.lower() != ".json":
+        raise InputError(f"--out {args.out!r}: the file name must end with .json")
+    check_picture_file(args.png, "--png")
+    check_output_file(args.gif, "--gif")
+    if args.gif is not None and Path(args.gif).suffix.lower() != ".gif":
+        raise InputError(f"--gif {args.gif!r}: the file name must end with .gif")
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -46,7 +33,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from mrta.sim import SimConfig, format_sim_table, simulate
     from mrta.sim.render import animate, plot_final
 
-    problem = read_instance(args.instance)
+    _check_outputs(args)
+    problem = load_instance(args.instance)
     plan = load_plan_for(problem, args.plan)
     settings: dict[str, Any] = {"dt": args.dt, "max_time": args.max_time}
     if args.dwell is not None:
@@ -57,7 +45,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         settings["dwell_dropoff"] = args.dwell_dropoff
     config = SimConfig(**settings)
     grid = load_grid(args.map)
-    result = simulate(problem, plan, grid=grid, config=config, map_name=args.map)
+    with _progress_bar() as progress:
+        result = simulate(
+            problem, plan, grid=grid, config=config, map_name=args.map, progress=progress
+        )
     print(format_sim_table(result))
     if grid is not None:
         print(f"map {args.map!r}: robots drive around its walls; planned = length of that route")
@@ -66,12 +57,39 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         result.write(args.out)
         print(f"simulation written to {args.out}")
     if args.png:
-        plot_final(problem, result, args.png)
+        write_with(args.png, "--png", lambda tmp: plot_final(problem, result, tmp))
         print(f"final picture written to {args.png}")
     if args.gif:
-        frames = animate(problem, result, args.gif, max_frames=args.gif_frames)
+        frames = write_with(
+            args.gif, "--gif", lambda tmp: animate(problem, result, tmp, max_frames=args.gif_frames)
+        )
         print(f"animation ({frames} frames) written to {args.gif}")
     return 0 if result.all_done and result.collisions == 0 else 1
+
+
+@contextmanager
+def _progress_bar() -> Iterator[Callable[[float, float], None]]:
+    """A bar on stderr, shown once a run has taken a second: simulated time of its bound."""
+    from tqdm import tqdm
+
+    bar = tqdm(
+        desc="simulate",
+        delay=1.0,
+        leave=False,
+        file=sys.stderr,
+        unit="sim s",
+        bar_format="{desc}: {n:.0f}/{total:.0f} simulated s (at most) {elapsed}",
+    )
+
+    def update(t: float, bound: float) -> None:
+        bar.total = bound
+        bar.n = t
+        bar.update(0)
+
+    try:
+        yield update
+    finally:
+        bar.close()
 
 
 def register(sub: Any) -> None:
@@ -99,7 +117,7 @@ def register(sub: Any) -> None:
     p.add_argument("--gif", metavar="RUN.gif", help="write an animation of the run")
     p.add_argument(
         "--gif-frames",
-        type=int,
+        type=int_at_least(2),
         default=120,
         metavar="N",
         help="frames of the animation (default 120)",
@@ -117,10 +135,14 @@ def register(sub: Any) -> None:
         "--dt", type=positive_float, default=0.1, metavar="S", help="time step (default 0.1 s)"
     )
     p.add_argument(
+        "--max-sim-time",
         "--max-time",
+        dest="max_time",
         type=positive_float,
         default=None,
         metavar="S",
-        help="stop the run after this many simulated seconds (default: from the plan)",
+        help="stop the run after this many simulated seconds (default: 4 x the slowest "
+        "robot's planned time + 120 s); runs needing more than MRTA_MAX_SIM_STEPS "
+        "(3 000 000) steps are refused before they start",
     )
     p.set_defaults(func=cmd_simulate)

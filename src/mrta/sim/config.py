@@ -20,6 +20,10 @@ import math
 from dataclasses import dataclass, fields
 
 from mrta.errors import InputError
+from mrta.limits import MAX_COORDINATE_M, MAX_DURATION_S, as_float
+
+#: Smallest simulation step in seconds (ir-sim fails below ~1e-5 s; 1 ms is plenty).
+MIN_DT_S = 1e-3
 
 #: TurtleBot3 Burger body radius in metres.
 BURGER_RADIUS_M = 0.105
@@ -32,9 +36,7 @@ BURGER_ANGULAR_ACCEL_RPS2 = 3.2
 
 
 def _check_number(name: str, value: object, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"simulation setting {name!r} must be a number, got {value!r}")
-    v = float(value)
+    v = as_float(value, f"simulation setting {name!r}")
     ok = math.isfinite(v) and (v >= 0 if allow_zero else v > 0)
     if not ok:
         bound = ">= 0" if allow_zero else "> 0"
@@ -49,7 +51,7 @@ class SimConfig:
     Parameters
     ----------
     dt
-        Simulation step in seconds.
+        Simulation step in seconds, in [:data:`MIN_DT_S`, 1].
     radius
         Robot body radius (every robot is a circle).
     max_speed
@@ -134,8 +136,24 @@ class SimConfig:
             object.__setattr__(
                 self, f.name, _check_number(f.name, value, allow_zero=f.name in zero_ok)
             )
-        if self.dt > 1.0:
-            raise InputError(f"simulation setting 'dt' must be at most 1 s, got {self.dt}")
+        if not MIN_DT_S <= self.dt <= 1.0:
+            raise InputError(
+                f"simulation setting 'dt' must lie in [{MIN_DT_S:g}, 1] s, got {self.dt:g}"
+            )
+        for name in ("dwell_pickup", "dwell_dropoff", "max_time", "stuck_time", "patience"):
+            value = getattr(self, name)
+            if value is not None and value > MAX_DURATION_S:
+                raise InputError(
+                    f"simulation setting {name!r} must be at most {MAX_DURATION_S:g} s "
+                    f"(about a year), got {value:g}"
+                )
+        for name in ("radius", "max_speed", "accel", "lookahead", "safety_distance"):
+            value = getattr(self, name)
+            if value is not None and value > MAX_COORDINATE_M:
+                raise InputError(
+                    f"simulation setting {name!r} must be at most {MAX_COORDINATE_M:g}, "
+                    f"got {value:g}"
+                )
         if self.rotate_threshold >= math.pi:
             raise InputError(
                 "simulation setting 'rotate_threshold' must be below pi, "

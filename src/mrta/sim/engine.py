@@ -5,17 +5,13 @@ Each step, for every robot:
 1. **Follow.** A robot drives its route leg by leg (start or previous stop ->
    via points -> next pickup or drop-off) with the Nav2-like follower of
    :mod:`mrta.sim.follower`, and dwells at each stop.
-2. **Wait.** Before it moves, it looks at its lane: a strip ahead of it,
-   ``lane_half_width`` to each side, ``safety_distance`` long. If another
-   robot's centre lies in it, the robot stands still this step (waiting time).
-3. **Break deadlocks.** When two robots block each other (head-on, or meeting
-   at a crossing), or a ring of robots blocks itself, the robot of lowest
-   priority (later in the instance) *yields*: it steps out of the other's lane
-   and holds there until the other has passed. A robot that has waited
-   ``patience`` seconds for a robot that stands still (dwelling, finished,
-   stuck) drives around it, if the map leaves room.
-4. **Give up.** A robot that gets no closer to finishing for ``stuck_time``
-   seconds, or is still busy at ``max_time``, is reported stuck and stops.
+2. **Traffic rules** (:mod:`mrta.sim.traffic`): a robot waits for a robot
+   in its lane, yields or backs off to break a deadlock, drives around a
+   robot that stands still.
+3. **Give up.** A robot that gets no closer to finishing for ``stuck_time``
+   seconds, or is still busy at the time bound (:func:`time_bound`), is
+   reported stuck and stops. A run that could need more than
+   ``MRTA_MAX_SIM_STEPS`` steps is refused before it starts.
 
 ir-sim integrates the motion under the speed and acceleration limits and
 checks the bodies for contact; contacts are counted, never hidden.
@@ -26,12 +22,13 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from mrta.errors import InputError, MrtaWarning
+from mrta.limits import check_memory, env_limit
 from mrta.maps import FreeSpace, OccupancyGrid
 from mrta.paths import Waypoint, path_length, plan_waypoints
 from mrta.plan import Plan, check_plan
@@ -39,60 +36,12 @@ from mrta.problem import Problem
 from mrta.sim.config import SimConfig
 from mrta.sim.follower import Leg, drive_command
 from mrta.sim.result import RobotSimStats, SimEvent, SimResult
+from mrta.sim.traffic import MOVING, Agent, Fleet, passed
 from mrta.sim.world import IrsimWorld, SimObstacles
 
-_MOVING = "drive"
 #: A path corner counts as passed within this distance (m): less than one step
 #: at top speed, so the robot turns on the corner rather than before it.
 _CORNER_TOL = 0.02
-_STANDING = ("dwell", "hold", "done", "stuck")
-
-
-@dataclass
-class _Agent:
-    """Mutable simulation state of one robot."""
-
-    k: int
-    rid: str
-    legs: list[Leg]
-    vmax: float
-    mode: str = _MOVING
-    leg: int = 0
-    s: float = 0.0
-    dwell_end: float = 0.0
-    detour: list[tuple[float, float]] = field(default_factory=list)
-    detour_kind: str | None = None
-    resume_s: float = 0.0
-    hold_for: int | None = None
-    hold_since: float = 0.0
-    wait_since: float | None = None
-    waiting_time: float = 0.0
-    num_waits: int = 0
-    num_yields: int = 0
-    num_detours: int = 0
-    collisions: int = 0
-    distance: float = 0.0
-    completion: float | None = None
-    tasks_done: int = 0
-    best_remaining: float = math.inf
-    last_progress: float = 0.0
-    stuck_reason: str | None = None
-
-    @property
-    def active(self) -> bool:
-        return self.mode not in ("done", "stuck")
-
-    rest: list[float] = field(default_factory=list)  # length of the legs after each leg
-
-    def __post_init__(self) -> None:
-        lengths = [leg.length for leg in self.legs]
-        self.rest = [sum(lengths[k + 1 :]) for k in range(len(lengths))]
-
-    def remaining(self) -> float:
-        """Path length still to drive, in metres."""
-        if not self.active:
-            return 0.0
-        return max(self.legs[self.leg].length - self.s, 0.0) + self.rest[self.leg]
 
 
 def map_waypoints(
@@ -192,203 +141,6 @@ def _bounds(
     return (min(xs) - margin, max(xs) + margin, min(ys) - margin, max(ys) + margin)
 
 
-class _Fleet:
-    """The traffic rules: who waits, who yields, who drives around whom."""
-
-    def __init__(self, agents: list[_Agent], cfg: SimConfig, obstacles: SimObstacles | None):
-        self.agents = agents
-        self.cfg = cfg
-        self.obstacles = obstacles
-
-    # -- geometry helpers ------------------------------------------------------
-    def _free(
-        self, a: tuple[float, float], b: tuple[float, float], xy: np.ndarray, skip: int
-    ) -> bool:
-        """Whether the move ``a -> b`` is clear of obstacles and ``b`` of the other robots."""
-        cfg = self.cfg
-        if self.obstacles is not None and not self.obstacles.segment_is_free(
-            a, b, cfg.radius + 0.02
-        ):
-            return False
-        for j in range(len(self.agents)):
-            if j != skip and math.dist(b, xy[j]) < 2 * cfg.radius + cfg.lane_margin:
-                return False
-        return True
-
-    def blockers(self, i: int, xy: np.ndarray, yaw: np.ndarray, to_stop: float) -> list[int]:
-        """Robots in the lane ahead of robot ``i``, nearest first.
-
-        The lane ends ``safety_distance`` ahead, or just past the robot's next
-        stop (``to_stop`` metres away) when that is nearer.
-        """
-        cfg = self.cfg
-        reach = min(cfg.safety_distance, to_stop + 2 * cfg.radius + cfg.lane_margin / 2)
-        hx, hy = math.cos(yaw[i]), math.sin(yaw[i])
-        found: list[tuple[float, int]] = []
-        for j in range(len(self.agents)):
-            if j == i:
-                continue
-            dx, dy = xy[j, 0] - xy[i, 0], xy[j, 1] - xy[i, 1]
-            dist = math.hypot(dx, dy)
-            if dist >= cfg.safety_distance:
-                continue
-            along = dx * hx + dy * hy
-            lateral = abs(hx * dy - hy * dx)
-            if 0 < along < reach and lateral < cfg.lane_half_width:
-                found.append((dist, j))
-        return [j for _, j in sorted(found)]
-
-    # -- deadlock breaking -----------------------------------------------------
-    def _heading(
-        self, j: int, yaw: np.ndarray, targets: dict[int, tuple[float, float]], xy: np.ndarray
-    ) -> tuple[float, float]:
-        """Unit direction robot ``j`` wants to go: towards its target, else its heading."""
-        if j in targets:
-            dx, dy = targets[j][0] - xy[j, 0], targets[j][1] - xy[j, 1]
-            norm = math.hypot(dx, dy)
-            if norm > 1e-9:
-                return dx / norm, dy / norm
-        return math.cos(yaw[j]), math.sin(yaw[j])
-
-    def start_yield(
-        self,
-        t: float,
-        k: int,
-        other: int,
-        xy: np.ndarray,
-        yaw: np.ndarray,
-        targets: dict[int, tuple[float, float]],
-    ) -> bool:
-        """Robot ``k`` steps out of robot ``other``'s way; False if there is no room.
-
-        Of 32 short moves (16 directions, two lengths) it takes one that leaves
-        the other robot's lane (or gets behind it), is free of obstacles and
-        robots, and keeps the most room to every other robot and their lanes.
-        """
-        cfg = self.cfg
-        a = self.agents[k]
-        px, py = float(xy[k, 0]), float(xy[k, 1])
-        hx, hy = self._heading(other, yaw, targets, xy)
-        ox, oy = float(xy[other, 0]), float(xy[other, 1])
-        lanes = [
-            (j, float(xy[j, 0]), float(xy[j, 1]), *self._heading(j, yaw, targets, xy))
-            for j in targets
-            if j not in (k, other)
-        ]
-        best: tuple[float, tuple[float, float]] | None = None
-        for d in (0.35, 0.5):
-            for m in range(16):
-                phi = 2 * math.pi * m / 16
-                q = (px + d * math.cos(phi), py + d * math.sin(phi))
-                rx, ry = q[0] - ox, q[1] - oy
-                along, lat = rx * hx + ry * hy, abs(hx * ry - hy * rx)
-                if lat < cfg.lane_half_width + 0.05 and along > -2 * cfg.radius:
-                    continue  # still in its way
-                if not self._free((px, py), q, xy, k):
-                    continue
-                room = min(
-                    (math.dist(q, xy[j]) for j in range(len(self.agents)) if j != k),
-                    default=10.0,
-                )
-                for _, jx, jy, ux, uy in lanes:  # stay out of the lanes of robots on the move
-                    rx, ry = q[0] - jx, q[1] - jy
-                    if 0 < rx * ux + ry * uy < 1.0 and abs(ux * ry - uy * rx) < cfg.lane_half_width:
-                        room -= 1.0
-                score = min(room, 1.0) - 0.2 * d
-                if best is None or score > best[0]:
-                    best = (score, q)
-        if best is None:
-            return False
-        a.detour, a.detour_kind, a.hold_for = [best[1]], "yield", other
-        a.num_yields += 1
-        a.last_progress = t
-        a.wait_since = None
-        return True
-
-    def start_detour(self, i: int, b: int, xy: np.ndarray, target: tuple[float, float]) -> bool:
-        """Robot ``i`` drives around the standing robot ``b``; False if there is no room."""
-        cfg = self.cfg
-        a = self.agents[i]
-        if a.detour:
-            return False
-        leg = a.legs[a.leg]
-        goal = leg.goal
-        pb = (float(xy[b, 0]), float(xy[b, 1]))
-        if math.dist(goal, pb) < 2 * cfg.radius + cfg.lane_margin:
-            return False  # it stands on our stop: only waiting helps
-        p = (float(xy[i, 0]), float(xy[i, 1]))
-        dx, dy = target[0] - p[0], target[1] - p[1]
-        norm = math.hypot(dx, dy)
-        if norm < 1e-9:
-            return False
-        hx, hy = dx / norm, dy / norm
-        lat = hx * (pb[1] - p[1]) - hy * (pb[0] - p[0])
-        first = -1.0 if lat > 0 else 1.0  # pass on the side away from it
-        off = cfg.lane_half_width + 0.1
-        back = cfg.radius * 2 + 0.15
-        for side in (first, -first):
-            nx, ny = -hy * side, hx * side
-            q1 = (pb[0] - hx * back + nx * off, pb[1] - hy * back + ny * off)
-            q2 = (pb[0] + hx * back + nx * off, pb[1] + hy * back + ny * off)
-            if self._free(p, q1, xy, i) and self._free(q1, q2, xy, i):
-                a.detour, a.detour_kind = [q1, q2], "detour"
-                past = (pb[0] + hx * back, pb[1] + hy * back)
-                a.resume_s = leg.project(past[0], past[1], a.s, leg.length)
-                a.num_detours += 1
-                return True
-        return False
-
-    def resolve(
-        self,
-        t: float,
-        moving: list[int],
-        xy: np.ndarray,
-        yaw: np.ndarray,
-        targets: dict[int, tuple[float, float]],
-        to_stop: dict[int, float],
-    ) -> set[int]:
-        """Robots (among those about to move) that must stand still this step."""
-        cfg = self.cfg
-        agents = self.agents
-        blocked = {i: self.blockers(i, xy, yaw, to_stop[i]) for i in moving}
-        blocked = {i: b for i, b in blocked.items() if b}
-
-        def rank(j: int) -> tuple[bool, int]:  # larger = gives way first
-            return (agents[j].completion is not None, j)
-
-        handled: set[int] = set()
-        for i in sorted(blocked):
-            a = agents[i]
-            if i in handled or a.wait_since is None:
-                continue  # just stopped: give it a step
-            j = blocked[i][0]
-            # a ring of robots each waiting for the next: the lowest rank gives way
-            ring = [i]
-            nxt = j
-            while nxt in blocked and nxt not in ring:
-                ring.append(nxt)
-                nxt = blocked[nxt][0]
-            if nxt in ring and len(ring) - ring.index(nxt) >= 2:
-                ring = ring[ring.index(nxt) :]
-                handled.update(ring)
-                low = max(ring, key=rank)
-                w = agents[low].wait_since
-                if w is not None and t - w >= 2 * cfg.dt:
-                    self.start_yield(t, low, blocked[low][0], xy, yaw, targets)
-                continue
-            if a.detour_kind == "yield":
-                continue  # stepping aside already
-            waited = t - a.wait_since
-            standing = agents[j].mode in _STANDING or (j in blocked and i not in blocked[j])
-            if (standing and waited >= cfg.patience) or waited >= 4 * cfg.patience:
-                # a robot that has finished moves out of the way; others are driven around
-                if agents[j].mode == "done" and self.start_yield(t, j, i, xy, yaw, targets):
-                    agents[j].mode = _MOVING
-                else:
-                    self.start_detour(i, j, xy, targets[i])
-        return set(blocked)
-
-
 def simulate(
     problem: Problem,
     plan: Plan,
@@ -398,6 +150,7 @@ def simulate(
     waypoints: Mapping[str, Sequence[Waypoint]] | None = None,
     config: SimConfig | None = None,
     map_name: str | None = None,
+    progress: Callable[[float, float], None] | None = None,
 ) -> SimResult:
     """Drive ``plan`` in ir-sim and measure time, distance, waits and collisions.
 
@@ -419,6 +172,9 @@ def simulate(
         Simulator settings (TurtleBot3 Burger defaults).
     map_name
         Name of the map, recorded in the result.
+    progress
+        Called as ``progress(simulated_s, bound_s)`` every few hundred steps
+        (e.g. to draw a progress bar).
 
     Returns
     -------
@@ -429,7 +185,8 @@ def simulate(
     ------
     InputError
         If the plan does not fit the problem, the waypoints do not fit the
-        plan, or a stop lies on an obstacle.
+        plan, a stop lies on an obstacle, or the run could take more than
+        ``MRTA_MAX_SIM_STEPS`` steps (:func:`check_step_budget`).
     UnreachableError
         If a stop is walled off on the map.
 
@@ -457,14 +214,73 @@ def simulate(
     wps = _check_waypoints(
         problem, plan, plan_waypoints(problem, plan) if waypoints is None else waypoints
     )
+    agents, starts, planned = _make_agents(problem, wps, cfg, obstacles)
+    max_time = time_bound(cfg, agents, planned)
+    check_step_budget(max_time, cfg.dt, len(agents))
+    world = IrsimWorld(
+        starts,
+        [a.vmax for a in agents],
+        radius=cfg.radius,
+        max_angular=cfg.max_angular,
+        accel=cfg.accel,
+        angular_accel=cfg.angular_accel,
+        dt=cfg.dt,
+        bounds=_bounds([w.xy for pts in wps.values() for w in pts], obstacles, 1.0),
+        obstacles=obstacles,
+    )
+    try:
+        run = _drive(world, Fleet(agents, cfg, obstacles), cfg, max_time, progress)
+    finally:
+        world.close()
+    robots = {
+        a.rid: RobotSimStats(
+            robot=a.rid,
+            distance=a.distance,
+            # times are sums of steps: rounded to the microsecond against float noise
+            completion_time=round(float(a.completion if a.completion is not None else run.t), 6),
+            waiting_time=round(a.waiting_time, 6),
+            planned_distance=planned[a.rid],
+            planned_time=planned[a.rid] / a.vmax,
+            num_tasks=len(plan.route(a.rid)),
+            tasks_done=a.tasks_done,
+            num_waits=a.num_waits,
+            num_yields=a.num_yields,
+            num_detours=a.num_detours,
+            collisions=a.collisions,
+            stuck=a.mode == "stuck",
+            stuck_reason=a.stuck_reason,
+        )
+        for a in agents
+    }
+    return SimResult(
+        robots=robots,
+        collisions=run.collisions,
+        sim_time=round(run.t, 6),
+        wall_time_s=time.perf_counter() - t_wall,
+        events=run.events,
+        times=np.array(run.times),
+        trajectory=np.array(run.frames),
+        paths={rid: np.array([w.xy for w in pts]) for rid, pts in wps.items()},
+        config=cfg,
+        map_name=map_name,
+        obstacles=obstacles,
+    )
 
-    agents: list[_Agent] = []
+
+def _make_agents(
+    problem: Problem,
+    wps: Mapping[str, Sequence[Waypoint]],
+    cfg: SimConfig,
+    obstacles: SimObstacles | None,
+) -> tuple[list[Agent], list[tuple[float, float, float]], dict[str, float]]:
+    """The robots' states, start poses and planned path lengths; stops checked on the walls."""
+    agents: list[Agent] = []
     starts: list[tuple[float, float, float]] = []
     planned: dict[str, float] = {}
     for k, robot in enumerate(problem.robots):
         legs = _legs(wps[robot.id])
         vmax = robot.speed if cfg.max_speed is None else cfg.max_speed
-        agent = _Agent(k, robot.id, legs, vmax)
+        agent = Agent(k, robot.id, legs, vmax)
         if not legs:
             agent.mode, agent.completion = "done", 0.0
         agents.append(agent)
@@ -476,227 +292,160 @@ def simulate(
             yaw0 = math.atan2(first[1] - robot.start[1], first[0] - robot.start[0])
         starts.append((robot.start[0], robot.start[1], yaw0))
         if obstacles is not None:
-            for w in wps[robot.id]:
-                if w.kind == "via":
-                    continue
-                where = f"task {w.task!r} {w.kind}" if w.task else "start"
-                if not obstacles.is_free(w.x, w.y):
-                    raise InputError(
-                        f"robot {robot.id!r}: {where} ({w.x}, {w.y}) lies on an obstacle"
-                    )
-                if not obstacles.is_free(w.x, w.y, cfg.radius):
-                    # Only where no map check ran at this radius: bare obstacles,
-                    # or a map inflated by less than cfg.radius.
-                    warnings.warn(
-                        f"robot {robot.id!r}: {where} ({w.x}, {w.y}) is closer to a wall than "
-                        f"the robot radius {cfg.radius} m; the robot will touch it there",
-                        MrtaWarning,
-                        stacklevel=2,
-                    )
+            _check_stops(robot.id, wps[robot.id], obstacles, cfg)
+    return agents, starts, planned
 
+
+def _check_stops(
+    rid: str, points: Sequence[Waypoint], obstacles: SimObstacles, cfg: SimConfig
+) -> None:
+    for w in points:
+        if w.kind == "via":
+            continue
+        where = f"task {w.task!r} {w.kind}" if w.task else "start"
+        if not obstacles.is_free(w.x, w.y):
+            raise InputError(f"robot {rid!r}: {where} ({w.x}, {w.y}) lies on an obstacle")
+        if not obstacles.is_free(w.x, w.y, cfg.radius):
+            # Only where no map check ran at this radius: bare obstacles,
+            # or a map inflated by less than cfg.radius.
+            warnings.warn(
+                f"robot {rid!r}: {where} ({w.x}, {w.y}) is closer to a wall than "
+                f"the robot radius {cfg.radius} m; the robot will touch it there",
+                MrtaWarning,
+                stacklevel=4,
+            )
+
+
+def time_bound(cfg: SimConfig, agents: Sequence[Agent], planned: Mapping[str, float]) -> float:
+    """Simulated seconds after which the run stops: ``cfg.max_time``, or from the plan.
+
+    ``time_factor * (slowest robot's planned driving time + its dwells) + time_margin``.
+    """
+    if cfg.max_time is not None:
+        return cfg.max_time
+    max_dwell = max(cfg.dwell_pickup, cfg.dwell_dropoff)
+    slowest = max((planned[a.rid] / a.vmax + len(a.legs) * max_dwell for a in agents), default=0.0)
+    return cfg.time_factor * slowest + cfg.time_margin
+
+
+def check_step_budget(max_time: float, dt: float, num_robots: int) -> None:
+    """Refuse a run that could take more steps than ``MRTA_MAX_SIM_STEPS``, or too much memory.
+
+    Raises
+    ------
+    InputError
+        Naming the bound, the step and what to change.
+    """
+    steps = math.ceil(max_time / dt)
+    budget = env_limit("MRTA_MAX_SIM_STEPS")
+    if steps > budget:
+        raise InputError(
+            f"the run may take up to {steps:.3g} steps ({max_time:.4g} simulated s at "
+            f"dt {dt:g} s), more than the budget of {budget:.3g} steps; lower the dwell "
+            "times, give --max-sim-time, use a larger --dt or fewer tasks "
+            "(or raise MRTA_MAX_SIM_STEPS)"
+        )
+    # the trajectory keeps one (x, y, yaw) pose per robot and step, plus its array header
+    check_memory(
+        steps * (24.0 * num_robots + 120.0),
+        f"the trajectory of {num_robots} robots over up to {steps:.3g} steps",
+        "give --max-sim-time or a larger --dt",
+    )
+
+
+@dataclass
+class _Run:
+    """What :func:`_drive` records."""
+
+    t: float = 0.0
+    collisions: int = 0
+    events: list[SimEvent] = field(default_factory=list)
+    frames: list[np.ndarray] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+
+
+#: Steps between two calls of the progress callback.
+_PROGRESS_EVERY = 200
+
+
+def _drive(
+    world: IrsimWorld,
+    fleet: Fleet,
+    cfg: SimConfig,
+    max_time: float,
+    progress: Callable[[float, float], None] | None,
+) -> _Run:
+    """Step the world until every robot is done or stuck, or ``max_time`` is reached."""
+    agents = fleet.agents
     dwell = {"pickup": cfg.dwell_pickup, "dropoff": cfg.dwell_dropoff}
     max_dwell = max(cfg.dwell_pickup, cfg.dwell_dropoff)
-    if cfg.max_time is not None:
-        max_time = cfg.max_time
-    else:
-        slowest = max(
-            (planned[a.rid] / a.vmax + len(a.legs) * max_dwell for a in agents), default=0.0
-        )
-        max_time = cfg.time_factor * slowest + cfg.time_margin
-    all_points = [w.xy for pts in wps.values() for w in pts]
-    world = IrsimWorld(
-        starts,
-        [a.vmax for a in agents],
-        radius=cfg.radius,
-        max_angular=cfg.max_angular,
-        accel=cfg.accel,
-        angular_accel=cfg.angular_accel,
-        dt=cfg.dt,
-        bounds=_bounds(all_points, obstacles, 1.0),
-        obstacles=obstacles,
-    )
-    fleet = _Fleet(agents, cfg, obstacles)
-    events: list[SimEvent] = []
     n = len(agents)
     state = world.states()
-    frames = [state.copy()]
-    times = [0.0]
+    run = _Run(frames=[state.copy()], times=[0.0])
     contacts: list[set[str]] = [set() for _ in range(n)]
-    num_collisions = 0
     dt = cfg.dt
     step = 0
-    try:
-        contacts, num_collisions = _count_contacts(world, agents, contacts, num_collisions)
-        while True:
-            t = step * dt
-            xy, yaw = state[:, :2], state[:, 2]
+    contacts, run.collisions = _count_contacts(world, agents, contacts, run.collisions)
+    while True:
+        t = step * dt
+        if progress is not None and step % _PROGRESS_EVERY == 0:
+            progress(t, max_time)
+        xy, yaw = state[:, :2], state[:, 2]
+        for a in agents:
+            _advance(a, t, xy, yaw, dwell, cfg, run.events, agents)
+        if all(not a.active for a in agents):
+            break
+        if t >= max_time - 1e-9:
             for a in agents:
-                _advance(a, t, xy, yaw, dwell, cfg, events, agents)
-            if all(not a.active for a in agents):
-                break
-            if t >= max_time - 1e-9:
-                for a in agents:
-                    if a.active:
-                        a.mode, a.stuck_reason = "stuck", f"time limit {max_time:.0f} s reached"
-                        a.completion = t
-                break
-            for a in agents:
-                if a.mode == _MOVING and t - a.last_progress > cfg.stuck_time + max_dwell:
-                    a.mode = "stuck"
-                    a.stuck_reason = f"no progress for {cfg.stuck_time + max_dwell:.0f} s"
+                if a.active:
+                    a.mode, a.stuck_reason = "stuck", f"time limit {max_time:.0f} s reached"
                     a.completion = t
-            commands = np.zeros((n, 2))
-            targets: dict[int, tuple[float, float]] = {}
-            to_stop: dict[int, float] = {}
-            for a in agents:
-                if a.mode != _MOVING:
-                    continue
-                target, left = _target(a, xy[a.k], cfg)
-                targets[a.k], to_stop[a.k] = target, left
-                commands[a.k] = drive_command(
-                    float(xy[a.k, 0]), float(xy[a.k, 1]), float(yaw[a.k]), target, left, a.vmax, cfg
-                )
-            moving = [k for k in targets if commands[k, 0] > 1e-9]
-            waiting = fleet.resolve(t, moving, xy, yaw, targets, to_stop)
-            for a in agents:
-                if a.k in waiting:
-                    commands[a.k] = 0.0
-                    if a.wait_since is None:
-                        a.wait_since = t
-                        a.num_waits += 1
-                    a.waiting_time += dt
-                elif a.mode == "hold":
-                    a.waiting_time += dt
-                elif a.mode == _MOVING and a.k in moving:
-                    a.wait_since = None
-            world.step(commands)
-            step += 1
-            new_state = world.states()
-            moved = np.hypot(*(new_state[:, :2] - state[:, :2]).T)
-            for a in agents:
-                a.distance += float(moved[a.k])
-            state = new_state
-            frames.append(state.copy())
-            times.append(step * dt)
-            contacts, num_collisions = _count_contacts(world, agents, contacts, num_collisions)
-    finally:
-        world.close()
-
-    robots = {}
-    for a in agents:
-        robot = problem.robots[a.k]
-        robots[a.rid] = RobotSimStats(
-            robot=a.rid,
-            distance=a.distance,
-            # times are sums of steps: rounded to the microsecond against float noise
-            completion_time=round(
-                float(a.completion if a.completion is not None else step * dt), 6
-            ),
-            waiting_time=round(a.waiting_time, 6),
-            planned_distance=planned[a.rid],
-            planned_time=planned[a.rid] / a.vmax,
-            num_tasks=len(plan.route(robot.id)),
-            tasks_done=a.tasks_done,
-            num_waits=a.num_waits,
-            num_yields=a.num_yields,
-            num_detours=a.num_detours,
-            collisions=a.collisions,
-            stuck=a.mode == "stuck",
-            stuck_reason=a.stuck_reason,
-        )
-    return SimResult(
-        robots=robots,
-        collisions=num_collisions,
-        sim_time=round(step * dt, 6),
-        wall_time_s=time.perf_counter() - t_wall,
-        events=events,
-        times=np.array(times),
-        trajectory=np.array(frames),
-        paths={rid: np.array([w.xy for w in pts]) for rid, pts in wps.items()},
-        config=cfg,
-        map_name=map_name,
-        obstacles=obstacles,
-    )
-
-
-@dataclass(frozen=True)
-class SimTimes:
-    """The fleet figures a benchmark needs from one simulated plan (seconds, metres)."""
-
-    makespan: float
-    sum_completion_times: float
-    total_distance: float
-    waiting_time: float
-    collisions: int
-    all_done: bool
-
-    def to_dict(self) -> dict[str, float | int | bool]:
-        """Plain JSON-ready fields."""
-        return {
-            "makespan": self.makespan,
-            "sum_completion_times": self.sum_completion_times,
-            "total_distance": self.total_distance,
-            "waiting_time": self.waiting_time,
-            "collisions": self.collisions,
-            "all_done": self.all_done,
-        }
-
-
-def simulated_times(
-    problem: Problem,
-    plan: Plan,
-    grid: OccupancyGrid | FreeSpace | None = None,
-    *,
-    config: SimConfig | None = None,
-) -> SimTimes:
-    """Simulate ``plan`` and return only the fleet figures (for benchmark tables).
-
-    Examples
-    --------
-    >>> from mrta.problem import Problem, Robot, Task
-    >>> p = Problem([Robot("r0", (0, 0))], [Task("t0", (1, 0), (1, 1))])
-    >>> t = simulated_times(p, Plan({"r0": ["t0"]}))
-    >>> t.all_done, t.makespan > 2 / 0.22
-    (True, True)
-    """
-    r = simulate(problem, plan, grid=grid, config=config)
-    return SimTimes(
-        r.makespan,
-        r.sum_completion_times,
-        r.total_distance,
-        r.waiting_time,
-        r.collisions,
-        r.all_done,
-    )
-
-
-def sim_columns(
-    problem: Problem,
-    plan: Plan,
-    grid: OccupancyGrid | FreeSpace | None = None,
-    *,
-    config: SimConfig | None = None,
-) -> dict[str, float]:
-    """Benchmark columns of one simulated plan, for ``mrta.bench``'s ``evaluate_run`` hook.
-
-    ``sim_time_s`` is the sum of the robots' completion times (the paper's
-    "Time (s)"), ``sim_makespan_s`` the last completion; then waiting time,
-    collisions and the number of robots that got stuck. Module-level, so a
-    ``functools.partial`` of it (e.g. with ``grid=default_map()``) can be sent
-    to benchmark worker processes.
-    """
-    r = simulate(problem, plan, grid=grid, config=config)
-    return {
-        "sim_time_s": r.sum_completion_times,
-        "sim_makespan_s": r.makespan,
-        "sim_waiting_s": r.waiting_time,
-        "sim_collisions": float(r.collisions),
-        "sim_stuck": float(len(r.stuck)),
-    }
+            break
+        for a in agents:
+            if a.mode == MOVING and t - a.last_progress > cfg.stuck_time + max_dwell:
+                a.mode = "stuck"
+                a.stuck_reason = f"no progress for {cfg.stuck_time + max_dwell:.0f} s"
+                a.completion = t
+        commands = np.zeros((n, 2))
+        targets: dict[int, tuple[float, float]] = {}
+        to_stop: dict[int, float] = {}
+        for a in agents:
+            if a.mode != MOVING:
+                continue
+            target, left = _target(a, xy[a.k], cfg)
+            targets[a.k], to_stop[a.k] = target, left
+            commands[a.k] = drive_command(
+                float(xy[a.k, 0]), float(xy[a.k, 1]), float(yaw[a.k]), target, left, a.vmax, cfg
+            )
+        moving = [k for k in targets if commands[k, 0] > 1e-9]
+        waiting = fleet.resolve(t, moving, xy, yaw, targets, to_stop)
+        for a in agents:
+            if a.k in waiting:
+                commands[a.k] = 0.0
+                if a.wait_since is None:
+                    a.wait_since = t
+                    a.num_waits += 1
+                a.waiting_time += dt
+            elif a.mode == "hold":
+                a.waiting_time += dt
+            elif a.mode == MOVING and a.k in moving:
+                a.wait_since = None
+        world.step(commands)
+        step += 1
+        new_state = world.states()
+        moved = np.hypot(*(new_state[:, :2] - state[:, :2]).T)
+        for a in agents:
+            a.distance += float(moved[a.k])
+        state = new_state
+        run.frames.append(state.copy())
+        run.times.append(step * dt)
+        contacts, run.collisions = _count_contacts(world, agents, contacts, run.collisions)
+    run.t = step * dt
+    return run
 
 
 def _count_contacts(
-    world: IrsimWorld, agents: list[_Agent], before: list[set[str]], total: int
+    world: IrsimWorld, agents: list[Agent], before: list[set[str]], total: int
 ) -> tuple[list[set[str]], int]:
     """Count contacts that began this step (a robot pair once, an obstacle per robot)."""
     now = world.contacts()
@@ -708,7 +457,7 @@ def _count_contacts(
     return now, total
 
 
-def _target(a: _Agent, p: np.ndarray, cfg: SimConfig) -> tuple[tuple[float, float], float]:
+def _target(a: Agent, p: np.ndarray, cfg: SimConfig) -> tuple[tuple[float, float], float]:
     """Point to steer at, and the distance left to the next stop."""
     x, y = float(p[0]), float(p[1])
     if a.detour:
@@ -728,25 +477,15 @@ def _target(a: _Agent, p: np.ndarray, cfg: SimConfig) -> tuple[tuple[float, floa
     return leg.point_at(ahead), leg.length - a.s
 
 
-def _passed(a: _Agent, other: int, xy: np.ndarray, yaw: np.ndarray, cfg: SimConfig) -> bool:
-    """Whether robot ``other``, which ``a`` made way for, is past ``a`` or far enough."""
-    dx, dy = xy[a.k, 0] - xy[other, 0], xy[a.k, 1] - xy[other, 1]
-    dist = math.hypot(dx, dy)
-    if dist > 2 * cfg.safety_distance:
-        return True
-    behind = dx * math.cos(yaw[other]) + dy * math.sin(yaw[other]) < 0
-    return behind and dist > cfg.safety_distance
-
-
 def _advance(
-    a: _Agent,
+    a: Agent,
     t: float,
     xy: np.ndarray,
     yaw: np.ndarray,
     dwell: dict[str, float],
     cfg: SimConfig,
     events: list[SimEvent],
-    agents: list[_Agent],
+    agents: list[Agent],
 ) -> None:
     """Update one robot's mode and progress at time ``t`` (arrivals, dwell ends, holds)."""
     x, y = float(xy[a.k, 0]), float(xy[a.k, 1])
@@ -755,13 +494,13 @@ def _advance(
     if a.mode == "hold":
         a.last_progress = t
         other = a.hold_for
-        gone = other is None or agents[other].mode != _MOVING or _passed(a, other, xy, yaw, cfg)
+        gone = other is None or agents[other].mode != MOVING or passed(a, other, xy, yaw, cfg)
         if gone or t - a.hold_since >= 2 * cfg.patience:
-            a.mode, a.hold_for, a.detour_kind = _MOVING, None, None
+            a.mode, a.hold_for, a.detour_kind = MOVING, None, None
     if a.mode == "dwell":
         a.last_progress = t
         return
-    if a.mode != _MOVING:
+    if a.mode != MOVING:
         return
     if a.detour:
         if math.hypot(a.detour[0][0] - x, a.detour[0][1] - y) <= max(cfg.goal_tolerance, 0.05):
@@ -796,7 +535,7 @@ def _advance(
             _next_leg(a, t)
 
 
-def _next_leg(a: _Agent, t: float) -> None:
+def _next_leg(a: Agent, t: float) -> None:
     a.leg += 1
     a.s = 0.0
     a.best_remaining = math.inf
@@ -805,7 +544,7 @@ def _next_leg(a: _Agent, t: float) -> None:
         a.leg = len(a.legs) - 1
         a.mode, a.completion = "done", t
     else:
-        a.mode = _MOVING
+        a.mode = MOVING
 
 
-__all__ = ["SimTimes", "sim_columns", "simulate", "simulated_times"]
+__all__ = ["map_waypoints", "obstacles_from_grid", "simulate"]

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from mrta.io import write_json
 from mrta.sim.config import SimConfig
 from mrta.sim.world import SimObstacles
 
@@ -210,7 +210,7 @@ class SimResult:
 
     def write(self, path: str | Path) -> None:
         """Write :meth:`to_dict` as JSON."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+        write_json(path, self.to_dict(), "simulation")
 
 
 def format_sim_table(result: SimResult) -> str:

@@ -32,22 +32,33 @@ from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
 from mrta.solvers.base import Budget, SolverOutput
 
+#: Insertions between two looks at the clock.
+CHECK_EVERY = 16
+
 
 @dataclass(frozen=True)
 class GreedyParams:
     """The greedy insertion has no parameters."""
 
 
-def cheapest_insertion(costs: CostMatrices) -> list[list[int]] | None:
+def cheapest_insertion(costs: CostMatrices, budget: Budget | None = None) -> list[list[int]] | None:
     """Routes built by cheapest feasible insertion, or ``None`` if it gets stuck.
 
     It gets stuck when no remaining task can be inserted anywhere with
-    finite-cost moves.
+    finite-cost moves. With a ``budget``, the clock is checked every
+    :data:`CHECK_EVERY` insertions; once it is exhausted, the tasks left are
+    appended one by one where that is cheapest (:func:`append_rest`).
     """
+    built = _insert(costs, budget)
+    return None if built is None else built[0]
+
+
+def _insert(costs: CostMatrices, budget: Budget | None) -> tuple[list[list[int]], bool] | None:
+    """:func:`cheapest_insertion`, and whether the budget cut it short."""
     S, T = costs.S, costs.T
     n, m = S.shape
     if m == 0:
-        return [[] for _ in range(n)]
+        return [[] for _ in range(n)], False
     # Nodes 0..n-1 are robot starts, n..n+m-1 tasks; succ is -1 at a route's end.
     succ = np.full(n + m, -1, dtype=np.int64)
     robot_of = np.full(n + m, -1, dtype=np.int64)
@@ -69,7 +80,10 @@ def cheapest_insertion(costs: CostMatrices) -> list[list[int]] | None:
             col += T[:, q - n] - enter[p, q - n]
         return col
 
-    for _ in range(m):
+    for step in range(m):
+        if budget is not None and step % CHECK_EVERY == 0 and budget.exhausted():
+            routes = _routes(succ, n)
+            return (routes, True) if append_rest(costs, routes, unassigned) else None
         cand = np.where(unassigned, best, np.inf)
         u = int(np.argmin(cand))
         if not np.isfinite(cand[u]):
@@ -94,6 +108,11 @@ def cheapest_insertion(costs: CostMatrices) -> list[list[int]] | None:
             rows = np.flatnonzero(stale)
             best_gap[rows] = np.argmin(delta[rows], axis=1)
             best[rows] = delta[rows, best_gap[rows]]
+    return _routes(succ, n), False
+
+
+def _routes(succ: np.ndarray, n: int) -> list[list[int]]:
+    """The routes of the successor links (task ``j`` is node ``n + j``)."""
     routes: list[list[int]] = []
     for i in range(n):
         route, j = [], int(succ[i])
@@ -102,6 +121,27 @@ def cheapest_insertion(costs: CostMatrices) -> list[list[int]] | None:
             j = int(succ[j])
         routes.append(route)
     return routes
+
+
+def append_rest(costs: CostMatrices, routes: list[list[int]], todo: np.ndarray) -> bool:
+    """Append the tasks marked in ``todo`` to ``routes``, each where that is cheapest.
+
+    Tasks go in index order, each to the end of the route whose last stop
+    (or robot start) is nearest to its pickup: ``O(n)`` per task, so it
+    finishes quickly when the time is up. False if some task cannot be
+    appended with a finite-cost move.
+    """
+    S, T = costs.S, costs.T
+    n = S.shape[0]
+    last = [route[-1] if route else -1 for route in routes]
+    for u in np.flatnonzero(todo):
+        enter = np.array([S[i, u] if last[i] < 0 else T[last[i], u] for i in range(n)])
+        i = int(np.argmin(enter))
+        if not np.isfinite(enter[i]):
+            return False
+        routes[i].append(int(u))
+        last[i] = int(u)
+    return True
 
 
 class Greedy:
@@ -114,17 +154,22 @@ class Greedy:
     def solve(
         self, costs: CostMatrices, params: GreedyParams, seed: int, budget: Budget
     ) -> SolverOutput:
-        """Build one plan by cheapest insertion (the seed and budget are not used).
+        """Build one plan by cheapest insertion (the seed is not used).
+
+        When the budget runs out, the tasks not yet inserted are appended
+        where cheapest and the status is ``"time_limit"``.
 
         Raises
         ------
         NoSolutionError
             If some task cannot be inserted with finite-cost moves.
         """
-        routes = cheapest_insertion(costs)
-        if routes is None:
+        built = _insert(costs, budget)
+        if built is None:
             raise NoSolutionError(
                 "greedy: some task cannot be inserted into any route with finite-cost moves"
             )
+        routes, cut = built
         cost = costs.total_cost(routes)
-        return SolverOutput(routes, cost, num_iterations=1, history=[cost], status="feasible")
+        status = "time_limit" if cut else "feasible"
+        return SolverOutput(routes, cost, num_iterations=1, history=[cost], status=status)

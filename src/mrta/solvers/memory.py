@@ -1,0 +1,105 @@
+"""Memory a solve will allocate, estimated before it allocates anything.
+
+:func:`mrta.solve` calls :func:`check_setup_memory` before it builds the cost
+matrices and :func:`check_solver_memory` before the solver starts, so that a
+problem or a parameter too large for the machine is refused with the
+estimate in the message (and a hint) instead of ending in ``MemoryError`` or
+the operating system killing the process. The budget is the free memory, or
+``MRTA_MAX_MEMORY_GB`` (:func:`mrta.limits.memory_budget`).
+
+The formulas count the solvers' largest arrays (8 bytes per float or index);
+they are estimates of the peak, not exact byte counts.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mrta.costs import CostMatrices
+from mrta.limits import check_memory
+
+#: Bytes HiGHS holds per MILP column (variable), with its row, matrix and
+#: search copies; calibrated on ``milp`` at 10 000 tasks, which had taken
+#: 7.4 GB for its 10^8 move variables when an allocation failed.
+MILP_BYTES_PER_VARIABLE = 100.0
+#: Address space reserved per solver thread (the default thread stack).
+THREAD_STACK_BYTES = 8 * 2**20
+_DOUBLE = 8.0
+
+
+def setup_bytes(num_robots: int, num_tasks: int) -> float:
+    """Peak bytes of building Euclidean cost matrices: S, T, L and the differences of T."""
+    n, m = float(num_robots), float(num_tasks)
+    return _DOUBLE * (n * m + m) + 4 * _DOUBLE * m * m
+
+
+def check_setup_memory(num_robots: int, num_tasks: int) -> None:
+    """Refuse a problem whose cost matrices would not fit in memory."""
+    check_memory(
+        setup_bytes(num_robots, num_tasks),
+        f"the cost matrices of {num_tasks} tasks x {num_robots} robots "
+        "(a tasks x tasks matrix of distances)",
+        "split the instance into smaller ones",
+    )
+
+
+def solver_bytes(name: str, params: Any, costs: CostMatrices) -> tuple[float, str]:
+    """Estimated peak bytes of solver ``name`` with ``params`` on ``costs``, and the reason.
+
+    The reason names the term that dominates (e.g. ``"ants=1000000000 x 10 tasks"``).
+    Solvers without a formula count only their share of the matrices.
+    """
+    n, m = float(costs.num_robots), float(costs.num_tasks)
+    if name in ("aco", "aco-paper"):
+        ants = float(params.ants)
+        per_ant = _DOUBLE * (4 * m + n)
+        matrices = _DOUBLE * (2 if name == "aco-paper" else 1) * m * m
+        return ants * per_ant + matrices, f"ants={params.ants} x {costs.num_tasks} tasks"
+    if name == "pso":
+        particles = float(params.particles)
+        return (
+            6 * _DOUBLE * particles * m,
+            f"particles={params.particles} x {costs.num_tasks} tasks",
+        )
+    if name == "milp":
+        finite = (
+            int(np.isfinite(costs.S).sum())
+            + int(np.isfinite(costs.T).sum())
+            - int(np.isfinite(np.diag(costs.T)).sum())
+        )
+        threads = float(params.threads) * THREAD_STACK_BYTES
+        if threads > finite * MILP_BYTES_PER_VARIABLE:
+            return threads, f"threads={params.threads} (thread stacks)"
+        return (
+            finite * MILP_BYTES_PER_VARIABLE + threads,
+            f"a model of {finite} move variables ({costs.num_tasks} tasks)",
+        )
+    return 2 * _DOUBLE * m * (n + 1), f"{costs.num_tasks} tasks"
+
+
+def check_solver_memory(name: str, params: Any, costs: CostMatrices) -> None:
+    """Refuse a solve whose solver would allocate more than the memory budget.
+
+    Raises
+    ------
+    InputError
+        Naming the solver, the estimate and a way out.
+    """
+    needed, why = solver_bytes(name, params, costs)
+    hint = (
+        "use --solver aco or greedy, or fewer tasks"
+        if name == "milp"
+        else "use smaller solver parameters or fewer tasks"
+    )
+    check_memory(needed, f"solver {name!r} with {why}", hint)
+
+
+__all__ = [
+    "MILP_BYTES_PER_VARIABLE",
+    "check_setup_memory",
+    "check_solver_memory",
+    "setup_bytes",
+    "solver_bytes",
+]
