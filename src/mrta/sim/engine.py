@@ -497,6 +497,8 @@ def _advance(
         gone = other is None or agents[other].mode != MOVING or passed(a, other, xy, yaw, cfg)
         if gone or t - a.hold_since >= 2 * cfg.patience:
             a.mode, a.hold_for, a.detour_kind = MOVING, None, None
+            if a.rejoin is not None:  # back onto the path first: cutting to it may graze a wall
+                a.detour, a.detour_kind, a.resume_s, a.rejoin = [a.rejoin], "rejoin", a.s, None
     if a.mode == "dwell":
         a.last_progress = t
         return

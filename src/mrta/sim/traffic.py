@@ -30,6 +30,9 @@ from mrta.sim.world import SimObstacles
 
 #: Mode of a robot driving its route.
 MOVING = "drive"
+#: How far a robot backs off along its path to make way (m), and in which steps.
+MAX_BACKOFF_M = 8.0
+BACKOFF_STEP_M = 0.25
 _STANDING = ("dwell", "hold", "done", "stuck")
 
 
@@ -62,6 +65,8 @@ class Agent:
     best_remaining: float = math.inf
     last_progress: float = 0.0
     stuck_reason: str | None = None
+    #: Where a robot that stepped aside returns to its path before it goes on.
+    rejoin: tuple[float, float] | None = None
 
     @property
     def active(self) -> bool:
@@ -147,17 +152,59 @@ class Fleet:
         yaw: np.ndarray,
         targets: dict[int, tuple[float, float]],
     ) -> bool:
-        """Robot ``k`` steps out of robot ``other``'s way; False if there is no room.
+        """Robot ``k`` makes way for robot ``other``; False if it cannot.
 
-        Of 32 short moves (16 directions, two lengths) it takes one that leaves
-        the other robot's lane (or gets behind it), is free of obstacles and
-        robots, and keeps the most room to every other robot and their lanes.
+        It steps aside where it stands (:meth:`_sidestep`); where there is no
+        room (a narrow aisle), it backs off along its own path to the first
+        place with room and steps aside there (:meth:`_backoff`).
+        """
+        a = self.agents[k]
+        here = (float(xy[k, 0]), float(xy[k, 1]))
+        step = self._sidestep(k, other, here, xy, yaw, targets)
+        if step is not None:
+            route, a.rejoin = [step], here
+        else:
+            back = self._backoff(k, other, xy, yaw, targets)
+            if back is None:
+                return False
+            route, s_back = back
+            a.rejoin = route[-2] if len(route) > 1 else route[-1]
+            if a.completion is None:
+                a.s = s_back  # it resumes its leg from where it backed off to
+            a.best_remaining = math.inf
+        a.detour, a.detour_kind, a.hold_for = route, "yield", other
+        a.num_yields += 1
+        a.last_progress = t
+        a.wait_since = None
+        return True
+
+    def _out_of_lane(
+        self, q: tuple[float, float], other: int, xy: np.ndarray, heading: tuple[float, float]
+    ) -> bool:
+        """Whether a robot at ``q`` is out of robot ``other``'s lane (or behind it)."""
+        hx, hy = heading
+        rx, ry = q[0] - float(xy[other, 0]), q[1] - float(xy[other, 1])
+        along, lat = rx * hx + ry * hy, abs(hx * ry - hy * rx)
+        return lat >= self.cfg.lane_half_width + 0.05 or along <= -2 * self.cfg.radius
+
+    def _sidestep(
+        self,
+        k: int,
+        other: int,
+        p: tuple[float, float],
+        xy: np.ndarray,
+        yaw: np.ndarray,
+        targets: dict[int, tuple[float, float]],
+    ) -> tuple[float, float] | None:
+        """A short move from ``p`` that takes robot ``k`` out of robot ``other``'s lane.
+
+        Of 32 moves (16 directions, two lengths) the one that is free of
+        obstacles and robots and keeps the most room to every other robot and
+        their lanes; ``None`` if none is.
         """
         cfg = self.cfg
-        a = self.agents[k]
-        px, py = float(xy[k, 0]), float(xy[k, 1])
-        hx, hy = self._heading(other, yaw, targets, xy)
-        ox, oy = float(xy[other, 0]), float(xy[other, 1])
+        px, py = p
+        heading = self._heading(other, yaw, targets, xy)
         lanes = [
             (j, float(xy[j, 0]), float(xy[j, 1]), *self._heading(j, yaw, targets, xy))
             for j in targets
@@ -168,9 +215,7 @@ class Fleet:
             for m in range(16):
                 phi = 2 * math.pi * m / 16
                 q = (px + d * math.cos(phi), py + d * math.sin(phi))
-                rx, ry = q[0] - ox, q[1] - oy
-                along, lat = rx * hx + ry * hy, abs(hx * ry - hy * rx)
-                if lat < cfg.lane_half_width + 0.05 and along > -2 * cfg.radius:
+                if not self._out_of_lane(q, other, xy, heading):
                     continue  # still in its way
                 if not self._free((px, py), q, xy, k):
                     continue
@@ -185,13 +230,47 @@ class Fleet:
                 score = min(room, 1.0) - 0.2 * d
                 if best is None or score > best[0]:
                     best = (score, q)
-        if best is None:
-            return False
-        a.detour, a.detour_kind, a.hold_for = [best[1]], "yield", other
-        a.num_yields += 1
-        a.last_progress = t
-        a.wait_since = None
-        return True
+        return None if best is None else best[1]
+
+    def _backoff(
+        self,
+        k: int,
+        other: int,
+        xy: np.ndarray,
+        yaw: np.ndarray,
+        targets: dict[int, tuple[float, float]],
+    ) -> tuple[list[tuple[float, float]], float] | None:
+        """A way back along robot ``k``'s leg out of ``other``'s way, and where on the leg it ends.
+
+        The robot walks back in steps of :data:`BACKOFF_STEP_M` (the path it
+        came by is clear of walls) while no robot is in the way, up to
+        :data:`MAX_BACKOFF_M`; it stops at the first point that is out of the
+        other robot's lane or from which it can step aside. ``None`` if there
+        is none (another robot behind it, or the leg too short).
+        """
+        a = self.agents[k]
+        if a.mode not in (MOVING, "done") or a.detour or not a.legs:
+            return None
+        leg = a.legs[a.leg]
+        s_now = leg.length if a.completion is not None else a.s
+        heading = self._heading(other, yaw, targets, xy)
+        prev = (float(xy[k, 0]), float(xy[k, 1]))
+        route: list[tuple[float, float]] = []
+        d = BACKOFF_STEP_M
+        while d <= min(MAX_BACKOFF_M, s_now) + 1e-9:
+            s_back = s_now - d
+            p = leg.point_at(s_back)
+            if not self._free(prev, p, xy, k):
+                return None  # a robot (or a wall, off the path) behind it
+            route.append(p)
+            if self._out_of_lane(p, other, xy, heading):
+                return route, s_back
+            step = self._sidestep(k, other, p, xy, yaw, targets)
+            if step is not None:
+                return [*route, step], s_back
+            prev = p
+            d += BACKOFF_STEP_M
+        return None
 
     def start_detour(self, i: int, b: int, xy: np.ndarray, target: tuple[float, float]) -> bool:
         """Robot ``i`` drives around the standing robot ``b``; False if there is no room."""
@@ -259,10 +338,12 @@ class Fleet:
             if nxt in ring and len(ring) - ring.index(nxt) >= 2:
                 ring = ring[ring.index(nxt) :]
                 handled.update(ring)
-                low = max(ring, key=rank)
-                w = agents[low].wait_since
+                w = agents[max(ring, key=rank)].wait_since
                 if w is not None and t - w >= 2 * cfg.dt:
-                    self.start_yield(t, low, blocked[low][0], xy, yaw, targets)
+                    # the lowest rank gives way; if it cannot, the next one tries
+                    for low in sorted(ring, key=rank, reverse=True):
+                        if self.start_yield(t, low, blocked[low][0], xy, yaw, targets):
+                            break
                 continue
             if a.detour_kind == "yield":
                 continue  # stepping aside already
