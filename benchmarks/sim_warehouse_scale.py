@@ -7,9 +7,9 @@ its long routes through the aisles meet head-on often), then driven in the
 simulator around the map's walls. It prints how many tasks were done, how
 many robots got stuck (and why), contacts, yields, and the wall time.
 
-Before the back-off rule of :mod:`mrta.sim.traffic`, 3 robots x 200 tasks
-ended with robots stuck head-on in an aisle (172/200 and 31/200 tasks done
-with the greedy and ACO plans of seed 0).
+Before the back-off rule of :mod:`mrta.sim.traffic`, the greedy plan of 3
+robots x 200 tasks (seed 0) ended with all three robots stuck head-on in an
+aisle and 172/200 tasks done.
 
 Usage::
 

@@ -173,7 +173,7 @@ def test_zero_tasks(data_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
 def test_evaluate_refuses_another_instance_and_warns_on_a_wrong_total(
     tmp_path: Path, data_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A plan made for another instance is an error (as in simulate and export); a wrong total warns."""
+    """A plan of another instance is an error (as in simulate, export); a wrong total warns."""
     inst = data_dir / "good" / "paper5.json"
     plan = tmp_path / "p.json"
     routes = {"r0": ["t0", "t1", "t2", "t3", "t4"]}

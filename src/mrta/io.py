@@ -241,8 +241,8 @@ def atomic_file(path: str | Path, what: str, *, binary: bool = False) -> Iterato
     except OSError as exc:
         raise _fail(path, what, exc, kept) from None
     try:
-        mode = "wb" if binary else "w"
-        with os.fdopen(fd, mode, **({} if binary else {"encoding": "utf-8"})) as fh:
+        encoding = None if binary else "utf-8"
+        with os.fdopen(fd, "wb" if binary else "w", encoding=encoding) as fh:
             yield fh
             fh.flush()
             os.fsync(fh.fileno())

@@ -76,9 +76,9 @@ def load_free_space(
         if robot_radius is not None or safety_margin is not None:
             raise InputError("--robot-radius and --safety-margin need --map")
         return None
-    from mrta.maps import as_free_space
+    from mrta.maps import as_free_space, load_map
 
-    return as_free_space(load_grid(spec), robot_radius, safety_margin)
+    return as_free_space(load_map(spec), robot_radius, safety_margin)
 
 
 __all__ = [

@@ -42,13 +42,17 @@ import numpy as np
 import yaml
 
 from mrta.errors import InputError, MrtaWarning
-from mrta.problem import read_text
+from mrta.io import read_text
+from mrta.limits import as_float, check_nesting, coordinate, env_limit
 
 #: Radius of a TurtleBot3 Burger's footprint, in metres.
 DEFAULT_ROBOT_RADIUS = 0.105
 #: Cell values (``nav_msgs/OccupancyGrid``).
 FREE, OCCUPIED, UNKNOWN = 0, 100, -1
 MAP_MODES = ("trinary", "scale", "raw")
+#: Map resolutions accepted, in metres per pixel (0.1 mm to 1 km).
+MIN_RESOLUTION_M = 1e-4
+MAX_RESOLUTION_M = 1e3
 #: The embedded default map: a 10 m x 15 m warehouse (see :func:`default_map`).
 DEFAULT_MAP_PATH = Path(str(resources.files("mrta") / "data" / "warehouse.yaml"))
 
@@ -469,7 +473,22 @@ class _MapYamlLoader(yaml.SafeLoader):
     """PyYAML's safe loader, reading ``1e-3`` as a number as YAML 1.2 and map_server do.
 
     (PyYAML follows YAML 1.1, where a float needs a dot, so ``1e-3`` would be a string.)
+    A key given twice in one mapping is an error, as in instance JSON.
     """
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                duplicate = key in seen
+            except TypeError:  # an unhashable key: PyYAML's own error follows
+                break
+            if duplicate:
+                line = key_node.start_mark.line + 1
+                raise InputError(f"key {key!r} appears twice in one mapping (line {line})")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _MapYamlLoader.add_implicit_resolver(
@@ -482,12 +501,10 @@ _MapYamlLoader.add_implicit_resolver(
 def _number(doc: Mapping[str, Any], key: str, where: str) -> float:
     if key not in doc:
         raise InputError(f"{where}: missing field {key!r}")
-    value = doc[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{where}: {key!r} must be a number, got {value!r}")
+    value = as_float(doc[key], f"{where}: {key!r}")
     if not math.isfinite(value):
         raise InputError(f"{where}: {key!r} must be finite, got {value}")
-    return float(value)
+    return value
 
 
 def metadata_from_dict(doc: Any, where: str, base_dir: Path) -> MapMetadata:
@@ -516,6 +533,11 @@ def metadata_from_dict(doc: Any, where: str, base_dir: Path) -> MapMetadata:
     resolution = _number(doc, "resolution", where)
     if resolution <= 0:
         raise InputError(f"{where}: 'resolution' must be positive, got {resolution:g}")
+    if not MIN_RESOLUTION_M <= resolution <= MAX_RESOLUTION_M:
+        raise InputError(
+            f"{where}: 'resolution' must lie in [{MIN_RESOLUTION_M:g}, {MAX_RESOLUTION_M:g}] "
+            f"m per pixel, got {resolution:g}"
+        )
     if "origin" not in doc:
         raise InputError(f"{where}: missing field 'origin'")
     origin = doc["origin"]
@@ -523,8 +545,11 @@ def metadata_from_dict(doc: Any, where: str, base_dir: Path) -> MapMetadata:
         raise InputError(f"{where}: 'origin' must be [x, y, yaw], got {origin!r}")
     if any(isinstance(c, bool) or not isinstance(c, (int, float)) for c in origin):
         raise InputError(f"{where}: 'origin' must hold three numbers, got {origin!r}")
+    origin = [as_float(c, f"{where}: 'origin'") for c in origin]
     if not all(math.isfinite(c) for c in origin):
         raise InputError(f"{where}: 'origin' must be finite, got {origin!r}")
+    for c, name in zip(origin[:2], ("x", "y"), strict=True):
+        coordinate(c, f"{where}: 'origin' {name}")
     if abs(origin[2]) > 1e-9:
         raise InputError(
             f"{where}: origin yaw {origin[2]:g} rad is not supported; only maps with yaw 0 are"
@@ -595,8 +620,18 @@ def _read_image(meta: MapMetadata, where: str) -> tuple[np.ndarray, np.ndarray |
     path = meta.image
     if not path.is_file():
         raise InputError(f"{where}: image file {str(path)!r} not found")
+    limit = int(env_limit("MRTA_MAX_MAP_PIXELS"))
     try:
-        with Image.open(path) as opened:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            opened_ = Image.open(path)
+        with opened_ as opened:
+            width, height = opened.size  # from the header: nothing decoded yet
+            if width * height > limit:
+                raise InputError(
+                    f"{where}: image {str(path)!r} has {width} x {height} = {width * height} "
+                    f"pixels, more than the limit of {limit} (set MRTA_MAX_MAP_PIXELS to raise it)"
+                )
             opened.load()
             img: Image.Image = opened
             mode = img.mode
@@ -609,7 +644,12 @@ def _read_image(meta: MapMetadata, where: str) -> tuple[np.ndarray, np.ndarray |
             if mode not in ("L", "LA", "RGB", "RGBA", "I;16", "I;16B", "I"):
                 raise InputError(f"{where}: image {str(path)!r} has unsupported mode {mode!r}")
             pixels = np.asarray(img)
-    except (UnidentifiedImageError, OSError) as exc:
+    except Image.DecompressionBombError as exc:
+        raise InputError(
+            f"{where}: image {str(path)!r} is too large to decode safely ({exc}); "
+            "the limit is MRTA_MAX_MAP_PIXELS"
+        ) from None
+    except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise InputError(f"{where}: cannot read image {str(path)!r}: {exc}") from None
     if mode in ("I;16", "I;16B", "I"):
         return pixels.astype(float) / 65535.0, None
@@ -647,11 +687,16 @@ def read_map(path: str | Path) -> OccupancyGrid:
     text = read_text(path, "map")
     try:
         doc = yaml.load(text, Loader=_MapYamlLoader)
+    except InputError as exc:  # a duplicate key
+        raise InputError(f"{where}: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{where} is nested too deeply to be read") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or "syntax error"
         raise InputError(f"{where} is not valid YAML: {problem}{at}") from None
+    check_nesting(doc, where)
     meta = metadata_from_dict(doc, where, path.parent)
     shade, opaque = _read_image(meta, where)
     return grid_from_pixels(shade, opaque, meta)

@@ -135,7 +135,7 @@ def test_rosbag_refuses_a_foreign_folder(planned: tuple[Problem, Plan], tmp_path
     problem, plan = planned
     (tmp_path / "bag").mkdir()
     (tmp_path / "bag" / "data.txt").write_text("mine")
-    with pytest.raises(OutputError, match="data.txt"):
+    with pytest.raises(OutputError, match=r"data\.txt"):
         export_rosbag(problem, plan, tmp_path / "bag")
     assert (tmp_path / "bag" / "data.txt").read_text() == "mine"
     export_rosbag(problem, plan, tmp_path / "bag", force=True)

@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
+from mrta.bench.simulation import sim_columns, simulated_times
 from mrta.errors import InputError
 from mrta.generate import paper_scenario
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
 from mrta.problem import Problem, Robot, Task
 from mrta.result import solve
-from mrta.bench.simulation import sim_columns, simulated_times
 from mrta.sim import SimConfig, SimObstacles, simulate
 
 

@@ -75,9 +75,9 @@ def _progress_bar() -> Iterator[Callable[[float, float], None]]:
     bar = tqdm(
         desc="simulate",
         delay=1.0,
+        mininterval=2.0,
         leave=False,
         file=sys.stderr,
-        unit="sim s",
         bar_format="{desc}: {n:.0f}/{total:.0f} simulated s (at most) {elapsed}",
     )
 

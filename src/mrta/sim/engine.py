@@ -284,7 +284,7 @@ def _make_agents(
         if not legs:
             agent.mode, agent.completion = "done", 0.0
         agents.append(agent)
-        planned[robot.id] = path_length(wps[robot.id])
+        planned[robot.id] = path_length(list(wps[robot.id]))
         if cfg.start_yaw is not None or not legs:
             yaw0 = cfg.start_yaw or 0.0
         else:
