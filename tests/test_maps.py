@@ -207,6 +207,11 @@ BAD_MAPS = {
     "map_malformed_yaml.yaml": "is not valid YAML",
     "map_not_mapping.yaml": "expected a YAML mapping",
     "map_not_utf8.yaml": "is not UTF-8 text",
+    "map_origin_huge.yaml": "beyond the largest coordinate",
+    "map_resolution_huge_int.yaml": "too large for a float",
+    "map_duplicate_key.yaml": "key 'resolution' appears twice",
+    "map_nested_deep.yaml": "nested",
+    "map_image_too_many_pixels.yaml": "pixels, more than the limit of 25000000",
 }
 
 

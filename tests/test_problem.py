@@ -49,6 +49,12 @@ BAD_FILES = {
     "task_not_object.json": ["tasks[0]", "object"],
     "name_not_string.json": ["'name'", "string"],
     "duplicate_key.json": ["key 'start' appears twice"],
+    "coordinate_1e200.json": ["task 't0'", "pickup", "beyond the largest coordinate"],
+    "coordinate_huge_int.json": ["tasks[0].pickup[0]", "too large for a float"],
+    "speed_huge_int.json": ["robots[2].speed", "too large for a float"],
+    "speed_denormal.json": ["robot 'r0'", "speed", "positive"],
+    "ready_too_large.json": ["robot 'r0'", "ready", "at most"],
+    "nested_deep.json": ["nested more than 32 levels"],
 }
 
 

@@ -644,10 +644,10 @@ def _read_image(meta: MapMetadata, where: str) -> tuple[np.ndarray, np.ndarray |
             if mode not in ("L", "LA", "RGB", "RGBA", "I;16", "I;16B", "I"):
                 raise InputError(f"{where}: image {str(path)!r} has unsupported mode {mode!r}")
             pixels = np.asarray(img)
-    except Image.DecompressionBombError as exc:
+    except Image.DecompressionBombError:  # Pillow's own cap, above ours by default
         raise InputError(
-            f"{where}: image {str(path)!r} is too large to decode safely ({exc}); "
-            "the limit is MRTA_MAX_MAP_PIXELS"
+            f"{where}: image {str(path)!r} has more than {2 * (Image.MAX_IMAGE_PIXELS or 0)} "
+            f"pixels, more than the limit of {limit} (MRTA_MAX_MAP_PIXELS)"
         ) from None
     except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise InputError(f"{where}: cannot read image {str(path)!r}: {exc}") from None

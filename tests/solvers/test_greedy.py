@@ -89,3 +89,27 @@ def test_zero_tasks() -> None:
         CostMatrices(np.zeros((3, 0)), np.zeros((0, 0)), np.zeros(0)), GreedyParams(), 0, Budget()
     )
     assert out.routes == [[], [], []] and out.cost == 0.0
+
+
+class _CutAfter(Budget):
+    """A budget that runs out after ``calls`` looks at the clock (deterministic)."""
+
+    def __init__(self, calls: int) -> None:
+        super().__init__(None)
+        self.calls = calls
+
+    def exhausted(self) -> bool:
+        self.calls -= 1
+        return self.calls < 0
+
+
+def test_greedy_checks_the_clock_and_still_returns_a_valid_plan() -> None:
+    """Cut short by its budget, greedy appends the tasks left and says time_limit."""
+    costs = random_costs(np.random.default_rng(3), 4, 200)
+    full = Greedy().solve(costs, GreedyParams(), 0, Budget(None))
+    cut = Greedy().solve(costs, GreedyParams(), 0, _CutAfter(2))
+    assert full.status == "feasible" and cut.status == "time_limit"
+    assert_valid_routes(costs, cut.routes)
+    assert cut.cost == pytest.approx(costs.total_cost(cut.routes))
+    none_left = Greedy().solve(costs, GreedyParams(), 0, _CutAfter(0))
+    assert_valid_routes(costs, none_left.routes)  # every task appended
