@@ -89,8 +89,9 @@ def test_honours_the_time_limit() -> None:
     problem = random_scenario(10, 300, 100, 100, 0)
     result = solve(problem, "aco", seed=0, time_limit=0.3, params={"patience": 0})
     assert result.status == "time_limit"
-    assert result.runtime_s < 0.3 * 1.1 + 0.2  # loose: the CPU is shared in CI
-    assert result.runtime_s >= 0.3
+    total = result.setup_s + result.runtime_s  # the limit covers the set-up too
+    assert total < 0.3 * 1.1 + 0.2  # loose: the CPU is shared in CI
+    assert total >= 0.3
 
 
 def test_stop_request_ends_the_solve_with_the_best_so_far() -> None:
