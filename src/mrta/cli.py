@@ -31,7 +31,8 @@ from mrta.objectives import parse_objective
 from mrta.plan import Evaluation, Plan, evaluate
 from mrta.problem import Problem, write_instance
 from mrta.result import Result, solve
-from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver, make_params
+from mrta.solvers.memory import check_solver_memory
 
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
@@ -230,9 +231,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         # the clock starts before the set-up (map, matrices, compilation): the limit covers it
         budget = Budget(args.time_limit, on_progress=progress)
         with _stop_on_ctrl_c(budget):
+            prm = make_params(get_solver(args.solver).Params, params)
+            check_solver_memory(args.solver, prm, problem.num_robots, problem.num_tasks)
             space = _free_space(args)
             costs = _map_costs(problem, space)
-            get_solver(args.solver)
             result = solve(
                 problem,
                 args.solver,
@@ -430,8 +432,14 @@ def _add_objective_option(
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``mrta`` (solvers come from the registry)."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of ``mrta`` (solvers come from the registry).
+
+    With ``command`` (the subcommand about to run) other than ``bench``, the
+    benchmark commands get a placeholder: their modules (scipy.stats, the
+    harness) take half of the start-up time, so that every other command
+    starts, and reports a bad input, faster.
+    """
     parser = _Parser(prog="mrta", description="Plan fleets of pickup-and-delivery robots.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -501,11 +509,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evaluate)
 
     # Further commands live beside their features; each adds its own subparser.
-    from mrta.bench.cli import register as register_bench
     from mrta.ros.cli import register as register_export
     from mrta.sim.cli import register as register_simulate
 
-    register_bench(sub)
+    if command in (None, "bench"):
+        from mrta.bench.cli import register as register_bench
+
+        register_bench(sub)
+    else:
+        sub.add_parser("bench", help="benchmark solvers against each other")
     register_simulate(sub)
     register_export(sub)
     return parser
@@ -520,7 +532,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = "--debug" in args_in or os.environ.get("MRTA_DEBUG", "") not in ("", "0")
     args_in = [a for a in args_in if a != "--debug"]
     try:
-        parser = build_parser()
+        command = next((a for a in args_in if not a.startswith("-")), None)
+        parser = build_parser(command)
         args = parser.parse_args(args_in)
         with warnings.catch_warnings():
             warnings.simplefilter("always")

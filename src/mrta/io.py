@@ -179,6 +179,26 @@ def check_picture_file(path: str | Path | None, what: str) -> Path | None:
     return out
 
 
+def check_writable_folder(path: str | Path, what: str) -> Path:
+    """Fail now if files cannot be written into folder ``path`` (made if missing).
+
+    For folders mrta adds files to (benchmark output) rather than replaces.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{what} {str(path)!r} exists and is not a folder")
+    if path.is_dir():
+        _probe(path, what, path)
+        return path
+    parent = path.absolute().parent
+    while not parent.exists():  # made with its parents: the first existing one must be writable
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{what} {str(path)!r}: {str(parent)!r} is not a folder")
+    _probe(parent, what, path)
+    return path
+
+
 def is_mrta_folder(path: Path) -> bool:
     """Whether ``path`` is a folder mrta wrote (it holds :data:`MARKER`)."""
     return (path / MARKER).is_file()
@@ -389,6 +409,7 @@ __all__ = [
     "check_output_file",
     "check_output_folder",
     "check_picture_file",
+    "check_writable_folder",
     "is_mrta_folder",
     "parse_json",
     "read_bytes",

@@ -186,6 +186,7 @@ def solve(
     prm = make_params(impl.Params, params)
     seed = check_seed(seed)
     obj = parse_objective(objective)
+    check_solver_memory(solver, prm, problem.num_robots, problem.num_tasks)
     if costs is None:
         check_setup_memory(problem.num_robots, problem.num_tasks)
         costs = euclidean_costs(problem)
@@ -194,7 +195,6 @@ def solve(
     evaluator = evaluator_for(problem, costs, obj)
     check_objective(impl, evaluator)
     start = None if initial is None else initial.to_indices(problem)
-    check_solver_memory(solver, prm, costs)
     setup_s = budget.elapsed()
     note = None
     if budget.time_limit is not None and budget.exhausted() and not budget.stop_requested:

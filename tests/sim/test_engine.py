@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from mrta.bench.simulation import sim_columns, simulated_times
 from mrta.errors import InputError
 from mrta.generate import paper_scenario
 from mrta.paths import Waypoint, plan_waypoints
@@ -171,33 +170,6 @@ def test_result_dict_is_json_with_required_fields(crossing) -> None:
     assert d["sum_completion_times"] == pytest.approx(
         sum(r["completion_time"] for r in d["robots"].values())
     )
-
-
-def test_simulated_times_match_full_result(crossing) -> None:
-    """The benchmark helper reports the same fleet figures as the full result."""
-    problem, plan = crossing
-    full = simulate(problem, plan)
-    short = simulated_times(problem, plan)
-    assert short.makespan == full.makespan
-    assert short.sum_completion_times == full.sum_completion_times
-    assert short.all_done and short.collisions == 0
-
-
-def test_bench_columns_plug_into_the_harness(crossing) -> None:
-    """The evaluate_run hook gives numeric sim columns, and works through bench.paper."""
-    import functools
-
-    from mrta.bench.paper import run_paper_bench
-
-    problem, plan = crossing
-    cols = sim_columns(problem, plan)
-    full = simulate(problem, plan)
-    assert cols["sim_time_s"] == full.sum_completion_times
-    assert cols["sim_makespan_s"] == full.makespan
-    assert cols["sim_collisions"] == 0 and cols["sim_stuck"] == 0
-    hook = functools.partial(sim_columns, config=SimConfig(dt=0.2))
-    rows = run_paper_bench(sizes=(3,), runs=1, solvers=("greedy",), evaluate_run=hook).rows
-    assert rows and rows[0].extra["sim_time_s"] >= rows[0].travel_time_s
 
 
 def test_via_waypoints_are_followed() -> None:

@@ -17,6 +17,7 @@ from mrta.bench.paper import (
     run_paper_bench,
 )
 from mrta.errors import InputError
+from mrta.io import check_writable_folder
 from mrta.solvers import SOLVERS
 
 
@@ -81,6 +82,7 @@ def cmd_bench_paper(args: argparse.Namespace) -> int:
     Exit code 1 (after writing everything) when a simulated run collided or a
     robot got stuck, as ``mrta simulate``.
     """
+    check_writable_folder(args.out, "--out")  # before the runs, not after them
     result = run_paper_bench(
         sizes=args.sizes,
         runs=args.runs,

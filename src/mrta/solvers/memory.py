@@ -15,15 +15,13 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
-from mrta.costs import CostMatrices
 from mrta.limits import check_memory
 
-#: Bytes HiGHS holds per MILP column (variable), with its row, matrix and
-#: search copies; calibrated on ``milp`` at 10 000 tasks, which had taken
-#: 7.4 GB for its 10^8 move variables when an allocation failed.
-MILP_BYTES_PER_VARIABLE = 100.0
+#: Bytes ``milp`` holds per move variable (HiGHS' model, matrix, presolve and
+#: search copies, and the Python side): its peak RSS above a greedy solve of
+#: the same instance was 1.7 kB per variable at 500 random tasks and 1.4 kB
+#: at 1500 (``/usr/bin/time -f %M``).
+MILP_BYTES_PER_VARIABLE = 1500.0
 #: Address space reserved per solver thread (the default thread stack).
 THREAD_STACK_BYTES = 8 * 2**20
 _DOUBLE = 8.0
@@ -45,41 +43,40 @@ def check_setup_memory(num_robots: int, num_tasks: int) -> None:
     )
 
 
-def solver_bytes(name: str, params: Any, costs: CostMatrices) -> tuple[float, str]:
-    """Estimated peak bytes of solver ``name`` with ``params`` on ``costs``, and the reason.
+def solver_bytes(name: str, params: Any, num_robots: int, num_tasks: int) -> tuple[float, str]:
+    """Estimated peak bytes of solver ``name`` with ``params``, and the reason.
 
     The reason names the term that dominates (e.g. ``"ants=1000000000 x 10 tasks"``).
-    Solvers without a formula count only their share of the matrices.
+    It is known from the problem's size alone, so it is checked before the
+    cost matrices are built (``milp`` counts every move, an upper bound when
+    some are impossible). Solvers without a formula count only their share
+    of the matrices.
     """
-    n, m = float(costs.num_robots), float(costs.num_tasks)
+    n, m = float(num_robots), float(num_tasks)
     if name in ("aco", "aco-paper"):
         ants = float(params.ants)
         per_ant = _DOUBLE * (4 * m + n)
         matrices = _DOUBLE * (2 if name == "aco-paper" else 1) * m * m
-        return ants * per_ant + matrices, f"ants={params.ants} x {costs.num_tasks} tasks"
+        return ants * per_ant + matrices, f"ants={params.ants} x {num_tasks} tasks"
     if name == "pso":
         particles = float(params.particles)
         return (
             6 * _DOUBLE * particles * m,
-            f"particles={params.particles} x {costs.num_tasks} tasks",
+            f"particles={params.particles} x {num_tasks} tasks",
         )
     if name == "milp":
-        finite = (
-            int(np.isfinite(costs.S).sum())
-            + int(np.isfinite(costs.T).sum())
-            - int(np.isfinite(np.diag(costs.T)).sum())
-        )
+        moves = num_robots * num_tasks + num_tasks * (num_tasks - 1)
         threads = float(params.threads) * THREAD_STACK_BYTES
-        if threads > finite * MILP_BYTES_PER_VARIABLE:
+        if threads > moves * MILP_BYTES_PER_VARIABLE:
             return threads, f"threads={params.threads} (thread stacks)"
         return (
-            finite * MILP_BYTES_PER_VARIABLE + threads,
-            f"a model of {finite} move variables ({costs.num_tasks} tasks)",
+            moves * MILP_BYTES_PER_VARIABLE + threads,
+            f"a model of {moves} move variables ({num_tasks} tasks)",
         )
-    return 2 * _DOUBLE * m * (n + 1), f"{costs.num_tasks} tasks"
+    return 2 * _DOUBLE * m * (n + 1), f"{num_tasks} tasks"
 
 
-def check_solver_memory(name: str, params: Any, costs: CostMatrices) -> None:
+def check_solver_memory(name: str, params: Any, num_robots: int, num_tasks: int) -> None:
     """Refuse a solve whose solver would allocate more than the memory budget.
 
     Raises
@@ -87,7 +84,7 @@ def check_solver_memory(name: str, params: Any, costs: CostMatrices) -> None:
     InputError
         Naming the solver, the estimate and a way out.
     """
-    needed, why = solver_bytes(name, params, costs)
+    needed, why = solver_bytes(name, params, num_robots, num_tasks)
     hint = (
         "use --solver aco or greedy, or fewer tasks"
         if name == "milp"
