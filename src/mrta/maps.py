@@ -42,7 +42,7 @@ import numpy as np
 import yaml
 
 from mrta.errors import InputError, MrtaWarning
-from mrta.io import read_text
+from mrta.io import read_text, write_file, write_with
 from mrta.limits import as_float, check_nesting, coordinate, env_limit
 
 #: Radius of a TurtleBot3 Burger's footprint, in metres.
@@ -736,7 +736,8 @@ def write_map(grid: OccupancyGrid, path: str | Path, *, image_format: str = "pgm
         pixels = np.select([data == FREE, data == OCCUPIED], [254, 0], 205)
     else:
         pixels = np.where(data == UNKNOWN, 255, data)
-    Image.fromarray(pixels.astype(np.uint8)).save(image_path)
+    image = Image.fromarray(pixels.astype(np.uint8))
+    write_with(image_path, "map image", image.save)
     x0, y0 = grid.origin
     doc = {
         "image": image_path.name,
@@ -747,7 +748,7 @@ def write_map(grid: OccupancyGrid, path: str | Path, *, image_format: str = "pgm
         "occupied_thresh": 0.65,
         "free_thresh": 0.196,
     }
-    path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None), "utf-8")
+    write_file(path, yaml.safe_dump(doc, sort_keys=False, default_flow_style=None), "map")
     return image_path
 
 
