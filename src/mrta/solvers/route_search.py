@@ -8,10 +8,13 @@ the largest route. This module keeps the plan as routes (``R[i, :K[i]]``
 are robot ``i``'s tasks) with per-route caches (distance, finish time, sum
 of drop-off completion times and each task's completion time), so that
 
-- **relocate** of one task to any position of another route and **swap** of
+- **relocate** of one task to the start of any route or next to one of its
+  near tasks in another route, and **swap** of
   two tasks of different routes are priced in O(1) (a removal or insertion
   shifts the completions after it by one constant; the sum over them is that
-  constant times their number);
+  constant times their number), a **string relocate** of 2-3 consecutive
+  tasks (optionally reversed) next to a near task of another route in
+  O(string);
 - **2-opt*** (tail exchange between two routes) and the intra-route moves
   (**or-opt** of strings of 1-3 tasks, **2-opt** reversal) rebuild the one
   or two changed routes in a scratch buffer, O(route length);
@@ -227,13 +230,18 @@ def search(
     near: np.ndarray,
     order: np.ndarray,
     max_moves: int,
+    active: np.ndarray,
 ) -> tuple[int, bool]:
     """Improve routes ``R``/``K`` in place until no move improves or ``max_moves`` applied.
 
-    ``near[u]`` are the tasks tried for swaps and tail exchanges with ``u``;
-    ``order`` is the order in which tasks are visited each pass. Returns
-    ``(moves applied, finished)``: ``finished`` is False when the move cap cut
-    the search short (call again to go on).
+    ``near[u]`` are the tasks tried for swaps, tail exchanges and string
+    moves with ``u``; ``order`` is the order in which tasks are visited each
+    pass. ``active`` (don't-look bits, updated in place) marks the tasks to
+    look at: a task whose moves all fail goes inactive; a move wakes the
+    tasks around the places it changed, the near tasks of the moved one and,
+    for makespan, the tasks of a route that became the latest. Returns ``(moves applied,
+    finished)``: ``finished`` is False when the move cap cut the search short
+    (call again to go on).
     """
     n = R.shape[0]
     m = L.shape[0]
@@ -264,6 +272,8 @@ def search(
             if moves >= max_moves:
                 return moves, False
             u = order[oi]
+            if not active[u]:
+                continue
             a = where_r[u]
             p = where_p[u]
             ka = K[a]
@@ -293,36 +303,45 @@ def search(
             best_b = -1
             best_q = -1
             best_x = -1
-            # --- relocate u into another route b at position q (O(1) each)
-            for b in range(n):
+            # --- relocate u into another route b at position q (O(1) each): at the
+            #     start of every route, and just before or after each near task
+            for c in range(n + 2 * Kn):
+                if c < n:
+                    b = c
+                    q = 0
+                else:
+                    x = near[u, (c - n) // 2]
+                    if x < 0:
+                        continue
+                    b = where_r[x]
+                    q = where_p[x] + (c - n) % 2
                 if b == a or not allowed[b, u]:
                     continue
                 kb = K[b]
                 other = _max_other(top, topv, a, b) if wm > 0.0 else 0.0
-                for q in range(kb + 1):
-                    pb = R[b, q - 1] if q > 0 else -1
-                    nb = R[b, q] if q < kb else -1
-                    enter = _leg(S, T, b, pb, u)
-                    t0 = D[b, q - 1] if q > 0 else ready[b]
-                    done_u = t0 + enter * inv_v[b] + tt[b, u]
-                    if nb >= 0:
-                        old = _leg(S, T, b, pb, nb)
-                        idd = enter + L[u] + T[u, nb] - old
-                        dtb = (enter + T[u, nb] - old) * inv_v[b] + tt[b, u]
-                        isum = done_u + dtb * (kb - q)
-                        ifin = fin[b] + dtb
-                    else:
-                        idd = enter + L[u]
-                        isum = done_u
-                        ifin = done_u
-                    dd = rd_a + idd
-                    dv = wd * dd + wl * (rs_a + isum)
-                    if wm > 0.0:
-                        new_mk = max(other, rf_a_eff, ifin)
-                        dv += wm * (new_mk - mk)
-                    if _better(dv - best_dv, dd - best_dd, sv, sd):
-                        best_dv, best_dd = dv, dd
-                        best_kind, best_b, best_q = 1, b, q
+                pb = R[b, q - 1] if q > 0 else -1
+                nb = R[b, q] if q < kb else -1
+                enter = _leg(S, T, b, pb, u)
+                t0 = D[b, q - 1] if q > 0 else ready[b]
+                done_u = t0 + enter * inv_v[b] + tt[b, u]
+                if nb >= 0:
+                    old = _leg(S, T, b, pb, nb)
+                    idd = enter + L[u] + T[u, nb] - old
+                    dtb = (enter + T[u, nb] - old) * inv_v[b] + tt[b, u]
+                    isum = done_u + dtb * (kb - q)
+                    ifin = fin[b] + dtb
+                else:
+                    idd = enter + L[u]
+                    isum = done_u
+                    ifin = done_u
+                dd = rd_a + idd
+                dv = wd * dd + wl * (rs_a + isum)
+                if wm > 0.0:
+                    new_mk = max(other, rf_a_eff, ifin)
+                    dv += wm * (new_mk - mk)
+                if _better(dv - best_dv, dd - best_dd, sv, sd):
+                    best_dv, best_dd = dv, dd
+                    best_kind, best_b, best_q = 1, b, q
             # --- swap u with a near task x of another route (O(1))
             for c in range(Kn):
                 x = near[u, c]
@@ -415,6 +434,90 @@ def search(
                 if _better(dv - best_dv, dd - best_dd, sv, sd):
                     best_dv, best_dd = dv, dd
                     best_kind, best_b, best_q = 3, b, q
+            # --- string of 2-3 tasks from u moves just before or after a near task of
+            #     another route, optionally reversed (O(string length) each)
+            for length in range(2, 4):
+                if p + length > ka:
+                    break
+                last_a = R[a, p + length - 1]
+                nxt_s = R[a, p + length] if p + length < ka else -1
+                fwd = 0.0  # internal arcs of the string, forwards and backwards
+                bwd = 0.0
+                lsum = 0.0
+                for z in range(length):
+                    lsum += L[R[a, p + z]]
+                    if z > 0:
+                        fwd += T[R[a, p + z - 1], R[a, p + z]]
+                        bwd += T[R[a, p + z], R[a, p + z - 1]]
+                done_s = 0.0
+                for z in range(length):
+                    done_s += D[a, p + z]
+                if nxt_s >= 0:
+                    bridge = _leg(S, T, a, prev, nxt_s)
+                    srd_a = bridge - in_u - fwd - lsum - T[last_a, nxt_s]
+                    sdt = (bridge - in_u - fwd - T[last_a, nxt_s]) * inv_v[a]
+                    for z in range(length):
+                        sdt -= tt[a, R[a, p + z]]
+                    srs_a = -done_s + sdt * (ka - p - length)
+                    srf_a = fin[a] + sdt
+                else:
+                    srd_a = -(in_u + fwd + lsum)
+                    srs_a = -done_s
+                    srf_a = t_before
+                srf_a_eff = srf_a if ka > length else 0.0
+                for c in range(Kn):
+                    x = near[u, c]
+                    if x < 0:
+                        break
+                    b = where_r[x]
+                    if b == a:
+                        continue
+                    ok = True
+                    for z in range(p, p + length):
+                        if not allowed[b, R[a, z]]:
+                            ok = False
+                            break
+                    if not ok:
+                        continue
+                    kb = K[b]
+                    other = _max_other(top, topv, a, b) if wm > 0.0 else 0.0
+                    for rev in range(2):
+                        first = last_a if rev else u
+                        last = u if rev else last_a
+                        inner = bwd if rev else fwd
+                        for q in range(where_p[x], where_p[x] + 2):
+                            pb = R[b, q - 1] if q > 0 else -1
+                            nb = R[b, q] if q < kb else -1
+                            t0 = D[b, q - 1] if q > 0 else ready[b]
+                            enter = _leg(S, T, b, pb, first)
+                            # completions of the string on robot b
+                            tc = t0 + enter * inv_v[b]
+                            csum = 0.0
+                            for z in range(length):
+                                j = R[a, p + length - 1 - z] if rev else R[a, p + z]
+                                if z > 0:
+                                    jp = R[a, p + length - z] if rev else R[a, p + z - 1]
+                                    tc += T[jp, j] * inv_v[b]
+                                tc += tt[b, j]
+                                csum += tc
+                            if nb >= 0:
+                                old = _leg(S, T, b, pb, nb)
+                                idd = enter + inner + lsum + T[last, nb] - old
+                                dtb = tc + (T[last, nb] - old) * inv_v[b] - t0
+                                isum = csum + dtb * (kb - q)
+                                ifin = fin[b] + dtb
+                            else:
+                                idd = enter + inner + lsum
+                                isum = csum
+                                ifin = tc
+                            dd = srd_a + idd
+                            dv = wd * dd + wl * (srs_a + isum)
+                            if wm > 0.0:
+                                dv += wm * (max(other, srf_a_eff, ifin) - mk)
+                            if _better(dv - best_dv, dd - best_dd, sv, sd):
+                                best_dv, best_dd = dv, dd
+                                best_kind, best_b, best_q = 6, b, q
+                                best_x = length * 2 + rev
             # --- intra-route: or-opt of strings of 1-3 from u, and 2-opt from u (O(length^2))
             for length in range(1, 4):
                 if p + length > ka:
@@ -464,6 +567,7 @@ def search(
                     best_dv, best_dd = dv, dd
                     best_kind, best_q = 5, e
             if best_kind == 0:
+                active[u] = False
                 continue
             # --- apply the best move
             touched_b = -1
@@ -525,6 +629,33 @@ def search(
                         la += 1
                 for s in range(ka):
                     R[a, s] = bufa[s]
+            elif best_kind == 6:
+                b, qb = best_b, best_q
+                length, rev = best_x // 2, best_x % 2
+                kb = K[b]
+                lb = 0
+                for z in range(qb):
+                    bufb[lb] = R[b, z]
+                    lb += 1
+                for z in range(length):
+                    bufb[lb] = R[a, p + length - 1 - z] if rev else R[a, p + z]
+                    lb += 1
+                for z in range(qb, kb):
+                    bufb[lb] = R[b, z]
+                    lb += 1
+                la = 0
+                for z in range(ka):
+                    if p <= z < p + length:
+                        continue
+                    bufa[la] = R[a, z]
+                    la += 1
+                for z in range(la):
+                    R[a, z] = bufa[z]
+                for z in range(lb):
+                    R[b, z] = bufb[z]
+                K[a] = la
+                K[b] = lb
+                touched_b = b
             else:
                 e = best_q
                 i0, i1 = p, e
@@ -541,7 +672,29 @@ def search(
                 for s in range(K[r]):
                     where_r[R[r, s]] = r
                     where_p[R[r, s]] = s
+            old_top = top[0]
             _top3(fin, K, top, topv)
+            # wake the tasks next to where the move cut or joined routes
+            if prev >= 0:
+                active[prev] = True
+            if nxt >= 0:
+                active[nxt] = True
+            for r in (a, touched_b):
+                if r < 0:
+                    continue
+                lo = best_q - 2 if r == touched_b else p - 2
+                for z in range(max(0, lo), min(K[r], lo + 6)):
+                    active[R[r, z]] = True
+            pu = where_p[u]
+            ru = where_r[u]
+            for z in range(max(0, pu - 1), min(K[ru], pu + 2)):
+                active[R[ru, z]] = True
+            for c in range(Kn):
+                if near[u, c] >= 0:
+                    active[near[u, c]] = True
+            if wm > 0.0 and top[0] >= 0 and top[0] != old_top:
+                for z in range(K[top[0]]):  # a new latest route: its tasks matter now
+                    active[R[top[0], z]] = True
             moves += 1
             improved = True
     return moves, True
