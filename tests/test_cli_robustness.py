@@ -302,3 +302,20 @@ def test_random_json_never_gives_a_traceback(value: Any, capsys: Any) -> None:
         yaml_path = Path(tmp) / "m.yaml"
         yaml_path.write_text(yaml.safe_dump(value))
         _no_traceback(["solve", str(GOOD), "--solver", "greedy", "--map", str(yaml_path)], capsys)
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["solve", str(GOOD), "--seed", "9" * 30], "below 2**63"),
+        (["generate", "--scenario", "random", "--robots", "1000000000", "--tasks", "2"], "1 TB"),
+        (["generate", "--scenario", "random", "--width", "1e308", "--tasks", "3"], "larger than"),
+        (["demo", "--tasks", "100000000"], "generating 3 robots and 100000000 tasks"),
+        (["solve", str(GOOD), "--map", "default", "--robot-radius", "1e300"], "at most 100 m"),
+        (["bench", "paper", "--sizes", "3", "--runs", "1000000000"], "solves, more than"),
+    ],
+)
+def test_absurd_sizes_are_refused_at_once(args: list[str], words: str, capsys: Any) -> None:
+    """Seeds, counts, areas and radii that would hang or exhaust memory: one line, exit 2."""
+    code, _, err = run_mrta(args, capsys)
+    assert words in _one_line_error(code, err)

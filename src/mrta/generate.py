@@ -7,12 +7,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mrta.errors import InputError
+from mrta.limits import MAX_COORDINATE_M, check_memory
 from mrta.problem import DEFAULT_SPEED_MPS, Problem, Robot, Task
 
 if TYPE_CHECKING:
     from mrta.maps import FreeSpace, OccupancyGrid
 
 #: Robot starts of the paper's experiment (section 4), in metres.
+#: Peak bytes per generated robot or task (measured: 635 for 200 000 tasks), rounded up.
+BYTES_PER_ITEM = 1000.0
 PAPER_STARTS = ((0.0, 0.0), (5.0, 0.0), (0.0, 4.0))
 #: Width (x) and height (y) of the paper's environment, in metres.
 PAPER_SIZE = (10.0, 15.0)
@@ -125,6 +128,11 @@ def random_scenario(
     _check_counts(num_robots, num_tasks)
     if not (np.isfinite(width) and np.isfinite(height) and width > 0 and height > 0):
         raise InputError(f"area must be positive and finite, got {width} x {height}")
+    if max(width, height) > MAX_COORDINATE_M:
+        raise InputError(
+            f"area {width:g} m x {height:g} m is larger than the largest coordinate, "
+            f"{MAX_COORDINATE_M:g} m"
+        )
     rng = np.random.default_rng(check_seed(seed))
     starts = np.round(rng.random((num_robots, 2)) * np.array([width, height]), 3)
     robots = [Robot(f"r{i}", (s[0], s[1])) for i, s in enumerate(starts)]
@@ -137,9 +145,14 @@ def random_scenario(
 
 
 def check_seed(seed: object) -> int:
-    """Return ``seed`` if it is an integer >= 0, else raise ``InputError``."""
+    """Return ``seed`` if it is an integer in [0, 2**63), else raise ``InputError``.
+
+    (Solvers pass the seed to compiled code as a 64-bit integer.)
+    """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    if seed >= 2**63:
+        raise InputError(f"seed must be below 2**63, got {seed}")
     return int(seed)
 
 
@@ -148,3 +161,8 @@ def _check_counts(num_robots: int, num_tasks: int) -> None:
         raise InputError(f"need at least 1 robot, got {num_robots}")
     if num_tasks < 0:
         raise InputError(f"number of tasks must be >= 0, got {num_tasks}")
+    check_memory(
+        BYTES_PER_ITEM * (num_robots + num_tasks),
+        f"generating {num_robots} robots and {num_tasks} tasks",
+        "generate fewer tasks or robots",
+    )

@@ -50,6 +50,8 @@ DEFAULT_ROBOT_RADIUS = 0.105
 #: Cell values (``nav_msgs/OccupancyGrid``).
 FREE, OCCUPIED, UNKNOWN = 0, 100, -1
 MAP_MODES = ("trinary", "scale", "raw")
+#: Largest robot radius or safety margin accepted for inflating a map, in metres.
+MAX_INFLATION_M = 100.0
 #: Map resolutions accepted, in metres per pixel (0.1 mm to 1 km).
 MIN_RESOLUTION_M = 1e-4
 MAX_RESOLUTION_M = 1e3
@@ -206,7 +208,7 @@ class OccupancyGrid:
         >>> g.clearance(np.array([[0.38, 0.5], [0.7, 0.5], [0.0, 0.5]]), 0.3).round(3)
         array([0.12, 0.  , 0.3 ])
         """
-        within = _check_length("clearance limit", within)
+        within = _check_length("clearance limit", within, 2 * MAX_INFLATION_M)
         pts = np.asarray(xy, dtype=float).reshape(-1, 2)
         res = self.resolution
         reach = math.ceil(within / res) + 1
@@ -245,11 +247,14 @@ class OccupancyGrid:
         return inflate(self, robot_radius, safety_margin)
 
 
-def _check_length(name: str, value: Any) -> float:
+def _check_length(name: str, value: Any, limit: float = 0.0) -> float:
+    limit = limit or MAX_INFLATION_M
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
         raise InputError(f"{name} must be a number of metres, got {value!r}")
     if not math.isfinite(value) or value < 0:
         raise InputError(f"{name} must be >= 0 and finite, got {value}")
+    if value > limit:
+        raise InputError(f"{name} must be at most {limit:g} m, got {value:g}")
     return float(value)
 
 

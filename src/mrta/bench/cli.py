@@ -20,6 +20,9 @@ from mrta.errors import InputError
 from mrta.io import check_writable_folder
 from mrta.solvers import SOLVERS
 
+#: Most solves one ``mrta bench paper`` may ask for (sizes x runs x solvers).
+MAX_BENCH_SOLVES = 1_000_000
+
 
 def default_workers() -> int:
     """Worker processes used by default: ``min(2, CPU count)``."""
@@ -83,6 +86,12 @@ def cmd_bench_paper(args: argparse.Namespace) -> int:
     robot got stuck, as ``mrta simulate``.
     """
     check_writable_folder(args.out, "--out")  # before the runs, not after them
+    num_solves = len(args.sizes) * args.runs * len(args.solvers)
+    if num_solves > MAX_BENCH_SOLVES:
+        raise InputError(
+            f"--sizes x --runs x --solvers asks for {num_solves} solves, more than "
+            f"{MAX_BENCH_SOLVES}; use fewer runs"
+        )
     result = run_paper_bench(
         sizes=args.sizes,
         runs=args.runs,
