@@ -166,3 +166,47 @@ def test_robot_ids_that_are_not_ros_names_warn() -> None:
         assert ros_namespace("robot-1") == "/robot_1"
     with pytest.warns(MrtaWarning):
         assert ros_namespace("7") == "/robot_7"
+
+
+def test_rosbag_full_disk_leaves_no_partial_bag(
+    planned: tuple[Problem, Plan], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """sqlite failing half-way (a full disk) is one OutputError, and no partial bag is left."""
+    import sqlite3
+
+    from rosbags.rosbag2 import Writer
+
+    problem, plan = planned
+
+    def full(self: object, *args: object, **kwargs: object) -> None:
+        raise sqlite3.OperationalError("database or disk is full")
+
+    monkeypatch.setattr(Writer, "write", full)
+    with pytest.raises(OutputError, match="database or disk is full"):
+        export_rosbag(problem, plan, tmp_path / "bag")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_nav2_failure_half_way_keeps_the_old_mission(
+    planned: tuple[Problem, Plan], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A failure after the first robot file leaves the old mission folder as it was."""
+    import mrta.ros.nav2 as nav2
+
+    problem, plan = planned
+    export_nav2(problem, plan, tmp_path / "m")
+    before = {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()}
+    calls = []
+    real = nav2.robot_mission_dict
+
+    def fail_second(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(nav2, "robot_mission_dict", fail_second)
+    with pytest.raises(OutputError, match="No space left"):
+        export_nav2(problem, plan, tmp_path / "m")
+    assert {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["m"]
