@@ -225,7 +225,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     _check_output(args.out, "--out")
     _check_output(args.plot, "--plot")
     params = _parse_params(args.param)
-    problem = load_instance(args.instance)
+    problem = load_instance(args.instance, matrices=True)
     unit = "m" if args.objective.is_distance else ""
     with _progress_bar(args.solver, args.time_limit, unit) as progress:
         # the clock starts before the set-up (map, matrices, compilation): the limit covers it
@@ -296,7 +296,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
-    problem = load_instance(args.instance)
+    problem = load_instance(args.instance, matrices=True)
     plan, data = load_plan_data(problem, args.plan)
     space = _free_space(args)
     obj = args.objective

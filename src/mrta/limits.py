@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from typing import Any
 
 import numpy as np
@@ -190,34 +191,56 @@ def check_nesting(data: Any, where: str, max_depth: int = MAX_NESTING) -> None:
     Also rejects integers too large for a float, naming their place
     (``tasks[3].pickup[0]``). Iterative, and each container is visited once
     (YAML aliases share one object), so hostile input cannot make it recurse
-    or run long.
+    or run long; places are worked out only once something is wrong.
     """
+    if type(data) is not list and type(data) is not dict:
+        if type(data) is int and not -_FLOAT_MAX_INT <= data <= _FLOAT_MAX_INT:
+            raise InputError(f"{where}: the integer {_short(data)} is too large for a float")
+        return
     seen: set[int] = set()
-    stack: list[tuple[Any, int, str]] = [(data, 0, "")]
+    stack: list[tuple[Any, int]] = [(data, 0)]
     while stack:
-        node, depth, place = stack.pop()
-        if isinstance(node, int) and not isinstance(node, bool):
-            try:
-                float(node)
-            except OverflowError:
-                raise InputError(
-                    f"{where}: the integer at {place or 'top level'} ({_short(node)}) "
-                    "is too large for a float"
-                ) from None
-            continue
-        if not isinstance(node, (list, dict)):
-            continue
+        node, depth = stack.pop()
         if depth >= max_depth:
             raise InputError(f"{where} is nested more than {max_depth} levels deep")
         if id(node) in seen:
             continue
         seen.add(id(node))
-        if isinstance(node, list):
-            stack.extend((v, depth + 1, f"{place}[{k}]") for k, v in enumerate(node))
-        else:
-            stack.extend(
-                (v, depth + 1, f"{place}.{k}" if place else str(k)) for k, v in node.items()
+        for value in node.values() if type(node) is dict else node:
+            kind = type(value)
+            if kind is list or kind is dict:
+                stack.append((value, depth + 1))
+            elif kind is int and not -_FLOAT_MAX_INT <= value <= _FLOAT_MAX_INT:
+                raise InputError(
+                    f"{where}: the integer at {_place_of(data, value)} ({_short(value)}) "
+                    "is too large for a float"
+                )
+
+
+#: The largest integer a float holds without overflowing.
+_FLOAT_MAX_INT = int(sys.float_info.max)
+
+
+def _place_of(data: Any, target: int) -> str:
+    """Where in ``data`` the object ``target`` lies, as ``a.b[2]`` (only used for messages)."""
+    stack: list[tuple[Any, str]] = [(data, "")]
+    seen: set[int] = set()
+    while stack:
+        node, place = stack.pop()
+        if node is target:
+            return place or "top level"
+        if not isinstance(node, (list, dict)) or id(node) in seen:
+            continue
+        seen.add(id(node))
+        items = node.items() if isinstance(node, dict) else enumerate(node)
+        for key, value in items:
+            sub = (
+                f"{place}[{key}]"
+                if isinstance(node, list)
+                else (f"{place}.{key}" if place else str(key))
             )
+            stack.append((value, sub))
+    return "top level"
 
 
 __all__ = [

@@ -21,15 +21,27 @@ from typing import TYPE_CHECKING, Any
 from mrta.errors import InputError
 from mrta.io import read_json
 from mrta.plan import Plan, check_plan, plan_from_dict
-from mrta.problem import Problem, read_instance
+from mrta.problem import Problem, problem_from_dict
 
 if TYPE_CHECKING:
     from mrta.maps import FreeSpace, OccupancyGrid
 
 
-def load_instance(path: str | Path) -> Problem:
-    """The instance file ``path`` (see :func:`mrta.problem.read_instance`)."""
-    return read_instance(path)
+def load_instance(path: str | Path, *, matrices: bool = False) -> Problem:
+    """The instance file ``path`` (see :func:`mrta.problem.read_instance`).
+
+    With ``matrices`` (for commands that build cost matrices: ``solve``,
+    ``evaluate``), an instance whose matrices would not fit in memory is
+    refused as soon as its robots and tasks are counted, before they are
+    validated one by one (which takes tens of seconds for 400 000 tasks).
+    """
+    data = read_json(path, "instance")
+    robots, tasks = (data.get(k) if isinstance(data, dict) else None for k in ("robots", "tasks"))
+    if matrices and isinstance(robots, list) and isinstance(tasks, list):
+        from mrta.solvers.memory import check_setup_memory
+
+        check_setup_memory(len(robots), len(tasks))
+    return problem_from_dict(data)
 
 
 def load_plan_data(problem: Problem, path: str | Path) -> tuple[Plan, dict[str, Any]]:

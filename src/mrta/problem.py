@@ -24,7 +24,14 @@ from mrta.errors import InputError, MrtaWarning
 from mrta.io import read_json as read_json  # re-exported: read_json moved to mrta.io
 from mrta.io import read_text as read_text
 from mrta.io import write_json
-from mrta.limits import MAX_DURATION_S, MAX_SPEED_MPS, MIN_SPEED_MPS, as_float, coordinate
+from mrta.limits import (
+    MAX_COORDINATE_M,
+    MAX_DURATION_S,
+    MAX_SPEED_MPS,
+    MIN_SPEED_MPS,
+    as_float,
+    coordinate,
+)
 
 #: Maximum linear speed of a TurtleBot3 Burger, in metres per second.
 DEFAULT_SPEED_MPS = 0.22
@@ -50,7 +57,9 @@ def _point(value: Any, where: str) -> Point:
     x, y = as_float(value[0], f"{where}: x"), as_float(value[1], f"{where}: y")
     if not (math.isfinite(x) and math.isfinite(y)):
         raise InputError(f"{where}: ({x}, {y}) is not a finite point")
-    return coordinate(x, f"{where}: x"), coordinate(y, f"{where}: y")
+    if abs(x) > MAX_COORDINATE_M or abs(y) > MAX_COORDINATE_M:  # coordinate() names it
+        return coordinate(x, f"{where}: x"), coordinate(y, f"{where}: y")
+    return x, y
 
 
 def _seconds(value: Any, where: str) -> float:

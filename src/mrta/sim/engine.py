@@ -214,9 +214,13 @@ def simulate(
     wps = _check_waypoints(
         problem, plan, plan_waypoints(problem, plan) if waypoints is None else waypoints
     )
-    agents, starts, planned = _make_agents(problem, wps, cfg, obstacles)
-    max_time = time_bound(cfg, agents, planned)
-    check_step_budget(max_time, cfg.dt, len(agents))
+    planned = {rid: path_length(list(pts)) for rid, pts in wps.items()}
+    speeds = {r.id: r.speed if cfg.max_speed is None else cfg.max_speed for r in problem.robots}
+    max_time = time_bound(
+        cfg, [(planned[r.id], speeds[r.id], 2 * len(plan.route(r.id))) for r in problem.robots]
+    )
+    check_step_budget(max_time, cfg.dt, problem.num_robots)  # before anything is built
+    agents, starts = _make_agents(problem, wps, cfg, obstacles)
     world = IrsimWorld(
         starts,
         [a.vmax for a in agents],
@@ -272,11 +276,10 @@ def _make_agents(
     wps: Mapping[str, Sequence[Waypoint]],
     cfg: SimConfig,
     obstacles: SimObstacles | None,
-) -> tuple[list[Agent], list[tuple[float, float, float]], dict[str, float]]:
-    """The robots' states, start poses and planned path lengths; stops checked on the walls."""
+) -> tuple[list[Agent], list[tuple[float, float, float]]]:
+    """The robots' states and start poses; stops checked on the walls."""
     agents: list[Agent] = []
     starts: list[tuple[float, float, float]] = []
-    planned: dict[str, float] = {}
     for k, robot in enumerate(problem.robots):
         legs = _legs(wps[robot.id])
         vmax = robot.speed if cfg.max_speed is None else cfg.max_speed
@@ -284,7 +287,6 @@ def _make_agents(
         if not legs:
             agent.mode, agent.completion = "done", 0.0
         agents.append(agent)
-        planned[robot.id] = path_length(list(wps[robot.id]))
         if cfg.start_yaw is not None or not legs:
             yaw0 = cfg.start_yaw or 0.0
         else:
@@ -293,7 +295,7 @@ def _make_agents(
         starts.append((robot.start[0], robot.start[1], yaw0))
         if obstacles is not None:
             _check_stops(robot.id, wps[robot.id], obstacles, cfg)
-    return agents, starts, planned
+    return agents, starts
 
 
 def _check_stops(
@@ -316,15 +318,17 @@ def _check_stops(
             )
 
 
-def time_bound(cfg: SimConfig, agents: Sequence[Agent], planned: Mapping[str, float]) -> float:
+def time_bound(cfg: SimConfig, trips: Sequence[tuple[float, float, int]]) -> float:
     """Simulated seconds after which the run stops: ``cfg.max_time``, or from the plan.
 
-    ``time_factor * (slowest robot's planned driving time + its dwells) + time_margin``.
+    ``trips`` holds per robot its planned path length (m), speed (m/s) and
+    number of stops. The bound is ``time_factor * (slowest robot's planned
+    driving time + its dwells) + time_margin``.
     """
     if cfg.max_time is not None:
         return cfg.max_time
     max_dwell = max(cfg.dwell_pickup, cfg.dwell_dropoff)
-    slowest = max((planned[a.rid] / a.vmax + len(a.legs) * max_dwell for a in agents), default=0.0)
+    slowest = max((length / v + stops * max_dwell for length, v, stops in trips), default=0.0)
     return cfg.time_factor * slowest + cfg.time_margin
 
 

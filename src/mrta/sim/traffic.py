@@ -75,8 +75,9 @@ class Agent:
     rest: list[float] = field(default_factory=list)  # length of the legs after each leg
 
     def __post_init__(self) -> None:
-        lengths = [leg.length for leg in self.legs]
-        self.rest = [sum(lengths[k + 1 :]) for k in range(len(lengths))]
+        self.rest = [0.0] * len(self.legs)  # summed from the end: linear in the legs
+        for k in range(len(self.legs) - 2, -1, -1):
+            self.rest[k] = self.rest[k + 1] + self.legs[k + 1].length
 
     def remaining(self) -> float:
         """Path length still to drive, in metres."""
