@@ -24,19 +24,18 @@ from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
 from mrta.errors import MrtaError, MrtaWarning
-from mrta.generate import paper_scenario, random_scenario
 from mrta.io import check_output_file, check_picture_file, write_with
 from mrta.loaders import load_free_space, load_instance, load_plan_data
-from mrta.objectives import parse_objective
-from mrta.plan import Evaluation, Plan, evaluate
-from mrta.problem import Problem, write_instance
-from mrta.result import Result, solve
-from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver, make_params
-from mrta.solvers.memory import check_solver_memory
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver
 
+# The library is imported inside the commands, so that ``mrta --help`` stays fast.
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
     from mrta.maps import FreeSpace
+    from mrta.plan import Evaluation, Plan
+    from mrta.problem import Problem
+    from mrta.result import Result
+    from mrta.solvers.base import Budget
 
 EXIT_USAGE = 2
 
@@ -222,6 +221,10 @@ def _plot(problem: Problem, result: Result, plot: str, space: FreeSpace | None) 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
+    from mrta.result import solve
+    from mrta.solvers import Budget, make_params
+    from mrta.solvers.memory import check_solver_memory
+
     _check_output(args.out, "--out")
     _check_output(args.plot, "--plot")
     params = _parse_params(args.param)
@@ -250,6 +253,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """``mrta generate``: write a random instance."""
+    from mrta.generate import paper_scenario, random_scenario
+    from mrta.problem import write_instance
+
     _check_output(args.out, "--out")
     space = _free_space(args)
     if args.scenario == "paper":
@@ -275,6 +281,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``mrta demo``: the paper's scenario with 10 tasks, solved and drawn."""
+    from mrta.generate import paper_scenario
+    from mrta.result import solve
+
     _check_output(args.plot, "--plot")
     space = _free_space(args)
     problem = paper_scenario(args.tasks, args.seed, space)
@@ -296,6 +305,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
+    from mrta.objectives import parse_objective
+    from mrta.plan import evaluate
+
     problem = load_instance(args.instance, matrices=True)
     plan, data = load_plan_data(problem, args.plan)
     space = _free_space(args)
@@ -424,7 +436,7 @@ def _add_objective_option(
     p.add_argument(
         "--objective",
         type=objective,
-        default=None if default is None else objective(default),
+        default=default,  # argparse converts a string default when it is used
         metavar="NAME|WEIGHTS",
         help="what to minimise: distance (total metres), makespan (last drop-off done), "
         "delivery (sum of drop-off times), or weights such as distance=1,makespan=0.5"
@@ -432,14 +444,8 @@ def _add_objective_option(
     )
 
 
-def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The argument parser of ``mrta`` (solvers come from the registry).
-
-    With ``command`` (the subcommand about to run) other than ``bench``, the
-    benchmark commands get a placeholder: their modules (scipy.stats, the
-    harness) take half of the start-up time, so that every other command
-    starts, and reports a bad input, faster.
-    """
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``mrta`` (solvers come from the registry)."""
     parser = _Parser(prog="mrta", description="Plan fleets of pickup-and-delivery robots.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -509,15 +515,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evaluate)
 
     # Further commands live beside their features; each adds its own subparser.
+    from mrta.bench.cli import register as register_bench
     from mrta.ros.cli import register as register_export
     from mrta.sim.cli import register as register_simulate
 
-    if command in (None, "bench"):
-        from mrta.bench.cli import register as register_bench
-
-        register_bench(sub)
-    else:
-        sub.add_parser("bench", help="benchmark solvers against each other")
+    register_bench(sub)
     register_simulate(sub)
     register_export(sub)
     return parser
@@ -532,8 +534,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = "--debug" in args_in or os.environ.get("MRTA_DEBUG", "") not in ("", "0")
     args_in = [a for a in args_in if a != "--debug"]
     try:
-        command = next((a for a in args_in if not a.startswith("-")), None)
-        parser = build_parser(command)
+        parser = build_parser()
         args = parser.parse_args(args_in)
         with warnings.catch_warnings():
             warnings.simplefilter("always")

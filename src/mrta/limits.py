@@ -19,11 +19,10 @@ and sums of squares stay far below the float maximum), a speed lies between
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import sys
 from typing import Any
-
-import numpy as np
 
 from mrta.errors import InputError
 
@@ -141,7 +140,7 @@ def as_float(value: Any, where: str) -> float:
     Booleans are not numbers here; integers beyond the float range (e.g. 400
     digits) are rejected instead of raising ``OverflowError``.
     """
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numpy numbers too
         raise InputError(f"{where} must be a number, got {_short(value)}")
     try:
         return float(value)

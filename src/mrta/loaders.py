@@ -20,11 +20,13 @@ from typing import TYPE_CHECKING, Any
 
 from mrta.errors import InputError
 from mrta.io import read_json
-from mrta.plan import Plan, check_plan, plan_from_dict
-from mrta.problem import Problem, problem_from_dict
 
+# The library is imported inside the loaders, so that the command line starts
+# without numpy and friends (see mrta._lazy).
 if TYPE_CHECKING:
     from mrta.maps import FreeSpace, OccupancyGrid
+    from mrta.plan import Plan
+    from mrta.problem import Problem
 
 
 def load_instance(path: str | Path, *, matrices: bool = False) -> Problem:
@@ -35,6 +37,8 @@ def load_instance(path: str | Path, *, matrices: bool = False) -> Problem:
     refused as soon as its robots and tasks are counted, before they are
     validated one by one (which takes tens of seconds for 400 000 tasks).
     """
+    from mrta.problem import problem_from_dict
+
     data = read_json(path, "instance")
     robots, tasks = (data.get(k) if isinstance(data, dict) else None for k in ("robots", "tasks"))
     if matrices and isinstance(robots, list) and isinstance(tasks, list):
@@ -54,6 +58,8 @@ def load_plan_data(problem: Problem, path: str | Path) -> tuple[Plan, dict[str, 
         plan does not fit the problem (unknown robot or task, a task missed
         or done twice).
     """
+    from mrta.plan import check_plan, plan_from_dict
+
     data: Any = read_json(path, "plan")
     plan = plan_from_dict(data)
     made_for = data.get("instance")

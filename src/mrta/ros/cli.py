@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mrta.io import check_output_folder
 from mrta.loaders import load_grid, load_instance, load_plan_for
-from mrta.paths import Waypoint, plan_waypoints
-from mrta.plan import Plan
-from mrta.problem import Problem
+
+if TYPE_CHECKING:
+    from mrta.paths import Waypoint
+    from mrta.plan import Plan
+    from mrta.problem import Problem
 
 
 def _waypoints(problem: Problem, plan: Plan, spec: str | None) -> dict[str, list[Waypoint]]:
     """Straight lines, or paths around the walls of the map named by ``--map``."""
+    from mrta.paths import plan_waypoints
+
     return plan_waypoints(problem, plan, load_grid(spec))
 
 
