@@ -23,7 +23,9 @@ def test_values_are_stored_as_floats_and_the_lane_follows_the_radius() -> None:
     "settings, message",
     [
         ({"dt": 0}, "'dt' must be > 0"),
-        ({"dt": 2.0}, "'dt' must be at most 1 s"),
+        ({"dt": 2.0}, r"'dt' must lie in \[0.001, 1\] s"),
+        ({"dt": 1e-5}, r"'dt' must lie in \[0.001, 1\] s"),
+        ({"dwell_dropoff": 1e300}, "'dwell_dropoff' must be at most"),
         ({"radius": float("nan")}, "'radius' must be > 0 and finite"),
         ({"dwell_pickup": -1}, "'dwell_pickup' must be >= 0"),
         ({"accel": True}, "'accel' must be a number"),

@@ -40,8 +40,8 @@ def test_milp_estimate_refuses_a_large_model(monkeypatch: pytest.MonkeyPatch) ->
 
 def test_matrices_too_large_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     """The cost matrices of a huge instance are estimated before they are built."""
-    monkeypatch.setenv("MRTA_MAX_MEMORY_GB", "0.001")
     problem = random_scenario(3, 2000, 10.0, 10.0, 0)
+    monkeypatch.setenv("MRTA_MAX_MEMORY_GB", "0.001")
     assert setup_bytes(3, 2000) > 1e6
     with pytest.raises(InputError, match="cost matrices of 2000 tasks x 3 robots"):
         solve(problem, "greedy")
