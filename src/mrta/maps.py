@@ -43,7 +43,7 @@ import yaml
 
 from mrta.errors import InputError, MrtaWarning
 from mrta.io import read_text, write_file, write_with
-from mrta.limits import as_float, check_nesting, coordinate, env_limit
+from mrta.limits import MAX_NESTING, as_float, check_nesting, coordinate, env_limit
 
 #: Radius of a TurtleBot3 Burger's footprint, in metres.
 DEFAULT_ROBOT_RADIUS = 0.105
@@ -672,6 +672,21 @@ def _read_image(meta: MapMetadata, where: str) -> tuple[np.ndarray, np.ndarray |
     return colour.mean(axis=-1), opaque
 
 
+def _check_bracket_depth(text: str, where: str) -> None:
+    """Refuse YAML whose ``[`` / ``{`` nest deeper than :data:`~mrta.limits.MAX_NESTING`.
+
+    PyYAML's parser recurses once per level and takes seconds to fail on a
+    few thousand; this counts the brackets first (it over-counts brackets in
+    quoted strings, which map files do not nest).
+    """
+    depth = deepest = 0
+    for ch in re.sub(r"[^\[\]{}]", "", text):
+        depth = depth + 1 if ch in "[{" else max(depth - 1, 0)
+        deepest = max(deepest, depth)
+    if deepest > MAX_NESTING:
+        raise InputError(f"{where} is nested more than {MAX_NESTING} levels deep")
+
+
 def read_map(path: str | Path) -> OccupancyGrid:
     """Read a ROS ``map_server`` map (YAML + image).
 
@@ -690,6 +705,7 @@ def read_map(path: str | Path) -> OccupancyGrid:
     path = Path(path)
     where = f"map {str(path)!r}"
     text = read_text(path, "map")
+    _check_bracket_depth(text, where)
     try:
         doc = yaml.load(text, Loader=_MapYamlLoader)
     except InputError as exc:  # a duplicate key

@@ -16,13 +16,14 @@ Stamps are 0: the node stamps them with the robot's clock when it sends them.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from mrta.errors import InputError
+from mrta.errors import InputError, MrtaWarning
 from mrta.io import atomic_folder
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan, check_plan
@@ -118,7 +119,9 @@ def check_namespaces(problem: Problem) -> None:
     """Raise :class:`InputError` if two robot ids map to one ROS namespace (``r-1``, ``r_1``)."""
     seen: dict[str, str] = {}
     for robot in problem.robots:
-        ns = ros_namespace(robot.id)
+        with warnings.catch_warnings():  # the export warns about renamed ids, once
+            warnings.simplefilter("ignore", MrtaWarning)
+            ns = ros_namespace(robot.id)
         if ns in seen:
             raise InputError(
                 f"robots {seen[ns]!r} and {robot.id!r} map to one ROS namespace {ns!r}; "
