@@ -57,6 +57,7 @@ nav:
   - ROS 2 export: export.md
   - Benchmarks and results: benchmarks.md
   - Command line: cli.md
+  - Robustness and limits: robustness.md
   - API reference:
       - mrta: api/index.md
       - mrta.solvers: api/solvers.md
