@@ -5,8 +5,10 @@ pheromone layers that guide every ant and are learned across iterations:
 
 - the *assignment layer* ``tau_assign[j, i]``: how good it has been for robot
   ``i`` to do task ``j``;
-- the *sequence layer* ``tau_seq[j, k]``: how good it has been to do task
-  ``k`` right after task ``j``.
+- the *sequence layer*: how good it has been to do task ``k`` right after
+  task ``j``, kept on the construction's candidate arcs only
+  (``tau_seq[j, c]`` for ``k = cand[j, c]``; every other arc shares one
+  value), so it takes ``O(m k)`` memory, not ``O(m**2)``.
 
 What differs, and why it reaches the optimum:
 
@@ -16,7 +18,10 @@ What differs, and why it reaches the optimum:
    plus the best plan's own successor) with probability proportional to
    ``tau_assign[k, i] * tau_seq[u, k] * (1 / C[u, k])**beta``: the assignment
    heuristic is the distance from where the robot *is* at that point of its
-   route, not from its start, so loads balance themselves.
+   route, not from its start, so loads balance themselves. Above
+   ``FOCUS_ABOVE_TASKS`` tasks the ants are *focused*: each follows the
+   best plan except in about ``focus`` freely chosen steps, so an iteration
+   stays cheap at 10 000 tasks (see ``docs/scale.md``).
 2. **MAX-MIN pheromone** (Stuetzle & Hoos): both layers live in
    ``[tau_min, 1]``, evaporate by ``rho`` and receive deposits from the
    iteration-best ant, and every ``best_every``-th iteration from the best
@@ -95,6 +100,13 @@ class ACOParams:
         Share of the tasks removed by one ruin (at least 2, at most ``ruin_max``).
     ruin_max
         Most tasks removed by one ruin.
+    focus
+        Focused ants: once a best plan exists, each ant chooses about this
+        many of its steps by the colony's rule and follows the best plan in
+        the others, so an iteration costs ``O(focus)`` local search instead of
+        ``O(m)``. 0: every step is chosen (the paper's construction). ``None``
+        (default): 0 up to :data:`FOCUS_ABOVE_TASKS` tasks, else
+        :data:`FOCUS_STEPS`.
     """
 
     ants: int = 8
@@ -109,6 +121,7 @@ class ACOParams:
     stall: int = 5
     ruin_fraction: float = 0.15
     ruin_max: int = 30
+    focus: int | None = None
 
     def __post_init__(self) -> None:
         check_positive("ants", self.ants)
@@ -123,6 +136,8 @@ class ACOParams:
         check_positive("stall", self.stall)
         check_fraction("ruin_fraction", self.ruin_fraction)
         check_positive("ruin_max", self.ruin_max)
+        if self.focus is not None:
+            check_positive("focus", self.focus, allow_zero=True)
         for name in (
             "ants",
             "iterations",
@@ -131,23 +146,33 @@ class ACOParams:
             "candidates",
             "stall",
             "ruin_max",
+            "focus",
         ):
-            if int(getattr(self, name)) != getattr(self, name):
+            if getattr(self, name) is not None and int(getattr(self, name)) != getattr(self, name):
                 value = getattr(self, name)
                 raise InputError(f"parameter {name!r} must be an integer, got {value}")
 
 
+#: Above this many tasks the ants are focused by default (see ``ACOParams.focus``).
+FOCUS_ABOVE_TASKS = 2000
+#: Freely chosen steps per focused ant by default.
+FOCUS_STEPS = 100
+
+
 @numba.njit(cache=True)
 def _construct(
-    C: np.ndarray,
+    C: ls.Arcs,
     m: int,
     n: int,
     cand: np.ndarray,
     eta: np.ndarray,
     tau_assign: np.ndarray,
     tau_seq: np.ndarray,
+    tau_rest: float,
     beta: float,
     q0: float,
+    best_succ: np.ndarray,
+    p_free: float,
     u: np.ndarray,
     order: np.ndarray,
     counts: np.ndarray,
@@ -155,8 +180,17 @@ def _construct(
     """One solution per ant (row of ``u``), all routes grown together.
 
     ``cand[x]`` are the candidate next tasks after node ``x`` (a task or a
-    depot), ``eta[x, c]`` their heuristic values ``(1 / C[x, cand])**beta``.
-    Writes ``order[a]`` (tasks robot by robot) and ``counts[a]`` (route lengths).
+    depot), ``eta[x, c]`` their heuristic values ``(1 / c(x, cand))**beta``
+    and ``tau_seq[x, c]`` their sequence pheromone; an arc off the candidate
+    lists has pheromone ``tau_rest``.
+
+    Focused ants (``p_free < 1``, after Skinderowicz's focused ACO for large
+    TSPs): a step is chosen by the rule above only with probability
+    ``p_free`` (``u[a, step, 2] < p_free``); otherwise a robot whose route
+    end has an open successor in the best plan (``best_succ``) takes it, so
+    the ant differs from the best plan in about ``p_free * m`` places and its
+    local search has only those to repair. Writes ``order[a]`` (tasks robot
+    by robot) and ``counts[a]`` (route lengths).
     """
     A = u.shape[0]
     K = cand.shape[1]
@@ -183,6 +217,23 @@ def _construct(
         for step in range(m):
             ua = u[a, step, 0]
             ub = u[a, step, 1]
+            ci = -1
+            ck = -1
+            if p_free < 1.0 and u[a, step, 2] >= p_free:
+                # follow the best plan: the first robot (from a random one on)
+                # whose route end's successor there is still open
+                i0 = min(int(ub * n), n - 1)
+                for di in range(n):
+                    i = (i0 + di) % n
+                    k = best_succ[ends[i]]
+                    if k >= 0 and not visited[k]:
+                        ci = i
+                        ck = k
+                        break
+            if ci >= 0:
+                num_unv = _take(ci, ck, m, visited, unv, where, num_unv, ends, first, nxt)
+                counts[a, ci] += 1
+                continue
             total = 0.0
             nb = 0
             for i in range(n):
@@ -193,14 +244,12 @@ def _construct(
                         continue
                     w = tau_assign[k, i] * eta[x, c]
                     if x < m:
-                        w *= tau_seq[x, k]
+                        w *= tau_seq[x, c]
                     bi[nb] = i
                     bk[nb] = k
                     bw[nb] = w
                     total += w
                     nb += 1
-            ci = -1
-            ck = -1
             if nb > 0 and total > 0.0:
                 if ua < q0:
                     best = -1.0
@@ -227,9 +276,9 @@ def _construct(
                 total = 0.0
                 for i in range(n):
                     x = ends[i]
-                    w = tau_assign[ck, i] * (1.0 / (C[x, ck] + 1e-9)) ** beta
+                    w = tau_assign[ck, i] * (1.0 / (ls.arc(C, x, ck) + 1e-9)) ** beta
                     if x < m:
-                        w *= tau_seq[x, ck]
+                        w *= _tau_of(cand, tau_seq, tau_rest, x, ck)
                     wr[i] = w
                     total += w
                 target = ub * total
@@ -240,18 +289,7 @@ def _construct(
                     if acc >= target:
                         ci = i
                         break
-            visited[ck] = True
-            wpos = where[ck]
-            last = unv[num_unv - 1]
-            unv[wpos] = last
-            where[last] = wpos
-            num_unv -= 1
-            x = ends[ci]
-            if x >= m:
-                first[ci] = ck
-            else:
-                nxt[x] = ck
-            ends[ci] = ck
+            num_unv = _take(ci, ck, m, visited, unv, where, num_unv, ends, first, nxt)
             counts[a, ci] += 1
         p = 0
         for i in range(n):
@@ -263,14 +301,63 @@ def _construct(
 
 
 @numba.njit(cache=True)
+def _take(
+    ci: int,
+    ck: int,
+    m: int,
+    visited: np.ndarray,
+    unv: np.ndarray,
+    where: np.ndarray,
+    num_unv: int,
+    ends: np.ndarray,
+    first: np.ndarray,
+    nxt: np.ndarray,
+) -> int:
+    """Append task ``ck`` to robot ``ci``'s route; the open list's new length."""
+    visited[ck] = True
+    wpos = where[ck]
+    last = unv[num_unv - 1]
+    unv[wpos] = last
+    where[last] = wpos
+    x = ends[ci]
+    if x >= m:
+        first[ci] = ck
+    else:
+        nxt[x] = ck
+    ends[ci] = ck
+    return num_unv - 1
+
+
+@numba.njit(cache=True)
+def _slot(cand: np.ndarray, x: int, k: int) -> int:
+    """Index of task ``k`` in node ``x``'s candidate list, or -1."""
+    for c in range(cand.shape[1]):
+        if cand[x, c] == k:
+            return c
+    return -1
+
+
+@numba.njit(cache=True)
+def _tau_of(cand: np.ndarray, tau_seq: np.ndarray, tau_rest: float, x: int, k: int) -> float:
+    """Sequence pheromone of the arc ``x -> k``."""
+    c = _slot(cand, x, k)
+    return float(tau_seq[x, c]) if c >= 0 else tau_rest
+
+
+@numba.njit(cache=True)
 def _deposit(
     m: int,
     tour: np.ndarray,
+    cand: np.ndarray,
     tau_assign: np.ndarray,
     tau_seq: np.ndarray,
     amount: float,
 ) -> None:
-    """Add ``amount`` to the (task, robot) and (task, next task) pairs of ``tour``."""
+    """Add ``amount`` to the (task, robot) and (task, next task) pairs of ``tour``.
+
+    The sequence layer lives on the candidate arcs only (``tau_seq[x, c]`` for
+    the arc ``x -> cand[x, c]``); a deposit on any other arc is dropped.
+    """
     N = tour.shape[0]
     r = 0
     prev = -1
@@ -282,7 +369,9 @@ def _deposit(
             continue
         tau_assign[x, r] += amount
         if prev >= 0:
-            tau_seq[prev, x] += amount
+            c = _slot(cand, prev, x)
+            if c >= 0:
+                tau_seq[prev, c] += amount
         prev = x
 
 
@@ -387,11 +476,12 @@ class _Colony:
         self.cand[:, :kc] = self.cand_out
         self.eta = np.zeros((self.N, kc + 1))
         if kc:
-            rows = np.arange(self.N)[:, None]
-            self.eta[:, :kc] = self._eta(self.C[rows, self.cand_out])
+            self.eta[:, :kc] = self._eta(ls.arc_values(self.C, np.arange(self.N), self.cand_out))
         self._near: np.ndarray | None = None  # built when ruin and recreate first runs
         self.tau_assign = np.ones((m, n))
-        self.tau_seq = np.ones((m, m))
+        # sequence layer on the construction candidates only: O(N k), not O(m^2)
+        self.tau_seq = np.ones((self.N, kc + 1))
+        self.tau_rest = 1.0  # every arc off the candidate lists
         self.state = ls.TourState(self.C, m)
         self.best_tour = np.empty(self.N, dtype=np.int64)
         self.best_cost = math.inf
@@ -404,8 +494,7 @@ class _Colony:
         if self._near is None:
             m = self.m
             near_k = min(max(2 * int(self.params.candidates), 20), max(m - 1, 0))
-            T = np.asarray(self.costs.T)
-            self._near = ls.smallest_k(np.minimum(T, T.T), near_k)
+            self._near = ls.near_lists(np.asarray(self.costs.T), near_k)
         return self._near
 
     def _eta(self, c: np.ndarray) -> np.ndarray:
@@ -433,6 +522,7 @@ class _Colony:
                 st.route,
                 st.F,
                 st.R,
+                st.A,
                 st.queue,
                 st.inq,
                 st.qs,
@@ -451,13 +541,17 @@ class _Colony:
             self.best_succ = _task_succ(self.best_tour, self.m)
             kc = self.cand_out.shape[1]
             bs = self.best_succ
-            self.cand[:, kc] = -1
             missing = bs >= 0
             if kc:
                 missing &= ~(self.cand_out == bs[:, None]).any(axis=1)
             rows = np.flatnonzero(missing)
+            old = self.cand[:, kc].copy()
+            self.cand[:, kc] = -1
             self.cand[rows, kc] = bs[rows]
-            self.eta[rows, kc] = self._eta(self.C[rows, bs[rows]])
+            self.eta[rows, kc] = self._eta(ls.arc_values(self.C, rows, bs[rows, None]))[:, 0]
+            # an arc new to the slot starts with the pheromone of arcs off the lists
+            fresh = self.cand[:, kc] != old
+            self.tau_seq[fresh, kc] = self.tau_rest
             return True
         return False
 
@@ -465,12 +559,14 @@ class _Colony:
         """One iteration of ``A`` ants; the iteration-best tour and cost (None if stopped)."""
         p = self.params
         m, n = self.m, self.n
-        u = self.rng.random((A, m, 2))
+        focus = p.focus if p.focus is not None else (FOCUS_STEPS if m > FOCUS_ABOVE_TASKS else 0)
+        p_free = min(1.0, focus / m) if focus and math.isfinite(self.best_cost) else 1.0
+        u = self.rng.random((A, m, 2 if p_free >= 1.0 else 3))
         order = np.empty((A, m), dtype=np.int64)
         counts = np.empty((A, n), dtype=np.int64)
         _construct(
-            self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq,
-            float(p.beta), float(p.q0), u, order, counts,
+            self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq, self.tau_rest,
+            float(p.beta), float(p.q0), self.best_succ, p_free, u, order, counts,
         )  # fmt: skip
         st = self.state
         ib_cost = math.inf
@@ -497,8 +593,9 @@ class _Colony:
         for tau in (self.tau_assign, self.tau_seq):
             tau *= 1.0 - rho
             np.maximum(tau, lo, out=tau)
+        self.tau_rest = max(lo, self.tau_rest * (1.0 - rho))
         amount = rho * (self.best_cost + self.L_sum) / (cost + self.L_sum) if cost > 0 else rho
-        _deposit(self.m, tour, self.tau_assign, self.tau_seq, amount)
+        _deposit(self.m, tour, self.cand, self.tau_assign, self.tau_seq, amount)
         np.minimum(self.tau_assign, 1.0, out=self.tau_assign)
         np.minimum(self.tau_seq, 1.0, out=self.tau_seq)
 
