@@ -186,9 +186,10 @@ def solve(
     prm = make_params(impl.Params, params)
     seed = check_seed(seed)
     obj = parse_objective(objective)
-    check_solver_memory(solver, prm, problem.num_robots, problem.num_tasks)
     if costs is None:
         check_setup_memory(problem.num_robots, problem.num_tasks)
+    check_solver_memory(solver, prm, problem.num_robots, problem.num_tasks)
+    if costs is None:
         costs = euclidean_costs(problem)
     if costs.num_robots != problem.num_robots or costs.num_tasks != problem.num_tasks:
         raise InputError("cost matrices do not match the problem's robots and tasks")

@@ -28,9 +28,16 @@ _DOUBLE = 8.0
 
 
 def setup_bytes(num_robots: int, num_tasks: int) -> float:
-    """Peak bytes of building Euclidean cost matrices: S, T, L and the differences of T."""
+    """Peak bytes of the cost matrices: S and L in float64, T as :mod:`mrta.costs` stores it.
+
+    (T is float32 above :data:`mrta.costs.FLOAT32_ABOVE_TASKS` tasks; half
+    as much again is allowed for the set-up of geodesic matrices.)
+    """
+    from mrta.costs import FLOAT32_ABOVE_TASKS
+
     n, m = float(num_robots), float(num_tasks)
-    return _DOUBLE * (n * m + m) + 4 * _DOUBLE * m * m
+    t_entry = 4.0 if num_tasks > FLOAT32_ABOVE_TASKS else _DOUBLE
+    return _DOUBLE * (n * m + m) + 1.5 * t_entry * m * m
 
 
 def check_setup_memory(num_robots: int, num_tasks: int) -> None:
@@ -73,6 +80,8 @@ def solver_bytes(name: str, params: Any, num_robots: int, num_tasks: int) -> tup
             moves * MILP_BYTES_PER_VARIABLE + threads,
             f"a model of {moves} move variables ({num_tasks} tasks)",
         )
+    if name == "greedy":  # insertion costs and the stacked S/T: two tasks x nodes arrays
+        return 2 * _DOUBLE * m * (n + m), f"{num_tasks} tasks"
     return 2 * _DOUBLE * m * (n + 1), f"{num_tasks} tasks"
 
 
