@@ -69,6 +69,9 @@ def _insert(costs: CostMatrices, budget: Budget | None) -> tuple[list[list[int]]
     n, m = S.shape
     if m == 0:
         return [[] for _ in range(n)], False
+    if budget is not None and budget.exhausted():  # before the tasks x nodes tables
+        routes: list[list[int]] = [[] for _ in range(n)]
+        return (routes, True) if append_rest(costs, routes, np.ones(m, dtype=bool)) else None
     # Nodes 0..n-1 are robot starts, n..n+m-1 tasks; succ is -1 at a route's end.
     succ = np.full(n + m, -1, dtype=np.int64)
     robot_of = np.full(n + m, -1, dtype=np.int64)
