@@ -58,6 +58,7 @@ nav:
   - HTTP service and live page: serve.md
   - Benchmarks and results: benchmarks.md
   - Command line: cli.md
+  - Robustness and limits: robustness.md
   - API reference:
       - mrta: api/index.md
       - mrta.solvers: api/solvers.md

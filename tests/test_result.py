@@ -1,8 +1,9 @@
-"""``mrta.solve`` and its Result: cost checks, gap, summary and the plan JSON."""
+"""``mrta.solve`` and its Result: cost checks, gap, summary, plan JSON; the limit covers set-up."""
 
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,9 @@ import pytest
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError
 from mrta.generate import paper_scenario
-from mrta.plan import plan_from_dict
+from mrta.plan import check_plan, plan_from_dict
 from mrta.result import Result, solve
+from mrta.solvers import SOLVERS, Budget
 
 
 @pytest.fixture
@@ -89,3 +91,22 @@ def test_matrices_of_another_problem_are_refused() -> None:
     other = euclidean_costs(paper_scenario(4, 0))
     with pytest.raises(InputError, match="do not match"):
         solve(paper_scenario(3, 0), "greedy", costs=other)
+
+
+@pytest.mark.parametrize("solver", sorted(SOLVERS))
+def test_limit_spent_in_set_up_still_gives_a_valid_plan(solver: str) -> None:
+    """A budget used up before the solver starts gives a valid construction, and says so."""
+    problem = paper_scenario(20, 0)
+    budget = Budget(0.01)
+    time.sleep(0.02)  # the set-up (maps, matrices) took longer than the limit
+    result = solve(problem, solver, budget=budget)
+    check_plan(problem, result.plan)
+    assert result.status == "time_limit"
+    assert result.note is not None and "during the set-up" in result.note
+    assert "during the set-up" in result.summary()
+
+
+def test_set_up_time_is_counted() -> None:
+    """The clock starts when solve is called: set-up time is reported and inside the limit."""
+    result = solve(paper_scenario(10, 0), "greedy", time_limit=60)
+    assert 0 <= result.setup_s < 60 and result.note is None

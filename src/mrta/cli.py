@@ -1,24 +1,31 @@
 """The ``mrta`` command line.
 
-Every user error (bad file, bad field, bad parameter) is printed as one line
-``mrta: error: ...`` on stderr with exit code 2 and no traceback.
+Every failure (bad file, bad field, bad parameter, an output that cannot be
+written, memory, overflow, nesting) is printed as one line ``mrta: error: ...``
+on stderr with exit code 2 and no traceback; Ctrl-C exits with 130. ``--debug``
+(anywhere on the command line, or ``MRTA_DEBUG=1``) shows the traceback too.
+Exit codes: 0 done, 1 ``simulate`` finished with a stuck robot or a
+collision, 2 error, 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
+import traceback
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
 from mrta.errors import MrtaError, MrtaWarning
+from mrta.io import check_output_file, check_picture_file, write_with
+from mrta.loaders import load_free_space, load_instance, load_plan_data
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver
 
 # The library is imported inside the commands, so that ``mrta --help`` stays fast.
@@ -150,13 +157,7 @@ def _progress_bar(
 
 def _free_space(args: argparse.Namespace) -> FreeSpace | None:
     """The inflated map named by ``--map`` (``None`` without one)."""
-    if args.map is None:
-        if args.robot_radius is not None or args.safety_margin is not None:
-            raise MrtaError("--robot-radius and --safety-margin need --map")
-        return None
-    from mrta.maps import as_free_space, load_map
-
-    return as_free_space(load_map(args.map), args.robot_radius, args.safety_margin)
+    return load_free_space(args.map, args.robot_radius, args.safety_margin)
 
 
 def _map_costs(problem: Problem, space: FreeSpace | None) -> CostMatrices | None:
@@ -164,6 +165,9 @@ def _map_costs(problem: Problem, space: FreeSpace | None) -> CostMatrices | None
     if space is None:
         return None
     from mrta.geodesic import geodesic_costs
+    from mrta.solvers.memory import check_setup_memory
+
+    check_setup_memory(problem.num_robots, problem.num_tasks)
 
     return geodesic_costs(problem, space, progress=problem.num_tasks >= 200)
 
@@ -183,52 +187,57 @@ def _report(
         result.write(problem, out)
         print(f"plan written to {out}")
     if plot:
-        from mrta.plotting import plot_routes
-
-        waypoints = None
-        if space is not None:
-            from mrta.paths import plan_waypoints
-
-            waypoints = plan_waypoints(problem, result.plan, space)
-        ev = result.evaluation
-        title = (
-            f"{problem.name}: {result.solver}, objective {result.objective.name}, "
-            f"seed {result.seed}\n"
-            f"total distance {result.cost:.2f} m, makespan {ev.makespan:.0f} s, "
-            f"mean delivery {ev.mean_delivery_time:.0f} s"
-        )
-        if space is not None:
-            title += " (geodesic)"
-        finish = {rid: s.finish for rid, s in ev.robots.items()}
-        plot_routes(
-            problem,
-            result.plan,
-            plot,
-            title=title,
-            grid=space,
-            waypoints=waypoints,
-            finish=finish,
-        )
+        _plot(problem, result, plot, space)
         print(f"route picture written to {plot}")
+
+
+def _plot(problem: Problem, result: Result, plot: str, space: FreeSpace | None) -> None:
+    """Draw the routes of ``result`` into ``plot`` (written beside, then renamed)."""
+    from mrta.plotting import plot_routes
+
+    waypoints = None
+    if space is not None:
+        from mrta.paths import plan_waypoints
+
+        waypoints = plan_waypoints(problem, result.plan, space)
+    ev = result.evaluation
+    title = (
+        f"{problem.name}: {result.solver}, objective {result.objective.name}, "
+        f"seed {result.seed}\n"
+        f"total distance {result.cost:.2f} m, makespan {ev.makespan:.0f} s, "
+        f"mean delivery {ev.mean_delivery_time:.0f} s"
+    )
+    if space is not None:
+        title += " (geodesic)"
+    finish = {rid: s.finish for rid, s in ev.robots.items()}
+    write_with(
+        plot,
+        "--plot",
+        lambda tmp: plot_routes(
+            problem, result.plan, tmp, title=title, grid=space, waypoints=waypoints, finish=finish
+        ),
+    )
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
-    from mrta.problem import read_instance
     from mrta.result import solve
-    from mrta.solvers import Budget
+    from mrta.solvers import Budget, make_params
+    from mrta.solvers.memory import check_solver_memory
 
-    problem = read_instance(args.instance)
     _check_output(args.out, "--out")
     _check_output(args.plot, "--plot")
-    space = _free_space(args)
-    costs = _map_costs(problem, space)
     params = _parse_params(args.param)
-    get_solver(args.solver)  # load compiled code before the clock starts
+    problem = load_instance(args.instance, matrices=True)
     unit = "m" if args.objective.is_distance else ""
     with _progress_bar(args.solver, args.time_limit, unit) as progress:
+        # the clock starts before the set-up (map, matrices, compilation): the limit covers it
         budget = Budget(args.time_limit, on_progress=progress)
         with _stop_on_ctrl_c(budget):
+            prm = make_params(get_solver(args.solver).Params, params)
+            check_solver_memory(args.solver, prm, problem.num_robots, problem.num_tasks)
+            space = _free_space(args)
+            costs = _map_costs(problem, space)
             result = solve(
                 problem,
                 args.solver,
@@ -247,6 +256,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     from mrta.generate import paper_scenario, random_scenario
     from mrta.problem import write_instance
 
+    _check_output(args.out, "--out")
     space = _free_space(args)
     stream_only = (args.rate, args.duration, args.failures, args.downtime)
     if args.scenario == "stream":
@@ -270,6 +280,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             args.seed,
         )
     out = args.out or f"{problem.name}.json"
+    _check_output(out, "--out")
     write_instance(problem, out)
     print(f"{problem.name}: {problem.num_robots} robots, {problem.num_tasks} tasks -> {out}")
     return 0
@@ -328,12 +339,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
     from mrta.objectives import parse_objective
-    from mrta.plan import evaluate, plan_from_dict
-    from mrta.problem import read_instance, read_json
+    from mrta.plan import evaluate
 
-    problem = read_instance(args.instance)
-    data = read_json(args.plan, "plan")
-    plan = plan_from_dict(data)
+    problem = load_instance(args.instance, matrices=True)
+    plan, data = load_plan_data(problem, args.plan)
     space = _free_space(args)
     obj = args.objective
     if obj is None:  # score by the objective the plan file names, if it names a valid one
@@ -363,14 +372,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evaluation) -> None:
-    """Warn when a plan file was made for another instance or metric, or scored differently."""
-    name = data.get("instance")
-    if isinstance(name, str) and name != problem.name:
-        warnings.warn(
-            f"the plan was made for instance {name!r}, not {problem.name!r}",
-            MrtaWarning,
-            stacklevel=2,
-        )
+    """Warn when a plan file was scored on another metric, or scored differently.
+
+    (A plan of another instance is an error, in :func:`mrta.loaders.load_plan_data`.)
+    """
     metric = data.get("metric")
     if isinstance(metric, str) and metric != evaluation.metric:
         warnings.warn(
@@ -408,11 +413,7 @@ def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evalua
             checks.append((f"pickup time of {tid!r}", entry.get("pickup_s"), times.pickup_s))
             checks.append((f"drop-off time of {tid!r}", entry.get("dropoff_s"), times.dropoff_s))
     for what, stored, recomputed in checks:
-        if (
-            isinstance(stored, (int, float))
-            and not isinstance(stored, bool)
-            and not math.isclose(stored, recomputed, rel_tol=1e-6, abs_tol=1e-6)
-        ):
+        if _differs(stored, recomputed):
             warnings.warn(
                 f"the plan file says {what} {stored}, recomputed {recomputed:.6g}",
                 MrtaWarning,
@@ -421,23 +422,23 @@ def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evalua
             return
 
 
-def _check_output(path: str | None, what: str) -> None:
-    """Fail before solving if an output file cannot be written."""
-    if path is None:
-        return
-    parent = Path(path).resolve().parent
-    if not parent.is_dir():
-        raise MrtaError(f"{what} {path!r}: folder {str(parent)!r} does not exist")
-    if what == "--plot":
-        from matplotlib.figure import Figure
+def _differs(stored: Any, recomputed: float) -> bool:
+    """Whether a number from a plan file differs from the recomputed one (huge ints too)."""
+    if isinstance(stored, bool) or not isinstance(stored, (int, float)):
+        return False
+    try:
+        value = float(stored)
+    except OverflowError:
+        return True
+    return not math.isclose(value, recomputed, rel_tol=1e-6, abs_tol=1e-6)
 
-        suffix = Path(path).suffix.lower().lstrip(".")
-        formats = Figure().canvas.get_supported_filetypes()
-        if suffix not in formats:
-            raise MrtaError(
-                f"--plot {path!r}: unknown picture format {suffix!r}; use one of "
-                f"{', '.join(sorted(formats))}"
-            )
+
+def _check_output(path: str | None, what: str) -> None:
+    """Fail before any work if an output file cannot be written."""
+    if what == "--plot":
+        check_picture_file(path, what)
+    else:
+        check_output_file(path, what)
 
 
 def _add_map_options(p: argparse.ArgumentParser, what: str) -> None:
@@ -579,25 +580,55 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_INTERRUPTED = 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``mrta`` with ``argv``; return the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run ``mrta`` with ``argv``; return the exit code (see the module docstring)."""
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args_in or os.environ.get("MRTA_DEBUG", "") not in ("", "0")
+    args_in = [a for a in args_in if a != "--debug"]
     try:
+        parser = build_parser()
+        args = parser.parse_args(args_in)
         with warnings.catch_warnings():
             warnings.simplefilter("always")
             warnings.showwarning = _show_warning
             return int(args.func(args))
-    except (MrtaError, ValueError) as exc:
-        print(f"mrta: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except OSError as exc:
-        name = f" {exc.filename!r}" if exc.filename else ""
-        print(f"mrta: error: {exc.strerror or exc}{name}", file=sys.stderr)
-        return EXIT_USAGE
     except KeyboardInterrupt:
-        print("mrta: aborted", file=sys.stderr)
-        return 130
+        if debug:
+            traceback.print_exc()
+        print("mrta: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"mrta: error: {describe_error(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def describe_error(exc: BaseException) -> str:
+    """One line saying what went wrong, for any exception that reaches the CLI."""
+    if isinstance(exc, (MrtaError, ValueError)):
+        text = str(exc)
+    elif isinstance(exc, MemoryError):
+        text = (
+            "out of memory; the problem or a parameter is too large for this machine "
+            "(fewer tasks, a smaller map or smaller solver parameters)"
+        )
+    elif isinstance(exc, RecursionError):
+        text = "an input is nested too deeply to be processed"
+    elif isinstance(exc, OverflowError):
+        text = f"a number is too large to compute with ({exc})"
+    elif isinstance(exc, OSError):
+        name = f" {exc.filename!r}" if exc.filename else ""
+        text = f"{exc.strerror or exc}{name}"
+    else:
+        text = (
+            f"internal error: {type(exc).__name__}: {exc} (run again with --debug for the "
+            "traceback, and please report it)"
+        )
+    return " ".join(text.split()) or type(exc).__name__
 
 
 def _show_warning(
@@ -607,6 +638,7 @@ def _show_warning(
 
 
 def _entry() -> None:
+    """The ``mrta`` console script (see :mod:`mrta.console`, which imports this lazily)."""
     sys.exit(main())
 
 

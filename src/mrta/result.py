@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Mapping
@@ -13,11 +12,13 @@ from typing import Any
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError, MrtaError
 from mrta.generate import check_seed
+from mrta.io import write_json
 from mrta.objectives import Objective, evaluator_for, parse_objective
 from mrta.plan import Evaluation, Plan, evaluate, plan_to_dict
 from mrta.problem import Problem
 from mrta.solvers import DEFAULT_SOLVER, Budget, get_solver, make_params
 from mrta.solvers.base import check_objective
+from mrta.solvers.memory import check_setup_memory, check_solver_memory
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,12 @@ class Result:
         ``"optimal"`` (proven), ``"feasible"``, ``"time_limit"``, ``"interrupted"``.
     lower_bound
         Proven lower bound on the optimal objective value, if known.
+    setup_s
+        Seconds from the start of the time budget to the solver's start
+        (cost matrices, compilation): the time limit covers them too.
+    note
+        What the user should know about how the plan came about, e.g. that
+        the time limit ran out during the set-up.
     """
 
     plan: Plan
@@ -52,6 +59,8 @@ class Result:
     history: list[float] = field(default_factory=list)
     status: str = "feasible"
     lower_bound: float | None = None
+    setup_s: float = 0.0
+    note: str | None = None
 
     @property
     def cost(self) -> float:
@@ -78,6 +87,8 @@ class Result:
     def summary(self) -> str:
         """One line: solver, objective value, status, runtime."""
         gap = "" if self.gap is None else f", gap {100 * self.gap:.2f}%"
+        setup = f" after {self.setup_s:.1f} s of set-up" if self.setup_s >= 0.1 else ""
+        note = f"; {self.note}" if self.note else ""
         ev = self.evaluation
         if self.objective.is_distance:
             head = f"total distance {self.cost:.2f} m"
@@ -88,7 +99,7 @@ class Result:
             )
         return (
             f"{self.solver}: {head} ({self.status}{gap}), "
-            f"{self.num_iterations} iterations in {self.runtime_s:.3f} s"
+            f"{self.num_iterations} iterations in {self.runtime_s:.3f} s{setup}{note}"
         )
 
     def to_dict(self, problem: Problem) -> dict[str, Any]:
@@ -110,7 +121,7 @@ class Result:
 
     def write(self, problem: Problem, path: str | Path) -> None:
         """Write plan JSON to ``path``."""
-        Path(path).write_text(json.dumps(self.to_dict(problem), indent=2) + "\n", encoding="utf-8")
+        write_json(path, self.to_dict(problem), "plan")
 
 
 def solve(
@@ -137,14 +148,18 @@ def solve(
         Seed of the solver's random generator; same seed, same plan when the
         solver is stopped by iterations rather than time.
     time_limit
-        Wall-clock seconds for the solver, or ``None``.
+        Wall-clock seconds for the whole solve, or ``None``. The clock starts
+        when ``solve`` is called, so building the cost matrices counts; when
+        the set-up alone uses the limit up, the solver returns its first
+        construction (status ``"time_limit"``) and :attr:`Result.note` says so.
     params
         Solver parameters by name (values may be strings, as from the CLI).
     costs
         Cost matrices to plan on; Euclidean when not given.
     budget
         A :class:`~mrta.solvers.Budget` to use instead of ``time_limit`` (lets
-        a caller request a clean stop, e.g. on Ctrl-C).
+        a caller request a clean stop, e.g. on Ctrl-C, and start the clock
+        before its own set-up, e.g. geodesic matrices).
     objective
         ``"distance"`` (default), ``"makespan"``, ``"delivery"`` or weights
         such as ``"distance=1,makespan=0.5"`` (see :mod:`mrta.objectives`).
@@ -154,8 +169,9 @@ def solve(
     Raises
     ------
     InputError
-        For an unknown solver, parameter or bad value, or an objective the
-        solver cannot optimise.
+        For an unknown solver, parameter or bad value, an objective the
+        solver cannot optimise, or a problem or parameter whose memory
+        estimate exceeds the free memory (:mod:`mrta.solvers.memory`).
 
     Examples
     --------
@@ -164,10 +180,15 @@ def solve(
     >>> solve(p, "aco-paper", seed=1).cost
     9.0
     """
+    if budget is None:
+        budget = Budget(time_limit)  # started now: the limit covers the set-up
     impl = get_solver(solver)
     prm = make_params(impl.Params, params)
     seed = check_seed(seed)
     obj = parse_objective(objective)
+    if costs is None:
+        check_setup_memory(problem.num_robots, problem.num_tasks)
+    check_solver_memory(solver, prm, problem.num_robots, problem.num_tasks)
     if costs is None:
         costs = euclidean_costs(problem)
     if costs.num_robots != problem.num_robots or costs.num_tasks != problem.num_tasks:
@@ -175,8 +196,13 @@ def solve(
     evaluator = evaluator_for(problem, costs, obj)
     check_objective(impl, evaluator)
     start = None if initial is None else initial.to_indices(problem)
-    if budget is None:
-        budget = Budget(time_limit)
+    setup_s = budget.elapsed()
+    note = None
+    if budget.time_limit is not None and budget.exhausted() and not budget.stop_requested:
+        note = (
+            f"the time limit of {budget.time_limit:g} s ran out during the set-up "
+            f"({setup_s:.1f} s); this is the solver's first construction"
+        )
     t0 = time.perf_counter()
     out = impl.solve(costs, prm, seed, budget, evaluator, start)
     runtime = time.perf_counter() - t0
@@ -198,4 +224,6 @@ def solve(
         history=list(out.history),
         status=out.status,
         lower_bound=out.lower_bound,
+        setup_s=setup_s,
+        note=note,
     )

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mrta.errors import InputError, MrtaWarning
+from mrta.errors import InputError, MrtaWarning, OutputError
 from mrta.generate import paper_scenario
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
@@ -130,11 +130,17 @@ def test_rosbag_round_trip(planned: tuple[Problem, Plan], tmp_path: Path, storag
             assert got == pytest.approx(exp)
 
 
-def test_rosbag_refuses_existing_folder(planned: tuple[Problem, Plan], tmp_path: Path) -> None:
-    """rosbag2 never overwrites: an existing folder is an input error."""
+def test_rosbag_refuses_a_foreign_folder(planned: tuple[Problem, Plan], tmp_path: Path) -> None:
+    """A folder with files mrta did not write is kept and refused; force replaces it whole."""
     problem, plan = planned
-    with pytest.raises(InputError, match="already exists"):
-        export_rosbag(problem, plan, tmp_path)
+    (tmp_path / "bag").mkdir()
+    (tmp_path / "bag" / "data.txt").write_text("mine")
+    with pytest.raises(OutputError, match=r"data\.txt"):
+        export_rosbag(problem, plan, tmp_path / "bag")
+    assert (tmp_path / "bag" / "data.txt").read_text() == "mine"
+    export_rosbag(problem, plan, tmp_path / "bag", force=True)
+    assert not (tmp_path / "bag" / "data.txt").exists()
+    assert set(read_rosbag(tmp_path / "bag")) == {"/r0/plan", "/r1/plan", "/r2/plan"}
 
 
 def test_export_rejects_plan_of_another_instance(tmp_path: Path) -> None:
@@ -160,3 +166,47 @@ def test_robot_ids_that_are_not_ros_names_warn() -> None:
         assert ros_namespace("robot-1") == "/robot_1"
     with pytest.warns(MrtaWarning):
         assert ros_namespace("7") == "/robot_7"
+
+
+def test_rosbag_full_disk_leaves_no_partial_bag(
+    planned: tuple[Problem, Plan], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """sqlite failing half-way (a full disk) is one OutputError, and no partial bag is left."""
+    import sqlite3
+
+    from rosbags.rosbag2 import Writer
+
+    problem, plan = planned
+
+    def full(self: object, *args: object, **kwargs: object) -> None:
+        raise sqlite3.OperationalError("database or disk is full")
+
+    monkeypatch.setattr(Writer, "write", full)
+    with pytest.raises(OutputError, match="database or disk is full"):
+        export_rosbag(problem, plan, tmp_path / "bag")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_nav2_failure_half_way_keeps_the_old_mission(
+    planned: tuple[Problem, Plan], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A failure after the first robot file leaves the old mission folder as it was."""
+    import mrta.ros.nav2 as nav2
+
+    problem, plan = planned
+    export_nav2(problem, plan, tmp_path / "m")
+    before = {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()}
+    calls = []
+    real = nav2.robot_mission_dict
+
+    def fail_second(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(nav2, "robot_mission_dict", fail_second)
+    with pytest.raises(OutputError, match="No space left"):
+        export_nav2(problem, plan, tmp_path / "m")
+    assert {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["m"]

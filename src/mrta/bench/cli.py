@@ -16,7 +16,11 @@ from mrta.bench.defaults import (
     default_solvers,
 )
 from mrta.errors import InputError
+from mrta.io import check_writable_folder
 from mrta.solvers import SOLVERS
+
+#: Most solves one ``mrta bench paper`` may ask for (sizes x runs x solvers).
+MAX_BENCH_SOLVES = 1_000_000
 
 
 def default_workers() -> int:
@@ -80,6 +84,14 @@ def cmd_bench_paper(args: argparse.Namespace) -> int:
     Exit code 1 (after writing everything) when a simulated run collided or a
     robot got stuck, as ``mrta simulate``.
     """
+    check_writable_folder(args.out, "--out")  # before the runs, not after them
+    num_solves = len(args.sizes) * args.runs * len(args.solvers)
+    if num_solves > MAX_BENCH_SOLVES:
+        raise InputError(
+            f"--sizes x --runs x --solvers asks for {num_solves} solves, more than "
+            f"{MAX_BENCH_SOLVES}; use fewer runs"
+        )
+
     from mrta.bench.paper import run_paper_bench
 
     result = run_paper_bench(

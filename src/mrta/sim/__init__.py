@@ -17,7 +17,7 @@ from mrta._lazy import attach
 
 if TYPE_CHECKING:
     from mrta.sim.config import SimConfig
-    from mrta.sim.engine import SimTimes, sim_columns, simulate, simulated_times
+    from mrta.sim.engine import simulate
     from mrta.sim.result import RobotSimStats, SimEvent, SimResult, format_sim_table
     from mrta.sim.world import SimObstacles
 
@@ -25,7 +25,7 @@ __getattr__, __dir__ = attach(
     __name__,
     {
         "mrta.sim.config": ["SimConfig"],
-        "mrta.sim.engine": ["SimTimes", "sim_columns", "simulate", "simulated_times"],
+        "mrta.sim.engine": ["simulate"],
         "mrta.sim.result": ["RobotSimStats", "SimEvent", "SimResult", "format_sim_table"],
         "mrta.sim.world": ["SimObstacles"],
     },
@@ -37,9 +37,6 @@ __all__ = [
     "SimEvent",
     "SimObstacles",
     "SimResult",
-    "SimTimes",
     "format_sim_table",
-    "sim_columns",
     "simulate",
-    "simulated_times",
 ]
