@@ -101,11 +101,21 @@ def plan_waypoints(
 
     space = as_free_space(grid, robot_radius, safety_margin)
     check_points(problem, space)
-    return {rid: _around_obstacles(space, rid, stops) for rid, stops in out.items()}
+    return {rid: route_around_obstacles(space, rid, stops) for rid, stops in out.items()}
 
 
-def _around_obstacles(space: FreeSpace, robot_id: str, stops: list[Waypoint]) -> list[Waypoint]:
-    """``stops`` with ``via`` waypoints inserted so that each segment is collision-free."""
+def route_around_obstacles(
+    space: FreeSpace, robot_id: str, stops: list[Waypoint]
+) -> list[Waypoint]:
+    """``stops`` with ``via`` waypoints inserted so that each segment is collision-free.
+
+    Raises
+    ------
+    InputError
+        If a stop is off the map or in an obstacle of ``space``.
+    UnreachableError
+        If the robot cannot drive from one stop to the next.
+    """
     from mrta.geodesic import shortest_path
 
     pts = [stops[0]]

@@ -33,13 +33,13 @@ def files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> tuple[Path, Pat
 
 
 def test_export_nav2_and_rosbag(files: tuple[Path, Path], tmp_path: Path, capsys) -> None:
-    """Both exports write readable output and say how to use it on Humble."""
+    """Both exports write readable output and say how to use them."""
     inst, plan = files
     code, out, err = run(
         ["export", "nav2", str(inst), str(plan), "--out", str(tmp_path / "n")], capsys
     )
     assert code == 0, err
-    assert "mrta.ros.node" in out
+    assert "FollowWaypoints" in out
     assert set(load_mission(tmp_path / "n")) == {"r0", "r1", "r2"}
     code, out, err = run(
         ["export", "rosbag", str(inst), str(plan), "--out", str(tmp_path / "b")], capsys

@@ -23,7 +23,7 @@ from mrta.ros import (
     ros_namespace,
     waypoint_poses,
 )
-from mrta.ros.node import quaternion_to_yaw, yaw_to_quaternion
+from mrta.ros.mission import quaternion_to_yaw, yaw_to_quaternion
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,10 @@
 Each waypoint is a ``geometry_msgs/PoseStamped`` written as plain data
 (``header.frame_id``, ``header.stamp``, ``pose.position``,
 ``pose.orientation`` as a quaternion facing the next point), the list
-``nav2_simple_commander``'s ``BasicNavigator.followWaypoints`` takes once each
-mapping is turned into a message (:func:`mrta.ros.node.fill_pose_stamped`).
-Stamps are 0: the node stamps them with the robot's clock when it sends them.
+Nav2's ``FollowWaypoints`` action (or ``nav2_simple_commander``'s
+``BasicNavigator.followWaypoints``) takes once each mapping is turned into a
+message. Stamps are 0: whoever sends them stamps them with the robot's clock.
+:func:`mrta.ros.mission.load_mission` reads such a folder back.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from mrta.errors import InputError
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan, check_plan
 from mrta.problem import Problem
-from mrta.ros.node import MISSION_FILE, MISSION_VERSION, pose_stamped_dict
+from mrta.ros.mission import MISSION_FILE, MISSION_VERSION, pose_stamped_dict
 from mrta.ros.poses import check_frame_id, ros_namespace, waypoint_poses
 
 
@@ -124,7 +125,7 @@ def export_nav2(
     }
     path = folder / MISSION_FILE
     path.write_text(
-        "# mrta mission: run `python3 -m mrta.ros.node THIS_FOLDER` on ROS 2 Humble\n"
+        "# mrta mission: Nav2 waypoints per robot (read back with mrta.ros.load_mission)\n"
         + yaml.safe_dump(index, sort_keys=False),
         encoding="utf-8",
     )

@@ -1,427 +1,383 @@
-"""Send an exported mrta mission to Nav2: every robot follows its waypoints.
+"""The mrta dispatcher as a ROS 2 node: robots' poses and task requests in, plans out.
 
-This file runs on a ROS 2 Humble machine with Nav2 up, one namespace per
-robot (e.g. ``nav2_bringup``'s multi-robot launch, or one ``bringup_launch``
-per robot with ``namespace:=r0``)::
+``mrta ros run`` (or ``python -m mrta.ros run``) starts it. Topics, for every
+robot ``R`` of the ``robots`` parameter (see ``docs/ros.md``):
 
-    source /opt/ros/humble/setup.bash
-    python3 node.py MISSION_DIR              # MISSION_DIR from `mrta export nav2`
-    python3 -m mrta.ros.node MISSION_DIR     # the same, where mrta is installed
+==========================  =====  =========================================  ==============
+topic                       dir    type                                       QoS
+==========================  =====  =========================================  ==============
+``/R/pose``                 in     ``geometry_msgs/PoseStamped``              best effort
+``/R/amcl_pose``            in     ``geometry_msgs/PoseWithCovarianceStamped`` any
+``/R/status``               in     ``std_msgs/String`` (JSON event)           reliable, any
+``/mrta/task_requests``     in     ``std_msgs/String`` (JSON task)            reliable, any
+``/R/plan``                 out    ``nav_msgs/Path``                          transient local
+``/mrta/assignments``       out    ``std_msgs/String`` (JSON)                 transient local
+``/mrta/task_responses``    out    ``std_msgs/String`` (JSON)                 transient local
+==========================  =====  =========================================  ==============
 
-For each robot in ``MISSION_DIR/mission.yaml`` it creates
-``nav2_simple_commander.robot_navigator.BasicNavigator(namespace=...)``,
-optionally publishes the robot's start as its initial pose, waits until that
-robot's Nav2 is active, sends all its waypoints with ``followWaypoints`` and
-then reports progress (current waypoint, the task it belongs to) until every
-robot has finished. Exit code 0 when every waypoint was reached.
-
-It needs only the Python standard library, PyYAML (``python3-yaml``, part of
-every ROS install), ``rclpy`` and ``nav2_simple_commander``; the ROS modules
-are imported inside :func:`run` only, so the file parses and its helpers run
-(and are tested) without ROS. It keeps to Python 3.10, Humble's Python.
+The node holds no planning logic: it turns messages into
+:class:`mrta.dispatch.Dispatcher` events (the dispatcher decides) and the
+dispatcher's plan into messages. With ``nav2_msgs`` importable it also sends
+each route to the robot's Nav2 ``NavigateThroughPoses`` server.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import math
-import sys
-import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+import traceback
+from collections.abc import Callable, Mapping
+from dataclasses import replace
 from typing import Any
 
-#: Name of the index file of an exported mission.
-MISSION_FILE = "mission.yaml"
-#: Format version written into ``mission.yaml``.
-MISSION_VERSION = 1
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+
+from mrta.errors import InputError, MrtaError
+from mrta.problem import Point, Robot, Task
+from mrta.ros import protocol
+from mrta.ros.convert import json_message, path_message, pose_point, stamp_of, text_message
+from mrta.ros.route import RobotRoute, robot_routes
+from mrta.ros.runtime import (
+    best_effort_qos,
+    latched_qos,
+    nav2_available,
+    reliable_qos,
+    subscribe_any,
+)
+from mrta.ros.settings import PARAMETERS, NodeSettings, settings_from_parameters
+
+#: Node name of the dispatcher.
+NODE_NAME = "mrta_dispatcher"
+#: Topic of task requests (in) and of the answers to them (out).
+REQUESTS_TOPIC = "/mrta/task_requests"
+RESPONSES_TOPIC = "/mrta/task_responses"
+#: Topic of the JSON plan published after every change.
+ASSIGNMENTS_TOPIC = "/mrta/assignments"
 
 
-class MissionError(ValueError):
-    """An exported mission folder or file is unreadable or malformed."""
+def _parameter(name: str, value: Any) -> Parameter:
+    return Parameter(name, value=value)
 
 
-def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """Quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` radians about z.
+class DispatcherNode(Node):  # type: ignore[misc]
+    """A :class:`~mrta.dispatch.Dispatcher` behind ROS 2 topics.
 
-    Examples
-    --------
-    >>> [round(c, 4) for c in yaw_to_quaternion(math.pi / 2)]
-    [0.0, 0.0, 0.7071, 0.7071]
-    """
-    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
-
-
-def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
-    """Yaw (rotation about z, radians in ``(-pi, pi]``) of a quaternion.
-
-    Examples
-    --------
-    >>> round(quaternion_to_yaw(*yaw_to_quaternion(-2.0)), 6)
-    -2.0
-    """
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def pose_stamped_dict(
-    x: float, y: float, yaw: float, frame_id: str = "map", stamp_ns: int = 0
-) -> dict[str, Any]:
-    """A ``geometry_msgs/PoseStamped`` as plain data (the layout of ``ros2 topic echo``)."""
-    qx, qy, qz, qw = yaw_to_quaternion(yaw)
-    return {
-        "header": {
-            "stamp": {
-                "sec": int(stamp_ns // 1_000_000_000),
-                "nanosec": int(stamp_ns % 1_000_000_000),
-            },
-            "frame_id": frame_id,
-        },
-        "pose": {
-            "position": {"x": float(x), "y": float(y), "z": 0.0},
-            "orientation": {"x": qx, "y": qy, "z": qz, "w": qw},
-        },
-    }
-
-
-@dataclass(frozen=True)
-class Pose2D:
-    """A planar pose read from a PoseStamped: metres and radians, in ``frame_id``."""
-
-    x: float
-    y: float
-    yaw: float
-    frame_id: str = "map"
-
-
-def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise MissionError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
-
-
-def _mapping(value: Any, where: str) -> dict[str, Any]:
-    if not isinstance(value, dict):
-        raise MissionError(f"{where}: expected a mapping, got {type(value).__name__}")
-    return value
-
-
-def pose_from_dict(data: Any, where: str) -> Pose2D:
-    """Read a PoseStamped-shaped mapping (``header``, ``pose.position``, ``pose.orientation``)."""
-    d = _mapping(data, where)
-    header = _mapping(d.get("header"), f"{where}.header")
-    frame = header.get("frame_id")
-    if not isinstance(frame, str) or not frame:
-        raise MissionError(f"{where}.header.frame_id: expected a frame name, got {frame!r}")
-    pose = _mapping(d.get("pose"), f"{where}.pose")
-    pos = _mapping(pose.get("position"), f"{where}.pose.position")
-    ori = _mapping(pose.get("orientation"), f"{where}.pose.orientation")
-    q = [_number(ori.get(k), f"{where}.pose.orientation.{k}") for k in ("x", "y", "z", "w")]
-    norm = math.sqrt(sum(c * c for c in q))
-    if abs(norm - 1.0) > 1e-3:
-        raise MissionError(f"{where}.pose.orientation: not a unit quaternion (norm {norm:.4f})")
-    return Pose2D(
-        _number(pos.get("x"), f"{where}.pose.position.x"),
-        _number(pos.get("y"), f"{where}.pose.position.y"),
-        quaternion_to_yaw(*q),
-        frame,
-    )
-
-
-@dataclass(frozen=True)
-class Stop:
-    """Waypoint ``index`` of a route is the ``kind`` (pickup / dropoff) of ``task``."""
-
-    index: int
-    kind: str
-    task: str
-
-
-@dataclass(frozen=True)
-class RobotMission:
-    """What one robot is sent: its namespace, start and waypoints, as exported."""
-
-    robot: str
-    namespace: str
-    frame_id: str
-    initial_pose: Pose2D
-    waypoints: list[Pose2D]
-    stops: list[Stop] = field(default_factory=list)
-    raw_initial_pose: dict[str, Any] = field(default_factory=dict, repr=False)
-    raw_waypoints: list[dict[str, Any]] = field(default_factory=list, repr=False)
-
-    def stop_at(self, index: int) -> Stop | None:
-        """The task stop at waypoint ``index``, if it is one (not a via point)."""
-        for s in self.stops:
-            if s.index == index:
-                return s
-        return None
-
-
-def _load_yaml(path: Path) -> Any:
-    import yaml
-
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MissionError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise MissionError(f"{str(path)!r} is not valid YAML: {exc}") from None
-
-
-def read_robot_mission(path: str | Path) -> RobotMission:
-    """Read one robot's waypoint file written by ``mrta export nav2``.
+    Parameters
+    ----------
+    overrides
+        Parameter values that win over ``--ros-args`` and the defaults of
+        :data:`mrta.ros.settings.PARAMETERS` (the CLI's options).
+    use_sim_time
+        Follow ``/clock`` (e.g. from ``mrta ros demo``) instead of the system clock.
+    context
+        The rclpy context to live in.
 
     Raises
     ------
-    MissionError
-        If the file is missing, not YAML, or not shaped as exported.
+    InputError
+        If a parameter is invalid (named in the message).
     """
-    path = Path(path)
-    where = path.name
-    d = _mapping(_load_yaml(path), where)
-    robot, ns, frame = d.get("robot"), d.get("namespace"), d.get("frame_id")
-    for key, value in (("robot", robot), ("namespace", ns), ("frame_id", frame)):
-        if not isinstance(value, str) or not value:
-            raise MissionError(f"{where}: {key!r} must be a non-empty string, got {value!r}")
-    assert isinstance(robot, str) and isinstance(ns, str) and isinstance(frame, str)
-    raw_wps = d.get("waypoints")
-    if not isinstance(raw_wps, list):
-        raise MissionError(f"{where}: 'waypoints' must be a list of PoseStamped mappings")
-    waypoints = [pose_from_dict(w, f"{where}: waypoints[{k}]") for k, w in enumerate(raw_wps)]
-    for k, w in enumerate(waypoints):
-        if w.frame_id != frame:
-            raise MissionError(f"{where}: waypoints[{k}] is in frame {w.frame_id!r}, not {frame!r}")
-    initial = pose_from_dict(d.get("initial_pose"), f"{where}: initial_pose")
-    stops = []
-    raw_stops = d.get("stops", [])
-    if not isinstance(raw_stops, list):
-        raise MissionError(f"{where}: 'stops' must be a list")
-    for k, s in enumerate(raw_stops):
-        s = _mapping(s, f"{where}: stops[{k}]")
-        index, kind, task = s.get("index"), s.get("kind"), s.get("task")
-        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(waypoints):
-            raise MissionError(f"{where}: stops[{k}].index {index!r} is not a waypoint index")
-        if kind not in ("pickup", "dropoff") or not isinstance(task, str):
-            raise MissionError(f"{where}: stops[{k}] needs kind pickup/dropoff and a task id")
-        stops.append(Stop(index, kind, task))
-    return RobotMission(robot, ns, frame, initial, waypoints, stops, d["initial_pose"], raw_wps)
 
-
-def load_mission(folder: str | Path) -> dict[str, RobotMission]:
-    """Read every robot of an exported mission folder (``mission.yaml`` + one file per robot).
-
-    Raises
-    ------
-    MissionError
-        If the folder, its index or a robot file is missing or malformed.
-    """
-    folder = Path(folder)
-    index_path = folder / MISSION_FILE
-    if not index_path.is_file():
-        raise MissionError(
-            f"{str(folder)!r} holds no {MISSION_FILE} (write it with mrta export nav2)"
-        )
-    index = _mapping(_load_yaml(index_path), MISSION_FILE)
-    if index.get("mrta_mission") != MISSION_VERSION:
-        raise MissionError(
-            f"{MISSION_FILE}: unsupported mission format {index.get('mrta_mission')!r} "
-            f"(expected {MISSION_VERSION})"
-        )
-    robots = index.get("robots")
-    if not isinstance(robots, list) or not robots:
-        raise MissionError(f"{MISSION_FILE}: 'robots' must be a non-empty list")
-    out: dict[str, RobotMission] = {}
-    for k, entry in enumerate(robots):
-        entry = _mapping(entry, f"{MISSION_FILE}: robots[{k}]")
-        name = entry.get("file")
-        if not isinstance(name, str) or "/" in name or name.startswith("."):
-            raise MissionError(
-                f"{MISSION_FILE}: robots[{k}].file must be a file name, got {name!r}"
+    def __init__(
+        self,
+        overrides: Mapping[str, Any] | None = None,
+        *,
+        use_sim_time: bool = False,
+        context: Any = None,
+    ) -> None:
+        given = [_parameter(k, v) for k, v in (overrides or {}).items()]
+        given.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
+        super().__init__(NODE_NAME, context=context, parameter_overrides=given)
+        for name, (default, text) in PARAMETERS.items():
+            self.declare_parameter(
+                name, default, ParameterDescriptor(description=text, read_only=True)
             )
-        mission = read_robot_mission(folder / name)
-        if mission.robot != entry.get("id"):
-            raise MissionError(
-                f"{name}: robot {mission.robot!r} does not match its index entry "
-                f"{entry.get('id')!r}"
-            )
-        out[mission.robot] = mission
-    return out
-
-
-def progress_line(mission: RobotMission, current: int, elapsed_s: float) -> str:
-    """One progress report: ``r0 [/r0]: waypoint 3/8 (dropoff t2), 41 s``."""
-    total = len(mission.waypoints)
-    stop = mission.stop_at(current)
-    what = f" ({stop.kind} {stop.task})" if stop else " (via point)" if total else ""
-    shown = min(current + 1, total)
-    return (
-        f"{mission.robot} [{mission.namespace}]: waypoint {shown}/{total}{what}, {elapsed_s:.0f} s"
-    )
-
-
-def fill_pose_stamped(msg: Any, data: dict[str, Any], stamp: Any | None = None) -> Any:
-    """Copy a PoseStamped-shaped mapping into a ``geometry_msgs.msg.PoseStamped`` ``msg``.
-
-    ``stamp`` (a ``builtin_interfaces/Time``), when given, replaces the file's stamp
-    (0 in exported files: "now" is only known on the robot).
-    """
-    msg.header.frame_id = data["header"]["frame_id"]
-    if stamp is not None:
-        msg.header.stamp = stamp
-    else:
-        msg.header.stamp.sec = int(data["header"]["stamp"]["sec"])
-        msg.header.stamp.nanosec = int(data["header"]["stamp"]["nanosec"])
-    for k in ("x", "y", "z"):
-        setattr(msg.pose.position, k, float(data["pose"]["position"][k]))
-    for k in ("x", "y", "z", "w"):
-        setattr(msg.pose.orientation, k, float(data["pose"]["orientation"][k]))
-    return msg
-
-
-@dataclass
-class _Running:
-    mission: RobotMission
-    navigator: Any
-    started: float
-    last_report: int = -1
-    done: bool = False
-    outcome: str = "running"
-    missed: list[int] = field(default_factory=list)
-
-
-def run(
-    folder: str | Path,
-    *,
-    robots: Sequence[str] | None = None,
-    set_initial_pose: bool = False,
-    wait_active: bool = True,
-    timeout_s: float | None = None,
-    report: Callable[[str], None] = print,
-) -> int:
-    """Send each robot's waypoints through its namespaced ``BasicNavigator``; 0 if all reached.
-
-    Needs ROS 2 (``rclpy``) and ``nav2_simple_commander``; see the module docstring.
-    """
-    missions = load_mission(folder)
-    chosen = list(missions) if robots is None else list(robots)
-    unknown = [r for r in chosen if r not in missions]
-    if unknown:
-        raise MissionError(
-            f"mission has no robot(s) {', '.join(unknown)}; it has {', '.join(missions)}"
+        self.settings: NodeSettings = settings_from_parameters(
+            {name: self.get_parameter(name).value for name in PARAMETERS}
         )
-    # imported here, and by name, so that the module runs and is checked without ROS
-    rclpy = importlib.import_module("rclpy")
-    PoseStamped = importlib.import_module("geometry_msgs.msg").PoseStamped
-    commander = importlib.import_module("nav2_simple_commander.robot_navigator")
-    BasicNavigator, TaskResult = commander.BasicNavigator, commander.TaskResult
+        self.add_on_set_parameters_callback(self._refuse_changes)
+        self._setup_planning()
+        self._t0 = self._clock_s()
+        self._tasks: dict[str, Task] = {}
+        self._routes: dict[str, RobotRoute] = {}
+        self._stamps: dict[str, int] = {}
+        self._positions: dict[str, Point] = {}
+        self._waiting: list[Task] = []  # accepted before every robot had reported a pose
+        self.dispatcher: Any = None
+        self.num_plans = 0  # plans published, for tests and logs
 
-    rclpy.init()
-    fleet: list[_Running] = []
-    try:
-        for rid in chosen:
-            m = missions[rid]
-            if not m.waypoints:
-                report(f"{rid} [{m.namespace}]: no waypoints, nothing to do")
-                continue
-            nav = BasicNavigator(node_name=f"mrta_commander_{len(fleet)}", namespace=m.namespace)
-            if set_initial_pose:
-                nav.setInitialPose(
-                    fill_pose_stamped(
-                        PoseStamped(), m.raw_initial_pose, nav.get_clock().now().to_msg()
-                    )
+        latched = latched_qos(1)
+        self._plan_pubs = {
+            r: self.create_publisher(Path, f"/{r}/plan", latched) for r in self.settings.robots
+        }
+        self._assign_pub = self.create_publisher(String, ASSIGNMENTS_TOPIC, latched)
+        self._resp_pub = self.create_publisher(String, RESPONSES_TOPIC, latched_qos(100))
+        requests = (reliable_qos(100), latched_qos(100))
+        subscribe_any(self, String, REQUESTS_TOPIC, self._on_request, requests)
+        for r in self.settings.robots:
+            subscribe_any(
+                self, PoseStamped, f"/{r}/pose", self._pose_handler(r), (best_effort_qos(10),)
+            )
+            subscribe_any(
+                self,
+                PoseWithCovarianceStamped,
+                f"/{r}/amcl_pose",
+                self._pose_handler(r),
+                (best_effort_qos(10), latched_qos(1)),
+            )
+            subscribe_any(
+                self,
+                String,
+                f"/{r}/status",
+                self._status_handler(r),
+                (reliable_qos(50), latched_qos(50)),
+            )
+        self._nav2 = self._setup_nav2()
+        st = self.settings
+        self.get_logger().info(
+            f"dispatching for {', '.join(st.robots)} (objective {st.objective}, "
+            f"policy {st.policy}, map {st.map or 'none'}); waiting for every robot's pose"
+        )
+
+    # --- set-up -------------------------------------------------------------------------
+    def _setup_planning(self) -> None:
+        """Map, free space and the dispatcher's cost function from the settings."""
+        from mrta.dispatch import dispatch_costs
+
+        self._space = None
+        self._costs = None
+        if self.settings.map:
+            from mrta.maps import as_free_space, load_map
+
+            self._space = as_free_space(load_map(self.settings.map))
+        self._costs = dispatch_costs(self._space)
+
+    def _setup_nav2(self) -> dict[str, Any]:
+        mode = self.settings.nav2
+        if mode == "off" or (mode == "auto" and not nav2_available()):
+            return {}
+        if not nav2_available():
+            raise InputError("nav2 is 'on' but nav2_msgs cannot be imported (install Nav2)")
+        from mrta.ros.navigate import Nav2Link
+
+        links = {}
+        for r in self.settings.robots:
+            links[r] = Nav2Link(
+                self,
+                r,
+                on_stop=lambda kind, task, r=r: self._on_stop(r, kind, task),
+                on_pose=lambda x, y, r=r: self._on_position(r, (x, y)),
+                on_abort=lambda why, r=r: self._event(
+                    r, f"fail ({why})", lambda d, t: d.fail(r, t)
+                ),
+            )
+        self.get_logger().info("nav2_msgs found: robots are driven through NavigateThroughPoses")
+        return links
+
+    def _refuse_changes(self, params: list[Parameter]) -> SetParametersResult:
+        names = ", ".join(p.name for p in params if p.name in PARAMETERS)
+        if names:
+            return SetParametersResult(successful=False, reason=f"{names}: set at start-up only")
+        return SetParametersResult(successful=True)
+
+    # --- time ---------------------------------------------------------------------------
+    def _clock_s(self) -> float:
+        return float(self.get_clock().now().nanoseconds) * 1e-9
+
+    def now_s(self) -> float:
+        """Dispatcher time: seconds of the node's clock since the node started."""
+        return max(0.0, self._clock_s() - self._t0)
+
+    # --- inputs -------------------------------------------------------------------------
+    def _on_request(self, msg: Any) -> None:
+        text = str(msg.data)
+        tid = protocol.request_task_id(text)
+        try:
+            task = protocol.parse_task_request(text)
+            tid = task.id
+            protocol.check_skills(task, self._fleet_skills())
+            if task.id in self._tasks:
+                raise InputError(f"task {task.id!r}: a task with this id was already requested")
+            if self._space is not None:
+                self._space.check_point(task.pickup, f"task {task.id!r}: pickup")
+                self._space.check_point(task.dropoff, f"task {task.id!r}: dropoff")
+            task = replace(task, release=self.now_s())
+            if self.dispatcher is None:
+                self._tasks[task.id] = task
+                self._waiting.append(task)
+                self._respond(task.id, None)
+                self.get_logger().info(
+                    f"task {task.id} accepted; planned once every robot has a pose"
                 )
-            if wait_active:
-                report(f"{rid} [{m.namespace}]: waiting for Nav2 to become active")
-                nav.waitUntilNav2Active()
-            now = nav.get_clock().now().to_msg()
-            poses = [fill_pose_stamped(PoseStamped(), w, now) for w in m.raw_waypoints]
-            if not nav.followWaypoints(poses):
-                report(f"{rid} [{m.namespace}]: followWaypoints was rejected")
-                nav.destroy_node()
-                return 1
-            report(f"{rid} [{m.namespace}]: following {len(poses)} waypoints")
-            fleet.append(_Running(m, nav, time.monotonic()))
-        start = time.monotonic()
-        while not all(r.done for r in fleet):
-            for r in fleet:
-                if r.done:
-                    continue
-                if r.navigator.isTaskComplete():
-                    r.done = True
-                    result = r.navigator.getResult()
-                    res = r.navigator.result_future.result() if r.navigator.result_future else None
-                    r.missed = list(
-                        getattr(getattr(res, "result", None), "missed_waypoints", []) or []
-                    )
-                    r.outcome = {
-                        TaskResult.SUCCEEDED: "succeeded",
-                        TaskResult.CANCELED: "canceled",
-                        TaskResult.FAILED: "failed",
-                    }.get(result, "unknown")
-                    report(
-                        f"{r.mission.robot} [{r.mission.namespace}]: {r.outcome} after "
-                        f"{time.monotonic() - r.started:.0f} s, "
-                        f"missed waypoints {r.missed or 'none'}"
-                    )
-                    continue
-                feedback = r.navigator.getFeedback()
-                current = int(getattr(feedback, "current_waypoint", 0)) if feedback else 0
-                if current != r.last_report:
-                    r.last_report = current
-                    report(progress_line(r.mission, current, time.monotonic() - r.started))
-            if timeout_s is not None and time.monotonic() - start > timeout_s:
-                for r in fleet:
-                    if not r.done:
-                        r.navigator.cancelTask()
-                        r.done, r.outcome = True, "timed out"
-                        report(f"{r.mission.robot} [{r.mission.namespace}]: timed out, canceled")
-        ok = all(r.outcome == "succeeded" and not r.missed for r in fleet)
-        report(
-            "all robots reached all their waypoints" if ok else "some waypoints were not reached"
+                return
+            update = self.dispatcher.release(task, self.now_s())
+        except MrtaError as exc:
+            self._respond(tid, str(exc))
+            self.get_logger().warning(f"task request refused: {exc}")
+            return
+        except Exception as exc:  # a bug must not stop the node; say what happened
+            self._respond(tid, f"internal error: {type(exc).__name__}: {exc}")
+            self.get_logger().error(f"task request failed: {traceback.format_exc()}")
+            return
+        self._tasks[task.id] = task
+        rejected = dict(update.rejected)
+        self._respond(task.id, rejected.get(task.id))
+        self._publish(update)
+
+    def _pose_handler(self, robot: str) -> Callable[[Any], None]:
+        def handle(msg: Any) -> None:
+            try:
+                xy = pose_point(msg, f"pose of robot {robot!r}")
+            except InputError as exc:
+                self.get_logger().warning(str(exc))
+                return
+            self._on_position(robot, xy)
+
+        return handle
+
+    def _on_position(self, robot: str, xy: Point) -> None:
+        self._positions[robot] = xy
+        if self.dispatcher is None:
+            self._maybe_start()
+            return
+        self._event(robot, "position", lambda d, t: d.position(robot, xy, t), quiet=True)
+
+    def _status_handler(self, robot: str) -> Callable[[Any], None]:
+        def handle(msg: Any) -> None:
+            try:
+                ev = protocol.parse_status(str(msg.data), robot)
+            except InputError as exc:
+                self.get_logger().warning(f"ignored: {exc}")
+                return
+            if ev.position is not None:
+                self._positions[robot] = ev.position
+            if self.dispatcher is None:
+                self.get_logger().warning(
+                    f"ignored {ev.event} of {robot}: not every robot has reported a pose yet"
+                )
+                return
+            if ev.event == "reached_pickup":
+                self._on_stop(robot, "pickup", str(ev.task))
+            elif ev.event == "delivered":
+                self._on_stop(robot, "dropoff", str(ev.task))
+            elif ev.event == "failed":
+                self._event(robot, "failed", lambda d, t: d.fail(robot, t, ev.position))
+            else:
+                self._event(robot, "recovered", lambda d, t: d.recover(robot, t, ev.position))
+
+        return handle
+
+    def _on_stop(self, robot: str, kind: str, task: str) -> None:
+        if kind == "pickup":
+            self._event(
+                robot, f"reached pickup of {task}", lambda d, t: d.reached_pickup(robot, task, t)
+            )
+        else:
+            self._event(robot, f"delivered {task}", lambda d, t: d.delivered(robot, task, t))
+
+    def _event(
+        self, robot: str, what: str, call: Callable[[Any, float], Any], *, quiet: bool = False
+    ) -> None:
+        """Feed one event to the dispatcher; log a refusal (the state is then unchanged)."""
+        if self.dispatcher is None:
+            return
+        try:
+            update = call(self.dispatcher, self.now_s())
+        except MrtaError as exc:
+            self.get_logger().warning(f"{robot}: {what} refused: {exc}")
+            return
+        if not quiet:
+            self.get_logger().info(f"{robot}: {what}")
+        self._publish(update, changed=not quiet)
+
+    def _fleet_skills(self) -> set[str]:
+        return {s for skills in self.settings.robot_skills.values() for s in skills}
+
+    # --- start-up once every robot is located -------------------------------------------
+    def _maybe_start(self) -> None:
+        missing = [r for r in self.settings.robots if r not in self._positions]
+        if missing:
+            return
+        from mrta.dispatch import Dispatcher
+
+        robots = [
+            Robot(
+                r,
+                self._positions[r],
+                self.settings.robot_speed,
+                self.settings.robot_skills.get(r, ()),
+            )
+            for r in self.settings.robots
+        ]
+        self.dispatcher = Dispatcher(
+            robots,
+            objective=self.settings.objective,
+            policy=self.settings.policy,
+            replan_budget=self.settings.replan_budget,
+            costs=self._costs,
+            seed=self.settings.seed,
         )
-        return 0 if ok else 1
-    finally:
-        for r in fleet:
-            r.navigator.destroy_node()
-        rclpy.shutdown()
+        self.get_logger().info("every robot has a pose: dispatching")
+        update = None
+        now = self.now_s()
+        for task in self._waiting:
+            try:
+                update = self.dispatcher.release(task, now)
+            except MrtaError as exc:
+                self._respond(task.id, str(exc))
+        self._waiting.clear()
+        self._publish(update)
 
+    # --- outputs ------------------------------------------------------------------------
+    def _respond(self, task_id: str | None, error: str | None) -> None:
+        self._resp_pub.publish(text_message(protocol.response_text(task_id, error)))
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: ``node.py MISSION_DIR [--robots ...] [--set-initial-pose] [--timeout S]``."""
-    parser = argparse.ArgumentParser(
-        prog="mrta-nav2", description="Send an mrta mission (from mrta export nav2) to Nav2."
-    )
-    parser.add_argument("mission", help="folder written by `mrta export nav2`")
-    parser.add_argument("--robots", nargs="+", metavar="ID", help="only these robots")
-    parser.add_argument(
-        "--set-initial-pose",
-        action="store_true",
-        help="publish each robot's start as its AMCL initial pose",
-    )
-    parser.add_argument("--no-wait", action="store_true", help="do not wait for Nav2 to be active")
-    parser.add_argument(
-        "--timeout", type=float, default=None, metavar="S", help="cancel after S seconds"
-    )
-    args = parser.parse_args(argv)
-    try:
-        return run(
-            args.mission,
-            robots=args.robots,
-            set_initial_pose=args.set_initial_pose,
-            wait_active=not args.no_wait,
-            timeout_s=args.timeout,
-        )
-    except MissionError as exc:
-        print(f"mrta-nav2: error: {exc}", file=sys.stderr)
-        return 2
-    except ImportError as exc:
-        print(f"mrta-nav2: error: {exc} (source /opt/ros/humble/setup.bash first)", file=sys.stderr)
-        return 2
+    def _publish(self, update: Any | None, *, changed: bool = True) -> None:
+        """Publish the robots' paths whose route changed, and the assignments.
 
+        ``update`` is the dispatcher's answer to the event (``None`` at start-up).
+        """
+        if update is not None and not (changed or update.replanned):
+            return
+        state = self.dispatcher.state()
+        routes = robot_routes(state, self._tasks, self.dispatcher.schedule, self._space)
+        now_ns = int(self.get_clock().now().nanoseconds)
+        for r, route in routes.items():
+            if route.warning:
+                self.get_logger().warning(route.warning)
+            old = self._routes.get(r)
+            if old is not None and old.stops_key() == route.stops_key():
+                route = old.with_times_of(route)
+                routes[r] = route
+                continue
+            stamp = max(now_ns, self._stamps.get(r, -1) + 1)
+            self._stamps[r] = stamp
+            msg = path_message(
+                route.points if route.stops else [], self.settings.frame_id, stamp_of(stamp)
+            )
+            self._plan_pubs[r].publish(msg)
+            self.num_plans += 1
+            if r in self._nav2:
+                self._nav2[r].send(msg, route.stop_map()) if route.stops else self._nav2[r].cancel()
+        self._routes = routes
+        self._assign_pub.publish(json_message(self._assignments(update, state)))
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    def _assignments(self, update: Any | None, state: Mapping[str, Any]) -> dict[str, Any]:
+        robots = []
+        for r in self.settings.robots:
+            route = self._routes[r]
+            entry = route.to_dict()
+            entry["path_stamp_ns"] = self._stamps.get(r)
+            robots.append(entry)
+        return {
+            "time_s": round(self.now_s(), 3),
+            "replanned": bool(update is not None and update.replanned),
+            "latency_s": round(float(update.latency_s), 4) if update is not None else 0.0,
+            "reassigned": list(update.reassigned) if update is not None else [],
+            "robots": robots,
+            "tasks": state.get("tasks", []),
+            "metrics": state.get("metrics", {}),
+        }

@@ -27,7 +27,7 @@ from mrta.errors import InputError
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan, check_plan
 from mrta.problem import Problem
-from mrta.ros.node import quaternion_to_yaw, yaw_to_quaternion
+from mrta.ros.mission import quaternion_to_yaw, yaw_to_quaternion
 from mrta.ros.poses import check_frame_id, ros_namespace, waypoint_poses
 
 #: Message type written per robot.

@@ -1,0 +1,69 @@
+"""Running one node until it is stopped: ``mrta ros run`` and ``mrta ros fake-robot``."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from mrta.ros.runtime import init_context, shutdown_context
+
+
+def spin_node(
+    make: Callable[[Any], Any], ros_args: Sequence[str] = (), duration_s: float | None = None
+) -> int:
+    """Create a node with ``make(context)`` and spin it until Ctrl-C, SIGTERM or ``duration_s``.
+
+    Returns 0 (a stop on request is the normal end of a node).
+    """
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    context = init_context(["mrta", "--ros-args", *ros_args] if ros_args else None)
+    node = None
+    try:
+        node = make(context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        end = None if duration_s is None else time.monotonic() + duration_s
+        while context.ok() and (end is None or time.monotonic() < end):
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        shutdown_context(context)
+    return 0
+
+
+def run_dispatcher(
+    overrides: Mapping[str, Any],
+    *,
+    use_sim_time: bool = False,
+    ros_args: Sequence[str] = (),
+    duration_s: float | None = None,
+) -> int:
+    """``mrta ros run``: the dispatcher node with ``overrides`` over its parameters."""
+    from mrta.ros.node import DispatcherNode
+
+    return spin_node(
+        lambda ctx: DispatcherNode(overrides, use_sim_time=use_sim_time, context=ctx),
+        ros_args,
+        duration_s,
+    )
+
+
+def run_fake_robot(
+    robot: str,
+    start: tuple[float, float],
+    *,
+    ros_args: Sequence[str] = (),
+    duration_s: float | None = None,
+    **options: Any,
+) -> int:
+    """``mrta ros fake-robot``: one stand-in robot (see :class:`~mrta.ros.fake_robot.FakeRobot`)."""
+    from mrta.ros.fake_robot import FakeRobot
+
+    return spin_node(
+        lambda ctx: FakeRobot(robot, start, context=ctx, **options), ros_args, duration_s
+    )

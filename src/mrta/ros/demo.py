@@ -1,0 +1,229 @@
+"""``mrta ros demo``: the whole loop over ROS 2, in processes that talk only through DDS.
+
+It starts, like a launch file, the dispatcher node (``mrta ros run``) and
+one ``mrta ros fake-robot`` per robot of the paper's scenario (3 TurtleBot3s
+at (0, 0), (5, 0), (0, 4)), all on simulated time that it publishes on
+``/clock`` (``--time-scale`` times faster than the wall clock). Once every
+robot has a pose it sends the scenario's tasks one by one on
+``/mrta/task_requests``, ``interval`` simulated seconds apart, and watches
+``/mrta/assignments`` until the dispatcher reports every task delivered.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from mrta.errors import InputError
+from mrta.problem import Problem
+from mrta.ros.runtime import child_environment, init_context, latched_qos, shutdown_context
+
+
+@dataclass(frozen=True)
+class FailSpec:
+    """Robot ``robot`` fails at ``at_s`` simulated seconds and recovers at ``recover_s``."""
+
+    robot: str
+    at_s: float
+    recover_s: float | None = None
+
+
+def parse_fail(text: str) -> FailSpec:
+    """``'r1@40'`` or ``'r1@40:120'`` as a :class:`FailSpec`.
+
+    Examples
+    --------
+    >>> parse_fail("r1@40:120")
+    FailSpec(robot='r1', at_s=40.0, recover_s=120.0)
+    """
+    robot, sep, times = text.partition("@")
+    at, _, back = times.partition(":")
+    try:
+        spec = FailSpec(robot, float(at), float(back) if back else None)
+    except ValueError:
+        spec = None
+    if not sep or not robot or spec is None or spec.at_s < 0:
+        raise InputError(f"--fail: expected ROBOT@SECONDS or ROBOT@SECONDS:RECOVER, got {text!r}")
+    if spec.recover_s is not None and spec.recover_s <= spec.at_s:
+        raise InputError(f"--fail {text}: the recovery must come after the failure")
+    return spec
+
+
+@dataclass
+class DemoResult:
+    """What the demo saw: the last state of every task, and when it ended."""
+
+    tasks: dict[str, dict[str, Any]] = field(default_factory=dict)
+    refused: list[str] = field(default_factory=list)
+    sim_s: float = 0.0
+    wall_s: float = 0.0
+
+    @property
+    def delivered(self) -> list[str]:
+        """Ids of the delivered tasks."""
+        return [t for t, d in self.tasks.items() if d.get("status") == "delivered"]
+
+
+def _stop(children: Sequence[subprocess.Popen[bytes]], grace_s: float = 5.0) -> None:
+    for p in children:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    end = time.monotonic() + grace_s
+    for p in children:
+        try:
+            p.wait(timeout=max(0.1, end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def run_demo(
+    problem: Problem,
+    *,
+    interval_s: float = 5.0,
+    time_scale: float = 20.0,
+    map_spec: str | None = None,
+    node_options: Sequence[str] = (),
+    fail: FailSpec | None = None,
+    timeout_s: float = 300.0,
+    verbose: bool = False,
+    report: Callable[[str], None] = print,
+) -> DemoResult:
+    """Run the loop for ``problem``'s robots and tasks; return what was delivered.
+
+    ``node_options`` are extra ``mrta ros run`` options (objective, policy, ...).
+
+    Raises
+    ------
+    InputError
+        If ``fail`` names a robot the problem lacks.
+    """
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    from mrta.ros.convert import json_message
+
+    ids = [r.id for r in problem.robots]
+    if fail is not None and fail.robot not in ids:
+        raise InputError(f"--fail: no robot {fail.robot!r} (robots: {', '.join(ids)})")
+    log_level = [] if verbose else ["--ros-args", "--log-level", "warn"]
+    cmd = [sys.executable, "-m", "mrta.ros"]
+    node_cmd = [*cmd, "run", "--robots", ",".join(ids), "--use-sim-time", *node_options]
+    if map_spec:
+        node_cmd += ["--map", map_spec]
+    commands = [node_cmd + log_level]
+    for r in problem.robots:
+        robot_cmd = [*cmd, "fake-robot", r.id, "--start", f"{r.start[0]},{r.start[1]}"]
+        robot_cmd += ["--speed", str(r.speed), "--use-sim-time"]
+        if fail is not None and fail.robot == r.id:
+            robot_cmd += ["--fail-at", str(fail.at_s)]
+            if fail.recover_s is not None:
+                robot_cmd += ["--recover-at", str(fail.recover_s)]
+        commands.append(robot_cmd + log_level)
+
+    result = DemoResult()
+    context = init_context()
+    node = Node("mrta_demo", context=context)
+    clock_pub = node.create_publisher(Clock, "/clock", 10)
+    requests = node.create_publisher(String, "/mrta/task_requests", latched_qos(100))
+    ready = [False]
+
+    def on_assignments(msg: Any) -> None:
+        data = json.loads(msg.data)
+        ready[0] = True
+        for t in data.get("tasks", []):
+            result.tasks[str(t["id"])] = t
+
+    def on_response(msg: Any) -> None:
+        data = json.loads(msg.data)
+        if not data.get("accepted"):
+            result.refused.append(f"{data.get('task_id')}: {data.get('error')}")
+
+    node.create_subscription(String, "/mrta/assignments", on_assignments, latched_qos(1))
+    node.create_subscription(String, "/mrta/task_responses", on_response, latched_qos(100))
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    env = child_environment()
+    children: list[subprocess.Popen[bytes]] = []
+    sim_ns = 0
+    start = last = time.monotonic()
+    try:
+        children = [subprocess.Popen(c, env=env) for c in commands]
+        sent = 0
+        first_s: float | None = None
+        tasks = list(problem.tasks)
+        while time.monotonic() - start < timeout_s:
+            now = time.monotonic()
+            sim_ns += int((now - last) * time_scale * 1e9)
+            last = now
+            clock = Clock()
+            clock.clock.sec, clock.clock.nanosec = divmod(sim_ns, 1_000_000_000)
+            clock_pub.publish(clock)
+            sim_s = sim_ns * 1e-9
+            if ready[0] and sent < len(tasks):
+                first_s = sim_s if first_s is None else first_s
+                if sim_s >= first_s + sent * interval_s:
+                    t = tasks[sent]
+                    request = {
+                        "task_id": t.id,
+                        "pickup": list(t.pickup),
+                        "dropoff": list(t.dropoff),
+                    }
+                    requests.publish(json_message(request))
+                    report(f"[{sim_s:7.1f} s] request {t.id}: {t.pickup} -> {t.dropoff}")
+                    sent += 1
+            done = [k for k in result.delivered if k in {t.id for t in tasks}]
+            if sent == len(tasks) and len(done) == len(tasks):
+                break
+            if any(p.poll() is not None for p in children):
+                report(
+                    "a node stopped early: "
+                    + ", ".join(
+                        " ".join(c[3:5])
+                        for c, p in zip(commands, children, strict=True)
+                        if p.poll() is not None
+                    )
+                )
+                break
+            executor.spin_once(timeout_sec=0.02)
+        result.sim_s, result.wall_s = sim_ns * 1e-9, time.monotonic() - start
+    finally:
+        _stop(children)
+        node.destroy_node()
+        shutdown_context(context)
+    return result
+
+
+def delivery_table(result: DemoResult) -> list[str]:
+    """Lines of the demo's report: one per task, then a summary."""
+    lines = [f"{'task':<6} {'robot':<6} {'released':>9} {'picked':>8} {'delivered':>9} {'took':>7}"]
+    took = []
+    for tid, t in sorted(result.tasks.items(), key=lambda kv: (kv[1].get("release_s") or 0, kv[0])):
+        rel, pick, drop = t.get("release_s"), t.get("pickup_s"), t.get("dropoff_s")
+        ok = t.get("status") == "delivered" and rel is not None and drop is not None
+        if ok:
+            took.append(drop - rel)
+
+        def fmt(v: Any, w: int) -> str:
+            return f"{v:{w}.1f}" if isinstance(v, (int, float)) else f"{'-':>{w}}"
+
+        lines.append(
+            f"{tid:<6} {t.get('robot') or '-':<6} {fmt(rel, 9)} {fmt(pick, 8)} "
+            f"{fmt(drop if ok else None, 9)} {fmt(drop - rel if ok else None, 7)}"
+        )
+    if took:
+        lines.append(
+            f"delivered {len(took)}/{len(result.tasks)} tasks; delivery time mean "
+            f"{sum(took) / len(took):.1f} s, max {max(took):.1f} s (simulated seconds); "
+            f"{result.sim_s:.0f} simulated s in {result.wall_s:.1f} wall s"
+        )
+    return lines

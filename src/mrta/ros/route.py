@@ -1,0 +1,147 @@
+"""A robot's open work as the stops and waypoints it is sent (no ROS needed).
+
+From the dispatcher's :meth:`~mrta.dispatch.Dispatcher.state`: a robot
+carrying an item drives to its drop-off first, then to the pickup and
+drop-off of each task of its route. On a map the legs go around obstacles
+(:func:`mrta.paths.route_around_obstacles`); without one they are straight.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
+
+from mrta.errors import InputError, UnreachableError
+from mrta.maps import FreeSpace
+from mrta.paths import Waypoint, route_around_obstacles
+from mrta.problem import Point, Task
+from mrta.ros.protocol import finite_or_none
+
+
+@dataclass(frozen=True)
+class RobotRoute:
+    """What one robot is sent: its stops in order and the path through them.
+
+    ``points[0]`` is the robot's position when planned; ``indices[k]`` is the
+    index in ``points`` of ``stops[k]``; ``etas[k]`` its planned time
+    (dispatcher seconds: arrival at a pickup, completion of a drop-off).
+    """
+
+    robot: str
+    status: str
+    position: Point
+    stops: tuple[Waypoint, ...]
+    points: tuple[Waypoint, ...]
+    indices: tuple[int, ...]
+    services: tuple[float, ...]
+    etas: tuple[float | None, ...]
+    warning: str | None = None
+
+    def stops_key(self) -> tuple[tuple[str, str | None], ...]:
+        """The stops as ``(kind, task)``: a new path is sent only when these change."""
+        return tuple((w.kind, w.task) for w in self.stops)
+
+    def stop_map(self) -> dict[int, tuple[str, str]]:
+        """``{index in points: (kind, task)}`` of every stop."""
+        return {i: (w.kind, str(w.task)) for i, w in zip(self.indices, self.stops, strict=True)}
+
+    def with_times_of(self, newer: RobotRoute) -> RobotRoute:
+        """This route's path with the status, position and times of ``newer`` (same stops)."""
+        return replace(self, status=newer.status, position=newer.position, etas=newer.etas)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The robot's entry in ``/mrta/assignments``."""
+        tasks = []
+        for w in self.stops:
+            if w.task not in tasks:
+                tasks.append(w.task)
+        return {
+            "id": self.robot,
+            "status": self.status,
+            "position": [round(self.position[0], 3), round(self.position[1], 3)],
+            "route": tasks,
+            "stops": [
+                {
+                    "index": i,
+                    "kind": w.kind,
+                    "task": w.task,
+                    "x": round(w.x, 3),
+                    "y": round(w.y, 3),
+                    "service_s": s,
+                    "eta_s": None if eta is None else finite_or_none(eta),
+                }
+                for i, w, s, eta in zip(
+                    self.indices, self.stops, self.services, self.etas, strict=True
+                )
+            ],
+        }
+
+
+def robot_stops(entry: Mapping[str, Any], tasks: Mapping[str, Task]) -> list[Waypoint]:
+    """The stops of one robot of the dispatcher's state, in driving order."""
+    stops: list[Waypoint] = []
+    carried = entry.get("task") if entry.get("status") == "carrying" else None
+    if carried is not None:
+        stops.append(Waypoint(*tasks[carried].dropoff, "dropoff", carried))
+    for tid in entry.get("route", []):
+        if tid == carried:
+            continue
+        stops.append(Waypoint(*tasks[tid].pickup, "pickup", tid))
+        stops.append(Waypoint(*tasks[tid].dropoff, "dropoff", tid))
+    return stops
+
+
+def robot_route(
+    entry: Mapping[str, Any],
+    tasks: Mapping[str, Task],
+    schedule: Mapping[str, Any],
+    space: FreeSpace | None = None,
+) -> RobotRoute:
+    """:class:`RobotRoute` of one robot entry of the dispatcher's state."""
+    rid = str(entry["id"])
+    position = (float(entry["position"][0]), float(entry["position"][1]))
+    stops = robot_stops(entry, tasks)
+    points = [Waypoint(*position, "start"), *stops]
+    warning = None
+    if space is not None and stops:
+        try:
+            points = route_around_obstacles(space, rid, points)
+        except (InputError, UnreachableError) as exc:  # e.g. a pose inside the inflated walls
+            warning = f"{exc}; sending straight lines between its stops"
+    indices, k = [], 0
+    for i, p in enumerate(points):
+        if i > 0 and p.kind in ("pickup", "dropoff") and k < len(stops) and p == stops[k]:
+            indices.append(i)
+            k += 1
+    services, etas = [], []
+    for w in stops:
+        task = tasks[str(w.task)]
+        times = schedule.get(str(w.task))
+        if w.kind == "pickup":
+            services.append(task.pickup_service)
+            etas.append(None if times is None else float(times.pickup_s))
+        else:
+            services.append(task.dropoff_service)
+            etas.append(None if times is None else float(times.dropoff_s))
+    return RobotRoute(
+        rid,
+        str(entry.get("status", "idle")),
+        position,
+        tuple(stops),
+        tuple(points),
+        tuple(indices),
+        tuple(services),
+        tuple(etas),
+        warning,
+    )
+
+
+def robot_routes(
+    state: Mapping[str, Any],
+    tasks: Mapping[str, Task],
+    schedule: Mapping[str, Any],
+    space: FreeSpace | None = None,
+) -> dict[str, RobotRoute]:
+    """:func:`robot_route` of every robot of the dispatcher's state."""
+    return {str(e["id"]): robot_route(e, tasks, schedule, space) for e in state["robots"]}

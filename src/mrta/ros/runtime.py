@@ -1,0 +1,183 @@
+"""Getting ROS 2 up: importing rclpy, one context per run, QoS, spinning with a deadline.
+
+The ``mrta[ros]`` extra installs rclpy and the Fast DDS middleware as PyPI
+wheels (the Kilted line). Those wheels need their shared libraries on
+``LD_LIBRARY_PATH``; their ``ros-wheels-bootstrapper`` sets it and re-starts
+the interpreter once when Python starts, so nothing has to be sourced.
+:func:`require_ros` turns a missing or broken install into one line; a
+sourced ROS 2 distribution (``/opt/ros/...``) works the same way.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from mrta.errors import MrtaError
+
+#: ROS 2 middleware the ``mrta[ros]`` wheels provide (the ROS 2 default).
+DEFAULT_RMW = "rmw_fastrtps_cpp"
+#: Sequence numbers remembered per publisher to pass a message on once.
+_SEEN_PER_PUBLISHER = 4096
+
+
+class RosUnavailableError(MrtaError):
+    """rclpy or a message package cannot be imported, or the middleware does not start."""
+
+
+def require_ros() -> None:
+    """Import rclpy and the message packages the nodes use, or raise one line saying why.
+
+    Raises
+    ------
+    RosUnavailableError
+        If a package is missing or its libraries do not load.
+    """
+    for module in ("rclpy", "std_msgs.msg", "geometry_msgs.msg", "nav_msgs.msg"):
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise RosUnavailableError(
+                f"ROS 2 is not available ({module}: {exc}); install it with "
+                "pip install 'mrta[ros]' or source a ROS 2 setup.bash"
+            ) from None
+
+
+def nav2_available() -> bool:
+    """True if ``nav2_msgs`` (part of a full ROS 2 + Nav2 install) can be imported."""
+    try:
+        importlib.import_module("nav2_msgs.action")
+    except ImportError:
+        return False
+    return True
+
+
+def child_environment(domain_id: int | None = None) -> dict[str, str]:
+    """The environment for a child ``python -m mrta.ros`` process.
+
+    A copy of this one, on ``domain_id`` if given, with the folder that holds
+    this ``mrta`` first on ``PYTHONPATH`` so the child runs the same code.
+    """
+    import mrta
+
+    env = dict(os.environ)
+    root = str(Path(mrta.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join(
+        [root, *[p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]]
+    )
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    return env
+
+
+def init_context(args: Sequence[str] | None = None, domain_id: int | None = None) -> Any:
+    """A fresh, initialised :class:`rclpy.Context` (``args`` may carry ``--ros-args``).
+
+    Raises
+    ------
+    RosUnavailableError
+        If the middleware does not start (e.g. ``RMW_IMPLEMENTATION`` names
+        one that is not installed).
+    """
+    require_ros()
+    import rclpy
+
+    context = rclpy.Context()
+    try:
+        if domain_id is None:
+            rclpy.init(args=list(args) if args is not None else None, context=context)
+        else:
+            rclpy.init(
+                args=list(args) if args is not None else None, context=context, domain_id=domain_id
+            )
+    except Exception as exc:  # rclpy raises RCLError / RuntimeError with multi-line text
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        rmw = os.environ.get("RMW_IMPLEMENTATION", DEFAULT_RMW)
+        raise RosUnavailableError(f"ROS 2 did not start (middleware {rmw}): {first}") from None
+    return context
+
+
+def shutdown_context(context: Any) -> None:
+    """Shut ``context`` down if it still runs (idempotent)."""
+    if context.ok():
+        context.try_shutdown()
+
+
+def latched_qos(depth: int = 1) -> Any:
+    """Reliable, transient-local QoS: a late subscriber still gets the last ``depth`` messages."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+def reliable_qos(depth: int = 10) -> Any:
+    """Reliable, volatile QoS (the ROS 2 default profile)."""
+    from rclpy.qos import QoSProfile
+
+    return QoSProfile(depth=depth)
+
+
+def best_effort_qos(depth: int = 10) -> Any:
+    """Best-effort, volatile QoS: matches every publisher (sensor-style streams)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def subscribe_any(
+    node: Any,
+    msg_type: Any,
+    topic: str,
+    callback: Callable[[Any], None],
+    profiles: Sequence[Any],
+) -> list[Any]:
+    """Subscribe ``topic`` once per QoS profile and hand each message to ``callback`` once.
+
+    Publishers differ (AMCL latches its pose, a script publishes volatile,
+    Open-RMF latches requests); one subscription per profile matches each of
+    them, and a message that arrives over two of them (same publisher, same
+    sequence number) is passed on once only.
+    """
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
+    seen: dict[bytes, set[int]] = {}
+
+    def deliver(msg: Any, info: Any) -> None:
+        gid = info.get("publisher_gid") if isinstance(info, dict) else None
+        seq = info.get("publication_sequence_number") if isinstance(info, dict) else None
+        if gid is not None and seq is not None and len(profiles) > 1:
+            done = seen.setdefault(bytes(gid.get("data", b"")), set())
+            if seq in done:
+                return
+            done.add(seq)
+            if len(done) > _SEEN_PER_PUBLISHER:  # the oldest can no longer come twice
+                done.discard(min(done))
+        callback(msg)
+
+    # a profile that does not match some publisher is expected here: keep the log quiet
+    quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _e: None)
+    return [
+        node.create_subscription(msg_type, topic, deliver, qos, event_callbacks=quiet)
+        for qos in profiles
+    ]
+
+
+def spin_until(
+    executor: Any, done: Callable[[], bool], timeout_s: float, step_s: float = 0.05
+) -> bool:
+    """Spin ``executor`` until ``done()`` or ``timeout_s`` wall seconds; return ``done()``."""
+    deadline = time.monotonic() + timeout_s
+    while not done():
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return done()
+        executor.spin_once(timeout_sec=min(step_s, left))
+    return True
