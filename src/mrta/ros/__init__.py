@@ -13,8 +13,8 @@
 Importing this package does not import ``rclpy``; the node modules do.
 """
 
-from mrta.ros.nav2 import export_nav2, robot_mission_dict
 from mrta.ros.mission import MissionError, RobotMission, load_mission, read_robot_mission
+from mrta.ros.nav2 import export_nav2, robot_mission_dict
 from mrta.ros.poses import PlannedPose, ros_namespace, waypoint_poses
 from mrta.ros.rosbag import BagPath, bag_info, export_rosbag, read_rosbag
 

@@ -207,18 +207,20 @@ def delivery_table(result: DemoResult) -> list[str]:
     """Lines of the demo's report: one per task, then a summary."""
     lines = [f"{'task':<6} {'robot':<6} {'released':>9} {'picked':>8} {'delivered':>9} {'took':>7}"]
     took = []
-    for tid, t in sorted(result.tasks.items(), key=lambda kv: (kv[1].get("release_s") or 0, kv[0])):
+
+    def fmt(v: float | None, w: int) -> str:
+        return f"{v:{w}.1f}" if v is not None else f"{'-':>{w}}"
+
+    order = sorted(result.tasks.items(), key=lambda kv: (kv[1].get("release_s") or 0, kv[0]))
+    for tid, t in order:
         rel, pick, drop = t.get("release_s"), t.get("pickup_s"), t.get("dropoff_s")
-        ok = t.get("status") == "delivered" and rel is not None and drop is not None
-        if ok:
-            took.append(drop - rel)
-
-        def fmt(v: Any, w: int) -> str:
-            return f"{v:{w}.1f}" if isinstance(v, (int, float)) else f"{'-':>{w}}"
-
+        delivered = t.get("status") == "delivered" and rel is not None and drop is not None
+        took_s = drop - rel if delivered and drop is not None and rel is not None else None
+        if took_s is not None:
+            took.append(took_s)
         lines.append(
             f"{tid:<6} {t.get('robot') or '-':<6} {fmt(rel, 9)} {fmt(pick, 8)} "
-            f"{fmt(drop if ok else None, 9)} {fmt(drop - rel if ok else None, 7)}"
+            f"{fmt(drop if delivered else None, 9)} {fmt(took_s, 7)}"
         )
     if took:
         lines.append(

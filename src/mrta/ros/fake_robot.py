@@ -22,7 +22,8 @@ from typing import Any
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
@@ -63,7 +64,7 @@ def stops_from_assignment(data: Any, robot: str) -> tuple[int, dict[int, StopInf
     return None
 
 
-class FakeRobot(Node):  # type: ignore[misc]
+class FakeRobot(Node):
     """A point robot that drives its ``/<R>/plan`` and reports what it does.
 
     Parameters

@@ -66,11 +66,11 @@ class Nav2Link:
         on_abort: Callable[[str], None],
     ) -> None:
         from nav2_msgs.action import NavigateThroughPoses
-        from rclpy.action import ActionClient
+        from rclpy.action.client import ActionClient
 
         self._action = NavigateThroughPoses
         self.robot = robot
-        self.client = ActionClient(node, NavigateThroughPoses, f"/{robot}/{NAV2_ACTION}")
+        self.client: Any = ActionClient(node, NavigateThroughPoses, f"/{robot}/{NAV2_ACTION}")
         self._node = node
         self._on_stop, self._on_pose, self._on_abort = on_stop, on_pose, on_abort
         self._goal: Any = None

@@ -58,11 +58,11 @@ RESPONSES_TOPIC = "/mrta/task_responses"
 ASSIGNMENTS_TOPIC = "/mrta/assignments"
 
 
-def _parameter(name: str, value: Any) -> Parameter:
+def _parameter(name: str, value: Any) -> Parameter[Any]:
     return Parameter(name, value=value)
 
 
-class DispatcherNode(Node):  # type: ignore[misc]
+class DispatcherNode(Node):
     """A :class:`~mrta.dispatch.Dispatcher` behind ROS 2 topics.
 
     Parameters
@@ -163,21 +163,25 @@ class DispatcherNode(Node):  # type: ignore[misc]
             raise InputError("nav2 is 'on' but nav2_msgs cannot be imported (install Nav2)")
         from mrta.ros.navigate import Nav2Link
 
-        links = {}
-        for r in self.settings.robots:
-            links[r] = Nav2Link(
-                self,
-                r,
-                on_stop=lambda kind, task, r=r: self._on_stop(r, kind, task),
-                on_pose=lambda x, y, r=r: self._on_position(r, (x, y)),
-                on_abort=lambda why, r=r: self._event(
-                    r, f"fail ({why})", lambda d, t: d.fail(r, t)
-                ),
-            )
+        links = {r: self._nav2_link(Nav2Link, r) for r in self.settings.robots}
         self.get_logger().info("nav2_msgs found: robots are driven through NavigateThroughPoses")
         return links
 
-    def _refuse_changes(self, params: list[Parameter]) -> SetParametersResult:
+    def _nav2_link(self, link: Any, robot: str) -> Any:
+        """A Nav2 client of ``robot`` whose feedback becomes dispatcher events."""
+
+        def on_stop(kind: str, task: str) -> None:
+            self._on_stop(robot, kind, task)
+
+        def on_pose(x: float, y: float) -> None:
+            self._on_position(robot, (x, y))
+
+        def on_abort(why: str) -> None:
+            self._event(robot, f"failed ({why})", lambda d, t: d.fail(robot, t))
+
+        return link(self, robot, on_stop=on_stop, on_pose=on_pose, on_abort=on_abort)
+
+    def _refuse_changes(self, params: list[Parameter[Any]]) -> SetParametersResult:
         names = ", ".join(p.name for p in params if p.name in PARAMETERS)
         if names:
             return SetParametersResult(successful=False, reason=f"{names}: set at start-up only")
