@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import warnings
 from typing import Any
 
 from mrta.argtypes import int_at_least, non_negative_float, positive_float
@@ -130,6 +131,13 @@ def _robots_arg(text: str) -> list[str]:
     return [r.strip() for r in text.split(",")]
 
 
+def _quiet_ros_warnings() -> None:
+    """rclpy and lark (its message generators) raise DeprecationWarnings about themselves."""
+    for module in ("rclpy", "lark"):
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module=module)
+    warnings.filterwarnings("ignore", message="module 'sre_", category=DeprecationWarning)
+
+
 def _node_overrides(args: argparse.Namespace) -> dict[str, Any]:
     """The dispatcher parameters given on the command line (they win over --ros-args)."""
     given = {
@@ -149,6 +157,7 @@ def _node_overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_ros_run(args: argparse.Namespace) -> int:
     """``mrta ros run``: the dispatcher node, until Ctrl-C."""
+    _quiet_ros_warnings()
     from mrta.ros.runtime import require_ros
     from mrta.ros.settings import settings_from_parameters
 
@@ -166,6 +175,7 @@ def cmd_ros_run(args: argparse.Namespace) -> int:
 
 def cmd_ros_fake_robot(args: argparse.Namespace) -> int:
     """``mrta ros fake-robot``: a stand-in robot following its /R/plan, until Ctrl-C."""
+    _quiet_ros_warnings()
     from mrta.ros.runtime import require_ros
 
     require_ros()
@@ -186,6 +196,7 @@ def cmd_ros_fake_robot(args: argparse.Namespace) -> int:
 
 def cmd_ros_demo(args: argparse.Namespace) -> int:
     """``mrta ros demo``: dispatcher + 3 fake robots + a stream of tasks over ROS 2."""
+    _quiet_ros_warnings()
     from mrta.generate import paper_scenario
     from mrta.ros.demo import delivery_table, parse_fail, run_demo
     from mrta.ros.runtime import require_ros

@@ -163,7 +163,8 @@ def run_demo(
         tasks = list(problem.tasks)
         while time.monotonic() - start < timeout_s:
             now = time.monotonic()
-            sim_ns += int((now - last) * time_scale * 1e9)
+            if ready[0]:  # simulated time starts once every robot is located
+                sim_ns += int((now - last) * time_scale * 1e9)
             last = now
             clock = Clock()
             clock.clock.sec, clock.clock.nanosec = divmod(sim_ns, 1_000_000_000)

@@ -8,7 +8,7 @@ topic                       dir    type                                       Qo
 ==========================  =====  =========================================  ==============
 ``/R/pose``                 in     ``geometry_msgs/PoseStamped``              best effort
 ``/R/amcl_pose``            in     ``geometry_msgs/PoseWithCovarianceStamped`` any
-``/R/status``               in     ``std_msgs/String`` (JSON event)           reliable, any
+``/R/status``               in     ``std_msgs/String`` (JSON event)           reliable
 ``/mrta/task_requests``     in     ``std_msgs/String`` (JSON task)            reliable, any
 ``/R/plan``                 out    ``nav_msgs/Path``                          transient local
 ``/mrta/assignments``       out    ``std_msgs/String`` (JSON)                 transient local
@@ -92,9 +92,9 @@ class DispatcherNode(Node):
         given.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
         super().__init__(NODE_NAME, context=context, parameter_overrides=given)
         for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(
-                name, default, ParameterDescriptor(description=text, read_only=True)
-            )
+            # dynamic typing: robots:=r0 and robots:="[r0, r1]" both arrive, and are checked below
+            descriptor = ParameterDescriptor(description=text, read_only=True, dynamic_typing=True)
+            self.declare_parameter(name, default, descriptor)
         self.settings: NodeSettings = settings_from_parameters(
             {name: self.get_parameter(name).value for name in PARAMETERS}
         )
@@ -133,7 +133,7 @@ class DispatcherNode(Node):
                 String,
                 f"/{r}/status",
                 self._status_handler(r),
-                (reliable_qos(50), latched_qos(50)),
+                (reliable_qos(50),),  # volatile: an event from before the node started is stale
             )
         self._nav2 = self._setup_nav2()
         st = self.settings
@@ -144,16 +144,12 @@ class DispatcherNode(Node):
 
     # --- set-up -------------------------------------------------------------------------
     def _setup_planning(self) -> None:
-        """Map, free space and the dispatcher's cost function from the settings."""
-        from mrta.dispatch import dispatch_costs
-
+        """The map's free space (geodesic costs and paths), or None for straight lines."""
         self._space = None
-        self._costs = None
         if self.settings.map:
             from mrta.maps import as_free_space, load_map
 
             self._space = as_free_space(load_map(self.settings.map))
-        self._costs = dispatch_costs(self._space)
 
     def _setup_nav2(self) -> dict[str, Any]:
         mode = self.settings.nav2
@@ -202,12 +198,8 @@ class DispatcherNode(Node):
         try:
             task = protocol.parse_task_request(text)
             tid = task.id
-            protocol.check_skills(task, self._fleet_skills())
             if task.id in self._tasks:
-                raise InputError(f"task {task.id!r}: a task with this id was already requested")
-            if self._space is not None:
-                self._space.check_point(task.pickup, f"task {task.id!r}: pickup")
-                self._space.check_point(task.dropoff, f"task {task.id!r}: dropoff")
+                raise InputError(f"task {task.id!r} was requested already")
             task = replace(task, release=self.now_s())
             if self.dispatcher is None:
                 self._tasks[task.id] = task
@@ -227,8 +219,10 @@ class DispatcherNode(Node):
             self.get_logger().error(f"task request failed: {traceback.format_exc()}")
             return
         self._tasks[task.id] = task
-        rejected = dict(update.rejected)
-        self._respond(task.id, rejected.get(task.id))
+        why = dict(update.rejected).get(task.id)
+        self._respond(task.id, None if why is None else f"task {task.id!r} rejected: {why}")
+        if why is not None:
+            self.get_logger().warning(f"task {task.id} rejected: {why}")
         self._publish(update)
 
     def _pose_handler(self, robot: str) -> Callable[[Any], None]:
@@ -297,9 +291,6 @@ class DispatcherNode(Node):
             self.get_logger().info(f"{robot}: {what}")
         self._publish(update, changed=not quiet)
 
-    def _fleet_skills(self) -> set[str]:
-        return {s for skills in self.settings.robot_skills.values() for s in skills}
-
     # --- start-up once every robot is located -------------------------------------------
     def _maybe_start(self) -> None:
         missing = [r for r in self.settings.robots if r not in self._positions]
@@ -321,7 +312,7 @@ class DispatcherNode(Node):
             objective=self.settings.objective,
             policy=self.settings.policy,
             replan_budget=self.settings.replan_budget,
-            costs=self._costs,
+            costs=self._space,
             seed=self.settings.seed,
         )
         self.get_logger().info("every robot has a pose: dispatching")
@@ -347,7 +338,7 @@ class DispatcherNode(Node):
         if update is not None and not (changed or update.replanned):
             return
         state = self.dispatcher.state()
-        routes = robot_routes(state, self._tasks, self.dispatcher.schedule, self._space)
+        routes = robot_routes(state, self.dispatcher.task, self.dispatcher.schedule, self._space)
         now_ns = int(self.get_clock().now().nanoseconds)
         for r, route in routes.items():
             if route.warning:

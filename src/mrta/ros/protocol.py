@@ -108,17 +108,6 @@ def parse_task_request(text: str) -> Task:
     return Task(tid, data["pickup"], data["dropoff"], **extra)
 
 
-def check_skills(task: Task, fleet_skills: set[str]) -> None:
-    """Raise :class:`InputError` if no robot of the fleet has a skill ``task`` needs."""
-    missing = sorted(set(task.skills) - fleet_skills)
-    if missing:
-        have = ", ".join(sorted(fleet_skills)) or "none"
-        raise InputError(
-            f"task {task.id!r}: unknown skill(s) {', '.join(map(repr, missing))} "
-            f"(the fleet's skills: {have})"
-        )
-
-
 @dataclass(frozen=True)
 class StatusEvent:
     """One report of a robot on ``/<robot>/status``."""

@@ -8,7 +8,7 @@ drop-off of each task of its route. On a map the legs go around obstacles
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -78,30 +78,33 @@ class RobotRoute:
         }
 
 
-def robot_stops(entry: Mapping[str, Any], tasks: Mapping[str, Task]) -> list[Waypoint]:
-    """The stops of one robot of the dispatcher's state, in driving order."""
+def robot_stops(entry: Mapping[str, Any], task_of: Callable[[str], Task]) -> list[Waypoint]:
+    """The stops of one robot of the dispatcher's state, in driving order.
+
+    ``entry["route"]`` starts with the item the robot carries, if any (its
+    drop-off is then the first stop); ``task_of`` gives a task as it stands
+    now (an item put down by a failed robot is picked up where it lies).
+    """
     stops: list[Waypoint] = []
     carried = entry.get("task") if entry.get("status") == "carrying" else None
-    if carried is not None:
-        stops.append(Waypoint(*tasks[carried].dropoff, "dropoff", carried))
     for tid in entry.get("route", []):
-        if tid == carried:
-            continue
-        stops.append(Waypoint(*tasks[tid].pickup, "pickup", tid))
-        stops.append(Waypoint(*tasks[tid].dropoff, "dropoff", tid))
+        task = task_of(tid)
+        if tid != carried:
+            stops.append(Waypoint(*task.pickup, "pickup", tid))
+        stops.append(Waypoint(*task.dropoff, "dropoff", tid))
     return stops
 
 
 def robot_route(
     entry: Mapping[str, Any],
-    tasks: Mapping[str, Task],
+    task_of: Callable[[str], Task],
     schedule: Mapping[str, Any],
     space: FreeSpace | None = None,
 ) -> RobotRoute:
     """:class:`RobotRoute` of one robot entry of the dispatcher's state."""
     rid = str(entry["id"])
     position = (float(entry["position"][0]), float(entry["position"][1]))
-    stops = robot_stops(entry, tasks)
+    stops = robot_stops(entry, task_of)
     points = [Waypoint(*position, "start"), *stops]
     warning = None
     if space is not None and stops:
@@ -116,7 +119,7 @@ def robot_route(
             k += 1
     services, etas = [], []
     for w in stops:
-        task = tasks[str(w.task)]
+        task = task_of(str(w.task))
         times = schedule.get(str(w.task))
         if w.kind == "pickup":
             services.append(task.pickup_service)
@@ -139,9 +142,9 @@ def robot_route(
 
 def robot_routes(
     state: Mapping[str, Any],
-    tasks: Mapping[str, Task],
+    task_of: Callable[[str], Task],
     schedule: Mapping[str, Any],
     space: FreeSpace | None = None,
 ) -> dict[str, RobotRoute]:
     """:func:`robot_route` of every robot of the dispatcher's state."""
-    return {str(e["id"]): robot_route(e, tasks, schedule, space) for e in state["robots"]}
+    return {str(e["id"]): robot_route(e, task_of, schedule, space) for e in state["robots"]}

@@ -9,7 +9,7 @@ from typing import Any
 
 from mrta.errors import InputError
 from mrta.problem import DEFAULT_SPEED_MPS
-from mrta.ros.poses import check_frame_id
+from mrta.ros.poses import _ROS_NAME, check_frame_id
 
 #: Values ``nav2`` takes: use Nav2 when ``nav2_msgs`` imports, always, or never.
 NAV2_MODES = ("auto", "on", "off")
@@ -25,7 +25,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "policy": ("replan", "replan | insertion | nearest-idle | batch"),
     "replan_budget": (0.2, "seconds a re-plan may take"),
     "robot_speed": (DEFAULT_SPEED_MPS, "speed of every robot in m/s"),
-    "robot_skills": ([""], "skills per robot, entries 'R=skill1,skill2'"),
+    "robot_skills": ([], "skills per robot, entries 'R=skill1,skill2'"),
     "frame_id": ("map", "TF frame of the plans and of the poses read"),
     "nav2": ("auto", "drive robots through Nav2 NavigateThroughPoses: auto | on | off"),
     "seed": (0, "seed of the solver's random generator"),
@@ -73,6 +73,22 @@ def parse_robot_skills(entries: Sequence[str], robots: Sequence[str]) -> dict[st
     return out
 
 
+def _positive(values: Mapping[str, Any], name: str, what: str) -> float:
+    value = values.get(name, PARAMETERS[name][0])
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{name} must be {what}, got {value!r}")
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{name} must be {what} > 0, got {value!r}")
+    return float(value)
+
+
+def _strings(value: Any) -> list[str]:
+    """A parameter that is a string or a list of strings, as a list."""
+    if isinstance(value, str):
+        return [value]
+    return [str(v) for v in value]
+
+
 def settings_from_parameters(values: Mapping[str, Any]) -> NodeSettings:
     """Check parameter values (as ROS hands them over) and return them as settings.
 
@@ -82,27 +98,21 @@ def settings_from_parameters(values: Mapping[str, Any]) -> NodeSettings:
         If a value is of the wrong kind or out of range. The objective and
         policy are checked by the dispatcher itself, the map by its reader.
     """
-    robots = [str(r).strip() for r in values.get("robots", PARAMETERS["robots"][0])]
+    robots = [r.strip() for r in _strings(values.get("robots", PARAMETERS["robots"][0]))]
     if len(robots) == 1 and "," in robots[0]:  # robots:=r0,r1 given as one string
         robots = [r.strip() for r in robots[0].split(",")]
     if not robots or any(not r for r in robots):
         raise InputError(f"robots: expected a list of robot ids, got {robots!r}")
     if len(set(robots)) != len(robots):
         raise InputError(f"robots: an id appears twice in {robots!r}")
-    from mrta.ros.poses import _ROS_NAME
-
     bad = [r for r in robots if not _ROS_NAME.match(r)]
     if bad:
         raise InputError(
             f"robots: {', '.join(map(repr, bad))} cannot name a ROS namespace "
             "(letters, digits and underscores, starting with a letter)"
         )
-    speed = float(values.get("robot_speed", DEFAULT_SPEED_MPS))
-    if not (math.isfinite(speed) and speed > 0):
-        raise InputError(f"robot_speed must be positive and finite, got {speed}")
-    budget = float(values.get("replan_budget", 0.2))
-    if not (math.isfinite(budget) and budget > 0):
-        raise InputError(f"replan_budget must be a positive number of seconds, got {budget}")
+    speed = _positive(values, "robot_speed", "a speed in m/s")
+    budget = _positive(values, "replan_budget", "a number of seconds")
     nav2 = str(values.get("nav2", "auto"))
     if nav2 not in NAV2_MODES:
         raise InputError(f"nav2 must be one of {', '.join(NAV2_MODES)}, got {nav2!r}")
@@ -116,7 +126,7 @@ def settings_from_parameters(values: Mapping[str, Any]) -> NodeSettings:
         policy=str(values.get("policy", "replan")),
         replan_budget=budget,
         robot_speed=speed,
-        robot_skills=parse_robot_skills(list(values.get("robot_skills", [])), robots),
+        robot_skills=parse_robot_skills(_strings(values.get("robot_skills", [])), robots),
         frame_id=check_frame_id(str(values.get("frame_id", "map"))),
         nav2=nav2,
         seed=seed,

@@ -1,0 +1,227 @@
+"""The dispatcher node under real rclpy over DDS: poses and requests in, paths out."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import pytest
+
+from ros_helpers import Ros, ros_or_skip
+
+ros_or_skip()
+
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from mrta.errors import InputError  # noqa: E402
+from mrta.ros.convert import path_points, pose_stamped  # noqa: E402
+from mrta.ros.node import DispatcherNode  # noqa: E402
+from mrta.ros.runtime import latched_qos  # noqa: E402
+
+ROBOTS = {"r0": (0.0, 0.0), "r1": (5.0, 0.0), "r2": (0.0, 4.0)}
+TASKS = {
+    "t0": ((1.0, 1.0), (2.0, 5.0)),
+    "t1": ((6.0, 1.0), (8.0, 3.0)),
+    "t2": ((0.5, 5.0), (1.0, 8.0)),
+    "t3": ((4.0, 4.0), (7.0, 7.0)),
+    "t4": ((9.0, 2.0), (9.0, 9.0)),
+}
+
+
+class Fleet:
+    """The probe's side of a dispatcher node: pose and request publishers, what came back."""
+
+    def __init__(self, ros: Ros, robots: dict[str, tuple[float, float]] = ROBOTS) -> None:
+        self.ros = ros
+        self.plans = {r: ros.listen(Path, f"/{r}/plan", latched_qos(1)) for r in robots}
+        self.assignments = ros.listen(String, "/mrta/assignments", latched_qos(1))
+        self.responses = ros.listen(String, "/mrta/task_responses", latched_qos(100))
+        self.requests = ros.publisher(String, "/mrta/task_requests")
+        self.status = {r: ros.publisher(String, f"/{r}/status") for r in robots}
+        self.robots = robots
+        for r, xy in robots.items():
+            pub = ros.publisher(PoseStamped, f"/{r}/pose")
+            pub.publish(pose_stamped(*xy, 0.0, "map", ros.probe.get_clock().now().to_msg()))
+
+    def request(self, task_id: str, pickup: Any, dropoff: Any, **extra: Any) -> None:
+        """Publish one JSON task request."""
+        data = {"task_id": task_id, "pickup": list(pickup), "dropoff": list(dropoff), **extra}
+        self.requests.publish(String(data=json.dumps(data)))
+
+    def answers(self) -> dict[str | None, dict[str, Any]]:
+        """The latest answer per task id."""
+        out = {}
+        for m in self.responses:
+            d = json.loads(m.data)
+            out[d["task_id"]] = d
+        return out
+
+    def last(self) -> dict[str, Any]:
+        """The latest assignments message."""
+        return dict(json.loads(self.assignments[-1].data)) if self.assignments else {}
+
+    def routes(self) -> dict[str, list[str]]:
+        """Task ids per robot in the latest assignments."""
+        return {e["id"]: e["route"] for e in self.last().get("robots", [])}
+
+    def covered(self, task_ids: set[str]) -> bool:
+        """True once the latest assignments route every one of ``task_ids``."""
+        routed = {t for route in self.routes().values() for t in route}
+        return task_ids <= routed
+
+
+def visits(fleet: Fleet, robot: str) -> list[str]:
+    """Which pickups ('p:t0') and drop-offs ('d:t0') the robot's latest path passes through."""
+    pts = path_points(fleet.plans[robot][-1])
+    out = []
+    for x, y in pts[1:]:
+        for tid, (p, d) in TASKS.items():
+            if math.dist((x, y), p) < 1e-6:
+                out.append(f"p:{tid}")
+            elif math.dist((x, y), d) < 1e-6:
+                out.append(f"d:{tid}")
+    return out
+
+
+@pytest.fixture
+def node(ros: Ros) -> DispatcherNode:
+    """A dispatcher for r0, r1, r2 with a fixed number of solver iterations' worth of time."""
+    return ros.add(DispatcherNode({"robots": list(ROBOTS)}, context=ros.context))
+
+
+def test_start_up_parameters_and_shutdown(ros: Ros) -> None:
+    """The node declares its parameters read-only, refuses bad ones, and shuts down cleanly."""
+    n = ros.add(
+        DispatcherNode({"robots": ["a", "b"], "objective": "makespan"}, context=ros.context)
+    )
+    assert n.get_parameter("robots").value == ["a", "b"]
+    assert n.get_parameter("objective").value == "makespan"
+    assert n.settings.robots == ("a", "b") and n.dispatcher is None
+    from rclpy.parameter import Parameter
+
+    result = n.set_parameters([Parameter("policy", value="batch")])[0]
+    assert not result.successful
+    topics = {name for name, _ in n.get_publisher_names_and_types_by_node(n.get_name(), "/")}
+    assert {"/a/plan", "/b/plan", "/mrta/assignments", "/mrta/task_responses"} <= topics
+    with pytest.raises(InputError, match="replan_budget"):
+        DispatcherNode({"replan_budget": -1.0}, context=ros.context)
+    with pytest.raises(InputError, match="cannot name a ROS namespace"):
+        DispatcherNode({"robots": ["r-0"]}, context=ros.context)
+
+
+def test_plans_for_poses_and_tasks(ros: Ros, node: DispatcherNode) -> None:
+    """Five tasks: every used robot gets a Path that visits each pickup before its drop-off."""
+    fleet = Fleet(ros)
+    assert ros.wait(lambda: node.dispatcher is not None)
+    for tid, (p, d) in TASKS.items():
+        fleet.request(tid, p, d)
+    assert ros.wait(lambda: fleet.covered(set(TASKS)))
+    routes = fleet.routes()
+
+    def paths_follow_routes() -> bool:
+        return all(
+            bool(fleet.plans[r]) and visits(fleet, r) == [f"{k}:{t}" for t in tids for k in "pd"]
+            for r, tids in routes.items()
+            if tids
+        )
+
+    assert ros.wait(paths_follow_routes)
+    seen = [v for r, tids in routes.items() if tids for v in visits(fleet, r)]
+    assert sorted(seen) == sorted(f"{k}:{t}" for t in TASKS for k in "pd")
+    assert all(fleet.plans[r][-1].header.frame_id == "map" for r in ROBOTS)
+    assert ros.wait(lambda: set(TASKS) <= set(fleet.answers()))
+    assert all(fleet.answers()[t]["accepted"] for t in TASKS)
+    etas = {s["task"]: s["eta_s"] for e in fleet.last()["robots"] for s in e["stops"]}
+    assert set(etas) == set(TASKS) and all(v is not None and v > 0 for v in etas.values())
+
+
+def test_amcl_pose_locates_a_robot(ros: Ros) -> None:
+    """A latched PoseWithCovarianceStamped on /R/amcl_pose (as AMCL sends it) counts as a pose."""
+    pub = ros.probe.create_publisher(PoseWithCovarianceStamped, "/solo/amcl_pose", latched_qos(1))
+    msg = PoseWithCovarianceStamped()
+    msg.header.frame_id = "map"
+    msg.pose.pose.position.x, msg.pose.pose.position.y = 2.0, 3.0
+    msg.pose.pose.orientation.w = 1.0
+    pub.publish(msg)  # before the node exists: only a transient-local subscription gets it
+    n = ros.add(DispatcherNode({"robots": ["solo"]}, context=ros.context))
+    assert ros.wait(lambda: n.dispatcher is not None)
+    assert n.dispatcher.state()["robots"][0]["position"] == [2.0, 3.0]
+
+
+def test_a_new_task_replans(ros: Ros, node: DispatcherNode) -> None:
+    """A task arriving later is planned onto some robot's path, and the plan is re-published."""
+    fleet = Fleet(ros)
+    assert ros.wait(lambda: node.dispatcher is not None)
+    fleet.request("t0", *TASKS["t0"])
+    assert ros.wait(lambda: fleet.covered({"t0"}))
+    before = node.num_plans
+    fleet.request("t3", *TASKS["t3"])
+    assert ros.wait(lambda: fleet.covered({"t0", "t3"}))
+    assert node.num_plans > before
+    owner = next(r for r, tids in fleet.routes().items() if "t3" in tids)
+    assert ros.wait(lambda: "p:t3" in (visits(fleet, owner) if fleet.plans[owner] else []))
+
+
+def test_malformed_requests_are_answered_and_the_node_keeps_serving(
+    ros: Ros, node: DispatcherNode
+) -> None:
+    """Bad JSON, a NaN point, an unknown skill, a repeated id: errors on the responses topic."""
+    fleet = Fleet(ros)
+    assert ros.wait(lambda: node.dispatcher is not None)
+    fleet.requests.publish(String(data="{this is not json"))
+    fleet.requests.publish(String(data='{"task_id": "nan", "pickup": [NaN, 1], "dropoff": [1, 1]}'))
+    fleet.request("weld", (1, 1), (2, 2), skills=["weld"])
+    fleet.request("t0", *TASKS["t0"])
+    fleet.request("t0", *TASKS["t1"])
+    assert ros.wait(lambda: len(fleet.responses) >= 5)
+    by_order = [json.loads(m.data) for m in fleet.responses]
+    assert "not valid JSON" in by_order[0]["error"] and by_order[0]["task_id"] is None
+    assert by_order[1]["task_id"] == "nan" and "not a finite point" in by_order[1]["error"]
+    assert by_order[2]["task_id"] == "weld" and "skills ['weld']" in by_order[2]["error"]
+    assert by_order[3] == {"task_id": "t0", "accepted": True, "error": None}
+    assert "requested already" in by_order[4]["error"]
+    fleet.request("t1", *TASKS["t1"])
+    assert ros.wait(lambda: fleet.covered({"t0", "t1"}) and "t1" in fleet.answers())
+    assert fleet.answers()["t1"]["accepted"]
+
+
+def test_a_robot_failure_moves_its_tasks(ros: Ros, node: DispatcherNode) -> None:
+    """When a robot reports 'failed', its tasks go to the others and its path is emptied."""
+    fleet = Fleet(ros)
+    assert ros.wait(lambda: node.dispatcher is not None)
+    for tid, (p, d) in TASKS.items():
+        fleet.request(tid, p, d)
+    assert ros.wait(lambda: fleet.covered(set(TASKS)))
+    victim, lost = max(fleet.routes().items(), key=lambda kv: len(kv[1]))
+    assert lost
+    fleet.status[victim].publish(String(data=json.dumps({"event": "failed"})))
+    assert ros.wait(lambda: not fleet.routes()[victim] and fleet.covered(set(TASKS)))
+    assert ros.wait(lambda: len(fleet.plans[victim][-1].poses) == 0)
+    state = {e["id"]: e["status"] for e in fleet.last()["robots"]}
+    assert state[victim] == "failed"
+    others = {t for r, tids in fleet.routes().items() if r != victim for t in tids}
+    assert set(lost) <= others
+
+
+def test_status_events_drive_the_dispatcher(ros: Ros, node: DispatcherNode) -> None:
+    """reached_pickup then delivered, reported by the robot, complete its task."""
+    fleet = Fleet(ros)
+    assert ros.wait(lambda: node.dispatcher is not None)
+    fleet.request("t0", *TASKS["t0"])
+    assert ros.wait(lambda: fleet.covered({"t0"}))
+    robot = next(r for r, tids in fleet.routes().items() if "t0" in tids)
+    other = next(r for r in ROBOTS if r != robot)
+    # a wrong report is refused (logged) and changes nothing
+    fleet.status[other].publish(String(data=json.dumps({"event": "delivered", "task": "t0"})))
+    fleet.status[robot].publish(String(data='{"event": "reached_pickup", "task": "t0"}'))
+    fleet.status[robot].publish(String(data='{"event": "delivered", "task": "t0"}'))
+
+    def delivered() -> bool:
+        tasks = {t["id"]: t for t in fleet.last().get("tasks", [])}
+        return tasks.get("t0", {}).get("status") == "delivered"
+
+    assert ros.wait(delivered)
+    assert {t["id"]: t for t in fleet.last()["tasks"]}["t0"]["robot"] == robot
