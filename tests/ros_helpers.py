@@ -8,6 +8,9 @@ parallel runs do not hear each other.
 
 from __future__ import annotations
 
+import json
+import math
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -91,3 +94,93 @@ class Ros:
             node.destroy_node()
         self.executor.shutdown()
         shutdown_context(self.context)
+
+
+ROBOTS = {"r0": (0.0, 0.0), "r1": (5.0, 0.0), "r2": (0.0, 4.0)}
+TASKS = {
+    "t0": ((1.0, 1.0), (2.0, 5.0)),
+    "t1": ((6.0, 1.0), (8.0, 3.0)),
+    "t2": ((0.5, 5.0), (1.0, 8.0)),
+    "t3": ((4.0, 4.0), (7.0, 7.0)),
+    "t4": ((9.0, 2.0), (9.0, 9.0)),
+}
+
+
+class Fleet:
+    """The probe's side of a dispatcher node: pose and request publishers, what came back."""
+
+    def __init__(self, ros: Ros, robots: dict[str, tuple[float, float]] = ROBOTS) -> None:
+        from geometry_msgs.msg import PoseStamped
+        from nav_msgs.msg import Path
+        from std_msgs.msg import String
+
+        from mrta.ros.runtime import latched_qos
+
+        self.ros = ros
+        self.plans = {r: ros.listen(Path, f"/{r}/plan", latched_qos(1)) for r in robots}
+        self.assignments = ros.listen(String, "/mrta/assignments", latched_qos(1))
+        self.responses = ros.listen(String, "/mrta/task_responses", latched_qos(100))
+        self.requests = ros.publisher(String, "/mrta/task_requests")
+        self.status = {r: ros.publisher(String, f"/{r}/status") for r in robots}
+        self.robots = robots
+        self.poses = {r: ros.publisher(PoseStamped, f"/{r}/pose") for r in robots}
+        self.publish_poses()
+
+    def publish_poses(self) -> None:
+        """Every robot's pose, once."""
+        from mrta.ros.convert import pose_stamped
+
+        now = self.ros.probe.get_clock().now().to_msg()
+        for r, xy in self.robots.items():
+            self.poses[r].publish(pose_stamped(*xy, 0.0, "map", now))
+
+    def located(self, timeout_s: float = WAIT_S) -> bool:
+        """Publish the poses every half second until the node dispatches (assignments come)."""
+        deadline = time.monotonic() + timeout_s
+        while not self.assignments and time.monotonic() < deadline:
+            self.publish_poses()
+            self.ros.wait(lambda: bool(self.assignments), 0.5)
+        return bool(self.assignments)
+
+    def request(self, task_id: str, pickup: Any, dropoff: Any, **extra: Any) -> None:
+        """Publish one JSON task request."""
+        from std_msgs.msg import String
+
+        data = {"task_id": task_id, "pickup": list(pickup), "dropoff": list(dropoff), **extra}
+        self.requests.publish(String(data=json.dumps(data)))
+
+    def answers(self) -> dict[str | None, dict[str, Any]]:
+        """The latest answer per task id."""
+        out = {}
+        for m in self.responses:
+            d = json.loads(m.data)
+            out[d["task_id"]] = d
+        return out
+
+    def last(self) -> dict[str, Any]:
+        """The latest assignments message."""
+        return dict(json.loads(self.assignments[-1].data)) if self.assignments else {}
+
+    def routes(self) -> dict[str, list[str]]:
+        """Task ids per robot in the latest assignments."""
+        return {e["id"]: e["route"] for e in self.last().get("robots", [])}
+
+    def covered(self, task_ids: set[str]) -> bool:
+        """True once the latest assignments route every one of ``task_ids``."""
+        routed = {t for route in self.routes().values() for t in route}
+        return task_ids <= routed
+
+
+def visits(fleet: Fleet, robot: str) -> list[str]:
+    """Which pickups ('p:t0') and drop-offs ('d:t0') the robot's latest path passes through."""
+    from mrta.ros.convert import path_points
+
+    pts = path_points(fleet.plans[robot][-1])
+    out = []
+    for x, y in pts[1:]:
+        for tid, (p, d) in TASKS.items():
+            if math.dist((x, y), p) < 1e-6:
+                out.append(f"p:{tid}")
+            elif math.dist((x, y), d) < 1e-6:
+                out.append(f"d:{tid}")
+    return out

@@ -3,87 +3,18 @@
 from __future__ import annotations
 
 import json
-import math
-from typing import Any
 
 import pytest
-
-from ros_helpers import Ros, ros_or_skip
+from ros_helpers import ROBOTS, TASKS, Fleet, Ros, ros_or_skip, visits
 
 ros_or_skip()
 
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
-from nav_msgs.msg import Path  # noqa: E402
+from geometry_msgs.msg import PoseWithCovarianceStamped  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from mrta.errors import InputError  # noqa: E402
-from mrta.ros.convert import path_points, pose_stamped  # noqa: E402
 from mrta.ros.node import DispatcherNode  # noqa: E402
 from mrta.ros.runtime import latched_qos  # noqa: E402
-
-ROBOTS = {"r0": (0.0, 0.0), "r1": (5.0, 0.0), "r2": (0.0, 4.0)}
-TASKS = {
-    "t0": ((1.0, 1.0), (2.0, 5.0)),
-    "t1": ((6.0, 1.0), (8.0, 3.0)),
-    "t2": ((0.5, 5.0), (1.0, 8.0)),
-    "t3": ((4.0, 4.0), (7.0, 7.0)),
-    "t4": ((9.0, 2.0), (9.0, 9.0)),
-}
-
-
-class Fleet:
-    """The probe's side of a dispatcher node: pose and request publishers, what came back."""
-
-    def __init__(self, ros: Ros, robots: dict[str, tuple[float, float]] = ROBOTS) -> None:
-        self.ros = ros
-        self.plans = {r: ros.listen(Path, f"/{r}/plan", latched_qos(1)) for r in robots}
-        self.assignments = ros.listen(String, "/mrta/assignments", latched_qos(1))
-        self.responses = ros.listen(String, "/mrta/task_responses", latched_qos(100))
-        self.requests = ros.publisher(String, "/mrta/task_requests")
-        self.status = {r: ros.publisher(String, f"/{r}/status") for r in robots}
-        self.robots = robots
-        for r, xy in robots.items():
-            pub = ros.publisher(PoseStamped, f"/{r}/pose")
-            pub.publish(pose_stamped(*xy, 0.0, "map", ros.probe.get_clock().now().to_msg()))
-
-    def request(self, task_id: str, pickup: Any, dropoff: Any, **extra: Any) -> None:
-        """Publish one JSON task request."""
-        data = {"task_id": task_id, "pickup": list(pickup), "dropoff": list(dropoff), **extra}
-        self.requests.publish(String(data=json.dumps(data)))
-
-    def answers(self) -> dict[str | None, dict[str, Any]]:
-        """The latest answer per task id."""
-        out = {}
-        for m in self.responses:
-            d = json.loads(m.data)
-            out[d["task_id"]] = d
-        return out
-
-    def last(self) -> dict[str, Any]:
-        """The latest assignments message."""
-        return dict(json.loads(self.assignments[-1].data)) if self.assignments else {}
-
-    def routes(self) -> dict[str, list[str]]:
-        """Task ids per robot in the latest assignments."""
-        return {e["id"]: e["route"] for e in self.last().get("robots", [])}
-
-    def covered(self, task_ids: set[str]) -> bool:
-        """True once the latest assignments route every one of ``task_ids``."""
-        routed = {t for route in self.routes().values() for t in route}
-        return task_ids <= routed
-
-
-def visits(fleet: Fleet, robot: str) -> list[str]:
-    """Which pickups ('p:t0') and drop-offs ('d:t0') the robot's latest path passes through."""
-    pts = path_points(fleet.plans[robot][-1])
-    out = []
-    for x, y in pts[1:]:
-        for tid, (p, d) in TASKS.items():
-            if math.dist((x, y), p) < 1e-6:
-                out.append(f"p:{tid}")
-            elif math.dist((x, y), d) < 1e-6:
-                out.append(f"d:{tid}")
-    return out
 
 
 @pytest.fixture
@@ -115,7 +46,7 @@ def test_start_up_parameters_and_shutdown(ros: Ros) -> None:
 def test_plans_for_poses_and_tasks(ros: Ros, node: DispatcherNode) -> None:
     """Five tasks: every used robot gets a Path that visits each pickup before its drop-off."""
     fleet = Fleet(ros)
-    assert ros.wait(lambda: node.dispatcher is not None)
+    assert fleet.located()
     for tid, (p, d) in TASKS.items():
         fleet.request(tid, p, d)
     assert ros.wait(lambda: fleet.covered(set(TASKS)))
@@ -154,7 +85,7 @@ def test_amcl_pose_locates_a_robot(ros: Ros) -> None:
 def test_a_new_task_replans(ros: Ros, node: DispatcherNode) -> None:
     """A task arriving later is planned onto some robot's path, and the plan is re-published."""
     fleet = Fleet(ros)
-    assert ros.wait(lambda: node.dispatcher is not None)
+    assert fleet.located()
     fleet.request("t0", *TASKS["t0"])
     assert ros.wait(lambda: fleet.covered({"t0"}))
     before = node.num_plans
@@ -170,7 +101,7 @@ def test_malformed_requests_are_answered_and_the_node_keeps_serving(
 ) -> None:
     """Bad JSON, a NaN point, an unknown skill, a repeated id: errors on the responses topic."""
     fleet = Fleet(ros)
-    assert ros.wait(lambda: node.dispatcher is not None)
+    assert fleet.located()
     fleet.requests.publish(String(data="{this is not json"))
     fleet.requests.publish(String(data='{"task_id": "nan", "pickup": [NaN, 1], "dropoff": [1, 1]}'))
     fleet.request("weld", (1, 1), (2, 2), skills=["weld"])
@@ -191,7 +122,7 @@ def test_malformed_requests_are_answered_and_the_node_keeps_serving(
 def test_a_robot_failure_moves_its_tasks(ros: Ros, node: DispatcherNode) -> None:
     """When a robot reports 'failed', its tasks go to the others and its path is emptied."""
     fleet = Fleet(ros)
-    assert ros.wait(lambda: node.dispatcher is not None)
+    assert fleet.located()
     for tid, (p, d) in TASKS.items():
         fleet.request(tid, p, d)
     assert ros.wait(lambda: fleet.covered(set(TASKS)))
@@ -209,7 +140,7 @@ def test_a_robot_failure_moves_its_tasks(ros: Ros, node: DispatcherNode) -> None
 def test_status_events_drive_the_dispatcher(ros: Ros, node: DispatcherNode) -> None:
     """reached_pickup then delivered, reported by the robot, complete its task."""
     fleet = Fleet(ros)
-    assert ros.wait(lambda: node.dispatcher is not None)
+    assert fleet.located()
     fleet.request("t0", *TASKS["t0"])
     assert ros.wait(lambda: fleet.covered({"t0"}))
     robot = next(r for r, tids in fleet.routes().items() if "t0" in tids)

@@ -227,8 +227,11 @@ def cmd_ros_demo(args: argparse.Namespace) -> int:
     for line in result.refused:
         print(f"refused: {line}")
     missing = [t.id for t in problem.tasks if t.id not in result.delivered]
+    if result.stopped:
+        print(f"mrta: error: node(s) stopped early: {', '.join(result.stopped)}", file=sys.stderr)
     if missing:
-        print(f"not delivered within {args.timeout:g} s: {', '.join(missing)}", file=sys.stderr)
+        why = "" if result.stopped else f" within {args.timeout:g} s"
+        print(f"mrta: error: not delivered{why}: {', '.join(missing)}", file=sys.stderr)
         return 1
     return 0
 

@@ -61,6 +61,7 @@ class DemoResult:
 
     tasks: dict[str, dict[str, Any]] = field(default_factory=dict)
     refused: list[str] = field(default_factory=list)
+    stopped: list[str] = field(default_factory=list)  # nodes that ended before the demo
     sim_s: float = 0.0
     wall_s: float = 0.0
 
@@ -185,15 +186,11 @@ def run_demo(
             done = [k for k in result.delivered if k in {t.id for t in tasks}]
             if sent == len(tasks) and len(done) == len(tasks):
                 break
-            if any(p.poll() is not None for p in children):
-                report(
-                    "a node stopped early: "
-                    + ", ".join(
-                        " ".join(c[3:5])
-                        for c, p in zip(commands, children, strict=True)
-                        if p.poll() is not None
-                    )
-                )
+            ended = [p.poll() is not None for p in children]
+            if any(ended):
+                result.stopped = [
+                    " ".join(c[3:5]) for c, e in zip(commands, ended, strict=True) if e
+                ]
                 break
             executor.spin_once(timeout_sec=0.02)
         result.sim_s, result.wall_s = sim_ns * 1e-9, time.monotonic() - start
