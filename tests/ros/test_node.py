@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 import json
+import math
 
 import pytest
 from ros_helpers import ROBOTS, TASKS, Fleet, Ros, ros_or_skip, visits
@@ -13,6 +15,7 @@ from geometry_msgs.msg import PoseWithCovarianceStamped  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from mrta.errors import InputError  # noqa: E402
+from mrta.ros.convert import path_points  # noqa: E402
 from mrta.ros.node import DispatcherNode  # noqa: E402
 from mrta.ros.runtime import latched_qos  # noqa: E402
 
@@ -156,3 +159,29 @@ def test_status_events_drive_the_dispatcher(ros: Ros, node: DispatcherNode) -> N
 
     assert ros.wait(delivered)
     assert {t["id"]: t for t in fleet.last()["tasks"]}["t0"]["robot"] == robot
+
+
+def test_on_a_map_paths_go_around_obstacles(ros: Ros) -> None:
+    """With map 'default' each path leg stays in free space; a pickup in a wall is refused."""
+    from mrta.maps import as_free_space, default_map
+
+    n = ros.add(DispatcherNode({"robots": list(ROBOTS), "map": "default"}, context=ros.context))
+    fleet = Fleet(ros)
+    assert fleet.located()
+    fleet.request("across", (1.0, 1.0), (4.0, 12.0))  # around racks, through a doorway
+    fleet.request("wall", (2.0, 5.0), (1.0, 8.0))  # (2, 5) lies in a shelf rack
+    assert ros.wait(
+        lambda: {"across", "wall"} <= set(fleet.answers()) and fleet.covered({"across"})
+    )
+    assert "lies in an obstacle" in fleet.answers()["wall"]["error"]
+    robot = next(r for r, tids in fleet.routes().items() if tids)
+    assert ros.wait(lambda: bool(fleet.plans[robot]))
+    pts = path_points(fleet.plans[robot][-1])
+    assert len(pts) > 3  # start, pickup, drop-off and via points between them
+    space = as_free_space(default_map())
+    for (x0, y0), (x1, y1) in itertools.pairwise(pts):
+        k = max(2, int(math.dist((x0, y0), (x1, y1)) / 0.02))
+        assert all(
+            space.is_free(x0 + (x1 - x0) * i / k, y0 + (y1 - y0) * i / k) for i in range(k + 1)
+        )
+    assert n.settings.map == "default"
