@@ -111,12 +111,14 @@ def test_malformed_requests_are_answered_and_the_node_keeps_serving(
     fleet.request("t0", *TASKS["t0"])
     fleet.request("t0", *TASKS["t1"])
     assert ros.wait(lambda: len(fleet.responses) >= 5)
-    by_order = [json.loads(m.data) for m in fleet.responses]
-    assert "not valid JSON" in by_order[0]["error"] and by_order[0]["task_id"] is None
-    assert by_order[1]["task_id"] == "nan" and "not a finite point" in by_order[1]["error"]
-    assert by_order[2]["task_id"] == "weld" and "skills ['weld']" in by_order[2]["error"]
-    assert by_order[3] == {"task_id": "t0", "accepted": True, "error": None}
-    assert "requested already" in by_order[4]["error"]
+    got = [json.loads(m.data) for m in fleet.responses]
+    by_id = {d["task_id"]: d for d in got}
+    assert "not valid JSON" in by_id[None]["error"]
+    assert "not a finite point" in by_id["nan"]["error"]
+    assert "skills ['weld']" in by_id["weld"]["error"]
+    t0 = sorted((d["accepted"], d["error"] or "") for d in got if d["task_id"] == "t0")
+    assert t0[0][0] is False and "requested already" in t0[0][1] and t0[1] == (True, "")
+    assert not any(d["accepted"] for d in got if d["task_id"] != "t0")
     fleet.request("t1", *TASKS["t1"])
     assert ros.wait(lambda: fleet.covered({"t0", "t1"}) and "t1" in fleet.answers())
     assert fleet.answers()["t1"]["accepted"]

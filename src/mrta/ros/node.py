@@ -23,7 +23,6 @@ each route to the robot's Nav2 ``NavigateThroughPoses`` server.
 
 from __future__ import annotations
 
-import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
@@ -31,6 +30,8 @@ from typing import Any
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
@@ -56,6 +57,8 @@ REQUESTS_TOPIC = "/mrta/task_requests"
 RESPONSES_TOPIC = "/mrta/task_responses"
 #: Topic of the JSON plan published after every change.
 ASSIGNMENTS_TOPIC = "/mrta/assignments"
+#: Wall seconds between two releases of the task requests received meanwhile.
+RELEASE_PERIOD_S = 0.05
 
 
 def _parameter(name: str, value: Any) -> Parameter[Any]:
@@ -105,7 +108,7 @@ class DispatcherNode(Node):
         self._routes: dict[str, RobotRoute] = {}
         self._stamps: dict[str, int] = {}
         self._positions: dict[str, Point] = {}
-        self._waiting: list[Task] = []  # accepted before every robot had reported a pose
+        self._waiting: list[Task] = []  # checked, not yet handed to the dispatcher
         self.dispatcher: Any = None
         self.num_plans = 0  # plans published, for tests and logs
 
@@ -136,6 +139,10 @@ class DispatcherNode(Node):
                 (reliable_qos(50),),  # volatile: an event from before the node started is stale
             )
         self._nav2 = self._setup_nav2()
+        # requests that arrive together (one executor pass) are released together
+        self.create_timer(
+            RELEASE_PERIOD_S, self._release_waiting, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         st = self.settings
         self.get_logger().info(
             f"dispatching for {', '.join(st.robots)} (objective {st.objective}, "
@@ -193,36 +200,44 @@ class DispatcherNode(Node):
 
     # --- inputs -------------------------------------------------------------------------
     def _on_request(self, msg: Any) -> None:
+        """Check a request; a good one waits for the next release (a burst is planned once)."""
         text = str(msg.data)
         tid = protocol.request_task_id(text)
         try:
             task = protocol.parse_task_request(text)
-            tid = task.id
             if task.id in self._tasks:
                 raise InputError(f"task {task.id!r} was requested already")
-            task = replace(task, release=self.now_s())
-            if self.dispatcher is None:
-                self._tasks[task.id] = task
-                self._waiting.append(task)
-                self._respond(task.id, None)
-                self.get_logger().info(
-                    f"task {task.id} accepted; planned once every robot has a pose"
-                )
-                return
-            update = self.dispatcher.release(task, self.now_s())
         except MrtaError as exc:
             self._respond(tid, str(exc))
             self.get_logger().warning(f"task request refused: {exc}")
             return
-        except Exception as exc:  # a bug must not stop the node; say what happened
-            self._respond(tid, f"internal error: {type(exc).__name__}: {exc}")
-            self.get_logger().error(f"task request failed: {traceback.format_exc()}")
-            return
+        task = replace(task, release=self.now_s())
         self._tasks[task.id] = task
-        why = dict(update.rejected).get(task.id)
-        self._respond(task.id, None if why is None else f"task {task.id!r} rejected: {why}")
-        if why is not None:
-            self.get_logger().warning(f"task {task.id} rejected: {why}")
+        self._waiting.append(task)
+        if self.dispatcher is None:
+            self.get_logger().info(f"task {task.id} waits until every robot has a pose")
+
+    def _release_waiting(self) -> None:
+        """Hand the requests received since the last call to the dispatcher, all at once."""
+        if self.dispatcher is None or not self._waiting:
+            return
+        batch, self._waiting = self._waiting, []
+        try:
+            update = self.dispatcher.release_many(batch, self.now_s())
+        except Exception as exc:  # nothing was released: say so to every requester
+            error = str(exc) if isinstance(exc, MrtaError) else f"internal error: {exc!r}"
+            for task in batch:
+                del self._tasks[task.id]
+                self._respond(task.id, error)
+            self.get_logger().error(f"release of {len(batch)} task(s) failed: {error}")
+            return
+        rejected = dict(update.rejected)
+        for task in batch:
+            why = rejected.get(task.id)
+            self._respond(task.id, None if why is None else f"task {task.id!r} rejected: {why}")
+            if why is not None:
+                self.get_logger().warning(f"task {task.id} rejected: {why}")
+        self.get_logger().info(f"released {', '.join(t.id for t in batch)}")
         self._publish(update)
 
     def _pose_handler(self, robot: str) -> Callable[[Any], None]:
@@ -316,15 +331,8 @@ class DispatcherNode(Node):
             seed=self.settings.seed,
         )
         self.get_logger().info("every robot has a pose: dispatching")
-        update = None
-        now = self.now_s()
-        for task in self._waiting:
-            try:
-                update = self.dispatcher.release(task, now)
-            except MrtaError as exc:
-                self._respond(task.id, str(exc))
-        self._waiting.clear()
-        self._publish(update)
+        self._publish(None)
+        self._release_waiting()
 
     # --- outputs ------------------------------------------------------------------------
     def _respond(self, task_id: str | None, error: str | None) -> None:
