@@ -29,7 +29,7 @@ def ros_or_skip() -> None:
 
         require_ros()
     except Exception as exc:  # RosUnavailableError, or a broken install
-        pytest.skip(f"ROS 2 not available ({exc})", allow_module_level=True)
+        pytest.skip(str(exc), allow_module_level=True)
 
 
 class Ros:

@@ -75,7 +75,7 @@ def test_run_serves_another_process(ros: Ros, dispatcher_process: subprocess.Pop
     assert not answers["weld"]["accepted"] and answers["late"]["accepted"]
     assert ros.wait(lambda: fleet.covered({*TASKS, "late"}))
     assert dispatcher_process.poll() is None
-    dispatcher_process.send_signal(signal.SIGINT)
+    dispatcher_process.send_signal(signal.SIGTERM)  # a stop on request is a normal end
     assert dispatcher_process.wait(timeout=15) == 0
 
 

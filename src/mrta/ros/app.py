@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -20,16 +21,23 @@ def spin_node(
 
     context = init_context(["mrta", "--ros-args", *ros_args] if ros_args else None)
     node = None
+    stop = [False]
+
+    def on_sigterm(_signum: int, _frame: Any) -> None:  # rclpy itself handles only SIGINT
+        stop[0] = True
+
+    previous = signal.signal(signal.SIGTERM, on_sigterm)
     try:
         node = make(context)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         end = None if duration_s is None else time.monotonic() + duration_s
-        while context.ok() and (end is None or time.monotonic() < end):
+        while context.ok() and not stop[0] and (end is None or time.monotonic() < end):
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        signal.signal(signal.SIGTERM, previous)
         if node is not None:
             node.destroy_node()
         shutdown_context(context)

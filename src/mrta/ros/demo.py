@@ -64,6 +64,7 @@ class DemoResult:
     stopped: list[str] = field(default_factory=list)  # nodes that ended before the demo
     sim_s: float = 0.0
     wall_s: float = 0.0
+    startup_s: float | None = None  # wall seconds until the dispatcher had every robot's pose
 
     @property
     def delivered(self) -> list[str]:
@@ -166,6 +167,8 @@ def run_demo(
             now = time.monotonic()
             if ready[0]:  # simulated time starts once every robot is located
                 sim_ns += int((now - last) * time_scale * 1e9)
+                if result.startup_s is None:
+                    result.startup_s = now - start
             last = now
             clock = Clock()
             clock.clock.sec, clock.clock.nanosec = divmod(sim_ns, 1_000_000_000)
@@ -224,6 +227,8 @@ def delivery_table(result: DemoResult) -> list[str]:
         lines.append(
             f"delivered {len(took)}/{len(result.tasks)} tasks; delivery time mean "
             f"{sum(took) / len(took):.1f} s, max {max(took):.1f} s (simulated seconds); "
-            f"{result.sim_s:.0f} simulated s in {result.wall_s:.1f} wall s"
+            f"{result.sim_s:.0f} simulated s in "
+            f"{result.wall_s - (result.startup_s or 0):.1f} wall s "
+            f"after a start-up of {result.startup_s or 0:.1f} s"
         )
     return lines

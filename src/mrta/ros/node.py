@@ -364,9 +364,20 @@ class DispatcherNode(Node):
             self._plan_pubs[r].publish(msg)
             self.num_plans += 1
             if r in self._nav2:
-                self._nav2[r].send(msg, route.stop_map()) if route.stops else self._nav2[r].cancel()
+                self._drive(r, msg, route)
         self._routes = routes
         self._assign_pub.publish(json_message(self._assignments(update, state)))
+
+    def _drive(self, robot: str, msg: Any, route: RobotRoute) -> None:
+        """Send ``robot``'s new path to its Nav2 (or cancel its goal when it has no work)."""
+        link = self._nav2[robot]
+        if not route.stops:
+            link.cancel()
+        elif not link.send(msg, route.stop_map()):
+            self.get_logger().warning(
+                f"{robot}: no Nav2 action server /{robot}/navigate_through_poses; "
+                f"/{robot}/plan is the hand-off"
+            )
 
     def _assignments(self, update: Any | None, state: Mapping[str, Any]) -> dict[str, Any]:
         robots = []

@@ -93,7 +93,7 @@ def parse_task_request(text: str) -> Task:
     ...     parse_task_request('{"task_id": "t1", "pickup": [NaN, 2], "dropoff": [3, 4]}')
     ... except InputError as exc:
     ...     print(exc)
-    task 't1': pickup (nan, 2.0) is not a finite point
+    task 't1': pickup: (nan, 2.0) is not a finite point
     """
     data = _json_object(text, "task request")
     tid = data.get("task_id")
