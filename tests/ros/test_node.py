@@ -44,6 +44,11 @@ def test_start_up_parameters_and_shutdown(ros: Ros) -> None:
         DispatcherNode({"replan_budget": -1.0}, context=ros.context)
     with pytest.raises(InputError, match="cannot name a ROS namespace"):
         DispatcherNode({"robots": ["r-0"]}, context=ros.context)
+    with pytest.raises(InputError, match="policy 'fastest'"):
+        DispatcherNode({"policy": "fastest"}, context=ros.context)
+    with pytest.raises(InputError, match="objective"):
+        DispatcherNode({"objective": "speed"}, context=ros.context)
+    assert n.get_node_names().count("mrta_dispatcher") == 1  # the refused ones are gone
 
 
 def test_plans_for_poses_and_tasks(ros: Ros, node: DispatcherNode) -> None:

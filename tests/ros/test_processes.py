@@ -155,3 +155,17 @@ def test_python_m_mrta_ros_is_mrta_ros() -> None:
         timeout=60,
     )
     assert out.returncode == 0 and all(c in out.stdout for c in ("run", "fake-robot", "demo"))
+
+
+def test_run_refuses_options_the_dispatcher_refuses(ros_domain: int) -> None:
+    """An objective the dispatcher does not know: one line, exit 2, no node left running."""
+    out = subprocess.run(
+        [sys.executable, "-m", "mrta.ros", "run", "--objective", "speed"],
+        env=child_environment(ros_domain),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2
+    assert out.stderr.startswith("mrta: error: objective 'speed'")
+    assert len(out.stderr.strip().splitlines()) == 1

@@ -36,7 +36,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
+from mrta.dispatch import Dispatcher, Update
 from mrta.errors import InputError, MrtaError
+from mrta.maps import FreeSpace
 from mrta.problem import Point, Robot, Task
 from mrta.ros import protocol
 from mrta.ros.convert import json_message, path_message, pose_point, stamp_of, text_message
@@ -94,6 +96,13 @@ class DispatcherNode(Node):
         given = [_parameter(k, v) for k, v in (overrides or {}).items()]
         given.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
         super().__init__(NODE_NAME, context=context, parameter_overrides=given)
+        try:
+            self._setup()
+        except BaseException:
+            self.destroy_node()  # a refused parameter must not leave a node behind
+            raise
+
+    def _setup(self) -> None:
         for name, (default, text) in PARAMETERS.items():
             # dynamic typing: robots:=r0 and robots:="[r0, r1]" both arrive, and are checked below
             descriptor = ParameterDescriptor(description=text, read_only=True, dynamic_typing=True)
@@ -103,13 +112,14 @@ class DispatcherNode(Node):
         )
         self.add_on_set_parameters_callback(self._refuse_changes)
         self._setup_planning()
+        self._new_dispatcher({r: (0.0, 0.0) for r in self.settings.robots}, None)  # checks options
         self._t0 = self._clock_s()
         self._tasks: dict[str, Task] = {}
         self._routes: dict[str, RobotRoute] = {}
         self._stamps: dict[str, int] = {}
         self._positions: dict[str, Point] = {}
         self._waiting: list[Task] = []  # checked, not yet handed to the dispatcher
-        self.dispatcher: Any = None
+        self.dispatcher: Dispatcher | None = None
         self.num_plans = 0  # plans published, for tests and logs
 
         latched = latched_qos(1)
@@ -152,7 +162,7 @@ class DispatcherNode(Node):
     # --- set-up -------------------------------------------------------------------------
     def _setup_planning(self) -> None:
         """The map's free space (geodesic costs and paths), or None for straight lines."""
-        self._space = None
+        self._space: FreeSpace | None = None
         if self.settings.map:
             from mrta.maps import as_free_space, load_map
 
@@ -292,7 +302,12 @@ class DispatcherNode(Node):
             self._event(robot, f"delivered {task}", lambda d, t: d.delivered(robot, task, t))
 
     def _event(
-        self, robot: str, what: str, call: Callable[[Any, float], Any], *, quiet: bool = False
+        self,
+        robot: str,
+        what: str,
+        call: Callable[[Dispatcher, float], Update],
+        *,
+        quiet: bool = False,
     ) -> None:
         """Feed one event to the dispatcher; log a refusal (the state is then unchanged)."""
         if self.dispatcher is None:
@@ -311,39 +326,42 @@ class DispatcherNode(Node):
         missing = [r for r in self.settings.robots if r not in self._positions]
         if missing:
             return
-        from mrta.dispatch import Dispatcher
-
-        robots = [
-            Robot(
-                r,
-                self._positions[r],
-                self.settings.robot_speed,
-                self.settings.robot_skills.get(r, ()),
-            )
-            for r in self.settings.robots
-        ]
-        self.dispatcher = Dispatcher(
-            robots,
-            objective=self.settings.objective,
-            policy=self.settings.policy,
-            replan_budget=self.settings.replan_budget,
-            costs=self._space,
-            seed=self.settings.seed,
-        )
+        self.dispatcher = self._new_dispatcher(self._positions, self._space)
         self.get_logger().info("every robot has a pose: dispatching")
         self._publish(None)
         self._release_waiting()
+
+    def _new_dispatcher(self, starts: Mapping[str, Point], space: FreeSpace | None) -> Dispatcher:
+        """A dispatcher for the robots at ``starts`` with the node's settings.
+
+        Raises
+        ------
+        InputError
+            If the objective, policy or re-plan budget is refused by the dispatcher.
+        """
+        st = self.settings
+        robots = [
+            Robot(r, starts[r], st.robot_speed, st.robot_skills.get(r, ())) for r in st.robots
+        ]
+        return Dispatcher(
+            robots,
+            objective=st.objective,
+            policy=st.policy,
+            replan_budget=st.replan_budget,
+            costs=space,
+            seed=st.seed,
+        )
 
     # --- outputs ------------------------------------------------------------------------
     def _respond(self, task_id: str | None, error: str | None) -> None:
         self._resp_pub.publish(text_message(protocol.response_text(task_id, error)))
 
-    def _publish(self, update: Any | None, *, changed: bool = True) -> None:
+    def _publish(self, update: Update | None, *, changed: bool = True) -> None:
         """Publish the robots' paths whose route changed, and the assignments.
 
         ``update`` is the dispatcher's answer to the event (``None`` at start-up).
         """
-        if update is not None and not (changed or update.replanned):
+        if self.dispatcher is None or (update is not None and not (changed or update.replanned)):
             return
         state = self.dispatcher.state()
         routes = robot_routes(state, self.dispatcher.task, self.dispatcher.schedule, self._space)
@@ -379,7 +397,7 @@ class DispatcherNode(Node):
                 f"/{robot}/plan is the hand-off"
             )
 
-    def _assignments(self, update: Any | None, state: Mapping[str, Any]) -> dict[str, Any]:
+    def _assignments(self, update: Update | None, state: Mapping[str, Any]) -> dict[str, Any]:
         robots = []
         for r in self.settings.robots:
             route = self._routes[r]
