@@ -9,6 +9,7 @@ import warnings
 from typing import Any
 
 from mrta.argtypes import int_at_least, non_negative_float, positive_float
+from mrta.errors import InputError
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
 from mrta.problem import DEFAULT_SPEED_MPS, Problem, read_instance
@@ -177,7 +178,11 @@ def cmd_ros_fake_robot(args: argparse.Namespace) -> int:
     """``mrta ros fake-robot``: a stand-in robot following its /R/plan, until Ctrl-C."""
     _quiet_ros_warnings()
     from mrta.ros.runtime import require_ros
+    from mrta.ros.settings import check_robot_ids
 
+    check_robot_ids([args.robot])  # bad options: one line before ROS starts
+    if args.recover_at is not None and (args.fail_at is None or args.recover_at <= args.fail_at):
+        raise InputError("--recover-at needs a --fail-at before it")
     require_ros()
     from mrta.ros.app import run_fake_robot
 
@@ -220,6 +225,7 @@ def cmd_ros_demo(args: argparse.Namespace) -> int:
         node_options=options,
         fail=fail,
         timeout_s=args.timeout,
+        domain_id=args.domain_id,
         verbose=args.verbose,
     )
     for line in delivery_table(result):
@@ -352,6 +358,12 @@ def register_ros(sub: Any) -> None:
         default=300.0,
         metavar="S",
         help="give up after S wall-clock seconds (default 300)",
+    )
+    q.add_argument(
+        "--domain-id",
+        type=int_at_least(0),
+        metavar="N",
+        help="ROS domain of every process (default: ROS_DOMAIN_ID)",
     )
     q.add_argument("--verbose", action="store_true", help="show the nodes' info logs")
     q.set_defaults(func=cmd_ros_demo)

@@ -94,12 +94,14 @@ def run_demo(
     node_options: Sequence[str] = (),
     fail: FailSpec | None = None,
     timeout_s: float = 300.0,
+    domain_id: int | None = None,
     verbose: bool = False,
     report: Callable[[str], None] = print,
 ) -> DemoResult:
     """Run the loop for ``problem``'s robots and tasks; return what was delivered.
 
-    ``node_options`` are extra ``mrta ros run`` options (objective, policy, ...).
+    ``node_options`` are extra ``mrta ros run`` options (objective, policy, ...);
+    every process uses ``domain_id`` (default: ``ROS_DOMAIN_ID`` of the environment).
 
     Raises
     ------
@@ -131,7 +133,7 @@ def run_demo(
         commands.append(robot_cmd + log_level)
 
     result = DemoResult()
-    context = init_context()
+    context = init_context(domain_id=domain_id)
     node = Node("mrta_demo", context=context)
     clock_pub = node.create_publisher(Clock, "/clock", 10)
     requests = node.create_publisher(String, "/mrta/task_requests", latched_qos(100))
@@ -154,7 +156,7 @@ def run_demo(
 
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    env = child_environment()
+    env = child_environment(domain_id)
     children: list[subprocess.Popen[bytes]] = []
     sim_ns = 0
     start = last = time.monotonic()

@@ -33,6 +33,7 @@ from mrta.problem import DEFAULT_SPEED_MPS, Point, Robot
 from mrta.ros.convert import path_points, pose_stamped, stamp_ns, text_message
 from mrta.ros.protocol import status_text
 from mrta.ros.runtime import latched_qos, reliable_qos
+from mrta.ros.settings import check_robot_ids
 
 #: How often the robot moves and publishes its pose, in wall-clock hertz.
 DEFAULT_RATE_HZ = 10.0
@@ -98,6 +99,7 @@ class FakeRobot(Node):
         use_sim_time: bool = False,
         context: Any = None,
     ) -> None:
+        check_robot_ids([robot])
         checked = Robot(robot, start, speed)  # the library's checks of id, start and speed
         for name, value in (("fail_at", fail_at), ("recover_at", recover_at)):
             if value is not None and not (math.isfinite(value) and value >= 0):

@@ -364,16 +364,16 @@ class DispatcherNode(Node):
         if self.dispatcher is None or (update is not None and not (changed or update.replanned)):
             return
         state = self.dispatcher.state()
-        routes = robot_routes(state, self.dispatcher.task, self.dispatcher.schedule, self._space)
+        routes = robot_routes(
+            state, self.dispatcher.task, self.dispatcher.schedule, self._space, self._routes
+        )
         now_ns = int(self.get_clock().now().nanoseconds)
         for r, route in routes.items():
+            old = self._routes.get(r)
+            if old is not None and old.stops == route.stops:
+                continue  # the robot keeps its path
             if route.warning:
                 self.get_logger().warning(route.warning)
-            old = self._routes.get(r)
-            if old is not None and old.stops_key() == route.stops_key():
-                route = old.with_times_of(route)
-                routes[r] = route
-                continue
             stamp = max(now_ns, self._stamps.get(r, -1) + 1)
             self._stamps[r] = stamp
             msg = path_message(

@@ -9,7 +9,7 @@ drop-off of each task of its route. On a map the legs go around obstacles
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 from mrta.errors import InputError, UnreachableError
@@ -38,17 +38,9 @@ class RobotRoute:
     etas: tuple[float | None, ...]
     warning: str | None = None
 
-    def stops_key(self) -> tuple[tuple[str, str | None], ...]:
-        """The stops as ``(kind, task)``: a new path is sent only when these change."""
-        return tuple((w.kind, w.task) for w in self.stops)
-
     def stop_map(self) -> dict[int, tuple[str, str]]:
         """``{index in points: (kind, task)}`` of every stop."""
         return {i: (w.kind, str(w.task)) for i, w in zip(self.indices, self.stops, strict=True)}
-
-    def with_times_of(self, newer: RobotRoute) -> RobotRoute:
-        """This route's path with the status, position and times of ``newer`` (same stops)."""
-        return replace(self, status=newer.status, position=newer.position, etas=newer.etas)
 
     def to_dict(self) -> dict[str, Any]:
         """The robot's entry in ``/mrta/assignments``."""
@@ -100,23 +92,31 @@ def robot_route(
     task_of: Callable[[str], Task],
     schedule: Mapping[str, Any],
     space: FreeSpace | None = None,
+    previous: RobotRoute | None = None,
 ) -> RobotRoute:
-    """:class:`RobotRoute` of one robot entry of the dispatcher's state."""
+    """:class:`RobotRoute` of one robot entry of the dispatcher's state.
+
+    If ``previous`` (the route sent last) has the same stops, its path is
+    kept (the robot is on it) and only status, position and times are new.
+    """
     rid = str(entry["id"])
     position = (float(entry["position"][0]), float(entry["position"][1]))
     stops = robot_stops(entry, task_of)
-    points = [Waypoint(*position, "start"), *stops]
     warning = None
-    if space is not None and stops:
-        try:
-            points = route_around_obstacles(space, rid, points)
-        except (InputError, UnreachableError) as exc:  # e.g. a pose inside the inflated walls
-            warning = f"{exc}; sending straight lines between its stops"
-    indices, k = [], 0
-    for i, p in enumerate(points):
-        if i > 0 and p.kind in ("pickup", "dropoff") and k < len(stops) and p == stops[k]:
-            indices.append(i)
-            k += 1
+    if previous is not None and previous.stops == tuple(stops):
+        points, indices = list(previous.points), list(previous.indices)
+    else:
+        points = [Waypoint(*position, "start"), *stops]
+        if space is not None and stops:
+            try:
+                points = route_around_obstacles(space, rid, points)
+            except (InputError, UnreachableError) as exc:  # e.g. a pose inside inflated walls
+                warning = f"{exc}; sending straight lines between its stops"
+        indices, k = [], 0
+        for i, p in enumerate(points):
+            if i > 0 and k < len(stops) and p == stops[k]:
+                indices.append(i)
+                k += 1
     services, etas = [], []
     for w in stops:
         task = task_of(str(w.task))
@@ -145,6 +145,11 @@ def robot_routes(
     task_of: Callable[[str], Task],
     schedule: Mapping[str, Any],
     space: FreeSpace | None = None,
+    previous: Mapping[str, RobotRoute] | None = None,
 ) -> dict[str, RobotRoute]:
     """:func:`robot_route` of every robot of the dispatcher's state."""
-    return {str(e["id"]): robot_route(e, task_of, schedule, space) for e in state["robots"]}
+    before = previous or {}
+    return {
+        str(e["id"]): robot_route(e, task_of, schedule, space, before.get(str(e["id"])))
+        for e in state["robots"]
+    }

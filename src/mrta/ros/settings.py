@@ -73,6 +73,27 @@ def parse_robot_skills(entries: Sequence[str], robots: Sequence[str]) -> dict[st
     return out
 
 
+def check_robot_ids(robots: Sequence[str]) -> tuple[str, ...]:
+    """``robots`` if they are distinct ids that can name ROS namespaces, else InputError.
+
+    Examples
+    --------
+    >>> check_robot_ids(["r0", "tb3_1"])
+    ('r0', 'tb3_1')
+    """
+    if not robots or any(not r for r in robots):
+        raise InputError(f"robots: expected a list of robot ids, got {list(robots)!r}")
+    if len(set(robots)) != len(robots):
+        raise InputError(f"robots: an id appears twice in {list(robots)!r}")
+    bad = [r for r in robots if not _ROS_NAME.match(r)]
+    if bad:
+        raise InputError(
+            f"robots: {', '.join(map(repr, bad))} cannot name a ROS namespace "
+            "(letters, digits and underscores, starting with a letter)"
+        )
+    return tuple(robots)
+
+
 def _positive(values: Mapping[str, Any], name: str, what: str) -> float:
     value = values.get(name, PARAMETERS[name][0])
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -101,16 +122,7 @@ def settings_from_parameters(values: Mapping[str, Any]) -> NodeSettings:
     robots = [r.strip() for r in _strings(values.get("robots", PARAMETERS["robots"][0]))]
     if len(robots) == 1 and "," in robots[0]:  # robots:=r0,r1 given as one string
         robots = [r.strip() for r in robots[0].split(",")]
-    if not robots or any(not r for r in robots):
-        raise InputError(f"robots: expected a list of robot ids, got {robots!r}")
-    if len(set(robots)) != len(robots):
-        raise InputError(f"robots: an id appears twice in {robots!r}")
-    bad = [r for r in robots if not _ROS_NAME.match(r)]
-    if bad:
-        raise InputError(
-            f"robots: {', '.join(map(repr, bad))} cannot name a ROS namespace "
-            "(letters, digits and underscores, starting with a letter)"
-        )
+    robots = list(check_robot_ids(robots))
     speed = _positive(values, "robot_speed", "a speed in m/s")
     budget = _positive(values, "replan_budget", "a number of seconds")
     nav2 = str(values.get("nav2", "auto"))
