@@ -3,7 +3,7 @@
 import importlib.util
 
 # modules that import rclpy or ROS messages when loaded (see mrta.ros.runtime.require_ros)
-ROS_MODULES = ["app.py", "convert.py", "fake_robot.py", "node.py"]
+ROS_MODULES = ["convert.py", "fake_robot.py", "node.py"]
 
 collect_ignore = (
     []

@@ -133,7 +133,8 @@ class FakeRobot(Node):
         self._t0 = self._now()
         self._last = self._t0
         ns = f"/{robot}"
-        self._pose_pub = self.create_publisher(PoseStamped, f"{ns}/pose", reliable_qos(10))
+        # latched, as AMCL's pose: a dispatcher that starts later still learns where it is
+        self._pose_pub = self.create_publisher(PoseStamped, f"{ns}/pose", latched_qos(1))
         self._status_pub = self.create_publisher(String, f"{ns}/status", reliable_qos(50))
         self.create_subscription(Path, f"{ns}/plan", self._on_path, latched_qos(1))
         self.create_subscription(String, "/mrta/assignments", self._on_assignments, latched_qos(1))

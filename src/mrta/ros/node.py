@@ -6,7 +6,7 @@ robot ``R`` of the ``robots`` parameter (see ``docs/ros.md``):
 ==========================  =====  =========================================  ==============
 topic                       dir    type                                       QoS
 ==========================  =====  =========================================  ==============
-``/R/pose``                 in     ``geometry_msgs/PoseStamped``              best effort
+``/R/pose``                 in     ``geometry_msgs/PoseStamped``              any
 ``/R/amcl_pose``            in     ``geometry_msgs/PoseWithCovarianceStamped`` any
 ``/R/status``               in     ``std_msgs/String`` (JSON event)           reliable
 ``/mrta/task_requests``     in     ``std_msgs/String`` (JSON task)            reliable, any
@@ -61,6 +61,8 @@ RESPONSES_TOPIC = "/mrta/task_responses"
 ASSIGNMENTS_TOPIC = "/mrta/assignments"
 #: Wall seconds between two releases of the task requests received meanwhile.
 RELEASE_PERIOD_S = 0.05
+#: Wall seconds between two reports of robots whose pose is still unknown.
+POSE_WAIT_REPORT_S = 5.0
 
 
 def _parameter(name: str, value: Any) -> Parameter[Any]:
@@ -132,7 +134,11 @@ class DispatcherNode(Node):
         subscribe_any(self, String, REQUESTS_TOPIC, self._on_request, requests)
         for r in self.settings.robots:
             subscribe_any(
-                self, PoseStamped, f"/{r}/pose", self._pose_handler(r), (best_effort_qos(10),)
+                self,
+                PoseStamped,
+                f"/{r}/pose",
+                self._pose_handler(r),
+                (best_effort_qos(10), latched_qos(1)),
             )
             subscribe_any(
                 self,
@@ -152,6 +158,9 @@ class DispatcherNode(Node):
         # requests that arrive together (one executor pass) are released together
         self.create_timer(
             RELEASE_PERIOD_S, self._release_waiting, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
+        self._waiting_timer = self.create_timer(
+            POSE_WAIT_REPORT_S, self._report_missing, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
         st = self.settings
         self.get_logger().info(
@@ -320,6 +329,17 @@ class DispatcherNode(Node):
         if not quiet:
             self.get_logger().info(f"{robot}: {what}")
         self._publish(update, changed=not quiet)
+
+    def _report_missing(self) -> None:
+        """Until the dispatcher starts, say now and then which robots it waits for."""
+        if self.dispatcher is not None:
+            self.destroy_timer(self._waiting_timer)
+            return
+        missing = [r for r in self.settings.robots if r not in self._positions]
+        self.get_logger().warning(
+            f"no pose yet from {', '.join(missing)} (/R/pose or /R/amcl_pose); "
+            f"{len(self._waiting)} task request(s) wait"
+        )
 
     # --- start-up once every robot is located -------------------------------------------
     def _maybe_start(self) -> None:
