@@ -11,7 +11,9 @@ of drop-off completion times and each task's completion time), so that
 - **relocate** of one task to any position of another route and **swap** of
   two tasks of different routes are priced in O(1) (a removal or insertion
   shifts the completions after it by one constant; the sum over them is that
-  constant times their number);
+  constant times their number), a **string relocate** of 2-3 consecutive
+  tasks (optionally reversed) next to a near task of another route in
+  O(string);
 - **2-opt*** (tail exchange between two routes) and the intra-route moves
   (**or-opt** of strings of 1-3 tasks, **2-opt** reversal) rebuild the one
   or two changed routes in a scratch buffer, O(route length);
@@ -415,6 +417,90 @@ def search(
                 if _better(dv - best_dv, dd - best_dd, sv, sd):
                     best_dv, best_dd = dv, dd
                     best_kind, best_b, best_q = 3, b, q
+            # --- string of 2-3 tasks from u moves just before or after a near task of
+            #     another route, optionally reversed (O(string length) each)
+            for length in range(2, 4):
+                if p + length > ka:
+                    break
+                last_a = R[a, p + length - 1]
+                nxt_s = R[a, p + length] if p + length < ka else -1
+                fwd = 0.0  # internal arcs of the string, forwards and backwards
+                bwd = 0.0
+                lsum = 0.0
+                for z in range(length):
+                    lsum += L[R[a, p + z]]
+                    if z > 0:
+                        fwd += T[R[a, p + z - 1], R[a, p + z]]
+                        bwd += T[R[a, p + z], R[a, p + z - 1]]
+                done_s = 0.0
+                for z in range(length):
+                    done_s += D[a, p + z]
+                if nxt_s >= 0:
+                    bridge = _leg(S, T, a, prev, nxt_s)
+                    srd_a = bridge - in_u - fwd - lsum - T[last_a, nxt_s]
+                    sdt = (bridge - in_u - fwd - T[last_a, nxt_s]) * inv_v[a]
+                    for z in range(length):
+                        sdt -= tt[a, R[a, p + z]]
+                    srs_a = -done_s + sdt * (ka - p - length)
+                    srf_a = fin[a] + sdt
+                else:
+                    srd_a = -(in_u + fwd + lsum)
+                    srs_a = -done_s
+                    srf_a = t_before
+                srf_a_eff = srf_a if ka > length else 0.0
+                for c in range(Kn):
+                    x = near[u, c]
+                    if x < 0:
+                        break
+                    b = where_r[x]
+                    if b == a:
+                        continue
+                    ok = True
+                    for z in range(p, p + length):
+                        if not allowed[b, R[a, z]]:
+                            ok = False
+                            break
+                    if not ok:
+                        continue
+                    kb = K[b]
+                    other = _max_other(top, topv, a, b) if wm > 0.0 else 0.0
+                    for rev in range(2):
+                        first = last_a if rev else u
+                        last = u if rev else last_a
+                        inner = bwd if rev else fwd
+                        for q in range(where_p[x], where_p[x] + 2):
+                            pb = R[b, q - 1] if q > 0 else -1
+                            nb = R[b, q] if q < kb else -1
+                            t0 = D[b, q - 1] if q > 0 else ready[b]
+                            enter = _leg(S, T, b, pb, first)
+                            # completions of the string on robot b
+                            tc = t0 + enter * inv_v[b]
+                            csum = 0.0
+                            for z in range(length):
+                                j = R[a, p + length - 1 - z] if rev else R[a, p + z]
+                                if z > 0:
+                                    jp = R[a, p + length - z] if rev else R[a, p + z - 1]
+                                    tc += T[jp, j] * inv_v[b]
+                                tc += tt[b, j]
+                                csum += tc
+                            if nb >= 0:
+                                old = _leg(S, T, b, pb, nb)
+                                idd = enter + inner + lsum + T[last, nb] - old
+                                dtb = tc + (T[last, nb] - old) * inv_v[b] - t0
+                                isum = csum + dtb * (kb - q)
+                                ifin = fin[b] + dtb
+                            else:
+                                idd = enter + inner + lsum
+                                isum = csum
+                                ifin = tc
+                            dd = srd_a + idd
+                            dv = wd * dd + wl * (srs_a + isum)
+                            if wm > 0.0:
+                                dv += wm * (max(other, srf_a_eff, ifin) - mk)
+                            if _better(dv - best_dv, dd - best_dd, sv, sd):
+                                best_dv, best_dd = dv, dd
+                                best_kind, best_b, best_q = 6, b, q
+                                best_x = length * 2 + rev
             # --- intra-route: or-opt of strings of 1-3 from u, and 2-opt from u (O(length^2))
             for length in range(1, 4):
                 if p + length > ka:
@@ -525,6 +611,33 @@ def search(
                         la += 1
                 for s in range(ka):
                     R[a, s] = bufa[s]
+            elif best_kind == 6:
+                b, qb = best_b, best_q
+                length, rev = best_x // 2, best_x % 2
+                kb = K[b]
+                lb = 0
+                for z in range(qb):
+                    bufb[lb] = R[b, z]
+                    lb += 1
+                for z in range(length):
+                    bufb[lb] = R[a, p + length - 1 - z] if rev else R[a, p + z]
+                    lb += 1
+                for z in range(qb, kb):
+                    bufb[lb] = R[b, z]
+                    lb += 1
+                la = 0
+                for z in range(ka):
+                    if p <= z < p + length:
+                        continue
+                    bufa[la] = R[a, z]
+                    la += 1
+                for z in range(la):
+                    R[a, z] = bufa[z]
+                for z in range(lb):
+                    R[b, z] = bufb[z]
+                K[a] = la
+                K[b] = lb
+                touched_b = b
             else:
                 e = best_q
                 i0, i1 = p, e
