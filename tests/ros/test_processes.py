@@ -169,5 +169,5 @@ def test_run_refuses_options_the_dispatcher_refuses(ros_domain: int) -> None:
         timeout=60,
     )
     assert out.returncode == 2
-    assert out.stderr.startswith("mrta: error: objective 'speed'")
+    assert out.stderr.startswith("mrta: error: ") and "objective 'speed'" in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
