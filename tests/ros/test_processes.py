@@ -136,6 +136,7 @@ def test_demo_survives_a_robot_failure(ros_domain: int) -> None:
         (["ros", "run", "--replan-budget", "0"], "must be a positive number"),
         (["ros", "demo", "--fail", "r1"], "expected ROBOT@SECONDS"),
         (["ros", "demo", "--fail", "r7@3"], "no robot 'r7'"),
+        (["ros", "demo", "--policy", "fastest"], "policy 'fastest'"),
         (["ros", "fake-robot", "r0", "--start", "1"], "expected X,Y"),
         (["ros", "fake-robot", "r-0"], "cannot name a ROS namespace"),
         (["ros", "fake-robot", "r0", "--recover-at", "5"], "needs a --fail-at"),

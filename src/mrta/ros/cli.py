@@ -202,12 +202,16 @@ def cmd_ros_fake_robot(args: argparse.Namespace) -> int:
 def cmd_ros_demo(args: argparse.Namespace) -> int:
     """``mrta ros demo``: dispatcher + 3 fake robots + a stream of tasks over ROS 2."""
     _quiet_ros_warnings()
+    from mrta.dispatch import Dispatcher
     from mrta.generate import paper_scenario
     from mrta.ros.demo import delivery_table, parse_fail, run_demo
     from mrta.ros.runtime import require_ros
 
     fail = parse_fail(args.fail) if args.fail else None
     problem = paper_scenario(args.tasks, args.seed, load_grid(args.map))
+    budget = {} if args.replan_budget is None else {"replan_budget": args.replan_budget}
+    # the dispatcher's own checks of the options, before any process starts
+    Dispatcher(problem.robots, objective=args.objective, policy=args.policy, **budget)
     require_ros()
     options = ["--objective", args.objective, "--policy", args.policy]
     if args.replan_budget is not None:

@@ -123,6 +123,7 @@ def run_demo(
     if map_spec:
         node_cmd += ["--map", map_spec]
     commands = [node_cmd + log_level]
+    names = ["dispatcher"] + [f"fake-robot {r}" for r in ids]
     for r in problem.robots:
         robot_cmd = [*cmd, "fake-robot", r.id, "--start", f"{r.start[0]},{r.start[1]}"]
         robot_cmd += ["--speed", str(r.speed), "--use-sim-time"]
@@ -193,9 +194,7 @@ def run_demo(
                 break
             ended = [p.poll() is not None for p in children]
             if any(ended):
-                result.stopped = [
-                    " ".join(c[3:5]) for c, e in zip(commands, ended, strict=True) if e
-                ]
+                result.stopped = [n for n, e in zip(names, ended, strict=True) if e]
                 break
             executor.spin_once(timeout_sec=0.02)
         result.sim_s, result.wall_s = sim_ns * 1e-9, time.monotonic() - start
