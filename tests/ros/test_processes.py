@@ -109,6 +109,7 @@ def test_demo_delivers_every_task(ros_domain: int) -> None:
     assert sorted(rows) == sorted(f"t{k}" for k in range(10))
     assert all(float(r[4]) >= float(r[3]) >= float(r[2]) for r in rows.values())
     assert "delivered 10/10 tasks" in out.stdout
+    assert "Traceback" not in out.stderr  # every node also stops cleanly
 
 
 @pytest.mark.slow

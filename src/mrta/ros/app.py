@@ -17,16 +17,18 @@ def spin_node(
 
     Returns 0 (a stop on request is the normal end of a node).
     """
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
 
-    context = init_context(["mrta", "--ros-args", *ros_args] if ros_args else None)
+    context = init_context(
+        ["mrta", "--ros-args", *ros_args] if ros_args else None, ros_signals=False
+    )
     node = None
     stop = [False]
 
-    def on_sigterm(_signum: int, _frame: Any) -> None:  # rclpy itself handles only SIGINT
-        stop[0] = True
+    def on_signal(_signum: int, _frame: Any) -> None:
+        stop[0] = True  # the loop ends within one spin step; then the node is destroyed
 
-    previous = signal.signal(signal.SIGTERM, on_sigterm)
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         node = make(context)
         executor = SingleThreadedExecutor(context=context)
@@ -34,10 +36,9 @@ def spin_node(
         end = None if duration_s is None else time.monotonic() + duration_s
         while context.ok() and not stop[0] and (end is None or time.monotonic() < end):
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if node is not None:
             node.destroy_node()
         shutdown_context(context)

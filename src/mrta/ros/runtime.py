@@ -74,8 +74,17 @@ def child_environment(domain_id: int | None = None) -> dict[str, str]:
     return env
 
 
-def init_context(args: Sequence[str] | None = None, domain_id: int | None = None) -> Any:
+def init_context(
+    args: Sequence[str] | None = None,
+    domain_id: int | None = None,
+    *,
+    ros_signals: bool = True,
+) -> Any:
     """A fresh, initialised :class:`rclpy.Context` (``args`` may carry ``--ros-args``).
+
+    With ``ros_signals=False`` rclpy installs no SIGINT/SIGTERM handlers: the
+    caller stops its own loop (see :func:`mrta.ros.app.spin_node`), so the
+    context is never shut down under a callback that is taking a message.
 
     Raises
     ------
@@ -85,15 +94,17 @@ def init_context(args: Sequence[str] | None = None, domain_id: int | None = None
     """
     require_ros()
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
     context = rclpy.Context()
+    options = SignalHandlerOptions.ALL if ros_signals else SignalHandlerOptions.NO
     try:
-        if domain_id is None:
-            rclpy.init(args=list(args) if args is not None else None, context=context)
-        else:
-            rclpy.init(
-                args=list(args) if args is not None else None, context=context, domain_id=domain_id
-            )
+        rclpy.init(
+            args=list(args) if args is not None else None,
+            context=context,
+            domain_id=domain_id,
+            signal_handler_options=options,
+        )
     except Exception as exc:  # rclpy raises RCLError / RuntimeError with multi-line text
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         rmw = os.environ.get("RMW_IMPLEMENTATION", DEFAULT_RMW)
