@@ -77,9 +77,26 @@ def path_points(msg: Any) -> list[Point]:
     return [(float(p.pose.position.x), float(p.pose.position.y)) for p in msg.poses]
 
 
+def _finite(data: Any) -> Any:
+    """``data`` with every infinite or NaN float replaced by ``None`` (strict JSON)."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_finite(v) for v in data]
+    return data
+
+
 def json_message(data: Any) -> Any:
-    """A ``std_msgs/String`` carrying ``data`` as JSON."""
-    return String(data=json.dumps(data, allow_nan=False))
+    """A ``std_msgs/String`` carrying ``data`` as strict JSON (non-finite numbers as null).
+
+    Examples
+    --------
+    >>> json_message({"eta_s": float("inf"), "route": ["t0"]}).data
+    '{"eta_s": null, "route": ["t0"]}'
+    """
+    return String(data=json.dumps(_finite(data), allow_nan=False))
 
 
 def text_message(text: str) -> Any:
