@@ -6,23 +6,28 @@ import argparse
 import math
 import sys
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import int_at_least, non_negative_float, positive_float
 from mrta.errors import InputError
-from mrta.paths import Waypoint, plan_waypoints
-from mrta.plan import Plan
-from mrta.problem import DEFAULT_SPEED_MPS, Problem, read_instance
 from mrta.sim.cli import load_grid, load_plan_for
+
+if TYPE_CHECKING:
+    from mrta.paths import Waypoint
+    from mrta.plan import Plan
+    from mrta.problem import Problem
 
 
 def _waypoints(problem: Problem, plan: Plan, spec: str | None) -> dict[str, list[Waypoint]]:
     """Straight lines, or paths around the walls of the map named by ``--map``."""
+    from mrta.paths import plan_waypoints
+
     return plan_waypoints(problem, plan, load_grid(spec))
 
 
 def cmd_export_nav2(args: argparse.Namespace) -> int:
     """``mrta export nav2``: one Nav2 waypoint YAML per robot namespace."""
+    from mrta.problem import read_instance
     from mrta.ros.nav2 import export_nav2
 
     problem = read_instance(args.instance)
@@ -47,6 +52,7 @@ def cmd_export_nav2(args: argparse.Namespace) -> int:
 
 def cmd_export_rosbag(args: argparse.Namespace) -> int:
     """``mrta export rosbag``: a rosbag2 folder with one nav_msgs/Path per robot."""
+    from mrta.problem import read_instance
     from mrta.ros.rosbag import bag_info, export_rosbag
 
     problem = read_instance(args.instance)
@@ -115,6 +121,9 @@ def register(sub: Any) -> None:
 
 
 # --- mrta ros: the live ROS 2 nodes -------------------------------------------------------
+
+#: Default speed of ``mrta ros fake-robot``, m/s: a TurtleBot3 Burger (DEFAULT_SPEED_MPS).
+FAKE_ROBOT_SPEED_MPS = 0.22
 
 
 def _point_arg(text: str) -> tuple[float, float]:
@@ -311,7 +320,7 @@ def register_ros(sub: Any) -> None:
     q.add_argument(
         "--speed",
         type=positive_float,
-        default=DEFAULT_SPEED_MPS,
+        default=FAKE_ROBOT_SPEED_MPS,
         metavar="M/S",
         help="driving speed (default 0.22, TurtleBot3 Burger)",
     )
