@@ -55,6 +55,7 @@ nav:
   - Maps: maps.md
   - Simulation: simulation.md
   - ROS 2 export: export.md
+  - ROS 2 dispatcher node: ros.md
   - Benchmarks and results: benchmarks.md
   - Command line: cli.md
   - API reference:
