@@ -91,6 +91,10 @@ def test_bad_status(text: str, words: str) -> None:
 
 def test_settings_defaults_and_checks() -> None:
     """Defaults are the paper's fleet; bad values are refused by name."""
+    from mrta.problem import DEFAULT_SPEED_MPS
+    from mrta.ros.settings import ROBOT_SPEED_MPS
+
+    assert ROBOT_SPEED_MPS == DEFAULT_SPEED_MPS  # the light copy of the library's default
     assert settings_from_parameters({}) == NodeSettings()
     s = settings_from_parameters({"robots": ["a", "b"], "robot_skills": ["a=lift, arm", ""]})
     assert s.robots == ("a", "b") and s.robot_skills == {"a": ("arm", "lift")}

@@ -122,9 +122,6 @@ def register(sub: Any) -> None:
 
 # --- mrta ros: the live ROS 2 nodes -------------------------------------------------------
 
-#: Default speed of ``mrta ros fake-robot``, m/s: a TurtleBot3 Burger (DEFAULT_SPEED_MPS).
-FAKE_ROBOT_SPEED_MPS = 0.22
-
 
 def _point_arg(text: str) -> tuple[float, float]:
     parts = text.split(",")
@@ -272,7 +269,7 @@ def _add_ros_common(q: argparse.ArgumentParser) -> None:
 
 def register_ros(sub: Any) -> None:
     """Add ``mrta ros`` (``run``, ``fake-robot``, ``demo``) to the ``mrta`` subcommands."""
-    from mrta.ros.settings import NAV2_MODES, PARAMETERS
+    from mrta.ros.settings import NAV2_MODES, PARAMETERS, ROBOT_SPEED_MPS
 
     p = sub.add_parser("ros", help="run the dispatcher as a ROS 2 node, fake robots, a demo")
     kinds = p.add_subparsers(dest="ros_kind", required=True, parser_class=type(p))
@@ -320,7 +317,7 @@ def register_ros(sub: Any) -> None:
     q.add_argument(
         "--speed",
         type=positive_float,
-        default=FAKE_ROBOT_SPEED_MPS,
+        default=ROBOT_SPEED_MPS,
         metavar="M/S",
         help="driving speed (default 0.22, TurtleBot3 Burger)",
     )

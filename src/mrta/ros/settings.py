@@ -8,8 +8,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mrta.errors import InputError
-from mrta.problem import DEFAULT_SPEED_MPS
-from mrta.ros.poses import _ROS_NAME, check_frame_id
+
+# light on purpose: ``mrta --help`` builds the ros options from this module without numpy
+#: Default speed of every robot, m/s: a TurtleBot3 Burger (``mrta.problem.ROBOT_SPEED_MPS``).
+ROBOT_SPEED_MPS = 0.22
 
 #: Values ``nav2`` takes: use Nav2 when ``nav2_msgs`` imports, always, or never.
 NAV2_MODES = ("auto", "on", "off")
@@ -24,7 +26,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     ),
     "policy": ("replan", "replan | insertion | nearest-idle | batch"),
     "replan_budget": (0.2, "seconds a re-plan may take"),
-    "robot_speed": (DEFAULT_SPEED_MPS, "speed of every robot in m/s"),
+    "robot_speed": (ROBOT_SPEED_MPS, "speed of every robot in m/s"),
     "robot_skills": ([], "skills per robot, entries 'R=skill1,skill2'"),
     "frame_id": ("map", "TF frame of the plans and of the poses read"),
     "nav2": ("auto", "drive robots through Nav2 NavigateThroughPoses: auto | on | off"),
@@ -41,7 +43,7 @@ class NodeSettings:
     objective: str = "delivery"
     policy: str = "replan"
     replan_budget: float = 0.2
-    robot_speed: float = DEFAULT_SPEED_MPS
+    robot_speed: float = ROBOT_SPEED_MPS
     robot_skills: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     frame_id: str = "map"
     nav2: str = "auto"
@@ -85,6 +87,8 @@ def check_robot_ids(robots: Sequence[str]) -> tuple[str, ...]:
         raise InputError(f"robots: expected a list of robot ids, got {list(robots)!r}")
     if len(set(robots)) != len(robots):
         raise InputError(f"robots: an id appears twice in {list(robots)!r}")
+    from mrta.ros.poses import _ROS_NAME
+
     bad = [r for r in robots if not _ROS_NAME.match(r)]
     if bad:
         raise InputError(
@@ -101,6 +105,12 @@ def _positive(values: Mapping[str, Any], name: str, what: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise InputError(f"{name} must be {what} > 0, got {value!r}")
     return float(value)
+
+
+def _frame_id(frame_id: str) -> str:
+    from mrta.ros.poses import check_frame_id
+
+    return check_frame_id(frame_id)
 
 
 def _strings(value: Any) -> list[str]:
@@ -139,7 +149,7 @@ def settings_from_parameters(values: Mapping[str, Any]) -> NodeSettings:
         replan_budget=budget,
         robot_speed=speed,
         robot_skills=parse_robot_skills(_strings(values.get("robot_skills", [])), robots),
-        frame_id=check_frame_id(str(values.get("frame_id", "map"))),
+        frame_id=_frame_id(str(values.get("frame_id", "map"))),
         nav2=nav2,
         seed=seed,
     )
