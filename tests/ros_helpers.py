@@ -1,9 +1,7 @@
-"""ROS 2 test helpers: skip without rclpy, a context with a probe node to publish and listen.
+"""ROS 2 test helpers: skip without rclpy, a context with a probe node, a fleet's topics.
 
-Tests that need rclpy skip (with the reason) where it is not installed. Each
-test run takes a ROS domain id no other run on this machine holds (a lock
-file per id in the temp folder) and keeps discovery on this host, so
-parallel runs do not hear each other.
+Tests that need rclpy skip (with the reason) where it is not installed. The
+domain id each test run holds is taken in ``tests/ros/conftest.py``.
 """
 
 from __future__ import annotations
@@ -40,7 +38,7 @@ class Ros:
 
         from mrta.ros.runtime import init_context
 
-        self.context = init_context(domain_id=domain)
+        self.context = init_context(domain_id=domain, ros_signals=False)  # pytest keeps Ctrl-C
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Any] = []
         self.probe = self.add(self._node("mrta_test_probe"))
