@@ -113,21 +113,28 @@ def test_demo_delivers_every_task(ros_domain: int) -> None:
 
 
 @pytest.mark.slow
-def test_demo_survives_a_robot_failure(ros_domain: int) -> None:
-    """r1 fails while busy and recovers later: every task is still delivered."""
+@pytest.mark.parametrize(
+    ("fail", "extra"),
+    [("r1@15:120", []), ("r2@20", ["--map", "default"])],
+    ids=["recovers", "for-good-on-the-map"],
+)
+def test_demo_survives_a_robot_failure(ros_domain: int, fail: str, extra: list[str]) -> None:
+    """A robot fails while busy (and recovers, or not, on the map): all tasks are delivered."""
     out = run_demo(
         "--tasks",
         "6",
         "--time-scale",
         "50",
         "--interval",
-        "3",
+        "4",
         "--fail",
-        "r1@15:120",
+        fail,
+        *extra,
         domain=ros_domain,
     )
     assert out.returncode == 0, out.stdout + out.stderr
     assert sorted(delivered_rows(out.stdout)) == sorted(f"t{k}" for k in range(6))
+    assert "Traceback" not in out.stderr
 
 
 @pytest.mark.parametrize(

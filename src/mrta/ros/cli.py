@@ -245,6 +245,9 @@ def cmd_ros_demo(args: argparse.Namespace) -> int:
     missing = [t.id for t in problem.tasks if t.id not in result.delivered]
     if result.stopped:
         print(f"mrta: error: node(s) stopped early: {', '.join(result.stopped)}", file=sys.stderr)
+    if result.interrupted:
+        print("mrta: demo interrupted", file=sys.stderr)
+        return 130
     if missing:
         why = "" if result.stopped else f" within {args.timeout:g} s"
         print(f"mrta: error: not delivered{why}: {', '.join(missing)}", file=sys.stderr)

@@ -12,6 +12,7 @@ robot has a pose it sends the scenario's tasks one by one on
 from __future__ import annotations
 
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -48,9 +49,11 @@ def parse_fail(text: str) -> FailSpec:
         spec = FailSpec(robot, float(at), float(back) if back else None)
     except ValueError:
         spec = None
-    if not sep or not robot or spec is None or spec.at_s < 0:
+    if not sep or not robot or spec is None or not (math.isfinite(spec.at_s) and spec.at_s >= 0):
         raise InputError(f"--fail: expected ROBOT@SECONDS or ROBOT@SECONDS:RECOVER, got {text!r}")
-    if spec.recover_s is not None and spec.recover_s <= spec.at_s:
+    if spec.recover_s is not None and not (
+        math.isfinite(spec.recover_s) and spec.recover_s > spec.at_s
+    ):
         raise InputError(f"--fail {text}: the recovery must come after the failure")
     return spec
 
@@ -62,6 +65,7 @@ class DemoResult:
     tasks: dict[str, dict[str, Any]] = field(default_factory=dict)
     refused: list[str] = field(default_factory=list)
     stopped: list[str] = field(default_factory=list)  # nodes that ended before the demo
+    interrupted: bool = False  # Ctrl-C or SIGTERM
     sim_s: float = 0.0
     wall_s: float = 0.0
     startup_s: float | None = None  # wall seconds until the dispatcher had every robot's pose
@@ -70,6 +74,11 @@ class DemoResult:
     def delivered(self) -> list[str]:
         """Ids of the delivered tasks."""
         return [t for t, d in self.tasks.items() if d.get("status") == "delivered"]
+
+    @property
+    def settled(self) -> list[str]:
+        """Ids of the tasks that are delivered or that the dispatcher rejected."""
+        return [t for t, d in self.tasks.items() if d.get("status") in ("delivered", "rejected")]
 
 
 def _stop(children: Sequence[subprocess.Popen[bytes]], grace_s: float = 5.0) -> None:
@@ -134,7 +143,12 @@ def run_demo(
         commands.append(robot_cmd + log_level)
 
     result = DemoResult()
-    context = init_context(domain_id=domain_id)
+    context = init_context(domain_id=domain_id, ros_signals=False)
+
+    def on_signal(_signum: int, _frame: Any) -> None:
+        result.interrupted = True  # the loop ends, and the children are stopped
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = Node("mrta_demo", context=context)
     clock_pub = node.create_publisher(Clock, "/clock", 10)
     requests = node.create_publisher(String, "/mrta/task_requests", latched_qos(100))
@@ -166,7 +180,7 @@ def run_demo(
         sent = 0
         first_s: float | None = None
         tasks = list(problem.tasks)
-        while time.monotonic() - start < timeout_s:
+        while time.monotonic() - start < timeout_s and not result.interrupted:
             now = time.monotonic()
             if ready[0]:  # simulated time starts once every robot is located
                 sim_ns += int((now - last) * time_scale * 1e9)
@@ -189,8 +203,7 @@ def run_demo(
                     requests.publish(json_message(request))
                     report(f"[{sim_s:7.1f} s] request {t.id}: {t.pickup} -> {t.dropoff}")
                     sent += 1
-            done = [k for k in result.delivered if k in {t.id for t in tasks}]
-            if sent == len(tasks) and len(done) == len(tasks):
+            if sent == len(tasks) and {t.id for t in tasks} <= set(result.settled):
                 break
             ended = [p.poll() is not None for p in children]
             if any(ended):
@@ -199,6 +212,8 @@ def run_demo(
             executor.spin_once(timeout_sec=0.02)
         result.sim_s, result.wall_s = sim_ns * 1e-9, time.monotonic() - start
     finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         _stop(children)
         node.destroy_node()
         shutdown_context(context)

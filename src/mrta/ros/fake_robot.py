@@ -120,9 +120,6 @@ class FakeRobot(Node):
         self.failed = False
         self.fail_at, self.recover_at = fail_at, recover_at
         self.events: list[tuple[str, str | None]] = []  # what it reported, in order
-        # stops reported since the last failure: a path planned before the dispatcher heard of
-        # one may still list it, and the robot does not report it twice
-        self._reported: set[tuple[str, str]] = set()
         self._path: list[Point] = []
         self._path_stamp: int | None = None
         self._next = 1  # index of the pose driven to; 0 is where the plan starts
@@ -162,9 +159,14 @@ class FakeRobot(Node):
             self._match()
 
     def _match(self) -> None:
-        """Take the stops of the current path once its assignment entry is known."""
-        if self._assigned is not None and self._assigned[0] == self._path_stamp:
-            self._stops = self._assigned[1]
+        """Take the stops of the current path once its assignment entry is known.
+
+        An entry for another (newer) path means the current one is outdated:
+        the robot waits for the new path rather than report stops of the old.
+        """
+        if self._assigned is None:
+            return
+        self._stops = self._assigned[1] if self._assigned[0] == self._path_stamp else None
 
     # --- motion -------------------------------------------------------------------------
     def _report(self, event: str, task: str | None = None) -> None:
@@ -177,9 +179,8 @@ class FakeRobot(Node):
 
     def _arrive(self, index: int, t: float) -> None:
         stop = (self._stops or {}).get(index)
-        if stop is None or (stop.kind, stop.task) in self._reported:
+        if stop is None:
             return
-        self._reported.add((stop.kind, stop.task))
         if stop.kind == "pickup":
             self._report("reached_pickup", stop.task)
             after = None
@@ -197,7 +198,6 @@ class FakeRobot(Node):
         elapsed = now - self._t0
         if not self.failed and self.fail_at is not None and elapsed >= self.fail_at:
             self.failed, self.fail_at = True, None
-            self._reported.clear()  # an item it carried is put down: it may be sent back for it
             self._report("failed")
         if self.failed and self.recover_at is not None and elapsed >= self.recover_at:
             self.failed, self.recover_at = False, None
