@@ -56,6 +56,7 @@ nav:
   - Simulation: simulation.md
   - ROS 2 export: export.md
   - HTTP service and live page: serve.md
+  - ROS 2 dispatcher node: ros.md
   - Benchmarks and results: benchmarks.md
   - Command line: cli.md
   - Robustness and limits: robustness.md

@@ -85,7 +85,8 @@ def read_text(path: str | Path, what: str) -> str:
         raise InputError(f"{what} {str(path)!r} is not UTF-8 text") from None
 
 
-def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+def no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``json.loads`` hook: an object with a repeated key is an :class:`InputError`."""
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
@@ -97,7 +98,7 @@ def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 def parse_json(text: str, where: str) -> Any:
     """Parse JSON text with the checks of :func:`read_json`; ``where`` names it in errors."""
     try:
-        data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
+        data = json.loads(text, object_pairs_hook=no_duplicate_keys)
     except RecursionError:
         raise InputError(f"{where} is nested too deeply to be read") from None
     except InputError as exc:  # a duplicate key

@@ -1,148 +1,194 @@
-"""The Nav2 commander node's ROS-free parts: mission files, messages, progress."""
+"""The dispatcher node under real rclpy over DDS: poses and requests in, paths out."""
 
 from __future__ import annotations
 
-import doctest
-import subprocess
-import sys
-from pathlib import Path
-from types import SimpleNamespace
+import itertools
+import json
+import math
 
 import pytest
-import yaml
+from ros_helpers import ROBOTS, TASKS, Fleet, Ros, ros_or_skip, visits
 
-import mrta.ros.node as node
-import mrta.ros.poses
-from mrta.generate import paper_scenario
-from mrta.result import solve
-from mrta.ros import export_nav2, load_mission
-from mrta.ros.node import MissionError, fill_pose_stamped, main, progress_line
+ros_or_skip()
+
+from geometry_msgs.msg import PoseWithCovarianceStamped  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from mrta.errors import InputError  # noqa: E402
+from mrta.ros.convert import path_points  # noqa: E402
+from mrta.ros.node import DispatcherNode  # noqa: E402
+from mrta.ros.runtime import latched_qos  # noqa: E402
 
 
 @pytest.fixture
-def mission_dir(tmp_path: Path) -> Path:
-    """An exported mission of a 4-task paper plan."""
-    problem = paper_scenario(4, seed=5)
-    plan = solve(problem, "aco-paper", seed=5, params={"iterations": 10}).plan
-    export_nav2(problem, plan, tmp_path)
-    return tmp_path
+def node(ros: Ros) -> DispatcherNode:
+    """A dispatcher for r0, r1, r2 with a fixed number of solver iterations' worth of time."""
+    return ros.add(DispatcherNode({"robots": list(ROBOTS)}, context=ros.context))
 
 
-def busiest(folder: Path) -> str:
-    """Id of the robot with the most waypoints in an exported mission."""
-    missions = load_mission(folder)
-    return max(missions, key=lambda r: len(missions[r].waypoints))
-
-
-def test_module_does_not_import_ros() -> None:
-    """Importing the node module (in a fresh interpreter) does not import rclpy or Nav2."""
-    code = (
-        "import sys, mrta.ros.node; "
-        "print(any(m.split('.')[0] in ('rclpy', 'nav2_simple_commander', 'geometry_msgs') "
-        "for m in sys.modules))"
+def test_start_up_parameters_and_shutdown(ros: Ros) -> None:
+    """The node declares its parameters read-only, refuses bad ones, and shuts down cleanly."""
+    n = ros.add(
+        DispatcherNode({"robots": ["a", "b"], "objective": "makespan"}, context=ros.context)
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        check=True,
-        env={"PYTHONPATH": str(Path(node.__file__).parents[2])},
-    )
-    assert out.stdout.strip() == "False"
+    assert n.get_parameter("robots").value == ["a", "b"]
+    assert n.get_parameter("objective").value == "makespan"
+    assert n.settings.robots == ("a", "b") and n.dispatcher is None
+    from rclpy.parameter import Parameter
+
+    result = n.set_parameters([Parameter("policy", value="batch")])[0]
+    assert not result.successful
+    topics = {name for name, _ in n.get_publisher_names_and_types_by_node(n.get_name(), "/")}
+    assert {"/a/plan", "/b/plan", "/mrta/assignments", "/mrta/task_responses"} <= topics
+    with pytest.raises(InputError, match="replan_budget"):
+        DispatcherNode({"replan_budget": -1.0}, context=ros.context)
+    with pytest.raises(InputError, match="cannot name a ROS namespace"):
+        DispatcherNode({"robots": ["r-0"]}, context=ros.context)
+    with pytest.raises(InputError, match="policy 'fastest'"):
+        DispatcherNode({"policy": "fastest"}, context=ros.context)
+    with pytest.raises(InputError, match="objective"):
+        DispatcherNode({"objective": "speed"}, context=ros.context)
+    assert n.get_node_names().count("mrta_dispatcher") == 1  # the refused ones are gone
 
 
-def test_node_runs_as_a_plain_script(mission_dir: Path) -> None:
-    """`python3 node.py MISSION` works without mrta installed (as on a ROS machine)."""
-    out = subprocess.run(
-        [sys.executable, node.__file__, str(mission_dir), "--no-wait"],
-        capture_output=True,
-        text=True,
-        env={"PATH": "/usr/bin:/bin"},
-        cwd=mission_dir,
-    )
-    assert out.returncode == 2
-    assert "rclpy" in out.stderr and "humble" in out.stderr
+def test_plans_for_poses_and_tasks(ros: Ros, node: DispatcherNode) -> None:
+    """Five tasks: every used robot gets a Path that visits each pickup before its drop-off."""
+    fleet = Fleet(ros)
+    assert fleet.located()
+    for tid, (p, d) in TASKS.items():
+        fleet.request(tid, p, d)
+    assert ros.wait(lambda: fleet.covered(set(TASKS)))
+    routes = fleet.routes()
 
-
-def test_fill_pose_stamped_copies_every_field(mission_dir: Path) -> None:
-    """A PoseStamped-like object gets frame, stamp, position and orientation."""
-    m = load_mission(mission_dir)[busiest(mission_dir)]
-
-    def fake() -> SimpleNamespace:
-        return SimpleNamespace(
-            header=SimpleNamespace(frame_id="", stamp=SimpleNamespace(sec=-1, nanosec=-1)),
-            pose=SimpleNamespace(
-                position=SimpleNamespace(x=0.0, y=0.0, z=0.0),
-                orientation=SimpleNamespace(x=0.0, y=0.0, z=0.0, w=0.0),
-            ),
+    def paths_follow_routes() -> bool:
+        return all(
+            bool(fleet.plans[r]) and visits(fleet, r) == [f"{k}:{t}" for t in tids for k in "pd"]
+            for r, tids in routes.items()
+            if tids
         )
 
-    raw = m.raw_waypoints[0]
-    msg = fill_pose_stamped(fake(), raw)
-    assert msg.header.frame_id == "map" and msg.header.stamp.sec == 0
-    assert msg.pose.position.x == raw["pose"]["position"]["x"]
-    assert msg.pose.orientation.w == raw["pose"]["orientation"]["w"]
-    stamp = SimpleNamespace(sec=5, nanosec=7)
-    assert fill_pose_stamped(fake(), raw, stamp).header.stamp is stamp
+    assert ros.wait(paths_follow_routes)
+    seen = [v for r, tids in routes.items() if tids for v in visits(fleet, r)]
+    assert sorted(seen) == sorted(f"{k}:{t}" for t in TASKS for k in "pd")
+    assert all(fleet.plans[r][-1].header.frame_id == "map" for r in ROBOTS)
+    assert ros.wait(lambda: set(TASKS) <= set(fleet.answers()))
+    assert all(fleet.answers()[t]["accepted"] for t in TASKS)
+    etas = {s["task"]: s["eta_s"] for e in fleet.last()["robots"] for s in e["stops"]}
+    assert set(etas) == set(TASKS) and all(v is not None and v > 0 for v in etas.values())
 
 
-def test_progress_line_names_the_task(mission_dir: Path) -> None:
-    """Progress reports give the waypoint count and the task of the stop."""
-    rid = busiest(mission_dir)
-    m = load_mission(mission_dir)[rid]
-    first = m.stops[1]
-    line = progress_line(m, first.index, 12.4)
-    assert line.startswith(f"{rid} [/{rid}]: waypoint {first.index + 1}/{len(m.waypoints)}")
-    assert f"({first.kind} {first.task})" in line and line.endswith("12 s")
+def test_amcl_pose_locates_a_robot(ros: Ros) -> None:
+    """A latched PoseWithCovarianceStamped on /R/amcl_pose (as AMCL sends it) counts as a pose."""
+    pub = ros.probe.create_publisher(PoseWithCovarianceStamped, "/solo/amcl_pose", latched_qos(1))
+    msg = PoseWithCovarianceStamped()
+    msg.header.frame_id = "map"
+    msg.pose.pose.position.x, msg.pose.pose.position.y = 2.0, 3.0
+    msg.pose.pose.orientation.w = 1.0
+    pub.publish(msg)  # before the node exists: only a transient-local subscription gets it
+    n = ros.add(DispatcherNode({"robots": ["solo"]}, context=ros.context))
+    assert ros.wait(lambda: n.dispatcher is not None)
+    assert n.dispatcher.state()["robots"][0]["position"] == [2.0, 3.0]
 
 
-@pytest.mark.parametrize(
-    ("edit", "message"),
-    [
-        (lambda d: d.pop("waypoints"), "'waypoints' must be a list"),
-        (lambda d: d["waypoints"][0]["pose"]["orientation"].update(w=3.0), "unit quaternion"),
-        (lambda d: d["waypoints"][0]["header"].update(frame_id="odom"), "frame 'odom'"),
-        (lambda d: d["stops"][0].update(index=99), "not a waypoint index"),
-        (lambda d: d["waypoints"][0]["pose"]["position"].update(x="1"), "finite number"),
-    ],
-)
-def test_malformed_robot_file(mission_dir: Path, edit, message: str) -> None:
-    """Each defect of a robot file is named in the error."""
-    path = mission_dir / f"{busiest(mission_dir)}.yaml"
-    doc = yaml.safe_load(path.read_text())
-    edit(doc)
-    path.write_text(yaml.safe_dump(doc))
-    with pytest.raises(MissionError, match=message):
-        load_mission(mission_dir)
+def test_a_new_task_replans(ros: Ros, node: DispatcherNode) -> None:
+    """A task arriving later is planned onto some robot's path, and the plan is re-published."""
+    fleet = Fleet(ros)
+    assert fleet.located()
+    fleet.request("t0", *TASKS["t0"])
+    assert ros.wait(lambda: fleet.covered({"t0"}))
+    before = node.num_plans
+    fleet.request("t3", *TASKS["t3"])
+    assert ros.wait(lambda: fleet.covered({"t0", "t3"}))
+    assert node.num_plans > before
+    owner = next(r for r, tids in fleet.routes().items() if "t3" in tids)
+    assert ros.wait(lambda: "p:t3" in (visits(fleet, owner) if fleet.plans[owner] else []))
 
 
-def test_missing_mission(tmp_path: Path) -> None:
-    """A folder without mission.yaml is reported, and main() exits 2."""
-    with pytest.raises(MissionError, match=r"holds no mission\.yaml"):
-        load_mission(tmp_path)
-    assert main([str(tmp_path)]) == 2
-
-
-def test_main_without_ros_says_what_is_missing(
-    mission_dir: Path, capsys: pytest.CaptureFixture[str]
+def test_malformed_requests_are_answered_and_the_node_keeps_serving(
+    ros: Ros, node: DispatcherNode
 ) -> None:
-    """Without ROS 2 the node stops with a one-line hint (rclpy is not installed here)."""
-    pytest.importorskip("yaml")
-    if "rclpy" in sys.modules:  # pragma: no cover - only on a ROS machine
-        pytest.skip("ROS 2 is installed")
-    assert main([str(mission_dir), "--no-wait"]) == 2
-    err = capsys.readouterr().err
-    assert "rclpy" in err and "source /opt/ros/humble/setup.bash" in err
+    """Bad JSON, a NaN point, an unknown skill, a repeated id: errors on the responses topic."""
+    fleet = Fleet(ros)
+    assert fleet.located()
+    fleet.requests.publish(String(data="{this is not json"))
+    fleet.requests.publish(String(data='{"task_id": "nan", "pickup": [NaN, 1], "dropoff": [1, 1]}'))
+    fleet.request("weld", (1, 1), (2, 2), skills=["weld"])
+    fleet.request("t0", *TASKS["t0"])
+    fleet.request("t0", *TASKS["t1"])
+    assert ros.wait(lambda: len(fleet.responses) >= 5)
+    got = [json.loads(m.data) for m in fleet.responses]
+    by_id = {d["task_id"]: d for d in got}
+    assert "not valid JSON" in by_id[None]["error"]
+    assert "not a finite point" in by_id["nan"]["error"]
+    assert "skills ['weld']" in by_id["weld"]["error"]
+    t0 = sorted((d["accepted"], d["error"] or "") for d in got if d["task_id"] == "t0")
+    assert t0[0][0] is False and "requested already" in t0[0][1] and t0[1] == (True, "")
+    assert not any(d["accepted"] for d in got if d["task_id"] != "t0")
+    fleet.request("t1", *TASKS["t1"])
+    assert ros.wait(lambda: fleet.covered({"t0", "t1"}) and "t1" in fleet.answers())
+    assert fleet.answers()["t1"]["accepted"]
 
 
-def test_unknown_robot_selected(mission_dir: Path) -> None:
-    """Selecting a robot the mission lacks fails before ROS is needed."""
-    with pytest.raises(MissionError, match="no robot"):
-        node.run(mission_dir, robots=["r9"])
+def test_a_robot_failure_moves_its_tasks(ros: Ros, node: DispatcherNode) -> None:
+    """When a robot reports 'failed', its tasks go to the others and its path is emptied."""
+    fleet = Fleet(ros)
+    assert fleet.located()
+    for tid, (p, d) in TASKS.items():
+        fleet.request(tid, p, d)
+    assert ros.wait(lambda: fleet.covered(set(TASKS)))
+    victim, lost = max(fleet.routes().items(), key=lambda kv: len(kv[1]))
+    assert lost
+    fleet.status[victim].publish(String(data=json.dumps({"event": "failed"})))
+    assert ros.wait(lambda: not fleet.routes()[victim] and fleet.covered(set(TASKS)))
+    assert ros.wait(lambda: len(fleet.plans[victim][-1].poses) == 0)
+    state = {e["id"]: e["status"] for e in fleet.last()["robots"]}
+    assert state[victim] == "failed"
+    others = {t for r, tids in fleet.routes().items() if r != victim for t in tids}
+    assert set(lost) <= others
 
 
-@pytest.mark.parametrize("module", [node, mrta.ros.poses])
-def test_doctests(module: object) -> None:
-    """The examples in the ROS modules' docstrings hold."""
-    failures, _ = doctest.testmod(module)  # type: ignore[arg-type]
-    assert failures == 0
+def test_status_events_drive_the_dispatcher(ros: Ros, node: DispatcherNode) -> None:
+    """reached_pickup then delivered, reported by the robot, complete its task."""
+    fleet = Fleet(ros)
+    assert fleet.located()
+    fleet.request("t0", *TASKS["t0"])
+    assert ros.wait(lambda: fleet.covered({"t0"}))
+    robot = next(r for r, tids in fleet.routes().items() if "t0" in tids)
+    other = next(r for r in ROBOTS if r != robot)
+    # a wrong report is refused (logged) and changes nothing
+    fleet.status[other].publish(String(data=json.dumps({"event": "delivered", "task": "t0"})))
+    fleet.status[robot].publish(String(data='{"event": "reached_pickup", "task": "t0"}'))
+    fleet.status[robot].publish(String(data='{"event": "delivered", "task": "t0"}'))
+
+    def delivered() -> bool:
+        tasks = {t["id"]: t for t in fleet.last().get("tasks", [])}
+        return tasks.get("t0", {}).get("status") == "delivered"
+
+    assert ros.wait(delivered)
+    assert {t["id"]: t for t in fleet.last()["tasks"]}["t0"]["robot"] == robot
+
+
+def test_on_a_map_paths_go_around_obstacles(ros: Ros) -> None:
+    """With map 'default' each path leg stays in free space; a pickup in a wall is refused."""
+    from mrta.maps import as_free_space, default_map
+
+    n = ros.add(DispatcherNode({"robots": list(ROBOTS), "map": "default"}, context=ros.context))
+    fleet = Fleet(ros)
+    assert fleet.located()
+    fleet.request("across", (1.0, 1.0), (4.0, 12.0))  # around racks, through a doorway
+    fleet.request("wall", (2.0, 5.0), (1.0, 8.0))  # (2, 5) lies in a shelf rack
+    assert ros.wait(
+        lambda: {"across", "wall"} <= set(fleet.answers()) and fleet.covered({"across"})
+    )
+    assert "lies in an obstacle" in fleet.answers()["wall"]["error"]
+    robot = next(r for r, tids in fleet.routes().items() if tids)
+    assert ros.wait(lambda: bool(fleet.plans[robot]))
+    pts = path_points(fleet.plans[robot][-1])
+    assert len(pts) > 3  # start, pickup, drop-off and via points between them
+    space = as_free_space(default_map())
+    for (x0, y0), (x1, y1) in itertools.pairwise(pts):
+        k = max(2, int(math.dist((x0, y0), (x1, y1)) / 0.02))
+        assert all(
+            space.is_free(x0 + (x1 - x0) * i / k, y0 + (y1 - y0) * i / k) for i in range(k + 1)
+        )
+    assert n.settings.map == "default"

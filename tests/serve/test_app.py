@@ -13,7 +13,8 @@ from test_problem import BAD_FILES
 
 import mrta
 from mrta.errors import InputError
-from mrta.problem import _no_duplicate_keys, problem_from_dict, read_instance
+from mrta.io import no_duplicate_keys
+from mrta.problem import problem_from_dict, read_instance
 
 
 def test_health(client: TestClient) -> None:
@@ -101,7 +102,7 @@ def test_bad_instance_files_are_refused_like_the_cli(
     raw = (data_dir / "bad" / name).read_bytes()
     r = client.post("/solve", content=b'{"instance": ' + raw + b', "solver": "greedy"}')
     try:
-        data = json.loads(raw.decode("utf-8"), object_pairs_hook=_no_duplicate_keys)
+        data = json.loads(raw.decode("utf-8"), object_pairs_hook=no_duplicate_keys)
         if any(word in raw for word in (b"NaN", b"Infinity")):
             raise ValueError("not strict JSON")
     except (ValueError, UnicodeDecodeError):

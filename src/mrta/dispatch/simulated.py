@@ -22,17 +22,10 @@ import numpy as np
 from mrta.errors import UnreachableError
 from mrta.geodesic import shortest_path
 from mrta.sim.config import SimConfig
-from mrta.sim.engine import (
-    _MOVING,
-    _advance,
-    _Agent,
-    _count_contacts,
-    _Fleet,
-    _target,
-    obstacles_from_grid,
-)
+from mrta.sim.engine import _advance, _count_contacts, _target, obstacles_from_grid
 from mrta.sim.follower import Leg, drive_command
 from mrta.sim.result import SimEvent
+from mrta.sim.traffic import MOVING, Agent, Fleet
 from mrta.sim.world import IrsimWorld
 
 if TYPE_CHECKING:
@@ -65,7 +58,7 @@ class SimulatedFleet:
         self.time = dispatcher.now
         robots = dispatcher.robots
         self._agents = [
-            _Agent(k, r.id, [], r.speed if self.cfg.max_speed is None else self.cfg.max_speed)
+            Agent(k, r.id, [], r.speed if self.cfg.max_speed is None else self.cfg.max_speed)
             for k, r in enumerate(robots)
         ]
         for a in self._agents:
@@ -86,7 +79,7 @@ class SimulatedFleet:
             bounds=(x0 - 1.0, x1 + 1.0, y0 - 1.0, y1 + 1.0),
             obstacles=self.obstacles,
         )
-        self._fleet = _Fleet(self._agents, self.cfg, self.obstacles)
+        self._fleet = Fleet(self._agents, self.cfg, self.obstacles)
         self._state = self._world.states()
         self._contacts: list[set[str]] = [set() for _ in robots]
         self.collisions = 0
@@ -136,7 +129,7 @@ class SimulatedFleet:
             self._step(events)
         self._sync()
         for a in self._agents:
-            if a.mode == _MOVING:
+            if a.mode == MOVING:
                 x, y = self._state[a.k, :2]
                 self.dispatcher.position(a.rid, (float(x), float(y)), self.time)
         return events
@@ -165,7 +158,7 @@ class SimulatedFleet:
                 self._deliver[a.k] = None
                 d.delivered(a.rid, task, t)
                 events.append({"time": t, "robot": a.rid, "task": task, "type": "dropoff"})
-            if a.mode == _MOVING and t - a.last_progress > cfg.stuck_time:
+            if a.mode == MOVING and t - a.last_progress > cfg.stuck_time:
                 self.stuck.append({"robot": a.rid, "time": t, "task": stop.task})
                 a.mode = "stuck"
                 d.fail(a.rid, t, (float(xy[a.k, 0]), float(xy[a.k, 1])))
@@ -175,7 +168,7 @@ class SimulatedFleet:
         targets: dict[int, tuple[float, float]] = {}
         to_stop: dict[int, float] = {}
         for a in self._agents:
-            if a.mode != _MOVING:
+            if a.mode != MOVING:
                 continue
             target, left = _target(a, xy[a.k], cfg)
             targets[a.k], to_stop[a.k] = target, left
@@ -190,7 +183,7 @@ class SimulatedFleet:
                 if a.wait_since is None:
                     a.wait_since, a.num_waits = t, a.num_waits + 1
                 a.waiting_time += cfg.dt
-            elif a.mode == _MOVING and a.k in moving:
+            elif a.mode == MOVING and a.k in moving:
                 a.wait_since = None
             if a.mode not in ("done", "stuck"):
                 self._busy[a.k] += cfg.dt
@@ -220,7 +213,7 @@ class SimulatedFleet:
             if a.mode == "stuck" or stop != self._stops[a.k]:
                 self._start(a, stop)
 
-    def _start(self, a: _Agent, stop: Stop | None) -> None:
+    def _start(self, a: Agent, stop: Stop | None) -> None:
         self._stops[a.k] = stop
         a.detour, a.detour_kind, a.hold_for = [], None, None
         if stop is None:
@@ -236,5 +229,5 @@ class SimulatedFleet:
         a.legs = [Leg.through([(p[0], p[1]) for p in pts], stop.kind, stop.task)]
         a.rest = [0.0]
         a.leg, a.s = 0, 0.0
-        a.mode, a.completion = _MOVING, None
+        a.mode, a.completion = MOVING, None
         a.best_remaining, a.last_progress = math.inf, self.time

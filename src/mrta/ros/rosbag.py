@@ -30,8 +30,8 @@ from mrta.io import atomic_folder
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan, check_plan
 from mrta.problem import Problem
+from mrta.ros.mission import quaternion_to_yaw, yaw_to_quaternion
 from mrta.ros.nav2 import check_namespaces
-from mrta.ros.node import quaternion_to_yaw, yaw_to_quaternion
 from mrta.ros.poses import check_frame_id, ros_namespace, waypoint_poses
 
 #: Message type written per robot.

@@ -21,8 +21,9 @@ import numpy as np
 from mrta.costs import CostMatrices
 from mrta.errors import MrtaError, MrtaWarning
 from mrta.generate import check_seed
+from mrta.io import no_duplicate_keys
 from mrta.objectives import CostEvaluator, Objective, parse_objective
-from mrta.problem import Problem, _no_duplicate_keys, problem_from_dict
+from mrta.problem import Problem, problem_from_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import RequestError, bad_request, invalid, too_large
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver, make_params
@@ -60,7 +61,7 @@ def parse_json(body: bytes, limit: int) -> Any:
         raise bad_request("request body is empty; expected a JSON object")
     try:
         return json.loads(
-            text, object_pairs_hook=_no_duplicate_keys, parse_constant=_reject_constant
+            text, object_pairs_hook=no_duplicate_keys, parse_constant=_reject_constant
         )
     except RecursionError:
         raise bad_request("request body is nested too deeply to be read") from None
