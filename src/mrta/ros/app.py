@@ -23,6 +23,7 @@ def spin_node(
         ["mrta", "--ros-args", *ros_args] if ros_args else None, ros_signals=False
     )
     node = None
+    executor = None
     stop = [False]
 
     def on_signal(_signum: int, _frame: Any) -> None:
@@ -39,6 +40,8 @@ def spin_node(
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        if executor is not None:
+            executor.shutdown()  # before the context goes: rclpy's own __del__ would complain
         if node is not None:
             node.destroy_node()
         shutdown_context(context)

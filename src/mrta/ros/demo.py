@@ -215,6 +215,7 @@ def run_demo(
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         _stop(children)
+        executor.shutdown()  # before the context goes: rclpy's own __del__ would complain
         node.destroy_node()
         shutdown_context(context)
     return result
