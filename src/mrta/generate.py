@@ -1,4 +1,4 @@
-"""Random instances: the paper's scenario and a general uniform one."""
+"""Random instances: the paper's scenario, a general uniform one and a heterogeneous fleet."""
 
 from __future__ import annotations
 
@@ -134,6 +134,89 @@ def random_scenario(
         tuple(tasks),
         f"random-{num_robots}x{num_tasks}-{width:g}x{height:g}-s{seed}",
     )
+
+
+#: Skills handed out by :func:`fleet_scenario`.
+FLEET_SKILLS = ("lift", "cold")
+
+
+def fleet_scenario(
+    num_robots: int = 4,
+    num_tasks: int = 9,
+    seed: int = 0,
+    *,
+    width: float = 10.0,
+    height: float = 15.0,
+    speeds: tuple[float, float] = (0.15, 0.45),
+    service: tuple[float, float] = (5.0, 30.0),
+    skill_share: float = 0.3,
+) -> Problem:
+    """A heterogeneous fleet: robots of different speeds and skills, tasks with service times.
+
+    Robot starts, pickups and drop-offs are uniform in ``width`` x ``height``
+    metres; speeds uniform in ``speeds`` (m/s, rounded to 0.01). Each robot
+    has each skill of :data:`FLEET_SKILLS` with probability 1/2, and every
+    skill is held by some robot. Each task needs each skill of one randomly
+    chosen robot with probability ``skill_share`` (so some robot may do it);
+    its pickup and drop-off service times are uniform in ``service``
+    (seconds, rounded to 0.1).
+
+    Raises
+    ------
+    InputError
+        For counts below 1 robot / 0 tasks, a bad area, speed or service range.
+
+    Examples
+    --------
+    >>> p = fleet_scenario(4, 9, seed=1)
+    >>> p.num_robots, p.num_tasks, [r.speed for r in p.robots]
+    (4, 9, [0.31, 0.16, 0.38, 0.31])
+    """
+    _check_counts(num_robots, num_tasks)
+    if not (np.isfinite(width) and np.isfinite(height) and width > 0 and height > 0):
+        raise InputError(f"area must be positive and finite, got {width} x {height}")
+    lo_v, hi_v = speeds
+    if not (np.isfinite(hi_v) and 0 < lo_v <= hi_v):
+        raise InputError(f"speeds must be a range 0 < low <= high, got {speeds}")
+    lo_s, hi_s = service
+    if not (np.isfinite(hi_s) and 0 <= lo_s <= hi_s):
+        raise InputError(f"service times must be a range 0 <= low <= high, got {service}")
+    if not 0 <= skill_share <= 1:
+        raise InputError(f"skill_share must lie in [0, 1], got {skill_share}")
+    rng = np.random.default_rng(check_seed(seed))
+    area = np.array([width, height])
+    starts = np.round(rng.random((num_robots, 2)) * area, 3)
+    speed = np.maximum(np.round(rng.uniform(lo_v, hi_v, num_robots), 2), 0.01)
+    has = rng.random((num_robots, len(FLEET_SKILLS))) < 0.5
+    for k in range(len(FLEET_SKILLS)):
+        if not has[:, k].any():
+            has[rng.integers(num_robots), k] = True
+    robots = [
+        Robot(
+            f"r{i}",
+            (starts[i, 0], starts[i, 1]),
+            float(speed[i]),
+            skills=tuple(s for s, h in zip(FLEET_SKILLS, has[i], strict=True) if h),
+        )
+        for i in range(num_robots)
+    ]
+    pts = np.round(rng.random((num_tasks, 4)) * np.array([width, height, width, height]), 3)
+    serv = np.round(rng.uniform(lo_s, hi_s, (num_tasks, 2)), 1)
+    tasks = []
+    for j in range(num_tasks):
+        model = robots[int(rng.integers(num_robots))]
+        need = tuple(s for s in model.skills if rng.random() < skill_share)
+        tasks.append(
+            Task(
+                f"t{j}",
+                (pts[j, 0], pts[j, 1]),
+                (pts[j, 2], pts[j, 3]),
+                skills=need,
+                pickup_service=float(serv[j, 0]),
+                dropoff_service=float(serv[j, 1]),
+            )
+        )
+    return Problem(tuple(robots), tuple(tasks), f"fleet-{num_robots}x{num_tasks}-s{seed}")
 
 
 def check_seed(seed: object) -> int:

@@ -29,6 +29,13 @@ plan is returned with status ``"time_limit"`` and the best proven lower bound
 solves a relaxation). A plan is reported ``"optimal"`` only when HiGHS proved
 a cycle-free solution optimal (within ``mip_rel_gap``) or a known plan meets
 the lower bound.
+
+That model is for the ``distance`` objective on a fleet where every robot
+may do every task. The time objectives (``makespan``, ``delivery``, weighted
+sums) and fleets with skills use the models of :mod:`mrta.solvers.milp_fleet`:
+set partitioning over enumerated routes for up to ``enumerate_max_tasks``
+tasks, an arc-flow model above; both report a proven bound and the same
+statuses.
 """
 
 from __future__ import annotations
@@ -49,13 +56,15 @@ from mrta.costs import CostMatrices
 from mrta.errors import InputError, NoSolutionError, UnreachableError
 from mrta.objectives import CostEvaluator
 from mrta.solvers.base import (
+    ALL_OBJECTIVES,
     Budget,
     SolverOutput,
     check_positive,
     default_evaluator,
     usable_initial,
 )
-from mrta.solvers.greedy import cheapest_insertion
+from mrta.solvers.greedy import cheapest_insertion, exact_insertion
+from mrta.solvers.milp_fleet import solve_fleet, solve_partition
 
 
 @dataclass(frozen=True)
@@ -80,6 +89,11 @@ class MILPParams:
         time limit always has a plan to return.
     verbose
         Print HiGHS' log.
+    enumerate_max_tasks
+        For objectives other than plain distance (or fleets with skills): up
+        to this many tasks, enumerate every robot's best route through every
+        subset of tasks and solve a set-partitioning model (a far tighter
+        bound); above it, solve the arc-flow model.
     """
 
     mip_rel_gap: float = 1e-6
@@ -88,9 +102,15 @@ class MILPParams:
     presolve: bool = False
     warm_start: bool = True
     verbose: bool = False
+    enumerate_max_tasks: int = 12
 
     def __post_init__(self) -> None:
         check_positive("mip_rel_gap", self.mip_rel_gap, allow_zero=True)
+        if not isinstance(self.enumerate_max_tasks, int) or not 0 <= self.enumerate_max_tasks <= 16:
+            raise InputError(
+                "parameter 'enumerate_max_tasks' must be an integer in [0, 16], "
+                f"got {self.enumerate_max_tasks}"
+            )
         if not isinstance(self.threads, int) or self.threads < 0:
             raise InputError(f"parameter 'threads' must be an integer >= 0, got {self.threads}")
         check_positive("max_rounds", self.max_rounds)
@@ -100,7 +120,7 @@ _STATUS = highspy.HighsModelStatus
 _BANNER_SHOWN = False
 
 
-def _new_highs() -> highspy.Highs:
+def new_highs() -> highspy.Highs:
     """A ``Highs`` instance, without the banner HiGHS prints on stdout the first time.
 
     The banner would corrupt machine-readable output (e.g. JSON on stdout).
@@ -170,7 +190,7 @@ class _Model:
         value = np.ones(2 * num_col)
         row_lower = np.concatenate([np.ones(m), np.zeros(m + n)])
         row_upper = np.ones(2 * m + n)
-        h = _new_highs()
+        h = new_highs()
         h.setOptionValue("output_flag", bool(params.verbose))
         h.setOptionValue("mip_rel_gap", float(params.mip_rel_gap))
         if not params.presolve:
@@ -383,12 +403,12 @@ def _check_reachable(costs: CostMatrices) -> None:
 
 
 class MILP:
-    """Exact multi-depot open ATSP model solved by HiGHS with lazy DFJ cuts."""
+    """Exact MILP solved by HiGHS, for every objective (see the module docstring)."""
 
     name: ClassVar[str] = "milp"
     Params: ClassVar[type[MILPParams]] = MILPParams
     is_stochastic: ClassVar[bool] = False
-    objectives: ClassVar[frozenset[str]] = frozenset({"distance"})
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
 
     def solve(
         self,
@@ -399,7 +419,12 @@ class MILP:
         evaluator: CostEvaluator | None = None,
         initial: list[list[int]] | None = None,
     ) -> SolverOutput:
-        """Solve to proven optimality, or until the budget or ``max_rounds`` ends.
+        """Solve to proven optimality, or until the budget (or ``max_rounds``) ends.
+
+        Distance on a fleet without skills uses the degree-constrained model
+        with lazy subtour cuts; every other case uses the set-partitioning
+        model up to ``enumerate_max_tasks`` tasks and the arc-flow model above
+        (:mod:`mrta.solvers.milp_fleet`).
 
         Raises
         ------
@@ -411,101 +436,129 @@ class MILP:
         """
         evaluator = default_evaluator(costs, evaluator)
         n, m = costs.num_robots, costs.num_tasks
-        if evaluator.restricted:
-            raise InputError("milp does not model robot skills yet; use aco or greedy")
         if m == 0:
             return SolverOutput([[] for _ in range(n)], 0.0, status="optimal", lower_bound=0.0)
         _check_reachable(costs)
-        model = _Model(costs)
-        L_sum = float(costs.L.sum())
-        h = model.highs(L_sum, params)
-
-        def interrupt(event: highspy.HighsCallbackEvent) -> None:
-            if budget.exhausted():
-                event.interrupt()
-
-        h.cbMipInterrupt.subscribe(interrupt)
-        h.cbSimplexInterrupt.subscribe(interrupt)
-        all_cols = np.arange(model.ny + model.nx, dtype=np.int32)
-        state = _State()
-        state.lower = _trivial_bound(costs)
         start = usable_initial(initial, evaluator)
-        if start is None and params.warm_start:
-            start = cheapest_insertion(costs)
-        if start is not None:
-            state.offer(costs, start)
-        history: list[float] = []
-        rounds = 0
-        status = "feasible"
-        while True:
-            if state.routes is not None and state.cost <= _tolerance(state.lower, params):
+        if evaluator.is_distance:
+            if start is None and params.warm_start:
+                start = cheapest_insertion(costs)
+            out = _solve_distance(costs, params, budget, start)
+            w = evaluator.w_distance
+            if w != 1.0:  # a scaled distance objective
+                out.cost = evaluator.value(out.routes)
+                out.history = [w * c for c in out.history]
+                out.lower_bound = None if out.lower_bound is None else w * out.lower_bound
+            return out
+        starts = [start]
+        if params.warm_start:
+            starts.append(exact_insertion(evaluator, budget)[0])
+        both = evaluator.w_makespan > 0 and evaluator.w_delivery > 0
+        if m <= params.enumerate_max_tasks and not both:
+            found = solve_partition(evaluator, params, budget, starts)
+        else:
+            found = solve_fleet(evaluator, params, budget, starts)
+        return SolverOutput(
+            found.routes,
+            evaluator.value(found.routes),
+            num_iterations=found.runs,
+            history=[found.value],
+            status=found.status,
+            lower_bound=found.lower_bound,
+        )
+
+
+def _solve_distance(
+    costs: CostMatrices, params: MILPParams, budget: Budget, start: list[list[int]] | None
+) -> SolverOutput:
+    """The distance model with lazy subtour cuts (see the module docstring)."""
+    model = _Model(costs)
+    L_sum = float(costs.L.sum())
+    h = model.highs(L_sum, params)
+
+    def interrupt(event: highspy.HighsCallbackEvent) -> None:
+        if budget.exhausted():
+            event.interrupt()
+
+    h.cbMipInterrupt.subscribe(interrupt)
+    h.cbSimplexInterrupt.subscribe(interrupt)
+    all_cols = np.arange(model.ny + model.nx, dtype=np.int32)
+    state = _State()
+    state.lower = _trivial_bound(costs)
+    if start is not None:
+        state.offer(costs, start)
+    history: list[float] = []
+    rounds = 0
+    status = "feasible"
+    while True:
+        if state.routes is not None and state.cost <= _tolerance(state.lower, params):
+            status = "optimal"
+            break
+        remaining = budget.remaining()
+        if remaining <= 0.0:
+            status = "interrupted" if budget.stop_requested else "time_limit"
+            break
+        if rounds >= params.max_rounds:
+            break
+        # HiGHS' clock runs on over successive runs of one instance.
+        h.setOptionValue("time_limit", h.getRunTime() + remaining)
+        if state.routes is not None:
+            # A complete 0/1 vector: HiGHS only checks it (a partial one it
+            # would try to complete with a sub-MIP).
+            h.setSolution(len(all_cols), all_cols, model.vector(state.routes))
+        h.run()
+        rounds += 1
+        ms = h.getModelStatus()
+        if ms == highspy.HighsModelStatus.kInfeasible:
+            # Every cut keeps every cycle-free plan, so no plan exists at all.
+            raise NoSolutionError(
+                "milp: no plan covers every task with finite-cost moves "
+                "(the instance is infeasible)"
+            )
+        stopped = ms in (_STATUS.kTimeLimit, _STATUS.kInterrupt)
+        if ms != highspy.HighsModelStatus.kOptimal and not stopped:
+            if state.routes is None:
+                raise NoSolutionError(
+                    f"milp: HiGHS ended with status {h.modelStatusToString(ms)!r} and no plan"
+                )
+            break  # keep the best plan, status "feasible"
+        info = h.getInfo()
+        if math.isfinite(info.mip_dual_bound):
+            state.lower = max(state.lower, float(info.mip_dual_bound))
+        if info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible:
+            first, succ = model.decode(np.asarray(h.getSolution().col_value))
+            routes, cycles = _paths_and_cycles(first, succ)
+            if not cycles and not stopped:
+                state.offer(costs, routes)
+                history.append(state.cost)
                 status = "optimal"
                 break
-            remaining = budget.remaining()
-            if remaining <= 0.0:
-                status = "interrupted" if budget.stop_requested else "time_limit"
-                break
-            if rounds >= params.max_rounds:
-                break
-            # HiGHS' clock runs on over successive runs of one instance.
-            h.setOptionValue("time_limit", h.getRunTime() + remaining)
-            if state.routes is not None:
-                # A complete 0/1 vector: HiGHS only checks it (a partial one it
-                # would try to complete with a sub-MIP).
-                h.setSolution(len(all_cols), all_cols, model.vector(state.routes))
-            h.run()
-            rounds += 1
-            ms = h.getModelStatus()
-            if ms == highspy.HighsModelStatus.kInfeasible:
-                # Every cut keeps every cycle-free plan, so no plan exists at all.
-                raise NoSolutionError(
-                    "milp: no plan covers every task with finite-cost moves "
-                    "(the instance is infeasible)"
-                )
-            stopped = ms in (_STATUS.kTimeLimit, _STATUS.kInterrupt)
-            if ms != highspy.HighsModelStatus.kOptimal and not stopped:
-                if state.routes is None:
-                    raise NoSolutionError(
-                        f"milp: HiGHS ended with status {h.modelStatusToString(ms)!r} and no plan"
-                    )
-                break  # keep the best plan, status "feasible"
-            info = h.getInfo()
-            if math.isfinite(info.mip_dual_bound):
-                state.lower = max(state.lower, float(info.mip_dual_bound))
-            if info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible:
-                first, succ = model.decode(np.asarray(h.getSolution().col_value))
-                routes, cycles = _paths_and_cycles(first, succ)
-                if not cycles and not stopped:
-                    state.offer(costs, routes)
-                    history.append(state.cost)
-                    status = "optimal"
-                    break
-                for cycle in cycles:
-                    lo, up, cut = model.cut(cycle)
-                    h.addRow(lo, up, len(cut), cut.astype(np.int32), np.ones(len(cut)))
-                if repair(costs, routes, cycles):
-                    state.offer(costs, routes)
-            history.append(state.cost)
-            budget.report(rounds, state.cost)
-            if stopped:
-                status = "interrupted" if budget.stop_requested else "time_limit"
-                break
-        if state.routes is None:
-            raise NoSolutionError(
-                f"milp: the time limit ended after {rounds} round(s) before any plan was found; "
-                "allow more time"
-            )
-        lower = min(state.lower, state.cost)
-        if status == "optimal" and state.cost - lower > _PROVEN_GAP * max(1.0, abs(state.cost)):
-            status = "feasible"  # optimal only within a loose mip_rel_gap: not proven
-        return SolverOutput(
-            state.routes,
-            costs.total_cost(state.routes),
-            num_iterations=rounds,
-            history=history,
-            status=status,
-            lower_bound=lower,
+            for cycle in cycles:
+                lo, up, cut = model.cut(cycle)
+                h.addRow(lo, up, len(cut), cut.astype(np.int32), np.ones(len(cut)))
+            if repair(costs, routes, cycles):
+                state.offer(costs, routes)
+        history.append(state.cost)
+        budget.report(rounds, state.cost)
+        if stopped:
+            status = "interrupted" if budget.stop_requested else "time_limit"
+            break
+    if state.routes is None:
+        raise NoSolutionError(
+            f"milp: the time limit ended after {rounds} round(s) before any plan was found; "
+            "allow more time"
         )
+    lower = min(state.lower, state.cost)
+    if status == "optimal" and state.cost - lower > _PROVEN_GAP * max(1.0, abs(state.cost)):
+        status = "feasible"  # optimal only within a loose mip_rel_gap: not proven
+    return SolverOutput(
+        state.routes,
+        costs.total_cost(state.routes),
+        num_iterations=rounds,
+        history=history,
+        status=status,
+        lower_bound=lower,
+    )
 
 
 #: Relative gap up to which a plan is reported as proven optimal.

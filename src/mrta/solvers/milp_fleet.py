@@ -1,0 +1,765 @@
+"""Exact MILP for the time objectives and for heterogeneous fleets.
+
+Used by :class:`mrta.solvers.milp.MILP` whenever the objective is not plain
+distance on an unrestricted fleet (that case keeps its own faster model).
+All data come from a :class:`~mrta.objectives.CostEvaluator`: distances
+``S``, ``T``, ``L``, robot speeds ``v`` and ``ready`` times, service times
+and the ``allowed`` (robot, task) mask of skills.
+
+Variables, one pair per finite, allowed move (an *arc*):
+
+- ``x[a]`` (binary): the arc is driven. Start arcs ``(i, -> k)`` always
+  carry their robot ``i``. Task arcs ``(j -> k)`` carry a robot index too
+  (*robot-indexed* model) when the objective has a makespan term, speeds
+  differ or skills restrict; otherwise (delivery on a uniform fleet) one
+  task arc serves every robot, since its duration is the same for all.
+- ``f[a]`` (continuous, ``x[a] <= f[a] <= U x[a]``): the number of drop-offs
+  still to come from the head of the arc on, itself included (a single
+  commodity flow in the manner of Gavish and Graves). Each task served
+  consumes one unit, which rules out subtours: a cycle that no robot enters
+  cannot lose a unit at every task.
+- ``z`` (makespan objectives only): ``z >= `` finish time of every robot.
+
+The finish time of robot ``i`` is linear in its arcs: an arc into task
+``k`` takes ``tau[a] = leg / v_i + pickup_service[k] + L[k] / v_i +
+dropoff_service[k]`` (plus ``ready[i]`` on a start arc). The drop-off
+completion time of ``k`` is the sum of ``tau`` along the route up to ``k``,
+so the sum of all completion times is ``sum_a tau[a] * f[a]``: each arc's
+duration counts once for every drop-off after it. Hence
+
+``minimise w_d * (sum_a dist[a] x[a] + sum L) + w_m * z + w_del * sum_a tau[a] f[a]``
+
+subject to: one arc into every task; at most one start arc per robot; per
+robot (or shared layer) and task, arcs out <= arcs in, and flow in - flow
+out = arcs in; per robot ``sum_a tau[a] x[a] <= z``; and the two-cycle
+inequalities ``x(j -> k) + x(k -> j) <= 1``.
+
+Makespan is ranked by total distance on ties: when makespan is the whole
+objective, a second solve minimises distance with ``z`` fixed to the proven
+optimum (a lexicographic optimum). Every run is warm-started with the best
+plan known; a time limit returns that plan with HiGHS' proven bound.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import highspy
+import numpy as np
+from scipy.sparse import coo_matrix, csc_matrix  # type: ignore[import-untyped]
+
+from mrta.errors import NoSolutionError
+from mrta.solvers.base import Budget
+
+if TYPE_CHECKING:
+    from mrta.objectives import CostEvaluator
+    from mrta.solvers.milp import MILPParams
+
+_STATUS = highspy.HighsModelStatus
+
+#: Relative gap up to which a plan counts as proven optimal.
+PROVEN_GAP = 1e-6
+
+
+@dataclass
+class FleetOutcome:
+    """What :func:`solve_fleet` found.
+
+    Attributes
+    ----------
+    routes
+        Best plan (task indices per robot).
+    value
+        Its objective value (``evaluator.value(routes)``).
+    lower_bound
+        Proven lower bound on the optimal value.
+    status
+        ``"optimal"``, ``"time_limit"``, ``"interrupted"`` or ``"feasible"``.
+    runs
+        HiGHS runs made (1, or 2 with the distance tie-break).
+    """
+
+    routes: list[list[int]]
+    value: float
+    lower_bound: float
+    status: str
+    runs: int
+
+
+class FleetModel:
+    """The arc-flow model of one evaluator, as arrays of arcs and a HiGHS instance.
+
+    Parameters
+    ----------
+    ev
+        The cost evaluator (matrices, fleet, tasks and objective).
+    indexed
+        Force robot-indexed task arcs (default: only where the objective or
+        fleet needs them).
+    """
+
+    def __init__(self, ev: CostEvaluator, *, indexed: bool | None = None) -> None:
+        c = ev.costs
+        S, T = c.S, c.T
+        n, m = c.num_robots, c.num_tasks
+        self.ev, self.n, self.m = ev, n, m
+        v = np.asarray(ev.speed, dtype=float)
+        tt = np.asarray(ev.task_time, dtype=float)
+        allowed = np.asarray(ev.allowed, dtype=bool)
+        uniform = bool(np.all(v == v[0]))
+        need_index = ev.w_makespan > 0 or ev.restricted or not uniform
+        self.indexed = need_index if indexed is None else (indexed or need_index)
+        self.num_layers = n if self.indexed else 1
+
+        si, sk = np.nonzero(np.isfinite(S) & allowed)
+        off_diag = np.isfinite(T) & ~np.eye(m, dtype=bool)
+        tl, tj, tk = [], [], []
+        for lay in range(self.num_layers):
+            mask = (
+                off_diag & allowed[lay][:, None] & allowed[lay][None, :]
+                if self.indexed
+                else off_diag
+            )
+            a, b = np.nonzero(mask)
+            tl.append(np.full(len(a), lay))
+            tj.append(a)
+            tk.append(b)
+        lay_t, tail_t, head_t = (np.concatenate(x).astype(np.int64) for x in (tl, tj, tk))
+        ns = len(si)
+        #: Robot of each arc (-1: a shared task arc), layer, tail (-1: start), head.
+        self.robot = np.concatenate([si, np.full(len(tail_t), -1) if not self.indexed else lay_t])
+        self.layer = np.concatenate([si if self.indexed else np.zeros(ns, np.int64), lay_t])
+        self.tail = np.concatenate([np.full(ns, -1), tail_t])
+        self.head = np.concatenate([sk, head_t])
+        self.num_arcs = A = len(self.head)
+        self.dist = np.concatenate([S[si, sk], T[tail_t, head_t]])
+        v_t = v[lay_t] if self.indexed else np.full(len(tail_t), v[0])
+        tt_t = tt[lay_t, head_t] if self.indexed else tt[0, head_t]
+        self.tau = np.concatenate(
+            [ev.ready[si] + S[si, sk] / v[si] + tt[si, sk], T[tail_t, head_t] / v_t + tt_t]
+        )
+        per_layer = allowed.sum(axis=1) if self.indexed else np.array([m])
+        start = self.tail < 0
+        self.cap = np.where(start, per_layer[self.layer], per_layer[self.layer] - 1).astype(float)
+        # Column lookup: start arcs by (robot, task); task arcs by (layer, tail, head).
+        self.start_col = np.full((n, m), -1, dtype=np.int64)
+        self.start_col[si, sk] = np.arange(ns)
+        self.task_col = np.full((self.num_layers, m, m), -1, dtype=np.int64)
+        self.task_col[lay_t, tail_t, head_t] = ns + np.arange(len(tail_t))
+        self.has_z = ev.w_makespan > 0
+        self.num_cols = 2 * A + int(self.has_z)
+        self.z_col = 2 * A
+
+        rows: list[np.ndarray] = []
+        cols: list[np.ndarray] = []
+        vals: list[np.ndarray] = []
+        lo: list[np.ndarray] = []
+        up: list[np.ndarray] = []
+        r0 = 0
+
+        def add(r: np.ndarray, col: np.ndarray, val: np.ndarray | float) -> None:
+            rows.append(np.asarray(r, dtype=np.int64))
+            cols.append(np.asarray(col, dtype=np.int64))
+            vals.append(np.broadcast_to(np.asarray(val, dtype=float), np.shape(r)).copy())
+
+        arcs = np.arange(A)
+        fcol = A + arcs
+        # (1) one arc into every task.
+        add(r0 + self.head, arcs, 1.0)
+        lo.append(np.ones(m))
+        up.append(np.ones(m))
+        r0 += m
+        # (2) at most one start arc per robot.
+        add(r0 + si, np.arange(ns), 1.0)
+        lo.append(np.full(n, -np.inf))
+        up.append(np.ones(n))
+        r0 += n
+        # (3) per layer and task: arcs out - arcs in <= 0.
+        node_in = self.layer * m + self.head
+        node_out = self.layer[~start] * m + self.tail[~start]
+        nn = self.num_layers * m
+        add(r0 + node_out, arcs[~start], 1.0)
+        add(r0 + node_in, arcs, -1.0)
+        lo.append(np.full(nn, -np.inf))
+        up.append(np.zeros(nn))
+        r0 += nn
+        # (4) per layer and task: flow in - flow out - arcs in = 0.
+        add(r0 + node_in, fcol, 1.0)
+        add(r0 + node_out, fcol[~start], -1.0)
+        add(r0 + node_in, arcs, -1.0)
+        lo.append(np.zeros(nn))
+        up.append(np.zeros(nn))
+        r0 += nn
+        # (5) x <= f <= cap * x.
+        add(r0 + arcs, fcol, 1.0)
+        add(r0 + arcs, arcs, -self.cap)
+        add(r0 + A + arcs, arcs, 1.0)
+        add(r0 + A + arcs, fcol, -1.0)
+        lo.append(np.full(2 * A, -np.inf))
+        up.append(np.zeros(2 * A))
+        r0 += 2 * A
+        # (6) finish time of every robot <= z.
+        if self.has_z:
+            rob = self.robot if self.indexed else self.layer
+            add(r0 + rob, arcs, self.tau)
+            add(r0 + np.arange(n), np.full(n, self.z_col), -1.0)
+            lo.append(np.full(n, -np.inf))
+            up.append(np.zeros(n))
+            r0 += n
+        # (7) two-cycles: x(j -> k) + x(k -> j) <= 1 over all layers.
+        tj_, tk_ = self.tail[~start], self.head[~start]
+        pair = np.minimum(tj_, tk_) * m + np.maximum(tj_, tk_)
+        uniq, pair_row = np.unique(pair, return_inverse=True)
+        add(r0 + pair_row, arcs[~start], 1.0)
+        lo.append(np.full(len(uniq), -np.inf))
+        up.append(np.ones(len(uniq)))
+        r0 += len(uniq)
+        self.num_rows = r0
+        mat = coo_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(r0, self.num_cols),
+        ).tocsc()
+        mat.sum_duplicates()
+        self.matrix = mat
+        self.row_lower = np.concatenate(lo)
+        self.row_upper = np.concatenate(up)
+
+    def objective(self, *, tie_break: bool = False) -> tuple[np.ndarray, float]:
+        """Column costs and offset: the evaluator's objective, or distance alone."""
+        ev = self.ev
+        A = self.num_arcs
+        cost = np.zeros(self.num_cols)
+        L_sum = float(ev.costs.L.sum())
+        if tie_break:
+            cost[:A] = self.dist
+            return cost, L_sum
+        cost[:A] = ev.w_distance * self.dist
+        cost[A : 2 * A] = ev.w_delivery * self.tau
+        if self.has_z:
+            cost[self.z_col] = ev.w_makespan
+        return cost, ev.w_distance * L_sum
+
+    def highs(self, params: MILPParams) -> highspy.Highs:
+        """A HiGHS instance holding the model with the evaluator's objective."""
+        A = self.num_arcs
+        cost, offset = self.objective()
+        col_upper = np.concatenate([np.ones(A), self.cap, [np.inf] if self.has_z else []])
+        integrality = np.zeros(self.num_cols, dtype=np.int32)
+        integrality[:A] = 1
+        return _highs(
+            params,
+            self.matrix,
+            self.row_lower,
+            self.row_upper,
+            cost,
+            offset,
+            col_upper,
+            integrality,
+        )
+
+    def vector(self, routes: Sequence[Sequence[int]]) -> np.ndarray:
+        """All column values of the plan ``routes`` (arcs, flows and ``z``)."""
+        v = np.zeros(self.num_cols)
+        A = self.num_arcs
+        for i, route in enumerate(routes):
+            lay = i if self.indexed else 0
+            prev = -1
+            for p, k in enumerate(route):
+                col = self.start_col[i, k] if prev < 0 else self.task_col[lay, prev, k]
+                if col < 0:
+                    raise ValueError(f"robot {i} cannot drive to task {k} in this model")
+                v[col] = 1.0
+                v[A + col] = len(route) - p
+                prev = int(k)
+        if self.has_z:
+            v[self.z_col] = self.ev.components(routes)[1]
+        return v
+
+    def decode(self, col_value: np.ndarray) -> list[list[int]] | None:
+        """Routes of a 0/1 solution, or None if its arcs do not form robot paths."""
+        on = np.asarray(col_value)[: self.num_arcs] > 0.5
+        succ = np.full((self.num_layers, self.m), -1, dtype=np.int64)
+        task = on & (self.tail >= 0)
+        succ[self.layer[task], self.tail[task]] = self.head[task]
+        first = np.full(self.n, -1, dtype=np.int64)
+        st = on & (self.tail < 0)
+        first[self.robot[st]] = self.head[st]
+        seen = np.zeros(self.m, dtype=bool)
+        routes: list[list[int]] = []
+        for i in range(self.n):
+            lay = i if self.indexed else 0
+            route: list[int] = []
+            j = int(first[i])
+            while j >= 0 and not seen[j]:
+                seen[j] = True
+                route.append(j)
+                j = int(succ[lay, j])
+            routes.append(route)
+        return routes if seen.all() else None
+
+
+# -- set partitioning over enumerated routes (few tasks) ---------------------
+
+
+class RouteColumns:
+    """The best route of every robot through every subset of its tasks.
+
+    A dynamic programme over subsets (Held and Karp's, run from the last task
+    backwards) gives, for robot ``i`` and task set ``U``, the order of least
+    ``a * distance + b * (sum of drop-off completion times)``. With ``b = 0``
+    this is also the order of least finish time, since a robot's finish time
+    is ``ready + distance / speed + services``: that serves ``distance``,
+    ``makespan`` and their weighted sums; ``a, b = w_distance, w_delivery``
+    serves ``delivery`` with or without distance. A route's legs in reverse:
+    the leg into the task that starts a suffix of ``s`` tasks counts ``s``
+    times in the sum of completion times.
+
+    Attributes
+    ----------
+    robot, subset
+        Robot and task bit set of each column.
+    cost
+        ``a * distance + b * delivery`` of the column's route (loaded legs included).
+    finish
+        Finish time of the column's route (seconds).
+    """
+
+    def __init__(self, ev: CostEvaluator, a: float, b: float) -> None:
+        c = ev.costs
+        n, m = c.num_robots, c.num_tasks
+        S, T = np.asarray(c.S), np.asarray(c.T)
+        v = np.asarray(ev.speed, dtype=float)
+        tau = np.asarray(ev.task_time, dtype=float)  # (n, m)
+        allowed = np.asarray(ev.allowed, dtype=bool)
+        self.ev, self.n, self.m = ev, n, m
+        full = 1 << m
+        bits = 1 << np.arange(m)
+        bad = ~np.isfinite(T) | np.eye(m, dtype=bool)
+        Tf = np.where(bad, 0.0, T)
+        # leg_d[f, j, i], leg_t[f, j, i]: distance and time of driving f -> j on robot i;
+        # leg_inf: inf where the move is impossible (kept apart: 0 * inf is nan).
+        leg_d = np.broadcast_to(Tf[:, :, None], (m, m, n))
+        leg_t = Tf[:, :, None] / v[None, None, :] + tau.T[None, :, :]
+        leg_inf = np.where(bad, np.inf, 0.0)[:, :, None]
+        ok = allowed.T  # (m, n)
+        h = np.full((full, m, n), np.inf)  # h[U, f, i]: best suffix cost, U starting at f
+        nxt = np.full((full, m, n), -1, dtype=np.int8)
+        for f in range(m):
+            h[1 << f, f, ok[f]] = 0.0
+        popcount = np.array([bin(u).count("1") for u in range(full)])
+        for u in range(1, full):
+            s = int(popcount[u])
+            if s < 2:
+                continue
+            members = np.flatnonzero(u & bits)
+            rest = u ^ bits[members]  # U \ {f} for every f in U
+            cand = h[rest] + (a * leg_d[members] + b * (s - 1) * leg_t[members] + leg_inf[members])
+            best = np.argmin(cand, axis=1)  # (|U|, n)
+            val = np.take_along_axis(cand, best[:, None, :], axis=1)[:, 0, :]
+            val[~ok[members]] = np.inf
+            h[u, members] = val
+            nxt[u, members] = best
+        self.h, self.nxt = h, nxt
+        # Close every suffix with the start leg of robot i.
+        size = popcount[:, None, None]
+        s_bad = ~(np.isfinite(S) & allowed).T  # (m, n)
+        Sf = np.where(s_bad, 0.0, S.T)
+        start_d = Sf[None, :, :]
+        start_t = (ev.ready[None, :] + Sf / v[None, :] + tau.T)[None, :, :]
+        tot = h + a * start_d + b * size * start_t + np.where(s_bad, np.inf, 0.0)[None, :, :]
+        first = np.argmin(tot, axis=1)  # (full, n)
+        cost = np.take_along_axis(tot, first[:, None, :], axis=1)[:, 0, :]
+        L_sub = (np.asarray(c.L)[None, :] * ((np.arange(full)[:, None] & bits) > 0)).sum(axis=1)
+        cost = cost + a * L_sub[:, None]
+        cost[0] = np.inf  # the empty route is no column: the robot just stays
+        uu, ii = np.nonzero(np.isfinite(cost))
+        self.subset, self.robot = uu, ii
+        self.first = first[uu, ii]
+        self.cost = cost[uu, ii]
+        self.finish = np.zeros(len(uu))
+        if b == 0.0 and a > 0:
+            # Least distance is least time for one robot: finish from distance.
+            dist = self.cost / a - L_sub[uu]
+            serv = ((np.arange(full)[uu, None] & bits) > 0) * tau[ii]
+            self.finish = ev.ready[ii] + dist / v[ii] + serv.sum(axis=1)
+        self.index = {(int(i), int(u)): k for k, (u, i) in enumerate(zip(uu, ii, strict=True))}
+
+    def route(self, col: int) -> list[int]:
+        """Task order of column ``col``."""
+        u, i, j = int(self.subset[col]), int(self.robot[col]), int(self.first[col])
+        out = []
+        while j >= 0:
+            out.append(j)
+            nj = int(self.nxt[u, j, i])
+            u ^= 1 << j
+            j = nj if u else -1
+        return out
+
+
+# -- running HiGHS -------------------------------------------------------------
+
+
+def _highs(
+    params: MILPParams,
+    mat: csc_matrix,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    cost: np.ndarray,
+    offset: float,
+    col_upper: np.ndarray,
+    integrality: np.ndarray,
+) -> highspy.Highs:
+    """A HiGHS instance holding ``min cost x + offset, row_lower <= mat x <= row_upper``."""
+    from mrta.solvers.milp import new_highs
+
+    h = new_highs()
+    h.setOptionValue("output_flag", bool(params.verbose))
+    h.setOptionValue("mip_rel_gap", float(params.mip_rel_gap))
+    if not params.presolve:
+        # Also guards against a HiGHS 1.16 fault: with presolve on, a MIP start
+        # on the set-partitioning model made HiGHS report "optimal" at 0.
+        h.setOptionValue("presolve", "off")
+    if params.threads:
+        h.setOptionValue("threads", int(params.threads))
+    num_rows, num_cols = mat.shape
+    h.passModel(
+        num_cols,
+        num_rows,
+        int(mat.nnz),
+        1,  # column-wise
+        1,  # minimise
+        float(offset),
+        cost,
+        np.zeros(num_cols),
+        col_upper,
+        row_lower,
+        row_upper,
+        mat.indptr[:-1].astype(np.int32),
+        mat.indices.astype(np.int32),
+        mat.data.astype(float),
+        integrality.astype(np.int32),
+    )
+    return h
+
+
+class _Search:
+    """The best plan of one solve, and HiGHS runs under its budget.
+
+    Parameters
+    ----------
+    ev
+        Evaluator that ranks plans (``key``, lexicographic).
+    budget
+        Wall-clock budget; HiGHS is interrupted once it is exhausted.
+    starts
+        Candidate plans; the feasible ones are offered.
+    """
+
+    def __init__(
+        self, ev: CostEvaluator, budget: Budget, starts: Sequence[Sequence[Sequence[int]] | None]
+    ) -> None:
+        self.ev, self.budget = ev, budget
+        self.best: list[list[int]] | None = None
+        self.key = (math.inf, math.inf)
+        self.runs = 0
+        for s in starts:
+            if s is not None:
+                self.offer(s)
+
+    def offer(self, routes: Sequence[Sequence[int]]) -> None:
+        """Keep ``routes`` if it is a complete, feasible plan better than the best."""
+        m = self.ev.costs.num_tasks
+        if sorted(j for r in routes for j in r) != list(range(m)) or not self.ev.feasible(routes):
+            return
+        k = self.ev.key(routes)
+        if self.best is None or self.ev.better(k, self.key):
+            self.best, self.key = [list(r) for r in routes], k
+
+    def watch(self, h: highspy.Highs) -> None:
+        """Let the budget interrupt ``h``."""
+
+        def interrupt(event: highspy.HighsCallbackEvent) -> None:
+            if self.budget.exhausted():
+                event.interrupt()
+
+        h.cbMipInterrupt.subscribe(interrupt)
+        h.cbSimplexInterrupt.subscribe(interrupt)
+
+    def run(
+        self,
+        h: highspy.Highs,
+        start: np.ndarray | None,
+        decode: Callable[[np.ndarray], list[list[int]] | None],
+    ) -> tuple[str, float]:
+        """Run ``h`` from ``start``; offer its solution. Returns (outcome, dual bound).
+
+        The outcome is ``"optimal"``, ``"infeasible"``, ``"stopped"`` (time or
+        stop request) or ``"other"``.
+        """
+        remaining = self.budget.remaining()
+        if remaining <= 0.0:
+            return "stopped", -math.inf
+        # HiGHS' clock runs on over successive runs of one instance.
+        h.setOptionValue("time_limit", h.getRunTime() + remaining)
+        if start is not None:
+            h.setSolution(len(start), np.arange(len(start), dtype=np.int32), start)
+        h.run()
+        self.runs += 1
+        ms = h.getModelStatus()
+        if ms == _STATUS.kInfeasible:
+            return "infeasible", math.inf
+        info = h.getInfo()
+        if info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible:
+            routes = decode(np.asarray(h.getSolution().col_value))
+            if routes is not None:
+                self.offer(routes)
+        bound = float(info.mip_dual_bound)
+        if ms == _STATUS.kOptimal:
+            return "optimal", bound
+        if ms in (_STATUS.kTimeLimit, _STATUS.kInterrupt):
+            return "stopped", bound
+        return "other", bound
+
+    def outcome(self, lower: float, outcome: str) -> FleetOutcome:
+        """The result: ``optimal`` only if ``outcome`` is and the bound meets the value.
+
+        Raises
+        ------
+        NoSolutionError
+            If no plan was found.
+        """
+        if self.best is None:
+            raise NoSolutionError(
+                "milp: the time limit ended before any plan was found; allow more time"
+            )
+        value = self.key[0]
+        lower = min(lower, value)
+        proven = outcome == "optimal" and value - lower <= PROVEN_GAP * max(1.0, abs(value))
+        if proven:
+            status = "optimal"
+        elif outcome == "stopped":
+            status = "interrupted" if self.budget.stop_requested else "time_limit"
+        else:
+            status = "feasible"
+        return FleetOutcome(self.best, value, lower, status, self.runs)
+
+
+def _infeasible() -> NoSolutionError:
+    return NoSolutionError(
+        "milp: no plan covers every task with allowed, finite-cost moves (infeasible)"
+    )
+
+
+def _is_pure_makespan(ev: CostEvaluator) -> bool:
+    return set(ev.objective.weights) == {"makespan"}
+
+
+def solve_fleet(
+    ev: CostEvaluator,
+    params: MILPParams,
+    budget: Budget,
+    starts: Sequence[Sequence[Sequence[int]] | None],
+) -> FleetOutcome:
+    """Solve the arc-flow model :class:`FleetModel` of ``ev``.
+
+    Raises
+    ------
+    NoSolutionError
+        If no plan exists or none was found before the budget ended.
+    """
+    model = FleetModel(ev)
+    h = model.highs(params)
+    search = _Search(ev, budget, starts)
+    search.watch(h)
+
+    def start() -> np.ndarray | None:
+        return None if search.best is None else model.vector(search.best)
+
+    outcome, bound = search.run(h, start(), model.decode)
+    if outcome == "infeasible":
+        raise _infeasible()
+    lower = bound if outcome != "optimal" else min(bound, search.key[0])
+    result = search.outcome(lower, outcome)
+    if result.status == "optimal" and _is_pure_makespan(ev):
+        # Lexicographic tie-break: least distance among plans of optimal makespan.
+        cost, offset = model.objective(tie_break=True)
+        h.changeColsCost(model.num_cols, np.arange(model.num_cols, dtype=np.int32), cost)
+        h.changeObjectiveOffset(offset)
+        h.changeColBounds(model.z_col, 0.0, _at_most(result.value))
+        outcome, _ = search.run(h, start(), model.decode)
+        result = search.outcome(result.lower_bound, outcome)
+    return result
+
+
+def _at_most(value: float) -> float:
+    """``value`` plus the tolerance within which two objective values are equal."""
+    return value + 1e-9 * max(1.0, abs(value))
+
+
+def solve_partition(
+    ev: CostEvaluator,
+    params: MILPParams,
+    budget: Budget,
+    starts: Sequence[Sequence[Sequence[int]] | None],
+) -> FleetOutcome:
+    """Set partitioning over :class:`RouteColumns`: one best route per robot.
+
+    For ``distance``, ``makespan``, ``delivery`` and weighted sums that do
+    not weigh makespan together with delivery. Binary ``y[c]`` per column
+    ``c``: every task in exactly one chosen column, at most one column per
+    robot; ``minimise sum_c cost[c] y[c] (+ w_m z)`` with ``sum_{c of robot
+    i} finish[c] y[c] <= z`` when makespan is weighed with distance.
+
+    Makespan alone is minimised by bisection over the columns' finish
+    times: HiGHS decides, for a threshold ``t``, whether the columns that
+    finish by ``t`` cover the tasks (infeasibility proven by HiGHS is what
+    raises the lower bound); then the least-distance cover by the optimal
+    ``t`` is the lexicographic optimum.
+
+    Raises
+    ------
+    NoSolutionError
+        If no plan exists or none was found before the budget ended.
+    ValueError
+        If the objective weighs makespan and delivery together.
+    """
+    w_d, w_m, w_del = ev.w_distance, ev.w_makespan, ev.w_delivery
+    if w_m > 0 and w_del > 0:
+        raise ValueError("set partitioning cannot weigh makespan and delivery together")
+    cols = RouteColumns(ev, w_d if w_m == 0 else 1.0, w_del)
+    n, m = ev.costs.num_robots, ev.costs.num_tasks
+    search = _Search(ev, budget, starts)
+    if search.best is not None:
+        # Every start improves to the best order of each of its routes.
+        search.offer(
+            [cols.route(cols.index[(i, _mask(r))]) if r else [] for i, r in enumerate(search.best)]
+        )
+    pure = _is_pure_makespan(ev)
+    has_z = w_m > 0 and not pure
+    nc = len(cols.cost)
+    num_cols = nc + int(has_z)
+    member = (cols.subset[:, None] >> np.arange(m)[None, :]) & 1
+    rr, tt = np.nonzero(member)
+    rows = [tt, m + cols.robot]
+    index = [rr, np.arange(nc)]
+    vals = [np.ones(len(rr)), np.ones(nc)]
+    row_lo = [np.ones(m), np.full(n, -np.inf)]
+    row_up = [np.ones(m), np.ones(n)]
+    if has_z:
+        rows += [m + n + cols.robot, m + n + np.arange(n)]
+        index += [np.arange(nc), np.full(n, nc)]
+        vals += [cols.finish, -np.ones(n)]
+        row_lo.append(np.full(n, -np.inf))
+        row_up.append(np.zeros(n))
+    mat = coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(index))),
+        shape=(m + n + (n if has_z else 0), num_cols),
+    ).tocsc()
+    if pure:
+        cost = np.zeros(num_cols)  # feasibility during the bisection
+    elif has_z:
+        cost = np.concatenate([w_d * cols.cost, [w_m]])
+    else:
+        cost = cols.cost.copy()
+    col_upper = np.concatenate([np.ones(nc), [np.inf] if has_z else []])
+    integrality = np.concatenate([np.ones(nc), [0] if has_z else []])
+    h = _highs(
+        params,
+        mat,
+        np.concatenate(row_lo),
+        np.concatenate(row_up),
+        cost,
+        0.0,
+        col_upper,
+        integrality,
+    )
+    search.watch(h)
+
+    def vector(routes: Sequence[Sequence[int]]) -> np.ndarray:
+        x = np.zeros(num_cols)
+        for i, r in enumerate(routes):
+            if r:
+                x[cols.index[(i, _mask(r))]] = 1.0
+        if has_z:
+            x[-1] = float(np.max(cols.finish[x[:nc] > 0.5], initial=0.0))
+        return x
+
+    def decode(col_value: np.ndarray) -> list[list[int]]:
+        routes: list[list[int]] = [[] for _ in range(n)]
+        for k in np.flatnonzero(col_value[:nc] > 0.5):
+            routes[int(cols.robot[k])] = cols.route(int(k))
+        return routes
+
+    def start() -> np.ndarray | None:
+        return None if search.best is None else vector(search.best)
+
+    if not pure:
+        outcome, bound = search.run(h, start(), decode)
+        if outcome == "infeasible":
+            raise _infeasible()
+        return search.outcome(min(bound, search.key[0]) if outcome == "optimal" else bound, outcome)
+
+    everything = np.arange(nc, dtype=np.int32)
+
+    def allow(t: float) -> None:
+        upper = (cols.finish <= t).astype(float)
+        h.changeColsBounds(nc, everything, np.zeros(nc), upper)
+
+    times = np.unique(cols.finish)
+    # Every task needs some column, so no plan finishes before its quickest one alone.
+    single = cols.subset & (cols.subset - 1) == 0
+    quickest = np.full(m, np.inf)
+    np.minimum.at(quickest, np.log2(cols.subset[single]).astype(np.int64), cols.finish[single])
+    lo = int(np.searchsorted(times, quickest.max() * (1 - 1e-12)))
+    hi = len(times) - 1
+    if search.best is None:
+        allow(times[hi])
+        outcome, _ = search.run(h, None, decode)
+        if outcome == "infeasible":
+            raise _infeasible()
+        if search.best is None:
+            return search.outcome(-math.inf, outcome)
+    outcome = "optimal"
+    while True:
+        hi = min(hi, int(np.searchsorted(times, _at_most(search.key[0]), side="right")) - 1)
+        if lo >= hi:
+            break
+        mid = (lo + hi) // 2
+        allow(times[mid])
+        outcome, _ = search.run(h, None, decode)
+        if outcome == "infeasible":
+            lo = mid + 1
+        elif outcome != "optimal":
+            break  # stopped: times[lo] is the proven bound
+        elif search.key[0] > _at_most(float(times[mid])):
+            outcome = "other"  # HiGHS' cover is not one by times[mid]: trust nothing more
+            break
+    lower = float(times[lo]) if lo <= hi else search.key[0]
+    if outcome in ("optimal", "infeasible"):
+        outcome = "optimal"
+        lower = search.key[0]
+        # Lexicographic tie-break: least distance among covers by the optimal makespan.
+        allow(_at_most(search.key[0]))
+        h.changeColsCost(nc, everything, cols.cost)
+        outcome, _ = search.run(h, start(), decode)
+    return search.outcome(lower, outcome)
+
+
+def _mask(route: Sequence[int]) -> int:
+    out = 0
+    for j in route:
+        out |= 1 << int(j)
+    return out
+
+
+__all__ = [
+    "PROVEN_GAP",
+    "FleetModel",
+    "FleetOutcome",
+    "RouteColumns",
+    "solve_fleet",
+    "solve_partition",
+]
