@@ -13,6 +13,7 @@ from mrta.costs import euclidean_costs
 from mrta.errors import InputError
 from mrta.objectives import CostEvaluator, Objective, evaluator_for, parse_objective
 from mrta.problem import Problem, Robot, Task
+from mrta.solvers.base import check_objective
 
 
 def _hetero(seed: int, n: int = 3, m: int = 6) -> Problem:
@@ -161,10 +162,14 @@ def test_every_heuristic_returns_a_valid_plan_scored_by_the_objective(
     assert result.value == pytest.approx(result.evaluation.objective_value)
 
 
-def test_milp_refuses_objectives_it_cannot_optimise() -> None:
-    problem = mrta.paper_scenario(4, seed=0)
-    with pytest.raises(InputError, match="milp"):
-        mrta.solve(problem, "milp", objective="makespan")
+def test_a_solver_refuses_objectives_it_cannot_optimise() -> None:
+    class DistanceOnly:
+        name = "distance-only"
+        objectives = frozenset({"distance"})
+
+    ev = CostEvaluator(euclidean_costs(mrta.paper_scenario(4, seed=0)), "makespan")
+    with pytest.raises(InputError, match="'distance-only' cannot optimise makespan"):
+        check_objective(DistanceOnly(), ev)
 
 
 def test_warm_start_is_used_and_kept_valid() -> None:

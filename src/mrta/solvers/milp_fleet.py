@@ -547,6 +547,43 @@ class _Search:
         return FleetOutcome(self.best, value, lower, status, self.runs)
 
 
+def simple_bound(ev: CostEvaluator) -> float:
+    """A lower bound on the objective value of every plan, from each task's cheapest way in.
+
+    Per task ``j``: the least distance into it (``min(S[:, j], T[:, j])``,
+    over robots allowed to do it), the least time from any robot's ready time to
+    its drop-off done on its own (the earliest it can be delivered), and the
+    least time of a leg into it plus its service. Distance is bounded by the
+    loaded legs plus the distances in, delivery by the sum of the earliest
+    deliveries, makespan by the latest earliest delivery and by the sum of
+    least leg times over the number of robots (some robot does at least its
+    share of the work).
+    """
+    c = ev.costs
+    n, m = c.num_robots, c.num_tasks
+    if m == 0:
+        return 0.0
+    allowed = np.asarray(ev.allowed, dtype=bool)
+    v = np.asarray(ev.speed, dtype=float)[:, None]
+    tau = np.asarray(ev.task_time, dtype=float)
+    S = np.where(allowed, c.S, np.inf)
+    T = np.array(c.T, dtype=float)
+    np.fill_diagonal(T, np.inf)
+    # Into task k from task j on robot i: allowed for both.
+    into = np.where(allowed[:, :, None] & allowed[:, None, :], T[None, :, :], np.inf).min(axis=1)
+    dist_in = np.minimum(S.min(axis=0), into.min(axis=0))
+    alone = (np.asarray(ev.ready)[:, None] + S / v + tau).min(axis=0)
+    leg_time = (np.minimum(S, into) / v + tau).min(axis=0)
+    bound = 0.0
+    if ev.w_distance:
+        bound += ev.w_distance * float(c.L.sum() + dist_in.sum())
+    if ev.w_makespan:
+        bound += ev.w_makespan * max(float(alone.max()), float(leg_time.sum()) / n)
+    if ev.w_delivery:
+        bound += ev.w_delivery * float(alone.sum())
+    return bound if math.isfinite(bound) else -math.inf
+
+
 def _infeasible() -> NoSolutionError:
     return NoSolutionError(
         "milp: no plan covers every task with allowed, finite-cost moves (infeasible)"
@@ -582,7 +619,7 @@ def solve_fleet(
     if outcome == "infeasible":
         raise _infeasible()
     lower = bound if outcome != "optimal" else min(bound, search.key[0])
-    result = search.outcome(lower, outcome)
+    result = search.outcome(max(lower, simple_bound(ev)), outcome)
     if result.status == "optimal" and _is_pure_makespan(ev):
         # Lexicographic tie-break: least distance among plans of optimal makespan.
         cost, offset = model.objective(tie_break=True)
@@ -700,7 +737,8 @@ def solve_partition(
         outcome, bound = search.run(h, start(), decode)
         if outcome == "infeasible":
             raise _infeasible()
-        return search.outcome(min(bound, search.key[0]) if outcome == "optimal" else bound, outcome)
+        lower = min(bound, search.key[0]) if outcome == "optimal" else bound
+        return search.outcome(max(lower, simple_bound(ev)), outcome)
 
     everything = np.arange(nc, dtype=np.int32)
 
@@ -709,11 +747,11 @@ def solve_partition(
         h.changeColsBounds(nc, everything, np.zeros(nc), upper)
 
     times = np.unique(cols.finish)
-    # Every task needs some column, so no plan finishes before its quickest one alone.
-    single = cols.subset & (cols.subset - 1) == 0
-    quickest = np.full(m, np.inf)
-    np.minimum.at(quickest, np.log2(cols.subset[single]).astype(np.int64), cols.finish[single])
-    lo = int(np.searchsorted(times, quickest.max() * (1 - 1e-12)))
+    # Every task lies on some chosen column: no plan finishes before the
+    # quickest column through the task that is hardest to reach.
+    quickest = np.where(member > 0, cols.finish[:, None], np.inf).min(axis=0)
+    floor = max(float(quickest.max()), simple_bound(ev))
+    lo = int(np.searchsorted(times, floor * (1 - 1e-12)))
     hi = len(times) - 1
     if search.best is None:
         allow(times[hi])
@@ -721,7 +759,7 @@ def solve_partition(
         if outcome == "infeasible":
             raise _infeasible()
         if search.best is None:
-            return search.outcome(-math.inf, outcome)
+            return search.outcome(simple_bound(ev), outcome)
     outcome = "optimal"
     while True:
         hi = min(hi, int(np.searchsorted(times, _at_most(search.key[0]), side="right")) - 1)
