@@ -43,7 +43,7 @@ plan known; a time limit returns that plan with HiGHS' proven bound.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -52,6 +52,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csc_matrix  # type: ignore[import-untyped]
 
 from mrta.errors import NoSolutionError
+from mrta.objectives import COMPONENTS
 from mrta.solvers.base import Budget
 
 if TYPE_CHECKING:
@@ -99,9 +100,19 @@ class FleetModel:
     indexed
         Force robot-indexed task arcs (default: only where the objective or
         fleet needs them).
+    caps
+        Upper bounds on objective components (``{"makespan": 300.0}``): the
+        model keeps only plans within them (epsilon constraints).
     """
 
-    def __init__(self, ev: CostEvaluator, *, indexed: bool | None = None) -> None:
+    def __init__(
+        self,
+        ev: CostEvaluator,
+        *,
+        indexed: bool | None = None,
+        caps: Mapping[str, float] | None = None,
+    ) -> None:
+        self.caps = dict(caps or {})
         c = ev.costs
         S, T = c.S, c.T
         n, m = c.num_robots, c.num_tasks
@@ -110,7 +121,8 @@ class FleetModel:
         tt = np.asarray(ev.task_time, dtype=float)
         allowed = np.asarray(ev.allowed, dtype=bool)
         uniform = bool(np.all(v == v[0]))
-        need_index = ev.w_makespan > 0 or ev.restricted or not uniform
+        timed = ev.w_makespan > 0 or "makespan" in self.caps
+        need_index = timed or ev.restricted or not uniform
         self.indexed = need_index if indexed is None else (indexed or need_index)
         self.num_layers = n if self.indexed else 1
 
@@ -149,7 +161,7 @@ class FleetModel:
         self.start_col[si, sk] = np.arange(ns)
         self.task_col = np.full((self.num_layers, m, m), -1, dtype=np.int64)
         self.task_col[lay_t, tail_t, head_t] = ns + np.arange(len(tail_t))
-        self.has_z = ev.w_makespan > 0
+        self.has_z = timed
         self.num_cols = 2 * A + int(self.has_z)
         self.z_col = 2 * A
 
@@ -217,6 +229,16 @@ class FleetModel:
         lo.append(np.full(len(uniq), -np.inf))
         up.append(np.ones(len(uniq)))
         r0 += len(uniq)
+        # (8) epsilon constraints on distance and delivery (makespan: z's bound).
+        for name, coef, col, offset in (
+            ("distance", self.dist, arcs, float(c.L.sum())),
+            ("delivery", self.tau, fcol, 0.0),
+        ):
+            if name in self.caps:
+                add(np.full(A, r0), col, coef)
+                lo.append(np.array([-np.inf]))
+                up.append(np.array([self.caps[name] - offset]))
+                r0 += 1
         self.num_rows = r0
         mat = coo_matrix(
             (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
@@ -246,7 +268,8 @@ class FleetModel:
         """A HiGHS instance holding the model with the evaluator's objective."""
         A = self.num_arcs
         cost, offset = self.objective()
-        col_upper = np.concatenate([np.ones(A), self.cap, [np.inf] if self.has_z else []])
+        z_upper = [self.caps.get("makespan", np.inf)] if self.has_z else []
+        col_upper = np.concatenate([np.ones(A), self.cap, z_upper])
         integrality = np.zeros(self.num_cols, dtype=np.int32)
         integrality[:A] = 1
         return _highs(
@@ -456,12 +479,19 @@ class _Search:
         Wall-clock budget; HiGHS is interrupted once it is exhausted.
     starts
         Candidate plans; the feasible ones are offered.
+    caps
+        Upper bounds on objective components; plans above them are refused.
     """
 
     def __init__(
-        self, ev: CostEvaluator, budget: Budget, starts: Sequence[Sequence[Sequence[int]] | None]
+        self,
+        ev: CostEvaluator,
+        budget: Budget,
+        starts: Sequence[Sequence[Sequence[int]] | None],
+        caps: Mapping[str, float] | None = None,
     ) -> None:
         self.ev, self.budget = ev, budget
+        self.caps = dict(caps or {})
         self.best: list[list[int]] | None = None
         self.key = (math.inf, math.inf)
         self.runs = 0
@@ -474,6 +504,10 @@ class _Search:
         m = self.ev.costs.num_tasks
         if sorted(j for r in routes for j in r) != list(range(m)) or not self.ev.feasible(routes):
             return
+        if self.caps:
+            values = dict(zip(COMPONENTS, self.ev.components(routes), strict=True))
+            if any(values[k] > _at_most(cap) for k, cap in self.caps.items()):
+                return
         k = self.ev.key(routes)
         if self.best is None or self.ev.better(k, self.key):
             self.best, self.key = [list(r) for r in routes], k
@@ -584,8 +618,12 @@ def simple_bound(ev: CostEvaluator) -> float:
     return bound if math.isfinite(bound) else -math.inf
 
 
-def _infeasible() -> NoSolutionError:
-    return NoSolutionError(
+class InfeasibleError(NoSolutionError):
+    """HiGHS proved that no plan exists (within the caps, if any)."""
+
+
+def _infeasible() -> InfeasibleError:
+    return InfeasibleError(
         "milp: no plan covers every task with allowed, finite-cost moves (infeasible)"
     )
 
@@ -599,17 +637,18 @@ def solve_fleet(
     params: MILPParams,
     budget: Budget,
     starts: Sequence[Sequence[Sequence[int]] | None],
+    caps: Mapping[str, float] | None = None,
 ) -> FleetOutcome:
-    """Solve the arc-flow model :class:`FleetModel` of ``ev``.
+    """Solve the arc-flow model :class:`FleetModel` of ``ev`` (within ``caps``).
 
     Raises
     ------
     NoSolutionError
         If no plan exists or none was found before the budget ended.
     """
-    model = FleetModel(ev)
+    model = FleetModel(ev, caps=caps)
     h = model.highs(params)
-    search = _Search(ev, budget, starts)
+    search = _Search(ev, budget, starts, caps)
     search.watch(h)
 
     def start() -> np.ndarray | None:
@@ -625,7 +664,8 @@ def solve_fleet(
         cost, offset = model.objective(tie_break=True)
         h.changeColsCost(model.num_cols, np.arange(model.num_cols, dtype=np.int32), cost)
         h.changeObjectiveOffset(offset)
-        h.changeColBounds(model.z_col, 0.0, _at_most(result.value))
+        z_cap = min(model.caps.get("makespan", math.inf), _at_most(result.value))
+        h.changeColBounds(model.z_col, 0.0, z_cap)
         outcome, _ = search.run(h, start(), model.decode)
         result = search.outcome(result.lower_bound, outcome)
     return result
@@ -641,6 +681,7 @@ def solve_partition(
     params: MILPParams,
     budget: Budget,
     starts: Sequence[Sequence[Sequence[int]] | None],
+    caps: Mapping[str, float] | None = None,
 ) -> FleetOutcome:
     """Set partitioning over :class:`RouteColumns`: one best route per robot.
 
@@ -656,19 +697,27 @@ def solve_partition(
     raises the lower bound); then the least-distance cover by the optimal
     ``t`` is the lexicographic optimum.
 
+    ``caps`` bound ``makespan`` (columns that finish later are left out) and
+    ``distance`` (one row) for objectives without delivery.
+
     Raises
     ------
     NoSolutionError
         If no plan exists or none was found before the budget ended.
     ValueError
-        If the objective weighs makespan and delivery together.
+        If the objective weighs makespan and delivery together, or ``caps``
+        bound delivery or go with a delivery objective.
     """
     w_d, w_m, w_del = ev.w_distance, ev.w_makespan, ev.w_delivery
+    caps = dict(caps or {})
     if w_m > 0 and w_del > 0:
         raise ValueError("set partitioning cannot weigh makespan and delivery together")
-    cols = RouteColumns(ev, w_d if w_m == 0 else 1.0, w_del)
+    if caps and (w_del > 0 or "delivery" in caps):
+        raise ValueError("set partitioning bounds only distance and makespan")
+    a = w_d if w_m == 0 else 1.0
+    cols = RouteColumns(ev, a, w_del)
     n, m = ev.costs.num_robots, ev.costs.num_tasks
-    search = _Search(ev, budget, starts)
+    search = _Search(ev, budget, starts, caps)
     if search.best is not None:
         # Every start improves to the best order of each of its routes.
         search.offer(
@@ -685,23 +734,33 @@ def solve_partition(
     vals = [np.ones(len(rr)), np.ones(nc)]
     row_lo = [np.ones(m), np.full(n, -np.inf)]
     row_up = [np.ones(m), np.ones(n)]
+    num_rows = m + n
     if has_z:
-        rows += [m + n + cols.robot, m + n + np.arange(n)]
+        rows += [num_rows + cols.robot, num_rows + np.arange(n)]
         index += [np.arange(nc), np.full(n, nc)]
         vals += [cols.finish, -np.ones(n)]
         row_lo.append(np.full(n, -np.inf))
         row_up.append(np.zeros(n))
+        num_rows += n
+    if "distance" in caps:
+        rows.append(np.full(nc, num_rows))
+        index.append(np.arange(nc))
+        vals.append(cols.cost / a)
+        row_lo.append(np.array([-np.inf]))
+        row_up.append(np.array([caps["distance"]]))
+        num_rows += 1
     mat = coo_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(index))),
-        shape=(m + n + (n if has_z else 0), num_cols),
+        shape=(num_rows, num_cols),
     ).tocsc()
+    within = cols.finish <= caps.get("makespan", np.inf)
     if pure:
         cost = np.zeros(num_cols)  # feasibility during the bisection
     elif has_z:
         cost = np.concatenate([w_d * cols.cost, [w_m]])
     else:
         cost = cols.cost.copy()
-    col_upper = np.concatenate([np.ones(nc), [np.inf] if has_z else []])
+    col_upper = np.concatenate([within.astype(float), [np.inf] if has_z else []])
     integrality = np.concatenate([np.ones(nc), [0] if has_z else []])
     h = _highs(
         params,
@@ -743,10 +802,10 @@ def solve_partition(
     everything = np.arange(nc, dtype=np.int32)
 
     def allow(t: float) -> None:
-        upper = (cols.finish <= t).astype(float)
+        upper = (within & (cols.finish <= t)).astype(float)
         h.changeColsBounds(nc, everything, np.zeros(nc), upper)
 
-    times = np.unique(cols.finish)
+    times = np.unique(cols.finish[within])
     # Every task lies on some chosen column: no plan finishes before the
     # quickest column through the task that is hardest to reach.
     quickest = np.where(member > 0, cols.finish[:, None], np.inf).min(axis=0)
@@ -797,6 +856,7 @@ __all__ = [
     "PROVEN_GAP",
     "FleetModel",
     "FleetOutcome",
+    "InfeasibleError",
     "RouteColumns",
     "solve_fleet",
     "solve_partition",
