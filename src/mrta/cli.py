@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
 from mrta.errors import MrtaError, MrtaWarning
-from mrta.generate import paper_scenario, random_scenario
+from mrta.generate import fleet_scenario, paper_scenario, random_scenario
 from mrta.objectives import parse_objective
 from mrta.plan import Evaluation, Plan, evaluate, plan_from_dict
 from mrta.problem import Problem, read_instance, read_json, write_instance
@@ -238,13 +238,56 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_pareto(args: argparse.Namespace) -> int:
+    """``mrta pareto``: the non-dominated plans for two objectives."""
+    from mrta.pareto import pareto_front
+
+    problem = read_instance(args.instance)
+    _check_output(args.out, "--out")
+    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise MrtaError(f"--out {args.out!r} is a file, not a folder")
+    space = _free_space(args)
+    costs = _map_costs(problem, space)
+    params = _parse_params(args.param)
+    budget = Budget(args.time_limit)
+    with _stop_on_ctrl_c(budget):
+        front = pareto_front(
+            problem,
+            args.objectives,
+            solver=args.solver,
+            costs=costs,
+            seed=args.seed,
+            points=args.points,
+            params=params,
+            budget=budget,
+        )
+    print(front.table())
+    print(front.summary())
+    if space is not None:
+        print(f"distances are geodesic: shortest paths around obstacles ({space.describe()})")
+    if args.out:
+        front.write(problem, args.out)
+        print(f"{len(front.points)} plans, front.json and front.png written to {args.out}")
+    return 0
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
     """``mrta generate``: write a random instance."""
     space = _free_space(args)
     if args.scenario == "paper":
         if args.robots is not None or args.width is not None or args.height is not None:
-            raise MrtaError("--robots/--width/--height apply to --scenario random only")
+            raise MrtaError("--robots/--width/--height apply to --scenario random or fleet only")
         problem = paper_scenario(args.tasks, args.seed, space)
+    elif args.scenario == "fleet":
+        if space is not None:
+            raise MrtaError("--map applies to --scenario paper only")
+        problem = fleet_scenario(
+            args.robots if args.robots is not None else 4,
+            args.tasks,
+            args.seed,
+            width=args.width if args.width is not None else 10.0,
+            height=args.height if args.height is not None else 15.0,
+        )
     else:
         if space is not None:
             raise MrtaError("--map applies to --scenario paper only")
@@ -463,16 +506,59 @@ def build_parser() -> argparse.ArgumentParser:
     _add_map_options(p, "plan on geodesic distances around the obstacles of this map")
     p.set_defaults(func=cmd_solve)
 
+    p = sub.add_parser("pareto", help="the non-dominated plans for two objectives")
+    p.add_argument("instance", help="instance JSON file")
+    p.add_argument(
+        "--objectives",
+        default="distance,makespan",
+        metavar="F,G",
+        help="two of distance, makespan, delivery (default distance,makespan)",
+    )
+    p.add_argument(
+        "--solver",
+        default="milp",
+        choices=list(SOLVERS),
+        help="milp: exact epsilon-constraint sweep (default); others: weighted-sum sweep",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=60.0,
+        metavar="S",
+        help="seconds for the whole front (default 60)",
+    )
+    p.add_argument(
+        "--points",
+        type=non_negative_int,
+        default=8,
+        help="weightings between the two anchors in a weighted-sum sweep (default 8)",
+    )
+    p.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set a solver parameter (repeatable)",
+    )
+    p.add_argument("--out", metavar="DIR", help="write point-KK.json, front.json and front.png")
+    _add_map_options(p, "plan on geodesic distances around the obstacles of this map")
+    p.set_defaults(func=cmd_pareto)
+
     p = sub.add_parser("generate", help="write a random instance")
     p.add_argument(
         "--scenario",
-        choices=["paper", "random"],
+        choices=["paper", "random", "fleet"],
         default="paper",
-        help="paper: 3 robots at (0,0),(5,0),(0,4) in 10x15 m; random: uniform",
+        help="paper: 3 robots at (0,0),(5,0),(0,4) in 10x15 m; random: uniform; "
+        "fleet: robots of different speeds and skills, tasks with service times",
     )
     p.add_argument("--tasks", type=non_negative_int, default=10)
     p.add_argument(
-        "--robots", type=non_negative_int, default=None, help="random scenario only (default 3)"
+        "--robots",
+        type=non_negative_int,
+        default=None,
+        help="random (default 3) and fleet (default 4) scenarios only",
     )
     p.add_argument("--width", type=positive_float, default=None, help="metres (default 10)")
     p.add_argument("--height", type=positive_float, default=None, help="metres (default 15)")

@@ -178,3 +178,40 @@ def plot_routes(
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return fig
+
+
+def plot_front(
+    values: list[tuple[float, float]],
+    proven: list[bool],
+    path: str | Path,
+    *,
+    labels: tuple[str, str],
+    title: str = "",
+) -> None:
+    """Draw a two-objective front: points (filled if proven optimal), joined as a staircase."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    if values:
+        xs = np.array([v[0] for v in values])
+        ys = np.array([v[1] for v in values])
+        ax.step(xs, ys, where="post", color="0.6", lw=1.2, zorder=1)
+        done = np.array(proven, dtype=bool)
+        ax.scatter(xs[done], ys[done], color="tab:blue", zorder=2, label="proven Pareto-optimal")
+        ax.scatter(
+            xs[~done],
+            ys[~done],
+            facecolors="none",
+            edgecolors="tab:blue",
+            zorder=2,
+            label="found (not proven)",
+        )
+        for k, (x, y) in enumerate(values):
+            ax.annotate(str(k), (x, y), textcoords="offset points", xytext=(5, 4), fontsize=8)
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.grid(True, alpha=0.3)
+    if title:
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

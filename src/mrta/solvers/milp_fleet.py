@@ -723,7 +723,9 @@ def solve_partition(
         search.offer(
             [cols.route(cols.index[(i, _mask(r))]) if r else [] for i, r in enumerate(search.best)]
         )
-    pure = _is_pure_makespan(ev)
+    # Bisection for makespan alone; with a distance cap (a tie-break step of a
+    # Pareto sweep) the few plans left make the direct model quicker.
+    pure = _is_pure_makespan(ev) and "distance" not in caps
     has_z = w_m > 0 and not pure
     nc = len(cols.cost)
     num_cols = nc + int(has_z)
