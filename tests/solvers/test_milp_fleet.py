@@ -242,3 +242,10 @@ def test_fleet_scenario_is_seeded_and_feasible() -> None:
     assert all(t.pickup_service > 0 for t in a.tasks)
     with pytest.raises(InputError, match="speeds"):
         fleet_scenario(2, 2, 0, speeds=(0.0, 1.0))
+
+
+def test_too_large_a_time_model_is_a_clear_error() -> None:
+    """500 tasks x 20 robots on makespan: refused before any memory is spent."""
+    problem = mrta.random_scenario(20, 500, 100.0, 100.0, 0)
+    with pytest.raises(InputError, match="arc variables"):
+        mrta.solve(problem, "milp", objective="makespan", time_limit=5)

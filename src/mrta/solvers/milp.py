@@ -64,7 +64,7 @@ from mrta.solvers.base import (
     usable_initial,
 )
 from mrta.solvers.greedy import cheapest_insertion, exact_insertion
-from mrta.solvers.milp_fleet import solve_fleet, solve_partition
+from mrta.solvers.milp_fleet import check_size, solve_fleet, solve_partition
 
 
 @dataclass(frozen=True)
@@ -450,14 +450,15 @@ class MILP:
                 out.history = [w * c for c in out.history]
                 out.lower_bound = None if out.lower_bound is None else w * out.lower_bound
             return out
+        both = evaluator.w_makespan > 0 and evaluator.w_delivery > 0
+        partition = m <= params.enumerate_max_tasks and not both
+        if not partition:
+            check_size(evaluator)
         starts = [start]
         if params.warm_start:
             starts.append(exact_insertion(evaluator, budget)[0])
-        both = evaluator.w_makespan > 0 and evaluator.w_delivery > 0
-        if m <= params.enumerate_max_tasks and not both:
-            found = solve_partition(evaluator, params, budget, starts)
-        else:
-            found = solve_fleet(evaluator, params, budget, starts)
+        run = solve_partition if partition else solve_fleet
+        found = run(evaluator, params, budget, starts)
         return SolverOutput(
             found.routes,
             evaluator.value(found.routes),

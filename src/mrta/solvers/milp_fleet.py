@@ -51,7 +51,7 @@ import highspy
 import numpy as np
 from scipy.sparse import coo_matrix, csc_matrix  # type: ignore[import-untyped]
 
-from mrta.errors import NoSolutionError
+from mrta.errors import InputError, NoSolutionError
 from mrta.objectives import COMPONENTS
 from mrta.solvers.base import Budget
 
@@ -63,6 +63,9 @@ _STATUS = highspy.HighsModelStatus
 
 #: Relative gap up to which a plan counts as proven optimal.
 PROVEN_GAP = 1e-6
+
+#: Most task-arc variables of an arc-flow model (beyond it HiGHS runs out of memory or time).
+MAX_ARCS = 2_000_000
 
 
 @dataclass
@@ -88,6 +91,26 @@ class FleetOutcome:
     lower_bound: float
     status: str
     runs: int
+
+
+def check_size(ev: CostEvaluator, num_layers: int | None = None) -> None:
+    """Raise ``InputError`` if the arc-flow model of ``ev`` would exceed :data:`MAX_ARCS`.
+
+    ``num_layers``: copies of the task arcs (default: one per robot where the
+    model is robot-indexed).
+    """
+    c = ev.costs
+    n, m = c.num_robots, c.num_tasks
+    if num_layers is None:
+        v = np.asarray(ev.speed)
+        uniform = bool(np.all(v == v[0]))
+        num_layers = n if (ev.w_makespan > 0 or ev.restricted or not uniform) else 1
+    arcs = (int(np.isfinite(c.T).sum()) - int(np.isfinite(np.diag(c.T)).sum())) * num_layers
+    if arcs > MAX_ARCS:
+        raise InputError(
+            f"milp: the model of {m} tasks and {n} robots for {ev.objective.name} needs "
+            f"{arcs:,} arc variables (at most {MAX_ARCS:,}); use aco for an instance this large"
+        )
 
 
 class FleetModel:
@@ -128,6 +151,7 @@ class FleetModel:
 
         si, sk = np.nonzero(np.isfinite(S) & allowed)
         off_diag = np.isfinite(T) & ~np.eye(m, dtype=bool)
+        check_size(ev, self.num_layers)
         tl, tj, tk = [], [], []
         for lay in range(self.num_layers):
             mask = (
@@ -855,11 +879,13 @@ def _mask(route: Sequence[int]) -> int:
 
 
 __all__ = [
+    "MAX_ARCS",
     "PROVEN_GAP",
     "FleetModel",
     "FleetOutcome",
     "InfeasibleError",
     "RouteColumns",
+    "check_size",
     "solve_fleet",
     "solve_partition",
 ]
