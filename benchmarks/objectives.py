@@ -17,6 +17,10 @@ if the time runs out) over (robots x speed); for delivery
 :func:`mrta.solvers.milp_fleet.simple_bound` (every task delivered no
 earlier than the quickest robot can do it alone: weak).
 
+Pareto block (``--blocks pareto``): exact fronts of distance vs makespan
+and distance vs delivery on the small sets: points, time, and what the far
+end of the front costs and saves against the distance-optimal end.
+
 Usage::
 
     python benchmarks/objectives.py                        # both blocks
@@ -149,10 +153,41 @@ def large_block(seeds: int, large_time: float, long_time: float | None, bound_ti
                 print(f"{name:<8} {seed:>4} {objective:<9} {bound:>9.1f} {cells}", flush=True)
 
 
+def pareto_block(seeds: int, time_limit: float) -> None:
+    """Print the size and time of exact distance-makespan fronts (``mrta pareto``)."""
+    from mrta.pareto import pareto_front
+
+    print(f"\nexact fronts (milp, epsilon constraints, {time_limit:g} s each), {seeds} seeds")
+    head = (
+        f"{'set':<10} {'pair':<18} {'points med':>10} {'min-max':>8} {'complete':>8} "
+        f"{'time med (s)':>12} {'max (s)':>8} {'distance +%':>11} {'makespan -%':>11}"
+    )
+    print(head)
+    print("-" * len(head))
+    for name, make in SMALL.items():
+        for pair in (("distance", "makespan"), ("distance", "delivery")):
+            sizes, times, complete, more, less = [], [], 0, [], []
+            for seed in range(seeds):
+                front = pareto_front(make(seed), pair, time_limit=time_limit)
+                sizes.append(len(front.points))
+                times.append(front.runtime_s)
+                complete += front.complete
+                first, last = front.points[0].values, front.points[-1].values
+                more.append(last[0] / first[0] - 1.0)
+                less.append(1.0 - last[1] / first[1])
+            print(
+                f"{name:<10} {','.join(pair):<18} {statistics.median(sizes):>10g} "
+                f"{min(sizes):>3}-{max(sizes):<4} {complete:>5}/{seeds:<2} "
+                f"{statistics.median(times):>12.1f} {max(times):>8.1f} "
+                f"{100 * statistics.mean(more):>10.1f}% {100 * statistics.mean(less):>10.1f}%"
+            )
+
+
 def main() -> None:
     """Print the tables."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--blocks", default="small,large", help="comma-separated: small,large")
+    ap.add_argument("--blocks", default="small,large", help="comma-separated: small,large,pareto")
+    ap.add_argument("--pareto-seeds", type=int, default=5, help="instances per set, pareto")
     ap.add_argument("--seeds", type=int, default=10, help="small instances per set (default 10)")
     ap.add_argument("--large-seeds", type=int, default=1, help="large instances per size")
     ap.add_argument("--milp-time", type=float, default=60.0)
@@ -168,6 +203,8 @@ def main() -> None:
     mrta.solve(paper_scenario(5, 0), "aco", objective="makespan", time_limit=0.2)  # compile
     if "small" in blocks:
         small_block(args.seeds, args.milp_time, args.small_time)
+    if "pareto" in blocks:
+        pareto_block(args.pareto_seeds, args.milp_time)
     if "large" in blocks:
         large_block(
             args.large_seeds,
