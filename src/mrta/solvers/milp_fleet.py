@@ -613,7 +613,8 @@ def simple_bound(ev: CostEvaluator) -> float:
     its drop-off done on its own (the earliest it can be delivered), and the
     least time of a leg into it plus its service. Distance is bounded by the
     loaded legs plus the distances in, delivery by the sum of the earliest
-    deliveries, makespan by the latest earliest delivery and by the sum of
+    deliveries and by the shortest-first schedule of the least leg times on
+    ``n`` machines, makespan by the latest earliest delivery and by the sum of
     least leg times over the number of robots (some robot does at least its
     share of the work).
     """
@@ -638,7 +639,13 @@ def simple_bound(ev: CostEvaluator) -> float:
     if ev.w_makespan:
         bound += ev.w_makespan * max(float(alone.max()), float(leg_time.sum()) / n)
     if ev.w_delivery:
-        bound += ev.w_delivery * float(alone.sum())
+        # A plan is a schedule of the tasks on n machines in which task j takes at
+        # least leg_time[j]; shortest-first is optimal for the sum of completion
+        # times on identical machines: the k-th shortest counts ceil((m - k) / n)
+        # times. No robot starts before the earliest ready time.
+        spt = np.sort(leg_time) * np.ceil((m - np.arange(m)) / n)
+        spt_sum = float(spt.sum()) + m * float(np.min(ev.ready))
+        bound += ev.w_delivery * max(float(alone.sum()), spt_sum)
     return bound if math.isfinite(bound) else -math.inf
 
 
