@@ -5,7 +5,7 @@ Two ways to find the non-dominated plans for objectives ``(f, g)``, e.g.
 
 - ``milp`` (exact; the epsilon-constraint method): the first point is the
   lexicographic optimum of ``f`` then ``g``; each next one minimises ``f``
-  subject to ``g`` below the last point's ``g`` (by a relative 1e-6), again
+  subject to ``g`` below the last point's ``g`` (by a relative 1e-5), again
   with ``g`` minimised among the plans of least ``f``. When HiGHS proves the
   next problem infeasible the front is complete; a point whose two solves
   were both proven optimal is marked proven (it is Pareto-optimal).
@@ -49,8 +49,9 @@ from mrta.solvers.milp_fleet import (
     solve_partition,
 )
 
-#: Relative step by which each next point must improve the second objective.
-STEP = 1e-6
+#: Relative step by which each next point must improve the second objective
+#: (well above the tolerance within which a plan meets a cap, ``within_cap``).
+STEP = 1e-5
 
 #: Units of each objective in tables and pictures.
 UNITS = {"distance": "m", "makespan": "s", "delivery": "s"}
@@ -345,8 +346,11 @@ def _epsilon_constraint(
         """Least ``f`` within ``caps``, then least ``g`` among those plans."""
         starts: list[list[list[int]] | None] = [usable_initial(exact_insertion(evs[f])[0], evs[f])]
         first = capped(f, caps, starts)
-        tie = {**caps, f: first.value + 1e-9 * max(1.0, abs(first.value))}
-        second = capped(g, tie, [first.routes])
+        tie = {**caps, f: first.value}
+        try:
+            second = capped(g, tie, [first.routes])
+        except NoSolutionError:  # out of time: keep the plan of least f
+            return first.routes, False
         return second.routes, first.status == "optimal" and second.status == "optimal"
 
     caps: dict[str, float] = {}

@@ -261,7 +261,7 @@ class FleetModel:
             if name in self.caps:
                 add(np.full(A, r0), col, coef)
                 lo.append(np.array([-np.inf]))
-                up.append(np.array([self.caps[name] - offset]))
+                up.append(np.array([within_cap(self.caps[name]) - offset]))
                 r0 += 1
         self.num_rows = r0
         mat = coo_matrix(
@@ -292,7 +292,7 @@ class FleetModel:
         """A HiGHS instance holding the model with the evaluator's objective."""
         A = self.num_arcs
         cost, offset = self.objective()
-        z_upper = [self.caps.get("makespan", np.inf)] if self.has_z else []
+        z_upper = [within_cap(self.caps.get("makespan", np.inf))] if self.has_z else []
         col_upper = np.concatenate([np.ones(A), self.cap, z_upper])
         integrality = np.zeros(self.num_cols, dtype=np.int32)
         integrality[:A] = 1
@@ -530,7 +530,7 @@ class _Search:
             return
         if self.caps:
             values = dict(zip(COMPONENTS, self.ev.components(routes), strict=True))
-            if any(values[k] > _at_most(cap) for k, cap in self.caps.items()):
+            if any(values[k] > within_cap(cap) for k, cap in self.caps.items()):
                 return
         k = self.ev.key(routes)
         if self.best is None or self.ev.better(k, self.key):
@@ -695,11 +695,16 @@ def solve_fleet(
         cost, offset = model.objective(tie_break=True)
         h.changeColsCost(model.num_cols, np.arange(model.num_cols, dtype=np.int32), cost)
         h.changeObjectiveOffset(offset)
-        z_cap = min(model.caps.get("makespan", math.inf), _at_most(result.value))
+        z_cap = min(within_cap(model.caps.get("makespan", math.inf)), _at_most(result.value))
         h.changeColBounds(model.z_col, 0.0, z_cap)
         outcome, _ = search.run(h, start(), model.decode)
         result = search.outcome(result.lower_bound, outcome)
     return result
+
+
+def within_cap(cap: float) -> float:
+    """Largest value a plan may have under ``cap``: HiGHS keeps rows to 1e-7, so allow 1e-6."""
+    return cap + 1e-6 + 1e-9 * abs(cap)
 
 
 def _at_most(value: float) -> float:
@@ -780,13 +785,13 @@ def solve_partition(
         index.append(np.arange(nc))
         vals.append(cols.cost / a)
         row_lo.append(np.array([-np.inf]))
-        row_up.append(np.array([caps["distance"]]))
+        row_up.append(np.array([within_cap(caps["distance"])]))
         num_rows += 1
     mat = coo_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(index))),
         shape=(num_rows, num_cols),
     ).tocsc()
-    within = cols.finish <= caps.get("makespan", np.inf)
+    within = cols.finish <= within_cap(caps.get("makespan", np.inf))
     if pure:
         cost = np.zeros(num_cols)  # feasibility during the bisection
     elif has_z:
@@ -895,4 +900,5 @@ __all__ = [
     "check_size",
     "solve_fleet",
     "solve_partition",
+    "within_cap",
 ]
