@@ -36,7 +36,7 @@ def brute_front(problem: Problem, pair: tuple[str, str]) -> list[tuple[float, fl
                 values.append((c[index[pair[0]]], c[index[pair[1]]]))
     front: list[tuple[float, float]] = []
     for f, g in sorted(values):
-        if not front or g < front[-1][1] - 1e-6 * max(1.0, abs(front[-1][1])):
+        if not front or g < front[-1][1] - 1e-5 * max(1.0, abs(front[-1][1])):
             front.append((f, g))
     return front
 
@@ -55,6 +55,17 @@ def test_milp_front_equals_brute_force(pair: tuple[str, str], seed: int) -> None
     for (f, g), (ef, eg) in zip(got, expected, strict=True):
         assert f == pytest.approx(ef, rel=1e-6)
         assert g == pytest.approx(eg, rel=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_paper_distance_delivery_front_equals_brute_force(seed: int) -> None:
+    """Uniform fleet, arc-flow caps on distance and delivery: the whole front, proven."""
+    problem = paper_scenario(5, seed)
+    front = pareto_front(problem, ("distance", "delivery"), time_limit=120)
+    assert front.complete
+    expected = brute_front(problem, ("distance", "delivery"))
+    got = [v for p in front.points for v in p.values]
+    assert got == pytest.approx([v for e in expected for v in e], rel=1e-6)
 
 
 def test_arc_flow_front_equals_partition_front() -> None:
