@@ -160,7 +160,7 @@ def pareto_block(seeds: int, time_limit: float) -> None:
     print(f"\nexact fronts (milp, epsilon constraints, {time_limit:g} s each), {seeds} seeds")
     head = (
         f"{'set':<10} {'pair':<18} {'points med':>10} {'min-max':>8} {'complete':>8} "
-        f"{'time med (s)':>12} {'max (s)':>8} {'distance +%':>11} {'makespan -%':>11}"
+        f"{'time med (s)':>12} {'max (s)':>8} {'first +%':>9} {'second -%':>9}"
     )
     print(head)
     print("-" * len(head))
@@ -179,7 +179,7 @@ def pareto_block(seeds: int, time_limit: float) -> None:
                 f"{name:<10} {','.join(pair):<18} {statistics.median(sizes):>10g} "
                 f"{min(sizes):>3}-{max(sizes):<4} {complete:>5}/{seeds:<2} "
                 f"{statistics.median(times):>12.1f} {max(times):>8.1f} "
-                f"{100 * statistics.mean(more):>10.1f}% {100 * statistics.mean(less):>10.1f}%"
+                f"{100 * statistics.mean(more):>8.1f}% {100 * statistics.mean(less):>8.1f}%"
             )
 
 

@@ -97,8 +97,9 @@ class ParetoFront:
     solver
         ``"milp"`` (epsilon constraints) or the solver of the weighted-sum sweep.
     complete
-        True if the sweep ended by itself (``milp``: the next step was proven
-        infeasible) rather than by the time limit.
+        ``milp``: the next step was proven infeasible and every point proven
+        Pareto-optimal (so no point is missing); weighted sums: every planned
+        run was made before the time limit.
     runtime_s
         Wall time of the whole sweep in seconds.
     num_solves

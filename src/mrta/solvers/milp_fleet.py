@@ -464,7 +464,9 @@ def _highs(
 
     h = new_highs()
     h.setOptionValue("output_flag", bool(params.verbose))
-    h.setOptionValue("mip_rel_gap", float(params.mip_rel_gap))
+    # Half the gap: HiGHS stops at its relative gap, which then still has to
+    # pass the check against PROVEN_GAP on the evaluator's own value.
+    h.setOptionValue("mip_rel_gap", 0.5 * float(params.mip_rel_gap))
     if not params.presolve:
         # Also guards against a HiGHS 1.16 fault: with presolve on, a MIP start
         # on the set-partitioning model made HiGHS report "optimal" at 0.
