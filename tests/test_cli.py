@@ -50,6 +50,29 @@ def test_generate_solve_evaluate(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert f"{data['total_distance']:.2f}" in out
 
 
+def test_generate_fleet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The fleet scenario writes speeds, skills and service times that read back the same."""
+    out_file = tmp_path / "f.json"
+    argv = [
+        "generate",
+        "--scenario",
+        "fleet",
+        "--tasks",
+        "9",
+        "--seed",
+        "2",
+        "--out",
+        str(out_file),
+    ]
+    code, _, _ = run(argv, capsys)
+    assert code == 0
+    from mrta.generate import fleet_scenario
+
+    assert read_instance(out_file) == fleet_scenario(4, 9, 2)
+    code, _, err = run(["generate", "--scenario", "fleet", "--map", "default"], capsys)
+    assert code == 2 and "--map applies to --scenario paper only" in err
+
+
 def test_generate_random(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The random scenario honours robots, tasks and area."""
     out_file = tmp_path / "r.json"
