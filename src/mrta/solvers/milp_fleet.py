@@ -4,9 +4,17 @@ Used by :class:`mrta.solvers.milp.MILP` whenever the objective is not plain
 distance on an unrestricted fleet (that case keeps its own faster model).
 All data come from a :class:`~mrta.objectives.CostEvaluator`: distances
 ``S``, ``T``, ``L``, robot speeds ``v`` and ``ready`` times, service times
-and the ``allowed`` (robot, task) mask of skills.
+and the ``allowed`` (robot, task) mask of skills. Two models:
 
-Variables, one pair per finite, allowed move (an *arc*):
+- up to ``enumerate_max_tasks`` tasks, set partitioning over every robot's
+  best route through every subset of its tasks (:class:`RouteColumns`,
+  :func:`solve_partition`; its LP bound is far tighter);
+- otherwise the arc-flow model below (:class:`FleetModel`, :func:`solve_fleet`).
+
+Both accept *caps*, upper bounds on objective components (the epsilon
+constraints of :mod:`mrta.pareto`).
+
+The arc-flow model has one pair of variables per finite, allowed move (an *arc*):
 
 - ``x[a]`` (binary): the arc is driven. Start arcs ``(i, -> k)`` always
   carry their robot ``i``. Task arcs ``(j -> k)`` carry a robot index too
