@@ -45,6 +45,7 @@ from mrta.solvers.milp import MILP, MILPParams
 from mrta.solvers.milp_fleet import (
     FleetOutcome,
     InfeasibleError,
+    RouteColumns,
     solve_fleet,
     solve_partition,
 )
@@ -330,6 +331,8 @@ def _epsilon_constraint(
         front.complete = True
         return front
 
+    routes_by_subset: list[RouteColumns] = []
+
     def capped(
         name: str, caps: dict[str, float], starts: list[list[list[int]] | None]
     ) -> FleetOutcome:
@@ -339,9 +342,12 @@ def _epsilon_constraint(
             out = MILP().solve(costs, params, 0, budget, ev, starts[0])
             lower = -math.inf if out.lower_bound is None else out.lower_bound
             return FleetOutcome(out.routes, out.cost, lower, out.status, out.num_iterations)
-        small = m <= params.enumerate_max_tasks and set(caps) | {name} <= {"distance", "makespan"}
-        run = solve_partition if small else solve_fleet
-        return run(ev, params, budget, starts, caps)
+        if m <= params.enumerate_max_tasks and set(caps) | {name} <= {"distance", "makespan"}:
+            # Both objectives use the least-distance order of every subset: enumerate once.
+            if not routes_by_subset:
+                routes_by_subset.append(RouteColumns(ev, 1.0, 0.0))
+            return solve_partition(ev, params, budget, starts, caps, routes_by_subset[0])
+        return solve_fleet(ev, params, budget, starts, caps)
 
     def lexmin(caps: dict[str, float]) -> tuple[list[list[int]], bool]:
         """Least ``f`` within ``caps``, then least ``g`` among those plans."""

@@ -390,6 +390,7 @@ class RouteColumns:
         tau = np.asarray(ev.task_time, dtype=float)  # (n, m)
         allowed = np.asarray(ev.allowed, dtype=bool)
         self.ev, self.n, self.m = ev, n, m
+        self.a, self.b = a, b
         full = 1 << m
         bits = 1 << np.arange(m)
         bad = ~np.isfinite(T) | np.eye(m, dtype=bool)
@@ -728,6 +729,7 @@ def solve_partition(
     budget: Budget,
     starts: Sequence[Sequence[Sequence[int]] | None],
     caps: Mapping[str, float] | None = None,
+    columns: RouteColumns | None = None,
 ) -> FleetOutcome:
     """Set partitioning over :class:`RouteColumns`: one best route per robot.
 
@@ -744,7 +746,9 @@ def solve_partition(
     ``t`` is the lexicographic optimum.
 
     ``caps`` bound ``makespan`` (columns that finish later are left out) and
-    ``distance`` (one row) for objectives without delivery.
+    ``distance`` (one row) for objectives without delivery. ``columns``:
+    routes enumerated before for the same evaluator data (reused when their
+    weights fit).
 
     Raises
     ------
@@ -761,7 +765,9 @@ def solve_partition(
     if caps and (w_del > 0 or "delivery" in caps):
         raise ValueError("set partitioning bounds only distance and makespan")
     a = w_d if w_m == 0 else 1.0
-    cols = RouteColumns(ev, a, w_del)
+    if columns is None or (columns.a, columns.b) != (a, w_del):
+        columns = RouteColumns(ev, a, w_del)
+    cols = columns
     n, m = ev.costs.num_robots, ev.costs.num_tasks
     search = _Search(ev, budget, starts, caps)
     if search.best is not None:
@@ -773,27 +779,32 @@ def solve_partition(
     # Pareto sweep) the few plans left make the direct model quicker.
     pure = _is_pure_makespan(ev) and "distance" not in caps
     has_z = w_m > 0 and not pure
-    nc = len(cols.cost)
+    # Only the routes within a makespan cap enter the model.
+    sel = np.flatnonzero(cols.finish <= within_cap(caps.get("makespan", np.inf)))
+    pos = np.full(len(cols.cost), -1, dtype=np.int64)
+    pos[sel] = np.arange(len(sel))
+    robot, finish, col_cost = cols.robot[sel], cols.finish[sel], cols.cost[sel]
+    nc = len(sel)
     num_cols = nc + int(has_z)
-    member = (cols.subset[:, None] >> np.arange(m)[None, :]) & 1
+    member = (cols.subset[sel, None] >> np.arange(m)[None, :]) & 1
     rr, tt = np.nonzero(member)
-    rows = [tt, m + cols.robot]
+    rows = [tt, m + robot]
     index = [rr, np.arange(nc)]
     vals = [np.ones(len(rr)), np.ones(nc)]
     row_lo = [np.ones(m), np.full(n, -np.inf)]
     row_up = [np.ones(m), np.ones(n)]
     num_rows = m + n
     if has_z:
-        rows += [num_rows + cols.robot, num_rows + np.arange(n)]
+        rows += [num_rows + robot, num_rows + np.arange(n)]
         index += [np.arange(nc), np.full(n, nc)]
-        vals += [cols.finish, -np.ones(n)]
+        vals += [finish, -np.ones(n)]
         row_lo.append(np.full(n, -np.inf))
         row_up.append(np.zeros(n))
         num_rows += n
     if "distance" in caps:
         rows.append(np.full(nc, num_rows))
         index.append(np.arange(nc))
-        vals.append(cols.cost / a)
+        vals.append(col_cost / a)
         row_lo.append(np.array([-np.inf]))
         row_up.append(np.array([within_cap(caps["distance"])]))
         num_rows += 1
@@ -801,14 +812,13 @@ def solve_partition(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(index))),
         shape=(num_rows, num_cols),
     ).tocsc()
-    within = cols.finish <= within_cap(caps.get("makespan", np.inf))
     if pure:
         cost = np.zeros(num_cols)  # feasibility during the bisection
     elif has_z:
-        cost = np.concatenate([w_d * cols.cost, [w_m]])
+        cost = np.concatenate([w_d * col_cost, [w_m]])
     else:
-        cost = cols.cost.copy()
-    col_upper = np.concatenate([within.astype(float), [np.inf] if has_z else []])
+        cost = col_cost.copy()
+    col_upper = np.concatenate([np.ones(nc), [np.inf] if has_z else []])
     integrality = np.concatenate([np.ones(nc), [0] if has_z else []])
     h = _highs(
         params,
@@ -822,19 +832,22 @@ def solve_partition(
     )
     search.watch(h)
 
-    def vector(routes: Sequence[Sequence[int]]) -> np.ndarray:
+    def vector(routes: Sequence[Sequence[int]]) -> np.ndarray | None:
         x = np.zeros(num_cols)
         for i, r in enumerate(routes):
             if r:
-                x[cols.index[(i, _mask(r))]] = 1.0
+                p = pos[cols.index[(i, _mask(r))]]
+                if p < 0:
+                    return None  # a route beyond the cap
+                x[p] = 1.0
         if has_z:
-            x[-1] = float(np.max(cols.finish[x[:nc] > 0.5], initial=0.0))
+            x[-1] = float(np.max(finish[x[:nc] > 0.5], initial=0.0))
         return x
 
     def decode(col_value: np.ndarray) -> list[list[int]]:
         routes: list[list[int]] = [[] for _ in range(n)]
-        for k in np.flatnonzero(col_value[:nc] > 0.5):
-            routes[int(cols.robot[k])] = cols.route(int(k))
+        for p in np.flatnonzero(col_value[:nc] > 0.5):
+            routes[int(robot[p])] = cols.route(int(sel[p]))
         return routes
 
     def start() -> np.ndarray | None:
@@ -850,13 +863,14 @@ def solve_partition(
     everything = np.arange(nc, dtype=np.int32)
 
     def allow(t: float) -> None:
-        upper = (within & (cols.finish <= t)).astype(float)
-        h.changeColsBounds(nc, everything, np.zeros(nc), upper)
+        h.changeColsBounds(nc, everything, np.zeros(nc), (finish <= t).astype(float))
 
-    times = np.unique(cols.finish[within])
+    times = np.unique(finish)
+    if len(times) == 0:
+        raise _infeasible()
     # Every task lies on some chosen column: no plan finishes before the
     # quickest column through the task that is hardest to reach.
-    quickest = np.where(member > 0, cols.finish[:, None], np.inf).min(axis=0)
+    quickest = np.where(member > 0, finish[:, None], np.inf).min(axis=0)
     floor = max(float(quickest.max()), simple_bound(ev))
     lo = int(np.searchsorted(times, floor * (1 - 1e-12)))
     hi = len(times) - 1
@@ -888,7 +902,7 @@ def solve_partition(
         lower = search.key[0]
         # Lexicographic tie-break: least distance among covers by the optimal makespan.
         allow(_at_most(search.key[0]))
-        h.changeColsCost(nc, everything, cols.cost)
+        h.changeColsCost(nc, everything, col_cost)
         outcome, _ = search.run(h, start(), decode)
     return search.outcome(lower, outcome)
 
