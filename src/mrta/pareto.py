@@ -349,9 +349,19 @@ def _epsilon_constraint(
             return solve_partition(ev, params, budget, starts, caps, routes_by_subset[0])
         return solve_fleet(ev, params, budget, starts, caps)
 
+    # The plan of least g meets every cap on g: a warm start for every step.
+    try:
+        far: list[list[int]] | None = capped(
+            g, {}, [usable_initial(exact_insertion(evs[g])[0], evs[g])]
+        ).routes
+    except NoSolutionError:
+        if not budget.exhausted():
+            raise
+        far = None
+
     def lexmin(caps: dict[str, float]) -> tuple[list[list[int]], bool]:
         """Least ``f`` within ``caps``, then least ``g`` among those plans."""
-        starts: list[list[list[int]] | None] = [usable_initial(exact_insertion(evs[f])[0], evs[f])]
+        starts = [usable_initial(exact_insertion(evs[f])[0], evs[f]), far]
         first = capped(f, caps, starts)
         tie = {**caps, f: first.value}
         try:
