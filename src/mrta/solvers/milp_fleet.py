@@ -101,19 +101,23 @@ class FleetOutcome:
     runs: int
 
 
-def check_size(ev: CostEvaluator, num_layers: int | None = None) -> None:
-    """Raise ``InputError`` if the arc-flow model of ``ev`` would exceed :data:`MAX_ARCS`.
+def robot_indexed(ev: CostEvaluator, caps: Mapping[str, float] | None = None) -> bool:
+    """True if the arc-flow model needs one copy of the task arcs per robot.
 
-    ``num_layers``: copies of the task arcs (default: one per robot where the
-    model is robot-indexed).
+    A task arc's duration differs per robot when speeds differ; skills make
+    routes robot-specific; a makespan needs each robot's own route time.
     """
+    v = np.asarray(ev.speed)
+    uniform = bool(np.all(v == v[0]))
+    return ev.w_makespan > 0 or "makespan" in (caps or {}) or ev.restricted or not uniform
+
+
+def check_size(ev: CostEvaluator, caps: Mapping[str, float] | None = None) -> None:
+    """Raise ``InputError`` if the arc-flow model of ``ev`` would exceed :data:`MAX_ARCS`."""
     c = ev.costs
     n, m = c.num_robots, c.num_tasks
-    if num_layers is None:
-        v = np.asarray(ev.speed)
-        uniform = bool(np.all(v == v[0]))
-        num_layers = n if (ev.w_makespan > 0 or ev.restricted or not uniform) else 1
-    arcs = (int(np.isfinite(c.T).sum()) - int(np.isfinite(np.diag(c.T)).sum())) * num_layers
+    layers = n if robot_indexed(ev, caps) else 1
+    arcs = (int(np.isfinite(c.T).sum()) - int(np.isfinite(np.diag(c.T)).sum())) * layers
     if arcs > MAX_ARCS:
         raise InputError(
             f"milp: the model of {m} tasks and {n} robots for {ev.objective.name} needs "
@@ -128,9 +132,6 @@ class FleetModel:
     ----------
     ev
         The cost evaluator (matrices, fleet, tasks and objective).
-    indexed
-        Force robot-indexed task arcs (default: only where the objective or
-        fleet needs them).
     caps
         Upper bounds on objective components (``{"makespan": 300.0}``): the
         model keeps only plans within them (epsilon constraints).
@@ -140,7 +141,6 @@ class FleetModel:
         self,
         ev: CostEvaluator,
         *,
-        indexed: bool | None = None,
         caps: Mapping[str, float] | None = None,
     ) -> None:
         self.caps = dict(caps or {})
@@ -151,15 +151,13 @@ class FleetModel:
         v = np.asarray(ev.speed, dtype=float)
         tt = np.asarray(ev.task_time, dtype=float)
         allowed = np.asarray(ev.allowed, dtype=bool)
-        uniform = bool(np.all(v == v[0]))
-        timed = ev.w_makespan > 0 or "makespan" in self.caps
-        need_index = timed or ev.restricted or not uniform
-        self.indexed = need_index if indexed is None else (indexed or need_index)
+        check_size(ev, self.caps)
+        #: Task arcs per robot (True) or one shared copy (False).
+        self.indexed = robot_indexed(ev, self.caps)
         self.num_layers = n if self.indexed else 1
 
         si, sk = np.nonzero(np.isfinite(S) & allowed)
         off_diag = np.isfinite(T) & ~np.eye(m, dtype=bool)
-        check_size(ev, self.num_layers)
         tl, tj, tk = [], [], []
         for lay in range(self.num_layers):
             mask = (
@@ -193,7 +191,7 @@ class FleetModel:
         self.start_col[si, sk] = np.arange(ns)
         self.task_col = np.full((self.num_layers, m, m), -1, dtype=np.int64)
         self.task_col[lay_t, tail_t, head_t] = ns + np.arange(len(tail_t))
-        self.has_z = timed
+        self.has_z = ev.w_makespan > 0 or "makespan" in self.caps
         self.num_cols = 2 * A + int(self.has_z)
         self.z_col = 2 * A
 
@@ -922,6 +920,7 @@ __all__ = [
     "InfeasibleError",
     "RouteColumns",
     "check_size",
+    "robot_indexed",
     "solve_fleet",
     "solve_partition",
     "within_cap",
