@@ -10,7 +10,9 @@ Two ways to find the non-dominated plans for objectives ``(f, g)``, e.g.
   next problem infeasible the front is complete; a point whose two solves
   were both proven optimal is marked proven (it is Pareto-optimal).
   Distance and makespan use the set-partitioning model up to
-  ``enumerate_max_tasks`` tasks, anything with delivery the arc-flow model.
+  ``enumerate_max_tasks`` tasks; pairs with delivery the same model over
+  every robot's Pareto-optimal orders of every subset up to 10 tasks
+  (:class:`~mrta.solvers.milp_fleet.LabelColumns`), the arc-flow model above.
 - any other solver (e.g. ``aco``): a weighted-sum sweep. The two anchors
   (``f`` alone, ``g`` alone) set the scales; then ``points`` weightings
   ``a f / f* + (1 - a) g / g*`` between them, each run warm-started from the
@@ -43,10 +45,13 @@ from mrta.solvers.base import usable_initial
 from mrta.solvers.greedy import exact_insertion
 from mrta.solvers.milp import MILP, MILPParams
 from mrta.solvers.milp_fleet import (
+    LABEL_MAX_TASKS,
     FleetOutcome,
     InfeasibleError,
+    LabelColumns,
     RouteColumns,
     solve_fleet,
+    solve_labels,
     solve_partition,
 )
 
@@ -332,6 +337,7 @@ def _epsilon_constraint(
         return front
 
     routes_by_subset: list[RouteColumns] = []
+    labels: list[LabelColumns] = []
 
     def capped(
         name: str, caps: dict[str, float], starts: list[list[list[int]] | None]
@@ -347,6 +353,11 @@ def _epsilon_constraint(
             if not routes_by_subset:
                 routes_by_subset.append(RouteColumns(ev, 1.0, 0.0))
             return solve_partition(ev, params, budget, starts, caps, routes_by_subset[0])
+        if m <= min(params.enumerate_max_tasks, LABEL_MAX_TASKS):
+            # Delivery: every Pareto-optimal order of every subset, enumerated once.
+            if not labels:
+                labels.append(LabelColumns(ev))
+            return solve_labels(ev, params, budget, starts, caps, labels[0])
         return solve_fleet(ev, params, budget, starts, caps)
 
     # The plan of least g meets every cap on g: a warm start for every step.

@@ -16,7 +16,7 @@ from mrta.objectives import CostEvaluator, evaluator_for
 from mrta.problem import Problem, Robot, Task
 from mrta.solvers.base import Budget, make_params
 from mrta.solvers.milp import MILP, MILPParams
-from mrta.solvers.milp_fleet import FleetModel, RouteColumns, simple_bound
+from mrta.solvers.milp_fleet import FleetModel, LabelColumns, RouteColumns, simple_bound
 
 OBJECTIVES = [
     "makespan",
@@ -249,3 +249,31 @@ def test_too_large_a_time_model_is_a_clear_error() -> None:
     problem = mrta.random_scenario(20, 500, 100.0, 100.0, 0)
     with pytest.raises(InputError, match="arc variables"):
         mrta.solve(problem, "milp", objective="makespan", time_limit=5)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_label_columns_are_the_pareto_orders(seed: int) -> None:
+    """Per robot and subset: exactly the non-dominated (distance, delivery) orders."""
+    problem = hetero(seed, m=4)
+    ev = evaluator_for(problem, euclidean_costs(problem), "delivery")
+    cols = LabelColumns(ev)
+    found: dict[tuple[int, int], list[tuple[float, float]]] = {}
+    for k in range(len(cols.robot)):
+        i, u = int(cols.robot[k]), int(cols.subset[k])
+        d, finish, q = ev.route_stats(i, cols.route(k))
+        assert (d, q, finish) == pytest.approx((cols.distance[k], cols.delivery[k], cols.finish[k]))
+        found.setdefault((i, u), []).append((d, q))
+    for i in range(problem.num_robots):
+        for u in range(1, 16):
+            tasks = [j for j in range(4) if u >> j & 1]
+            if not problem.allowed()[i, tasks].all():
+                assert (i, u) not in found
+                continue
+            stats = [ev.route_stats(i, p) for p in itertools.permutations(tasks)]
+            front = [
+                (d, q)
+                for d, _, q in stats
+                if not any(d2 <= d and q2 <= q and (d2, q2) != (d, q) for d2, _, q2 in stats)
+            ]
+            got = [v for pair in sorted(found[(i, u)]) for v in pair]
+            assert got == pytest.approx([v for pair in sorted(set(front)) for v in pair])

@@ -64,7 +64,13 @@ from mrta.solvers.base import (
     usable_initial,
 )
 from mrta.solvers.greedy import cheapest_insertion, exact_insertion
-from mrta.solvers.milp_fleet import check_size, solve_fleet, solve_partition
+from mrta.solvers.milp_fleet import (
+    LABEL_MAX_TASKS,
+    check_size,
+    solve_fleet,
+    solve_labels,
+    solve_partition,
+)
 
 
 @dataclass(frozen=True)
@@ -423,7 +429,9 @@ class MILP:
 
         Distance on a fleet without skills uses the degree-constrained model
         with lazy subtour cuts; every other case uses the set-partitioning
-        model up to ``enumerate_max_tasks`` tasks and the arc-flow model above
+        model up to ``enumerate_max_tasks`` tasks (over every Pareto-optimal
+        order of every subset when makespan and delivery are weighed
+        together, up to 10 tasks) and the arc-flow model above
         (:mod:`mrta.solvers.milp_fleet`).
 
         Raises
@@ -451,13 +459,14 @@ class MILP:
                 out.lower_bound = None if out.lower_bound is None else w * out.lower_bound
             return out
         both = evaluator.w_makespan > 0 and evaluator.w_delivery > 0
-        partition = m <= params.enumerate_max_tasks and not both
-        if not partition:
+        if m > params.enumerate_max_tasks or (both and m > LABEL_MAX_TASKS):
             check_size(evaluator)
+            run = solve_fleet
+        else:
+            run = solve_labels if both else solve_partition
         starts = [start]
         if params.warm_start:
             starts.append(exact_insertion(evaluator, budget)[0])
-        run = solve_partition if partition else solve_fleet
         found = run(evaluator, params, budget, starts)
         return SolverOutput(
             found.routes,

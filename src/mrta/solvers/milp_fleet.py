@@ -72,6 +72,10 @@ _STATUS = highspy.HighsModelStatus
 #: Relative gap up to which a plan counts as proven optimal.
 PROVEN_GAP = 1e-6
 
+#: Most tasks for :class:`LabelColumns` (its pure-Python programme takes about 2.5 s
+#: at 10 tasks and 3 robots, 17 s at 12).
+LABEL_MAX_TASKS = 10
+
 #: Most task-arc variables of an arc-flow model (beyond it HiGHS runs out of memory or time).
 MAX_ARCS = 2_000_000
 
@@ -905,6 +909,226 @@ def solve_partition(
     return search.outcome(lower, outcome)
 
 
+class LabelColumns:
+    """Every robot's Pareto-optimal orders through every subset: (distance, delivery) labels.
+
+    The dynamic programme of :class:`RouteColumns`, run backwards from the
+    last task, but keeping at every state (task set, first task, robot) every
+    suffix that no other suffix beats on both its distance and its sum of
+    completion times (both add up along the route in the same way whatever
+    comes before, so pruning dominated suffixes loses no Pareto-optimal
+    route). A robot's finish time grows with its distance, so the labels
+    hold the best routes for any weighing of distance, makespan and delivery,
+    and for bounds on any of them.
+
+    Attributes
+    ----------
+    robot, subset
+        Robot and task bit set of each column.
+    distance, delivery, finish
+        Of each column's route: metres, sum of drop-off completion times and
+        finish time (seconds).
+    """
+
+    def __init__(self, ev: CostEvaluator) -> None:
+        c = ev.costs
+        n, m = c.num_robots, c.num_tasks
+        S, T, L = np.asarray(c.S), np.asarray(c.T), np.asarray(c.L)
+        v = np.asarray(ev.speed, dtype=float)
+        tau = np.asarray(ev.task_time, dtype=float)
+        allowed = np.asarray(ev.allowed, dtype=bool)
+        self.n, self.m = n, m
+        # labels[(u, f, i)]: Pareto list of (distance, delivery, next task, its label index).
+        labels: dict[tuple[int, int, int], list[tuple[float, float, int, int]]] = {}
+        for f in range(m):
+            for i in map(int, np.flatnonzero(allowed[:, f])):
+                labels[(1 << f, f, i)] = [(0.0, 0.0, -1, -1)]
+        for u in range(1, 1 << m):
+            members = [j for j in range(m) if u >> j & 1]
+            s = len(members)
+            if s < 2:
+                continue
+            for f in members:
+                rest = u ^ (1 << f)
+                for i in map(int, np.flatnonzero(allowed[:, f])):
+                    cand = []
+                    for j in members:
+                        if j == f or not math.isfinite(T[f, j]):
+                            continue
+                        suffix = labels.get((rest, j, i))
+                        if not suffix:
+                            continue
+                        leg_t = (s - 1) * (T[f, j] / v[i] + tau[i, j])
+                        cand += [
+                            (d + T[f, j], q + leg_t, j, k) for k, (d, q, _, _) in enumerate(suffix)
+                        ]
+                    if cand:
+                        labels[(u, f, i)] = _pareto(cand)
+        self.labels = labels
+        robot, subset, dist, deliv, first, which = [], [], [], [], [], []
+        L_sub = [float(L[[j for j in range(m) if u >> j & 1]].sum()) for u in range(1 << m)]
+        for u in range(1, 1 << m):
+            s = bin(u).count("1")
+            for i in range(n):
+                closed = []
+                for f in range(m):
+                    suffix = labels.get((u, f, i))
+                    if not suffix or not math.isfinite(S[i, f]):
+                        continue
+                    lead = s * (ev.ready[i] + S[i, f] / v[i] + tau[i, f])
+                    closed += [
+                        (d + S[i, f] + L_sub[u], q + lead, f, k)
+                        for k, (d, q, _, _) in enumerate(suffix)
+                    ]
+                for d, q, f, k in _pareto(closed):
+                    robot.append(i)
+                    subset.append(u)
+                    dist.append(d)
+                    deliv.append(q)
+                    first.append(f)
+                    which.append(k)
+        self.robot = np.asarray(robot, dtype=np.int64)
+        self.subset = np.asarray(subset, dtype=np.int64)
+        self.distance = np.asarray(dist)
+        self.delivery = np.asarray(deliv)
+        self._first, self._which = first, which
+        inside = (self.subset[:, None] >> np.arange(m)[None, :]) & 1
+        services = (inside * (tau - L[None, :] / v[:, None])[self.robot]).sum(axis=1)
+        # A route's finish: ready + distance / speed + services.
+        self.finish = np.asarray(ev.ready)[self.robot] + self.distance / v[self.robot] + services
+
+    def route(self, col: int) -> list[int]:
+        """Task order of column ``col``."""
+        u, i = int(self.subset[col]), int(self.robot[col])
+        j, k = self._first[col], self._which[col]
+        out = []
+        while j >= 0:
+            out.append(j)
+            _, _, nj, nk = self.labels[(u, j, i)][k]
+            u ^= 1 << j
+            j, k = nj, nk
+        return out
+
+
+def _pareto(
+    labels: list[tuple[float, float, int, int]],
+) -> list[tuple[float, float, int, int]]:
+    """The labels no other label beats on both of its first two values (ties: one kept)."""
+    labels.sort(key=lambda t: (t[0], t[1]))
+    out: list[tuple[float, float, int, int]] = []
+    for lab in labels:
+        if not out or lab[1] < out[-1][1] - 1e-12 * max(1.0, abs(out[-1][1])):
+            out.append(lab)
+    return out
+
+
+def solve_labels(
+    ev: CostEvaluator,
+    params: MILPParams,
+    budget: Budget,
+    starts: Sequence[Sequence[Sequence[int]] | None],
+    caps: Mapping[str, float] | None = None,
+    columns: LabelColumns | None = None,
+) -> FleetOutcome:
+    """Set partitioning over :class:`LabelColumns`, for any objective and caps.
+
+    ``minimise sum_c (w_d distance[c] + w_del delivery[c]) y[c] + w_m z``
+    with every task in one chosen column, at most one column per robot,
+    ``finish[c] y[c] <= z`` per robot, a row per cap on distance or delivery
+    and the columns that finish after a makespan cap left out.
+
+    Raises
+    ------
+    NoSolutionError
+        If no plan exists within the caps or none was found in time.
+    """
+    caps = dict(caps or {})
+    cols = columns if columns is not None else LabelColumns(ev)
+    n, m = ev.costs.num_robots, ev.costs.num_tasks
+    search = _Search(ev, budget, starts, caps)
+    sel = np.flatnonzero(cols.finish <= within_cap(caps.get("makespan", np.inf)))
+    nc = len(sel)
+    has_z = ev.w_makespan > 0
+    num_cols = nc + int(has_z)
+    robot = cols.robot[sel]
+    member = (cols.subset[sel, None] >> np.arange(m)[None, :]) & 1
+    rr, tt = np.nonzero(member)
+    rows = [tt, m + robot]
+    index = [rr, np.arange(nc)]
+    vals = [np.ones(len(rr)), np.ones(nc)]
+    row_lo = [np.ones(m), np.full(n, -np.inf)]
+    row_up = [np.ones(m), np.ones(n)]
+    num_rows = m + n
+    if has_z:
+        rows += [num_rows + robot, num_rows + np.arange(n)]
+        index += [np.arange(nc), np.full(n, nc)]
+        vals += [cols.finish[sel], -np.ones(n)]
+        row_lo.append(np.full(n, -np.inf))
+        row_up.append(np.zeros(n))
+        num_rows += n
+    for name, values in (("distance", cols.distance), ("delivery", cols.delivery)):
+        if name in caps:
+            rows.append(np.full(nc, num_rows))
+            index.append(np.arange(nc))
+            vals.append(values[sel])
+            row_lo.append(np.array([-np.inf]))
+            row_up.append(np.array([within_cap(caps[name])]))
+            num_rows += 1
+    mat = coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(index))),
+        shape=(num_rows, num_cols),
+    ).tocsc()
+    cost = ev.w_distance * cols.distance[sel] + ev.w_delivery * cols.delivery[sel]
+    cost = np.concatenate([cost, [ev.w_makespan] if has_z else []])
+    h = _highs(
+        params,
+        mat,
+        np.concatenate(row_lo),
+        np.concatenate(row_up),
+        cost,
+        0.0,
+        np.concatenate([np.ones(nc), [np.inf] if has_z else []]),
+        np.concatenate([np.ones(nc), [0] if has_z else []]),
+    )
+    search.watch(h)
+    # Column of a route: a label of its robot and task set that is as good on both counts.
+    by_key: dict[tuple[int, int], list[int]] = {}
+    for p, k in enumerate(sel):
+        by_key.setdefault((int(cols.robot[k]), int(cols.subset[k])), []).append(p)
+
+    def vector(routes: Sequence[Sequence[int]]) -> np.ndarray | None:
+        x = np.zeros(num_cols)
+        for i, r in enumerate(routes):
+            if not r:
+                continue
+            d, _, q = ev.route_stats(i, r)
+            fits = [
+                p
+                for p in by_key.get((i, _mask(r)), [])
+                if cols.distance[sel[p]] <= d + 1e-9 * max(1.0, d)
+                and cols.delivery[sel[p]] <= q + 1e-9 * max(1.0, q)
+            ]
+            if not fits:
+                return None
+            x[fits[0]] = 1.0
+        if has_z:
+            x[-1] = float(np.max(cols.finish[sel][x[:nc] > 0.5], initial=0.0))
+        return x
+
+    def decode(col_value: np.ndarray) -> list[list[int]]:
+        routes: list[list[int]] = [[] for _ in range(n)]
+        for p in np.flatnonzero(col_value[:nc] > 0.5):
+            routes[int(robot[p])] = cols.route(int(sel[p]))
+        return routes
+
+    start = None if search.best is None else vector(search.best)
+    outcome, bound = search.run(h, start, decode)
+    if outcome == "infeasible":
+        raise _infeasible()
+    lower = min(bound, search.key[0]) if outcome == "optimal" else bound
+    return search.outcome(max(lower, simple_bound(ev)), outcome)
+
+
 def _mask(route: Sequence[int]) -> int:
     out = 0
     for j in route:
@@ -913,15 +1137,18 @@ def _mask(route: Sequence[int]) -> int:
 
 
 __all__ = [
+    "LABEL_MAX_TASKS",
     "MAX_ARCS",
     "PROVEN_GAP",
     "FleetModel",
     "FleetOutcome",
     "InfeasibleError",
+    "LabelColumns",
     "RouteColumns",
     "check_size",
     "robot_indexed",
     "solve_fleet",
+    "solve_labels",
     "solve_partition",
     "within_cap",
 ]
