@@ -19,16 +19,16 @@ from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
 from mrta.errors import MrtaError, MrtaWarning
-from mrta.generate import fleet_scenario, paper_scenario, random_scenario
-from mrta.objectives import parse_objective
-from mrta.plan import Evaluation, Plan, evaluate, plan_from_dict
-from mrta.problem import Problem, read_instance, read_json, write_instance
-from mrta.result import Result, solve
-from mrta.solvers import DEFAULT_SOLVER, SOLVERS, Budget, get_solver
+from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver
 
+# The library is imported inside the commands, so that ``mrta --help`` stays fast.
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
     from mrta.maps import FreeSpace
+    from mrta.plan import Evaluation, Plan
+    from mrta.problem import Problem
+    from mrta.result import Result
+    from mrta.solvers.base import Budget
 
 EXIT_USAGE = 2
 
@@ -214,6 +214,10 @@ def _report(
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
+    from mrta.problem import read_instance
+    from mrta.result import solve
+    from mrta.solvers import Budget
+
     problem = read_instance(args.instance)
     _check_output(args.out, "--out")
     _check_output(args.plot, "--plot")
@@ -241,6 +245,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def cmd_pareto(args: argparse.Namespace) -> int:
     """``mrta pareto``: the non-dominated plans for two objectives."""
     from mrta.pareto import pareto_front
+    from mrta.problem import read_instance
+    from mrta.solvers import Budget
 
     problem = read_instance(args.instance)
     _check_output(args.out, "--out")
@@ -273,17 +279,28 @@ def cmd_pareto(args: argparse.Namespace) -> int:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """``mrta generate``: write a random instance."""
+    from mrta.generate import fleet_scenario, paper_scenario, random_scenario
+    from mrta.problem import write_instance
+
     space = _free_space(args)
+    stream_only = (args.rate, args.duration, args.failures, args.downtime)
+    if args.scenario == "stream":
+        return _generate_stream(args, space)
+    if any(v is not None for v in stream_only):
+        raise MrtaError("--rate/--duration/--failures/--downtime apply to --scenario stream only")
     if args.scenario == "paper":
         if args.robots is not None or args.width is not None or args.height is not None:
-            raise MrtaError("--robots/--width/--height apply to --scenario random or fleet only")
-        problem = paper_scenario(args.tasks, args.seed, space)
+            raise MrtaError(
+                "--robots/--width/--height apply to --scenario random or fleet "
+                "(--robots also to stream)"
+            )
+        problem = paper_scenario(10 if args.tasks is None else args.tasks, args.seed, space)
     elif args.scenario == "fleet":
         if space is not None:
             raise MrtaError("--map applies to --scenario paper only")
         problem = fleet_scenario(
             args.robots if args.robots is not None else 4,
-            args.tasks,
+            9 if args.tasks is None else args.tasks,
             args.seed,
             width=args.width if args.width is not None else 10.0,
             height=args.height if args.height is not None else 15.0,
@@ -293,7 +310,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             raise MrtaError("--map applies to --scenario paper only")
         problem = random_scenario(
             args.robots if args.robots is not None else 3,
-            args.tasks,
+            10 if args.tasks is None else args.tasks,
             args.width if args.width is not None else 10.0,
             args.height if args.height is not None else 15.0,
             args.seed,
@@ -304,8 +321,37 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _generate_stream(args: argparse.Namespace, space: FreeSpace | None) -> int:
+    """``mrta generate --scenario stream``: a dynamic instance with Poisson arrivals."""
+    from mrta.dispatch.scenario import stream_scenario, write_dynamic
+
+    if args.rate is None or args.duration is None:
+        raise MrtaError("--scenario stream needs --rate (tasks per second) and --duration (s)")
+    if args.width is not None or args.height is not None or args.tasks is not None:
+        raise MrtaError("--tasks/--width/--height do not apply to --scenario stream")
+    inst = stream_scenario(
+        args.rate,
+        args.duration,
+        args.seed,
+        num_robots=args.robots if args.robots is not None else 3,
+        grid=space,
+        failures=args.failures or 0,
+        downtime=args.downtime if args.downtime is not None else 200.0,
+    )
+    out = args.out or f"{inst.name}.json"
+    write_dynamic(inst, out)
+    print(
+        f"{inst.name}: {inst.problem.num_robots} robots, {inst.problem.num_tasks} tasks "
+        f"released over {args.duration:g} s, {len(inst.events)} fleet events -> {out}"
+    )
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     """``mrta demo``: the paper's scenario with 10 tasks, solved and drawn."""
+    from mrta.generate import paper_scenario
+    from mrta.result import solve
+
     _check_output(args.plot, "--plot")
     space = _free_space(args)
     problem = paper_scenario(args.tasks, args.seed, space)
@@ -327,6 +373,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``mrta evaluate``: validate and score a plan file."""
+    from mrta.objectives import parse_objective
+    from mrta.plan import evaluate, plan_from_dict
+    from mrta.problem import read_instance, read_json
+
     problem = read_instance(args.instance)
     data = read_json(args.plan, "plan")
     plan = plan_from_dict(data)
@@ -464,7 +514,7 @@ def _add_objective_option(
     p.add_argument(
         "--objective",
         type=objective,
-        default=None if default is None else objective(default),
+        default=default,  # argparse converts a string default when it is used
         metavar="NAME|WEIGHTS",
         help="what to minimise: distance (total metres), makespan (last drop-off done), "
         "delivery (sum of drop-off times), or weights such as distance=1,makespan=0.5"
@@ -548,17 +598,32 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("generate", help="write a random instance")
     p.add_argument(
         "--scenario",
-        choices=["paper", "random", "fleet"],
+        choices=["paper", "random", "fleet", "stream"],
         default="paper",
         help="paper: 3 robots at (0,0),(5,0),(0,4) in 10x15 m; random: uniform; "
-        "fleet: robots of different speeds and skills, tasks with service times",
+        "fleet: robots of different speeds and skills, tasks with service times; "
+        "stream: tasks arriving at --rate per second for --duration seconds",
     )
-    p.add_argument("--tasks", type=non_negative_int, default=10)
+    p.add_argument("--tasks", type=non_negative_int, default=None, help="(default 10)")
     p.add_argument(
         "--robots",
         type=non_negative_int,
         default=None,
-        help="random (default 3) and fleet (default 4) scenarios only",
+        help="random and stream (default 3) and fleet (default 4) scenarios",
+    )
+    p.add_argument("--rate", type=positive_float, default=None, help="stream: tasks per second")
+    p.add_argument("--duration", type=positive_float, default=None, help="stream: seconds")
+    p.add_argument(
+        "--failures",
+        type=non_negative_int,
+        default=None,
+        help="stream: robots that fail once (default 0)",
+    )
+    p.add_argument(
+        "--downtime",
+        type=positive_float,
+        default=None,
+        help="stream: seconds a failed robot is down (default 200)",
     )
     p.add_argument("--width", type=positive_float, default=None, help="metres (default 10)")
     p.add_argument("--height", type=positive_float, default=None, help="metres (default 15)")
@@ -587,12 +652,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     # Further commands live beside their features; each adds its own subparser.
     from mrta.bench.cli import register as register_bench
+    from mrta.dispatch.cli import register as register_dispatch
     from mrta.ros.cli import register as register_export
+    from mrta.serve.cli import register as register_serve
     from mrta.sim.cli import register as register_simulate
 
     register_bench(sub)
     register_simulate(sub)
     register_export(sub)
+    register_dispatch(sub)
+    register_serve(sub)
     return parser
 
 

@@ -14,8 +14,9 @@ is improved and compared by the exact objective of the
   random task (for makespan often one of the latest robot's) and its
   nearest tasks leave the plan and go back one by one where the objective
   rises least, then local search; the result becomes the current plan if it
-  is better or only slightly worse (a threshold that shrinks to zero over
-  the run), and the best plan ever seen feeds the pheromone;
+  is better or only slightly worse in its summed terms (a threshold that
+  shrinks to zero over the run), and the best plan ever seen feeds the
+  pheromone;
 - the assignment layer is zero for (task, robot) pairs the robot lacks the
   skills for, so no ant draws them and no move makes them.
 
@@ -35,8 +36,10 @@ from mrta.solvers import local_search as ls
 from mrta.solvers import route_search as rs
 from mrta.solvers.base import Budget, SolverOutput, usable_initial
 
-#: Moves applied between two looks at the clock.
-MOVES_PER_CHECK = 2_000
+#: Moves applied between two looks at the clock. Between two moves the search
+#: may scan long (about a millisecond a move at 200 tasks), so a small number
+#: keeps a solve within its time limit (the dispatcher re-plans in 0.2 s).
+MOVES_PER_CHECK = 50
 
 #: Most tasks one ruin removes here (each step is priced exactly, so many small
 #: ruins beat few large ones: at 100 and 500 tasks, sizes of 3-10 found better
@@ -48,8 +51,11 @@ RUIN_MAX = 10
 RUINS_PER_ANT = 4
 
 #: Ruin and recreate accepts a plan worse than the current one by up to this
-#: share of its value at the start of a run, shrinking to 0 at the end.
-ACCEPT = 0.01
+#: share of its summed part (distance and delivery terms, not the makespan:
+#: one route decides that, so a worse makespan is no small step) at the start
+#: of a run, shrinking to 0 at the end. Measured at 10 x 100 tasks: 0.003
+#: beat 0 and 0.01 for delivery; plain descent was best for makespan.
+ACCEPT = 0.003
 
 
 class TimedColony:
@@ -84,8 +90,7 @@ class TimedColony:
         self.cand[:, :kc] = cand_out
         self.eta = np.zeros((n + m, kc + 1))
         if kc:
-            rows = np.arange(n + m)[:, None]
-            c = self.C[rows, cand_out]
+            c = ls.arc_values(self.C, np.arange(n + m), cand_out)
             with np.errstate(divide="ignore", over="ignore"):
                 e = (1.0 / (c + 1e-9)) ** params.beta
             self.eta[:, :kc] = np.where(c >= self.big, 0.0, e)
@@ -93,6 +98,7 @@ class TimedColony:
         self.mask = np.asarray(evaluator.allowed.T, dtype=float)  # (m, n)
         self.tau_assign = self.mask.copy()
         self.tau_seq = np.ones((m, m))
+        self.tau_rest = 1.0  # arcs never deposited on (what the construction's fallback reads)
         self.best: list[list[int]] | None = None
         self.best_key = (math.inf, math.inf)
         self.current: list[list[int]] | None = None
@@ -161,9 +167,14 @@ class TimedColony:
         u = self.rng.random((1, m, 2))
         order = np.empty((1, m), dtype=np.int64)
         counts = np.empty((1, n), dtype=np.int64)
+        # the construction reads sequence pheromone per candidate slot
+        slots = self.cand[:m]
+        seq = np.ones(self.cand.shape)
+        seq[:m] = np.where(slots >= 0, self.tau_seq[np.arange(m)[:, None], slots.clip(0)], 1.0)
+        no_best = np.full(n + m, -1, dtype=np.int64)
         _construct(
-            self.C, m, n, self.cand, self.eta, self.tau_assign, self.tau_seq,
-            float(self.p.beta), float(self.p.q0), u, order, counts,
+            self.C, m, n, self.cand, self.eta, self.tau_assign, seq, self.tau_rest,
+            float(self.p.beta), float(self.p.q0), no_best, 1.0, u, order, counts,
         )  # fmt: skip
         routes, pos = [], 0
         for c in counts[0].tolist():
@@ -179,6 +190,7 @@ class TimedColony:
         for tau in (self.tau_assign, self.tau_seq):
             tau *= 1.0 - rho
             np.maximum(tau, lo, out=tau)
+        self.tau_rest = max(lo, self.tau_rest * (1.0 - rho))
         amount = rho * self.best_key[0] / value if value > 0 else rho
         for i, r in enumerate(routes):
             prev = -1
@@ -223,10 +235,18 @@ class TimedColony:
         wake = np.array([j for i in changed for j in rebuilt[i]], dtype=np.int64)
         routes, _ = self._improve(rebuilt, wake)
         key = self._key(routes)
-        threshold = ACCEPT * max(0.0, 1.0 - frac) * abs(self.current_key[0])
+        threshold = ACCEPT * max(0.0, 1.0 - frac) * self._summed(self.current)
         if self.ev.better(key, self.current_key) or key[0] < self.current_key[0] + threshold:
             self.current, self.current_key = routes, key
         return self._offer(routes)
+
+    def _summed(self, routes: list[list[int]]) -> float:
+        """The part of the objective value that sums over tasks (all but the makespan)."""
+        ev = self.ev
+        if ev.w_makespan == 0.0:
+            return abs(self._key(routes)[0])
+        d, _, total = ev.components(routes)
+        return ev.w_distance * d + ev.w_delivery * total
 
     # -- main loop ------------------------------------------------------------
 
