@@ -158,7 +158,10 @@ def test_malformed_bodies_are_400(
         ({"objective": "fun"}, ["unknown objective 'fun'"]),
         ({"objective": 3}, ["objective must be a name or weights"]),
         ({"objective": {"makespan": -1}}, ["weight of 'makespan' must be >= 0"]),
-        ({"objective": "makespan", "solver": "milp"}, ["'milp' cannot optimise makespan"]),
+        (
+            {"objective": "makespan", "solver": "milp", "params": {"enumerate_max_tasks": 40}},
+            ["enumerate_max_tasks", "in [0, 16]"],
+        ),
     ],
 )
 def test_invalid_options_are_422(
