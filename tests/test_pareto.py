@@ -148,7 +148,12 @@ def test_cli_pareto(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert len(err) == 1 and "unknown objective 'speed'" in err[0]
     (tmp_path / "file").write_text("x")
     assert run_cli(["pareto", str(inst), "--out", str(tmp_path / "file")]) == 2
-    assert "is a file, not a folder" in capsys.readouterr().err
+    assert "exists and is not a folder" in capsys.readouterr().err
+    (tmp_path / "theirs").mkdir()
+    (tmp_path / "theirs" / "notes.txt").write_text("keep")
+    assert run_cli(["pareto", str(inst), "--out", str(tmp_path / "theirs")]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (tmp_path / "theirs" / "notes.txt").read_text() == "keep"
 
 
 def test_zero_tasks_front() -> None:

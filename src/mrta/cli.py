@@ -24,7 +24,13 @@ from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
 from mrta.errors import MrtaError, MrtaWarning
-from mrta.io import check_output_file, check_picture_file, write_with
+from mrta.io import (
+    atomic_folder,
+    check_output_file,
+    check_output_folder,
+    check_picture_file,
+    write_with,
+)
 from mrta.loaders import load_free_space, load_instance, load_plan_data
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver
 
@@ -258,9 +264,8 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     from mrta.solvers import Budget
 
     problem = read_instance(args.instance)
-    _check_output(args.out, "--out")
-    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
-        raise MrtaError(f"--out {args.out!r} is a file, not a folder")
+    if args.out:
+        check_output_folder(args.out, "--out", force=args.force)
     space = _free_space(args)
     costs = _map_costs(problem, space)
     params = _parse_params(args.param)
@@ -281,7 +286,8 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     if space is not None:
         print(f"distances are geodesic: shortest paths around obstacles ({space.describe()})")
     if args.out:
-        front.write(problem, args.out)
+        with atomic_folder(args.out, "--out", force=args.force) as folder:
+            front.write(problem, folder)
         print(f"{len(front.points)} plans, front.json and front.png written to {args.out}")
     return 0
 
@@ -593,6 +599,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="set a solver parameter (repeatable)",
     )
     p.add_argument("--out", metavar="DIR", help="write point-KK.json, front.json and front.png")
+    p.add_argument(
+        "--force", action="store_true", help="replace an --out folder that holds other files"
+    )
     _add_map_options(p, "plan on geodesic distances around the obstacles of this map")
     p.set_defaults(func=cmd_pareto)
 

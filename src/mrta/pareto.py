@@ -170,7 +170,7 @@ class ParetoFront:
         from mrta.plotting import plot_front
 
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        out.mkdir(parents=True, exist_ok=True)  # the CLI passes a fresh temporary folder
         written = []
         for k, p in enumerate(self.points):
             path = out / f"point-{k:02d}.json"
