@@ -52,12 +52,16 @@ nav:
   - Instances and plans: formats.md
   - Solvers: solvers.md
   - Objectives and fleets: objectives.md
+  - Pareto fronts: pareto.md
+  - The MILP models: milp.md
+  - Online dispatch: dispatch.md
   - Maps: maps.md
   - Simulation: simulation.md
   - ROS 2 export: export.md
   - HTTP service and live page: serve.md
   - ROS 2 dispatcher node: ros.md
   - Benchmarks and results: benchmarks.md
+  - Ten thousand tasks: scale.md
   - Command line: cli.md
   - Robustness and limits: robustness.md
   - API reference:

@@ -102,16 +102,17 @@ def test_bad_instance_files_are_refused_like_the_cli(
     raw = (data_dir / "bad" / name).read_bytes()
     r = client.post("/solve", content=b'{"instance": ' + raw + b', "solver": "greedy"}')
     try:
-        data = json.loads(raw.decode("utf-8"), object_pairs_hook=no_duplicate_keys)
+        json.loads(raw.decode("utf-8"), object_pairs_hook=no_duplicate_keys)
         if any(word in raw for word in (b"NaN", b"Infinity")):
             raise ValueError("not strict JSON")
     except (ValueError, UnicodeDecodeError):
         assert_error(r, 400)
         return
-    with pytest.raises(InputError) as info:
-        problem_from_dict(data)
     assert_error(r, 422)
-    assert r.json()["detail"] == str(info.value) == str(_cli_error(data_dir / "bad" / name))
+    # the same words as the CLI's, which also names the file
+    path = data_dir / "bad" / name
+    cli = str(_cli_error(path))
+    assert r.json()["detail"] == cli.replace(f"instance {str(path)!r}", "instance")
 
 
 def _cli_error(path: Path) -> InputError:
@@ -179,13 +180,13 @@ def test_invalid_options_are_422(
 
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 def test_a_plan_json_cannot_hold_is_422(client: TestClient, assert_error: Any) -> None:
-    """A robot so slow that its times overflow gets a 422 naming the field, not a 500."""
+    """A robot so slow that its times would overflow gets a 422 naming the field, not a 500."""
     inst = {
         "robots": [{"id": "r0", "start": [0.0, 0.0], "speed": 1e-320}],
         "tasks": [{"id": "t0", "pickup": [1.0, 1.0], "dropoff": [2.0, 1.0]}],
     }
     r = client.post("/solve", json={"instance": inst, "solver": "greedy"})
-    assert_error(r, 422, "robots.r0.time is inf", "speeds")
+    assert_error(r, 422, "robot 'r0': speed must be positive and finite")
 
 
 def test_missing_instance_is_422(client: TestClient, assert_error: Any) -> None:
@@ -291,7 +292,8 @@ def test_stopping_the_server_cancels_running_jobs(
     make_client: Any, paper10: dict[str, Any]
 ) -> None:
     """Leaving the app's lifespan stops a running job early, keeping its best plan."""
-    long = {"instance": paper10, "time_limit": 10, "params": {"iterations": 10_000_000}}
+    params = {"iterations": 10_000_000, "patience": 0}  # runs until stopped
+    long = {"instance": paper10, "time_limit": 10, "params": params}
     with make_client(workers=1) as client:
         job_id = client.post("/jobs", json=long).json()["id"]
         _wait(client, job_id, ("running",))

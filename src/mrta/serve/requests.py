@@ -22,6 +22,7 @@ from mrta.costs import CostMatrices
 from mrta.errors import MrtaError, MrtaWarning
 from mrta.generate import check_seed
 from mrta.io import no_duplicate_keys
+from mrta.limits import check_nesting
 from mrta.objectives import CostEvaluator, Objective, parse_objective
 from mrta.problem import Problem, problem_from_dict
 from mrta.serve.config import ServeConfig
@@ -169,6 +170,7 @@ def parse_problem(data: Any, config: ServeConfig) -> tuple[Problem, list[str]]:
     """Instance JSON -> :class:`~mrta.problem.Problem` (413 if too large, 422 if invalid)."""
     check_instance_size(data, config)
     with library_errors():
+        check_nesting(data, "instance")  # as for instance files: depth, integers too large
         return collect_warnings(lambda: problem_from_dict(data))
 
 
