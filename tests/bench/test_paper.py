@@ -14,7 +14,7 @@ from helpers import read_csv, run_cli, table_cells
 from PIL import Image
 
 from mrta.bench import BenchRow, read_results_csv, run_paper_bench
-from mrta.bench.paper import instance_seed, solver_seed, with_gaps
+from mrta.bench import instance_seed, solver_seed, with_gaps
 from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
 from mrta.plan import Plan
@@ -181,7 +181,8 @@ def test_milp_gap_column(tmp_path: Path) -> None:
     assert all(r.status == "optimal" and r.gap_to_opt_pct == 0.0 for r in milp)
     for r in res.rows:
         assert r.gap_to_opt_pct is not None and r.gap_to_opt_pct >= 0.0
-    assert table_cells(res.table())[("4", "milp")]["Gap to opt. (%)"] == "0.00"
+        assert r.gap_to_bound_pct == pytest.approx(r.gap_to_opt_pct)  # the bound is the optimum
+    assert table_cells(res.table())[("4", "milp")]["Gap to bound (%)"] == "0.00"
 
 
 @dataclass(frozen=True)

@@ -1,18 +1,18 @@
-"""Experiment harness: the paper's benchmark (``mrta bench paper``), its statistics and its
-simulated completion times."""
+"""Experiment harness: benchmark sweeps (``mrta bench run``) on local processes or Dask,
+the paper's benchmark as a preset of them (``mrta bench paper``), their statistics and
+their simulated completion times.
 
-from mrta.bench.paper import (
-    BenchConfig,
-    BenchResult,
-    BenchRow,
-    EvaluateRun,
-    default_solvers,
-    instance_seed,
-    read_results_csv,
-    run_paper_bench,
-    solver_seed,
-    write_results_csv,
-)
+Modules: :mod:`~mrta.bench.config` (settings), :mod:`~mrta.bench.records` (rows and
+``results.csv``), :mod:`~mrta.bench.executors` (where solves run),
+:mod:`~mrta.bench.runner` (the sweep), :mod:`~mrta.bench.report` (summary and plots).
+"""
+
+from mrta.bench.config import BenchConfig, PaperSource, default_solvers, instance_seed, solver_seed
+from mrta.bench.executors import EvaluateRun
+from mrta.bench.paper import run_paper_bench
+from mrta.bench.records import BenchRow, ResultsLog, read_results_csv, write_results_csv
+from mrta.bench.report import BenchResult, with_gaps
+from mrta.bench.runner import run_sweep
 from mrta.bench.simulation import SimTotals, sim_totals, simulate_run
 from mrta.bench.stats import MeanStd, SummaryRow, format_table, mean_std, summarize
 
@@ -22,6 +22,8 @@ __all__ = [
     "BenchRow",
     "EvaluateRun",
     "MeanStd",
+    "PaperSource",
+    "ResultsLog",
     "SimTotals",
     "SummaryRow",
     "default_solvers",
@@ -30,9 +32,11 @@ __all__ = [
     "mean_std",
     "read_results_csv",
     "run_paper_bench",
+    "run_sweep",
     "sim_totals",
     "simulate_run",
     "solver_seed",
     "summarize",
+    "with_gaps",
     "write_results_csv",
 ]

@@ -22,6 +22,12 @@ def boxplot_name(size: int) -> str:
     return f"distance_boxplot_{size}_tasks.png"
 
 
+def objective_boxplot_name(objective: str, size: int) -> str:
+    """File name of the objective-value box plot of ``size`` tasks for ``objective``."""
+    safe = "".join(c if c.isalnum() else "_" for c in objective)
+    return f"{safe}_boxplot_{size}_tasks.png"
+
+
 def sim_time_boxplot_name(size: int) -> str:
     """File name of the simulated completion time box plot of ``size`` tasks."""
     return f"sim_time_boxplot_{size}_tasks.png"
@@ -173,5 +179,22 @@ def plot_sim_time_boxplots(
     for size in sorted({r.size for r in rows if "sim_time_s" in r.extra}):
         path = out / sim_time_boxplot_name(size)
         plot_sim_time_boxplot(rows, size, solvers, path)
+        paths.append(path)
+    return paths
+
+
+def plot_objective_boxplots(
+    rows: Sequence[RunRecord], objective: str, solvers: Sequence[str], out_dir: str | Path
+) -> list[Path]:
+    """Box plots of the objective value by solver, one per size, for the rows of ``objective``."""
+    out = Path(out_dir)
+    paths = []
+    for size in sorted({r.size for r in rows if r.objective == objective}):
+        mine = [r for r in rows if r.objective == objective]
+        samples = _samples(mine, size, solvers, lambda r: r.objective_value)
+        num_runs = max((len(v) for _, v in samples), default=0)
+        path = out / objective_boxplot_name(objective, size)
+        title = f"{size} tasks: objective {objective} by solver ({num_runs} runs)"
+        _metric_boxplot(samples, title, f"{objective} (objective value)", path)
         paths.append(path)
     return paths

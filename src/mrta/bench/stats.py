@@ -1,9 +1,10 @@
-"""Aggregation of benchmark runs: mean +- sample std per size and solver.
+"""Aggregation of benchmark runs: mean +- sample std per objective, size and solver.
 
 The statistics follow the paper's Table 1: the mean and the *sample*
 standard deviation (``ddof=1``) over the runs of one size, per solver. Runs
 on the same instances are paired, so the significance of a difference to the
-best solver of a size is a Wilcoxon signed-rank test on the per-run distances.
+best solver of a size is a Wilcoxon signed-rank test on the per-run objective
+values (the distance, for the paper's objective).
 """
 
 from __future__ import annotations
@@ -39,6 +40,18 @@ class RunRecord(Protocol):
     def status(self) -> str: ...  # pragma: no cover - protocol
     @property
     def gap_to_opt_pct(self) -> float | None: ...  # pragma: no cover - protocol
+    @property
+    def gap_to_bound_pct(self) -> float | None: ...  # pragma: no cover - protocol
+    @property
+    def objective(self) -> str: ...  # pragma: no cover - protocol
+    @property
+    def objective_value(self) -> float: ...  # pragma: no cover - protocol
+    @property
+    def mean_delivery_time_s(self) -> float: ...  # pragma: no cover - protocol
+    @property
+    def seed(self) -> int: ...  # pragma: no cover - protocol
+    @property
+    def instance_hash(self) -> str: ...  # pragma: no cover - protocol
     @property
     def extra(self) -> Mapping[str, float]: ...  # pragma: no cover - protocol
 
@@ -112,27 +125,30 @@ def wilcoxon_p(values: Sequence[float], reference: Sequence[float]) -> float:
 
 @dataclass(frozen=True)
 class SummaryRow:
-    """Aggregates of one solver at one size.
+    """Aggregates of one solver at one size for one objective.
 
     Attributes
     ----------
     size, solver
         Number of tasks and solver name.
+    objective
+        The objective the solver minimised.
     num_runs
         Runs with a plan; ``num_failed`` runs ended with a solver error.
-    distance, travel_time, makespan, runtime
+    distance, travel_time, makespan, delivery, value, runtime
         Mean +- sample std of total distance (m), summed travel time at robot
-        speed (s), makespan (s) and solver runtime (s).
+        speed (s), makespan (s), mean delivery time (s), objective value and
+        solver runtime (s).
     gap_pct
-        Mean +- std of the gap to the proven optimum in percent, over the runs
-        where one is known (``n == 0`` when none is).
+        Mean +- std of the gap to the best proven bound in percent, over the
+        runs where one is known (``n == 0`` when none is).
     num_optimal
         Runs whose solver proved its plan optimal.
     is_best
-        Lowest mean distance at this size.
+        Lowest mean objective value at this size.
     p_value
-        Wilcoxon signed-rank p-value of the distances vs the best solver of this
-        size (paired by run); ``None`` for the best itself.
+        Wilcoxon signed-rank p-value of the objective values vs the best solver
+        of this size (paired by instance and seed); ``None`` for the best itself.
     extra
         Mean +- std of every extra column (e.g. a simulated completion time).
     """
@@ -150,6 +166,9 @@ class SummaryRow:
     is_best: bool = False
     p_value: float | None = None
     extra: dict[str, MeanStd] = field(default_factory=dict)
+    objective: str = "distance"
+    delivery: MeanStd = MeanStd(math.nan, math.nan, 0)
+    value: MeanStd = MeanStd(math.nan, math.nan, 0)
 
 
 def extra_columns(rows: Iterable[RunRecord]) -> list[str]:
@@ -162,12 +181,13 @@ def extra_columns(rows: Iterable[RunRecord]) -> list[str]:
 
 
 def summarize(rows: Sequence[RunRecord], solvers: Sequence[str] | None = None) -> list[SummaryRow]:
-    """Aggregate ``rows`` per size (ascending) and solver (in ``solvers`` order).
+    """Aggregate ``rows`` per objective (in order of appearance), size (ascending) and solver.
 
     Parameters
     ----------
     rows
-        One record per (size, run, solver); a failed run has a ``nan`` distance.
+        One record per solve; a failed solve has a ``nan`` distance. Solves on
+        the same instance with the same seed are paired.
     solvers
         Order of the solvers in the output; order of appearance if not given.
     """
@@ -175,41 +195,56 @@ def summarize(rows: Sequence[RunRecord], solvers: Sequence[str] | None = None) -
         solvers = list(dict.fromkeys(r.solver for r in rows))
     extras = extra_columns(rows)
     out: list[SummaryRow] = []
-    for size in sorted({r.size for r in rows}):
-        at_size = [r for r in rows if r.size == size]
-        runs = sorted({r.run for r in at_size})
-        by_solver = {s: {r.run: r for r in at_size if r.solver == s} for s in solvers}
-        present = [s for s in solvers if by_solver[s]]
-        dist = {
-            s: [by_solver[s][k].total_distance_m if k in by_solver[s] else math.nan for k in runs]
-            for s in present
-        }
-        means = {s: mean_std(dist[s]).mean for s in present}
-        finite = [s for s in present if math.isfinite(means[s])]
-        best = min(finite, key=lambda s: means[s]) if finite else None
-        for s in present:
-            recs = list(by_solver[s].values())
-            ok = [r for r in recs if math.isfinite(r.total_distance_m)]
-            out.append(
-                SummaryRow(
-                    size=size,
-                    solver=s,
-                    num_runs=len(ok),
-                    num_failed=len(recs) - len(ok),
-                    distance=mean_std(r.total_distance_m for r in ok),
-                    travel_time=mean_std(r.travel_time_s for r in ok),
-                    makespan=mean_std(r.makespan_s for r in ok),
-                    runtime=mean_std(r.runtime_s for r in recs),
-                    gap_pct=mean_std(r.gap_to_opt_pct for r in ok if r.gap_to_opt_pct is not None),
-                    num_optimal=sum(r.status == "optimal" for r in ok),
-                    is_best=s == best,
-                    p_value=None if best is None or s == best else wilcoxon_p(dist[s], dist[best]),
-                    extra={
-                        name: mean_std(r.extra[name] for r in ok if name in r.extra)
-                        for name in extras
-                    },
-                )
+    for objective in dict.fromkeys(r.objective for r in rows):
+        of = [r for r in rows if r.objective == objective]
+        for size in sorted({r.size for r in of}):
+            at_size = [r for r in of if r.size == size]
+            out += _summarize_size(objective, size, at_size, solvers, extras)
+    return out
+
+
+def _summarize_size(
+    objective: str, size: int, rows: Sequence[RunRecord], solvers: Sequence[str], extras: list[str]
+) -> list[SummaryRow]:
+    def pair(r: RunRecord) -> tuple[str, int, int]:
+        return (r.instance_hash, r.seed, r.run)
+
+    pairs = sorted({pair(r) for r in rows})
+    by_solver = {s: {pair(r): r for r in rows if r.solver == s} for s in solvers}
+    present = [s for s in solvers if by_solver[s]]
+    values = {
+        s: [by_solver[s][k].objective_value if k in by_solver[s] else math.nan for k in pairs]
+        for s in present
+    }
+    means = {s: mean_std(values[s]).mean for s in present}
+    finite = [s for s in present if math.isfinite(means[s])]
+    best = min(finite, key=lambda s: means[s]) if finite else None
+    out = []
+    for s in present:
+        recs = list(by_solver[s].values())
+        ok = [r for r in recs if math.isfinite(r.total_distance_m)]
+        out.append(
+            SummaryRow(
+                size=size,
+                solver=s,
+                num_runs=len(ok),
+                num_failed=len(recs) - len(ok),
+                distance=mean_std(r.total_distance_m for r in ok),
+                travel_time=mean_std(r.travel_time_s for r in ok),
+                makespan=mean_std(r.makespan_s for r in ok),
+                runtime=mean_std(r.runtime_s for r in recs),
+                gap_pct=mean_std(r.gap_to_bound_pct for r in ok if r.gap_to_bound_pct is not None),
+                num_optimal=sum(r.status == "optimal" for r in ok),
+                is_best=s == best,
+                p_value=None if best is None or s == best else wilcoxon_p(values[s], values[best]),
+                extra={
+                    name: mean_std(r.extra[name] for r in ok if name in r.extra) for name in extras
+                },
+                objective=objective,
+                delivery=mean_std(r.mean_delivery_time_s for r in ok),
+                value=mean_std(r.objective_value for r in ok),
             )
+        )
     return out
 
 
@@ -225,8 +260,9 @@ def _table_cells(
         "Distance (m)",
         "Travel time (s)",
         "Makespan (s)",
+        "Mean delivery (s)",
         *(columns[name] for name in extras),
-        "Gap to opt. (%)",
+        "Gap to bound (%)",
         "Runtime (s)",
         "p vs best",
         "Runs",
@@ -248,6 +284,7 @@ def _table_cells(
                 row.distance.format(2),
                 row.travel_time.format(2),
                 row.makespan.format(2),
+                row.delivery.format(2),
                 *[row.extra[name].format(2) if name in row.extra else "" for name in extras],
                 gap,
                 f"{row.runtime.mean:.4f}",
