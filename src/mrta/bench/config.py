@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from mrta.errors import InputError
+from mrta.objectives import COMPONENTS, parse_objective
 from mrta.solvers import SOLVERS, Budget, make_params
 
 #: Task counts of the paper's Table 1.
@@ -41,8 +42,8 @@ OPTIMUM_SOLVER = "milp"
 DEFAULT_OUT_DIR = "bench-paper"
 #: Default output folder of ``mrta bench run``.
 DEFAULT_SWEEP_DIR = "bench-run"
-#: Objectives a sweep accepts (extended when :func:`mrta.solve` takes more).
-KNOWN_OBJECTIVES = ("distance",)
+#: The objectives by name (weighted sums such as ``"distance=1,makespan=0.5"`` work too).
+KNOWN_OBJECTIVES = COMPONENTS
 
 
 def default_solvers() -> list[str]:
@@ -178,14 +179,21 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     return tuple(seeds)
 
 
-def check_objective(name: str) -> str:
-    """The objective ``name`` if :func:`mrta.solve` can minimise it; else an InputError."""
-    if name not in KNOWN_OBJECTIVES:
-        raise InputError(
-            f"objective {name!r} is not available in this version of mrta.solve; "
-            f"choose from {', '.join(KNOWN_OBJECTIVES)}"
-        )
-    return name
+def objective_name(spec: str) -> str:
+    """The canonical name of an objective (``"distance=2,makespan=0"`` -> ``"distance"``).
+
+    Raises
+    ------
+    InputError
+        For an unknown objective or bad weights.
+    """
+    return parse_objective(spec).name
+
+
+def supports(solver: str, objective: str) -> bool:
+    """Whether the registered ``solver`` can minimise ``objective``."""
+    components = parse_objective(objective).components
+    return components <= getattr(SOLVERS[solver], "objectives", frozenset({"distance"}))
 
 
 @dataclass(frozen=True)
@@ -220,7 +228,9 @@ class BenchConfig:
         sources = tuple(parse_source(s) if isinstance(s, str) else s for s in self.sources)
         object.__setattr__(self, "sources", sources)
         object.__setattr__(self, "solvers", tuple(self.solvers or default_solvers()))
-        object.__setattr__(self, "objectives", tuple(self.objectives))
+        if not isinstance(self.objectives, (list, tuple)):
+            raise InputError(f"objectives must be a list of names, got {self.objectives!r}")
+        object.__setattr__(self, "objectives", tuple(objective_name(o) for o in self.objectives))
         object.__setattr__(self, "seeds", tuple(self.seeds))
         object.__setattr__(self, "params", {s: dict(p) for s, p in self.params.items()})
         if not sources:
@@ -240,8 +250,6 @@ class BenchConfig:
         _check_names("solver", self.solvers, SOLVERS)
         if not self.objectives:
             raise InputError("need at least one objective")
-        for name in self.objectives:
-            check_objective(name)
         if len(set(self.objectives)) != len(self.objectives):
             raise InputError(f"objectives repeat: {','.join(self.objectives)}")
         if self.time_limit is not None:
@@ -274,6 +282,10 @@ class BenchConfig:
     def metric(self) -> str:
         """What the distances measure: ``geodesic`` on a map, else ``euclidean``."""
         return "euclidean" if self.map_spec is None else "geodesic"
+
+    def unsupported(self) -> list[tuple[str, str]]:
+        """The (solver, objective) pairs left out: the solver cannot minimise the objective."""
+        return [(s, o) for s in self.solvers for o in self.objectives if not supports(s, o)]
 
     def settings(self) -> dict[str, Any]:
         """What the rows of a sweep depend on beyond their key (checked by ``--resume``)."""

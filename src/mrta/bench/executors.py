@@ -103,29 +103,16 @@ def prepare(ctx: Context, problem: Problem) -> CostMatrices | None:
     return None if ctx.make_costs is None else ctx.make_costs(problem)
 
 
-def _mean_delivery_time(problem: Problem, plan: Plan, costs: CostMatrices) -> float:
-    """Mean over tasks of the time the drop-off is done, driving at robot speed from time 0."""
-    done: list[float] = []
-    for i, route in enumerate(plan.to_indices(problem)):
-        speed, t, prev = problem.robots[i].speed, 0.0, -1
-        for j in route:
-            leg = costs.S[i, j] if prev < 0 else costs.T[prev, j]
-            t += (leg + costs.L[j]) / speed
-            done.append(t)
-            prev = j
-    return sum(done) / len(done) if done else 0.0
+#: (solver, objective) pairs warmed up in this process (JIT compilation is not timed).
+_WARM: set[tuple[str, str]] = set()
 
 
-#: Solvers warmed up in this process (JIT compilation is not timed).
-_WARM: set[str] = set()
-
-
-def _warm_up(ctx: Context, name: str) -> None:
-    if name in _WARM:
+def _warm_up(ctx: Context, name: str, objective: str) -> None:
+    if (name, objective) in _WARM:
         return
-    _WARM.add(name)
+    _WARM.add((name, objective))
     with contextlib.suppress(Exception):  # the timed solve records the solver's error
-        solve(paper_scenario(3, 0), name, seed=0, params=ctx.params.get(name))
+        solve(paper_scenario(3, 0), name, seed=0, params=ctx.params.get(name), objective=objective)
 
 
 def run_solve(ctx: Context, case: Case, job: Job, costs: CostMatrices | None) -> BenchRow:
@@ -134,7 +121,7 @@ def run_solve(ctx: Context, case: Case, job: Job, costs: CostMatrices | None) ->
     for name, cls in ctx.solvers.items():
         SOLVERS.setdefault(name, cls)
     try:
-        _warm_up(ctx, job.solver)
+        _warm_up(ctx, job.solver, job.objective)
         result = solve(
             case.problem,
             job.solver,
@@ -142,12 +129,9 @@ def run_solve(ctx: Context, case: Case, job: Job, costs: CostMatrices | None) ->
             time_limit=ctx.time_limit,
             params=ctx.params.get(job.solver, {}),
             costs=costs,
+            objective=job.objective,
         )
         extra = _hook_columns(ctx, case.problem, result.plan)
-        if costs is None:
-            from mrta.costs import euclidean_costs
-
-            costs = euclidean_costs(case.problem)
     except Exception as exc:  # recorded, and the sweep goes on
         return error_row(case, job, _describe(exc), metric)
     ev = result.evaluation
@@ -170,8 +154,8 @@ def run_solve(ctx: Context, case: Case, job: Job, costs: CostMatrices | None) ->
         seed=case.seed,
         instance_hash=case.instance_hash,
         params=job.params,
-        mean_delivery_time_s=_mean_delivery_time(case.problem, result.plan, costs),
-        objective_value=ev.total_distance,
+        mean_delivery_time_s=ev.mean_delivery_time,
+        objective_value=ev.objective_value,
         extra=extra,
     )
 

@@ -171,6 +171,11 @@ class BenchResult:
             if self.num_resumed
             else []
         )
+        left_out = [
+            f"{s} cannot minimise {o}, so it was not run for it." for s, o in cfg.unsupported()
+        ]
+        if left_out:
+            left_out = [" ".join(left_out), ""]
         errors = sum(r.status == "error" for r in self.rows)
         error_note = (
             [f"{errors} solves ended with an error (status `error`, column `error`).", ""]
@@ -198,11 +203,13 @@ class BenchResult:
                 "",
                 *sim_note,
                 *resumed,
+                *left_out,
                 *error_note,
                 "Mean ± sample standard deviation (ddof = 1) over the runs. Distance: total "
                 "distance of the plan. Travel time: summed per-robot travel time at robot speed "
-                "(no dwell, no turning). Makespan: the largest per-robot travel time. Mean "
-                "delivery: mean over tasks of the time the drop-off is done. Runtime: "
+                "(no dwell, no turning). Makespan: the time the last robot completes its last "
+                "drop-off (service times included). Mean delivery: mean over tasks of the time "
+                "the drop-off is complete. Objective value: what the solver minimised. Runtime: "
                 "mean solver wall time (after a warm-up solve, so JIT compilation is not "
                 f"counted). {gap_note} p vs best: two-sided Wilcoxon signed-rank test of the "
                 "per-run objective values against the solver with the lowest mean at that size "

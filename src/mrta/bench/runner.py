@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import json
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -37,7 +38,7 @@ from mrta.bench.executors import (
 from mrta.bench.records import BenchRow, ResultsLog, instance_hash, params_text, row_key
 from mrta.bench.report import BenchResult, make_result
 from mrta.bench.simulation import SIM_COLUMNS, make_sim_hook
-from mrta.errors import InputError
+from mrta.errors import InputError, MrtaWarning
 from mrta.generate import paper_scenario
 from mrta.problem import Problem, read_instance
 from mrta.solvers import SOLVERS, make_params
@@ -218,12 +219,21 @@ def run_sweep(
         config.params,
         {name: SOLVERS[name] for name in config.solvers},
     )
+    left_out = config.unsupported()
+    for solver, objective in left_out:
+        warnings.warn(
+            f"solver {solver!r} cannot minimise objective {objective!r}: those solves are "
+            "left out of the sweep",
+            MrtaWarning,
+            stacklevel=2,
+        )
     jobs: list[tuple[Case, Job]] = []
     for case in cases:
         for solver in config.solvers:
             for objective in config.objectives:
-                job = Job(len(jobs), solver, objective, params_text(given[solver]))
-                jobs.append((case, job))
+                if (solver, objective) not in left_out:
+                    job = Job(len(jobs), solver, objective, params_text(given[solver]))
+                    jobs.append((case, job))
     key_of = {(c.instance_hash, j.solver, j.objective, c.seed, j.params): j.index for c, j in jobs}
     log: ResultsLog | None = None
     done: set[tuple[str, str, str, int, str]] = set()
