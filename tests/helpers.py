@@ -5,13 +5,19 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+import os
+import signal
 import statistics
+import time
 from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 import pytest
 
 from mrta.costs import CostMatrices
+from mrta.solvers import SolverOutput
+from mrta.solvers.greedy import Greedy
 
 
 def brute_force_optimum(costs: CostMatrices) -> tuple[float, list[list[int]]]:
@@ -112,3 +118,48 @@ def table_cells(text: str) -> dict[tuple[str, str], dict[str, str]]:
 def fmt_mean_std(values: list[float]) -> str:
     """Mean ± sample std with two decimals, as the bench table prints it, computed independently."""
     return f"{statistics.mean(values):.2f} ± {statistics.stdev(values):.2f}"
+
+
+class RaisingGreedy(Greedy):
+    """``greedy``, except that it raises on every instance of 4 tasks (a solver bug).
+
+    Module-level, so that worker processes (pool or Dask) can load it by name.
+    """
+
+    name: ClassVar[str] = "raising"
+
+    def solve(self, costs: CostMatrices, *args: Any, **kwargs: Any) -> SolverOutput:
+        """Raise on 4 tasks, plan as greedy otherwise."""
+        if costs.num_tasks == 4:
+            raise RuntimeError("boom on 4 tasks")
+        return super().solve(costs, *args, **kwargs)
+
+
+class DyingGreedy(Greedy):
+    """``greedy``, except that its process dies (SIGKILL) on every instance of 4 tasks.
+
+    It dies after 1 s, when the quick solves beside it have long finished.
+    """
+
+    name: ClassVar[str] = "dying"
+
+    def solve(self, costs: CostMatrices, *args: Any, **kwargs: Any) -> SolverOutput:
+        """Kill this process on 4 tasks, plan as greedy otherwise."""
+        if costs.num_tasks == 4:
+            time.sleep(1.0)
+            os.kill(os.getpid(), signal.SIGKILL)
+        return super().solve(costs, *args, **kwargs)
+
+
+def write_instances(folder: Path, sizes: list[int], seed: int = 0) -> list[Path]:
+    """Paper-scenario instance files ``i00.json``, ... with the given numbers of tasks."""
+    from mrta.generate import paper_scenario
+    from mrta.problem import write_instance
+
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for k, size in enumerate(sizes):
+        path = folder / f"i{k:02d}.json"
+        write_instance(paper_scenario(size, seed + k), path)
+        paths.append(path)
+    return paths

@@ -13,8 +13,14 @@ from helpers import fmt_mean_std as fmt
 from helpers import read_csv, run_cli, table_cells
 from PIL import Image
 
-from mrta.bench import BenchRow, read_results_csv, run_paper_bench
-from mrta.bench import instance_seed, solver_seed, with_gaps
+from mrta.bench import (
+    BenchRow,
+    instance_seed,
+    read_results_csv,
+    run_paper_bench,
+    solver_seed,
+    with_gaps,
+)
 from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
 from mrta.plan import Plan

@@ -376,34 +376,77 @@ def run_dask(
         raise InputError("--dask needs dask and distributed: pip install 'mrta[dask]'") from None
     with contextlib.ExitStack() as stack:
         if address == "local":
-            cluster = stack.enter_context(
-                dd.LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True,
-                    dashboard_address=None,
-                )
-            )  # fmt: skip
+            # One task at a time per worker (no task queued behind a running one), so that
+            # a solve that kills its worker takes no other solve down with it.
+            saturation = {"distributed.scheduler.worker-saturation": 1.0}
+            with importlib.import_module("dask").config.set(saturation):
+                cluster = stack.enter_context(
+                    dd.LocalCluster(
+                        n_workers=workers, threads_per_worker=1, processes=True,
+                        dashboard_address=None,
+                    )
+                )  # fmt: skip
             client = stack.enter_context(dd.Client(cluster))
         else:
             try:
                 client = stack.enter_context(dd.Client(address, timeout="10s"))
             except OSError as exc:
                 raise InputError(f"no Dask scheduler answers at {address!r}: {exc}") from None
-        ctx_future = client.scatter(ctx, broadcast=True, hash=False)
-        futures: dict[Any, tuple[Case, Job]] = {}
-        # Largest instances first; the scheduler runs tasks in about submission order.
-        for case, jobs in sorted(groups, key=lambda g: -g[0].size):
-            costs = None
-            if ctx.make_costs is not None:
-                costs = client.submit(prepare, ctx_future, case.problem, pure=False)
-            for job in jobs:
-                fut = client.submit(run_solve, ctx_future, case, job, costs, pure=False)
-                futures[fut] = (case, job)
-        try:
-            for fut in dd.as_completed(futures):
-                case, job = futures.pop(fut)
-                if fut.status == "finished":
-                    on_row(fut.result())
-                else:
-                    on_row(error_row(case, job, _describe(fut.exception()), metric))
-        finally:
-            client.cancel(list(futures))
+        _dask_loop(dd, client, groups, ctx, metric, on_row)
+
+
+def _prepare_or_error(ctx: Context, problem: Problem) -> CostMatrices | str | None:
+    """:func:`prepare`, with an error as its one-line message (Dask tasks cannot raise it on)."""
+    try:
+        return prepare(ctx, problem)
+    except Exception as exc:  # recorded as the error of every solve of the instance
+        return _describe(exc)
+
+
+def _solve_prepared(
+    ctx: Context, case: Case, job: Job, prepared: CostMatrices | str | None, metric: str
+) -> BenchRow:
+    if isinstance(prepared, str):
+        return error_row(case, job, prepared, metric)
+    return run_solve(ctx, case, job, prepared)
+
+
+def _dask_loop(
+    dd: Any, client: Any, groups: Sequence[Group], ctx: Context, metric: str, on_row: OnRow
+) -> None:
+    """Submit every solve (after its instance's preparation), record each as it completes."""
+    # Every task carries the context itself (small: functions, parameters, at most a
+    # map): shared data held by workers would be lost with them when they die.
+    prepared: dict[int, Any] = {}
+    futures: dict[Any, tuple[Case, Job]] = {}
+
+    def submit(case: Case, job: Job) -> Any:
+        costs = None
+        if ctx.make_costs is not None:
+            costs = prepared.get(id(case))
+            if costs is None or costs.status in ("error", "lost", "cancelled"):
+                costs = client.submit(_prepare_or_error, ctx, case.problem, pure=False)
+                prepared[id(case)] = costs
+        fut = client.submit(
+            _solve_prepared, ctx, case, job, costs, metric, pure=False
+        )  # fmt: skip
+        futures[fut] = (case, job)
+        return fut
+
+    # Largest instances first; the scheduler runs tasks in about submission order.
+    for case, jobs in sorted(groups, key=lambda g: -g[0].size):
+        for job in jobs:
+            submit(case, job)
+    done = dd.as_completed(list(futures), with_results=True, raise_errors=False)
+    try:
+        for fut, result in done:
+            case, job = futures.pop(fut)
+            if isinstance(result, BenchRow):
+                on_row(result)
+                continue
+            # KilledWorker: the solve took down every worker it ran on. (A result lost with
+            # its worker is computed again by Dask itself, as long as the future is held.)
+            exc = result[1] if isinstance(result, tuple) else result  # (type, error, traceback)
+            on_row(error_row(case, job, _describe(exc), metric))
+    finally:
+        client.cancel(list(futures))
