@@ -1,4 +1,4 @@
-"""Tests of the sweep (:func:`mrta.bench.run_sweep`, ``mrta bench run``): resume and crash safety."""
+"""Tests of the sweep (:func:`mrta.bench.run_sweep`, `mrta bench run`): resume, crash safety."""
 
 from __future__ import annotations
 
@@ -116,7 +116,7 @@ def test_a_raising_solver_gives_one_error_row_and_the_sweep_goes_on(
 
 
 def test_resume_runs_only_the_missing_solves(tmp_path: Path) -> None:
-    """A resumed sweep with one more seed runs only the new seed's solves; rows match a fresh run."""
+    """Resuming with one more seed runs only the new seed's solves; rows match a fresh run."""
     write_instances(tmp_path / "set", [3, 4])
     out = tmp_path / "out"
 
