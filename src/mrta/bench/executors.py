@@ -112,7 +112,9 @@ def _warm_up(ctx: Context, name: str, objective: str) -> None:
         return
     _WARM.add((name, objective))
     with contextlib.suppress(Exception):  # the timed solve records the solver's error
-        solve(paper_scenario(3, 0), name, seed=0, params=ctx.params.get(name), objective=objective)
+        problem, params = paper_scenario(3, 0), ctx.params.get(name)
+        # under the sweep's time limit: parameters may make a solve stop by time alone
+        solve(problem, name, params=params, objective=objective, time_limit=ctx.time_limit)
 
 
 def run_solve(ctx: Context, case: Case, job: Job, costs: CostMatrices | None) -> BenchRow:
