@@ -131,6 +131,8 @@ def test_resume_runs_only_the_missing_solves(tmp_path: Path) -> None:
         read_csv(tmp_path / "fresh" / "results.csv")
     )
     assert [row_key(r) for r in res.rows] == [row_key(r) for r in fresh.rows]
+    fewer = run_sweep(config([1]), out, resume=True)  # seed 0 is not asked for: kept, after
+    assert fewer.num_resumed == 2 and [r.seed for r in fewer.rows] == [1, 1, 0, 0]
 
 
 def test_an_existing_results_file_is_not_overwritten_without_asking(tmp_path: Path) -> None:
