@@ -8,26 +8,23 @@ import os
 import shlex
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mrta.argtypes import int_at_least, non_negative_float, positive_float
-from mrta.bench.config import (
+from mrta.bench.defaults import (
     DEFAULT_OUT_DIR,
     DEFAULT_SWEEP_DIR,
-    KNOWN_OBJECTIVES,
     PAPER_RUNS,
     PAPER_SIZES,
     PREFERRED_SOLVERS,
-    BenchConfig,
-    PaperSource,
     default_solvers,
-    parse_seeds,
-    parse_source,
 )
-from mrta.bench.report import BenchResult
-from mrta.bench.runner import run_sweep
 from mrta.errors import InputError
 from mrta.solvers import SOLVERS
+
+if TYPE_CHECKING:  # numpy and the rest only when a sweep runs
+    from mrta.bench.config import BenchConfig
+    from mrta.bench.report import BenchResult
 
 
 def default_workers() -> int:
@@ -69,6 +66,8 @@ def _name_list(what: str, known: Callable[[], list[str]]) -> Callable[[str], lis
 
 
 def _seeds(text: str) -> list[int]:
+    from mrta.bench.config import parse_seeds
+
     try:
         return list(parse_seeds(text))
     except InputError as exc:
@@ -133,6 +132,8 @@ def _word(value: Any) -> str:
 
 
 def _config(args: argparse.Namespace, sources: tuple[Any, ...], seeds: list[int]) -> BenchConfig:
+    from mrta.bench.config import BenchConfig
+
     if args.dask not in (None, "local") and args.workers is not None:
         raise InputError("--workers sizes local workers; a --dask cluster has its own workers")
     if args.simulate is None:
@@ -160,6 +161,8 @@ def _config(args: argparse.Namespace, sources: tuple[Any, ...], seeds: list[int]
 
 def _run(args: argparse.Namespace, config: BenchConfig) -> int:
     """Run the sweep and print its tables; exit code 1 when a simulation was not clean."""
+    from mrta.bench.runner import run_sweep
+
     try:
         result = run_sweep(
             config,
@@ -204,6 +207,8 @@ def _report(result: BenchResult) -> int:
 
 def cmd_bench_run(args: argparse.Namespace) -> int:
     """``mrta bench run``: every solver x objective x seed on every instance."""
+    from mrta.bench.config import parse_source
+
     sources = tuple(parse_source(text) for text in args.instances)
     return _run(args, _config(args, sources, args.seeds))
 
@@ -214,6 +219,8 @@ def cmd_bench_paper(args: argparse.Namespace) -> int:
     Exit code 1 (after writing everything) when a simulated run collided or a
     robot got stuck, as ``mrta simulate``.
     """
+    from mrta.bench.config import PaperSource
+
     return _run(args, _config(args, (PaperSource(tuple(args.sizes), args.runs),), [args.seed]))
 
 
@@ -232,10 +239,10 @@ def _add_sweep_options(p: argparse.ArgumentParser, out_dir: str) -> None:
     )
     p.add_argument(
         "--objectives",
-        type=_name_list("objective", lambda: list(KNOWN_OBJECTIVES)),
+        type=lambda text: [part.strip() for part in text.split(",")],
         default=["distance"],
         metavar="NAME,...",
-        help=f"objectives every solver minimises: {', '.join(KNOWN_OBJECTIVES)} (default distance)",
+        help="objectives every solver minimises: distance, makespan, delivery (default distance)",
     )
     p.add_argument(
         "--workers",

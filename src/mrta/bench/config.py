@@ -25,30 +25,13 @@ from typing import Any
 
 import numpy as np
 
+from mrta.bench.defaults import PAPER_RUNS, PAPER_SIZES, default_solvers
 from mrta.errors import InputError
 from mrta.objectives import COMPONENTS, parse_objective
 from mrta.solvers import SOLVERS, Budget, make_params
 
-#: Task counts of the paper's Table 1.
-PAPER_SIZES = (5, 10, 20)
-#: Runs per size in the paper.
-PAPER_RUNS = 10
-#: Solvers benchmarked by default, where registered: the paper's three, the improved ACO,
-#: and greedy as the cheap reference.
-PREFERRED_SOLVERS = ("aco", "aco-paper", "pso", "greedy", "milp")
-#: The solver whose proven bounds define the gap columns.
-OPTIMUM_SOLVER = "milp"
-#: Default output folder of ``mrta bench paper``.
-DEFAULT_OUT_DIR = "bench-paper"
-#: Default output folder of ``mrta bench run``.
-DEFAULT_SWEEP_DIR = "bench-run"
 #: The objectives by name (weighted sums such as ``"distance=1,makespan=0.5"`` work too).
 KNOWN_OBJECTIVES = COMPONENTS
-
-
-def default_solvers() -> list[str]:
-    """Those of :data:`PREFERRED_SOLVERS` that are registered, in that order."""
-    return [s for s in PREFERRED_SOLVERS if s in SOLVERS]
 
 
 def _derive_seed(seed: int, size: int, run: int, stream: int) -> int:

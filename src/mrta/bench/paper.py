@@ -23,7 +23,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from mrta.bench.config import PAPER_RUNS, PAPER_SIZES, BenchConfig, PaperSource
+from mrta.bench.config import BenchConfig, PaperSource
+from mrta.bench.defaults import PAPER_RUNS, PAPER_SIZES
 from mrta.bench.executors import EvaluateRun, MakeCosts
 from mrta.bench.report import BenchResult
 from mrta.bench.runner import MakeInstance, run_sweep

@@ -7,7 +7,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from mrta.bench.config import OPTIMUM_SOLVER, BenchConfig, PaperSource
+from mrta.bench.config import BenchConfig, PaperSource
+from mrta.bench.defaults import OPTIMUM_SOLVER
 from mrta.bench.records import BenchRow, write_results_csv
 from mrta.bench.simulation import SimTotals, sim_totals, table_columns
 from mrta.bench.stats import SummaryRow, extra_columns, format_table, summarize
