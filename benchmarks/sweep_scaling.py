@@ -21,7 +21,8 @@ times, interleaved, and the table gives medians.
 Usage::
 
     python benchmarks/sweep_scaling.py                       # 200 x 0.5 s (about 5 minutes)
-    python benchmarks/sweep_scaling.py --solves 40 --repeat 1  # a quick look
+    python benchmarks/sweep_scaling.py --solves 40             # a quick look
+    python benchmarks/sweep_scaling.py --floor-only --repeat 3   # the floor, medians of 3
 """
 
 from __future__ import annotations
@@ -74,14 +75,19 @@ def main() -> None:
     ap.add_argument("--solves", type=int, default=200, help="solves per sweep (default 200)")
     ap.add_argument("--solve-time", type=float, default=0.5, help="seconds per timed solve")
     ap.add_argument("--repeat", type=int, default=1, help="runs of each case (median shown)")
+    ap.add_argument(
+        "--floor-only", action="store_true", help="only the timed sweep on --workers 2 and Dask"
+    )
     args = ap.parse_args()
+    executors = {k: v for k, v in EXECUTORS.items() if not args.floor_only or k != "--workers 1"}
+    kinds = ("timed",) if args.floor_only else ("timed", "empty")
     print(f"CPUs: {os.cpu_count()}; load average {os.getloadavg()[0]:.1f} at the start")
     walls: dict[tuple[str, str], list[float]] = {}
     counts: dict[str, int] = {}
     for _ in range(args.repeat):
-        for kind in ("timed", "empty"):
+        for kind in kinds:
             settings = sweep(kind, args.solves, args.solve_time)
-            for name, executor in EXECUTORS.items():
+            for name, executor in executors.items():
                 wall, n = timed_run(settings, executor)
                 walls.setdefault((kind, name), []).append(wall)
                 counts[kind] = n
@@ -89,9 +95,9 @@ def main() -> None:
         f"\n{'sweep':<6} {'executor':<25} {'solves':>6} {'wall (s)':>9} {'solves/min':>10} "
         f"{'vs --workers 2':>14} {'overhead/solve (ms)':>19}"
     )
-    for kind in ("timed", "empty"):
+    for kind in kinds:
         pool = statistics.median(walls[(kind, "--workers 2")])
-        for name in EXECUTORS:
+        for name in executors:
             wall = statistics.median(walls[(kind, name)])
             n = counts[kind]
             over = f"{1000 * (wall - pool) / n:.1f}" if name.startswith("--dask") else ""

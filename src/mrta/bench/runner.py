@@ -35,7 +35,14 @@ from mrta.bench.executors import (
     run_inline,
     run_pool,
 )
-from mrta.bench.records import BenchRow, ResultsLog, instance_hash, params_text, row_key
+from mrta.bench.records import (
+    BenchRow,
+    ResultsLog,
+    RowKey,
+    instance_hash,
+    params_text,
+    row_key,
+)
 from mrta.bench.report import BenchResult, make_result
 from mrta.bench.simulation import SIM_COLUMNS, make_sim_hook
 from mrta.errors import InputError, MrtaWarning
@@ -89,6 +96,11 @@ def build_cases(config: BenchConfig, make_instance: MakeInstance) -> list[Case]:
                 f"(run {case.run}) are the same robots and tasks; give each instance once"
             )
     return cases
+
+
+def _key(case: Case, job: Job) -> RowKey:
+    """:func:`~mrta.bench.records.row_key` of the row this solve will give."""
+    return (case.instance_hash, job.solver, job.objective, case.seed, job.params)
 
 
 def _free_space(config: BenchConfig) -> FreeSpace | None:
@@ -234,9 +246,9 @@ def run_sweep(
                 if (solver, objective) not in left_out:
                     job = Job(len(jobs), solver, objective, params_text(given[solver]))
                     jobs.append((case, job))
-    key_of = {(c.instance_hash, j.solver, j.objective, c.seed, j.params): j.index for c, j in jobs}
+    key_of = {_key(c, j): j.index for c, j in jobs}
     log: ResultsLog | None = None
-    done: set[tuple[str, str, str, int, str]] = set()
+    done: set[RowKey] = set()
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -247,7 +259,7 @@ def run_sweep(
         done = {row_key(r) for r in log.rows}
     todo: dict[int, Group] = {}
     for case, job in jobs:
-        if (case.instance_hash, job.solver, job.objective, case.seed, job.params) not in done:
+        if _key(case, job) not in done:
             todo.setdefault(id(case), (case, []))[1].append(job)
     groups = list(todo.values())
     num_todo = sum(len(g[1]) for g in groups)
