@@ -47,3 +47,12 @@ def test_one_table_per_objective() -> None:
     assert text.index("## Objective: makespan") < text.index("## Objective: distance")
     assert table_cells(res.table("makespan"))[("5", "b")]["p vs best"] == "best"
     assert table_cells(res.table("distance"))[("5", "a")]["p vs best"] == "best"
+
+
+def test_a_weighted_objective_shows_its_value() -> None:
+    """A weighted sum is none of the measured columns: its table gets an objective value."""
+    name = "distance=1,makespan=0.5"
+    rows = [row("a", 40.0, objective=name, objective_value=85.0)]
+    res = make_result(BenchConfig(solvers=["greedy"]), rows, "mrta bench run x")
+    assert table_cells(res.table(name))[("5", "a")]["Objective value"] == "85.00 ± n/a"
+    assert "Objective value" not in res.table("distance")

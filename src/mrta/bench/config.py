@@ -27,11 +27,8 @@ import numpy as np
 
 from mrta.bench.defaults import PAPER_RUNS, PAPER_SIZES, default_solvers
 from mrta.errors import InputError
-from mrta.objectives import COMPONENTS, parse_objective
+from mrta.objectives import parse_objective
 from mrta.solvers import SOLVERS, Budget, make_params
-
-#: The objectives by name (weighted sums such as ``"distance=1,makespan=0.5"`` work too).
-KNOWN_OBJECTIVES = COMPONENTS
 
 
 def _derive_seed(seed: int, size: int, run: int, stream: int) -> int:

@@ -17,6 +17,8 @@ from typing import Protocol
 
 import numpy as np
 
+from mrta.objectives import COMPONENTS
+
 
 class RunRecord(Protocol):
     """What :func:`summarize` needs of one run (``BenchRow`` has it)."""
@@ -255,6 +257,8 @@ def _table_cells(
     if columns is None:
         columns = {name: name for row in summary for name in row.extra}
     extras = list(columns)
+    # a weighted sum is none of the columns: show its value
+    weighted = any(row.objective not in COMPONENTS for row in summary)
     header = [
         "Tasks",
         "Solver",
@@ -262,6 +266,7 @@ def _table_cells(
         "Travel time (s)",
         "Makespan (s)",
         "Mean delivery (s)",
+        *(["Objective value"] if weighted else []),
         *(columns[name] for name in extras),
         "Gap to bound (%)",
         "Runtime (s)",
@@ -286,6 +291,7 @@ def _table_cells(
                 row.travel_time.format(2),
                 row.makespan.format(2),
                 row.delivery.format(2),
+                *([row.value.format(2)] if weighted else []),
                 *[row.extra[name].format(2) if name in row.extra else "" for name in extras],
                 gap,
                 f"{row.runtime.mean:.4f}",
