@@ -35,7 +35,8 @@ def test_defaults_of_the_parser() -> None:
     """Without options: the paper's sizes and runs, the registered default solvers."""
     args = build_parser().parse_args(["bench", "paper"])
     assert (args.sizes, args.runs, args.seed) == ([5, 10, 20], 10, 0)
-    assert args.workers == default_workers() >= 1
+    assert args.workers is None and args.dask is None  # the sweep uses default_workers()
+    assert default_workers() >= 1
     assert args.simulate is None and args.map is None
 
 

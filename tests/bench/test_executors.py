@@ -91,7 +91,9 @@ def test_a_dying_worker_process_gives_one_error_row_on_dask(
     import dask
 
     monkeypatch.setitem(SOLVERS, "dying", DyingGreedy)
-    write_instances(tmp_path, [3, 4])
+    # 6 solves, more than twice the workers: the scheduler queues them and gives each
+    # worker one at a time, so the dying solve is alone on its worker.
+    write_instances(tmp_path, [3, 4, 5])
     config = BenchConfig(
         sources=[str(tmp_path)], solvers=["dying", "greedy"], workers=2, dask="local"
     )
@@ -102,5 +104,7 @@ def test_a_dying_worker_process_gives_one_error_row_on_dask(
         ("greedy", 3, "feasible"),
         ("dying", 4, "error"),
         ("greedy", 4, "feasible"),
+        ("dying", 5, "feasible"),
+        ("greedy", 5, "feasible"),
     ]
     assert res.rows[2].error.startswith("KilledWorker")
