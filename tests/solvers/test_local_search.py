@@ -36,6 +36,7 @@ def _check_valid(st: ls.TourState) -> None:
     fresh.set_tour(st.tour)
     assert np.array_equal(fresh.route, st.route)
     assert np.allclose(fresh.F, st.F) and np.allclose(fresh.R, st.R)
+    assert np.array_equal(fresh.A, st.A)
 
 
 def _random_move(st: ls.TourState, rng: np.random.Generator) -> tuple[int, tuple[int, ...]]:
@@ -54,18 +55,18 @@ def _random_move(st: ls.TourState, rng: np.random.Generator) -> tuple[int, tuple
 def _delta(st: ls.TourState, kind: int, a: tuple[int, ...]) -> float:
     C, m = st.C, st.m
     if kind == ls.MOVE_RELOCATE:
-        return float(ls.delta_relocate(C, m, st.tour, st.pos, a[0], a[1], a[2], bool(a[3])))
+        return float(ls.delta_relocate(C, m, st.tour, st.pos, st.A, a[0], a[1], a[2], bool(a[3])))
     if kind == ls.MOVE_SWAP:
-        return float(ls.delta_swap(C, m, st.tour, st.pos, a[0], a[1]))
+        return float(ls.delta_swap(C, m, st.tour, st.pos, st.A, a[0], a[1]))
     if kind == ls.MOVE_TWO_OPT_STAR:
-        return float(ls.delta_two_opt_star(C, m, st.tour, st.pos, st.route, a[0], a[1]))
+        return float(ls.delta_two_opt_star(C, m, st.tour, st.pos, st.A, st.route, a[0], a[1]))
     if kind == ls.MOVE_OR3:
-        return float(ls.delta_or3(C, m, st.tour, st.pos, a[0], a[1], a[2]))
-    return float(ls.delta_reverse(C, m, st.tour, st.pos, st.route, st.F, st.R, a[0], a[1]))
+        return float(ls.delta_or3(C, m, st.tour, st.pos, st.A, a[0], a[1], a[2]))
+    return float(ls.delta_reverse(C, m, st.tour, st.pos, st.route, st.F, st.R, st.A, a[0], a[1]))
 
 
 def _apply(st: ls.TourState, kind: int, a: tuple[int, ...]) -> None:
-    args = (st.C, st.m, st.tour, st.pos, st.route, st.F, st.R)
+    args = (st.C, st.m, st.tour, st.pos, st.route, st.F, st.R, st.A)
     if kind == ls.MOVE_RELOCATE:
         ls.apply_relocate(*args, a[0], a[1], a[2], bool(a[3]))
     elif kind == ls.MOVE_SWAP:
@@ -108,8 +109,8 @@ def test_relocate_to_an_idle_robot_and_reversed() -> None:
     st = ls.TourState(C, 3)
     st.set_routes([[0, 1, 2], []])
     # string (1, 2) reversed to just after robot 1's depot (node 4): 0 | 2 1
-    d = ls.delta_relocate(C, 3, st.tour, st.pos, 1, 2, 4, True)
-    ls.apply_relocate(C, 3, st.tour, st.pos, st.route, st.F, st.R, 1, 2, 4, True)
+    d = ls.delta_relocate(C, 3, st.tour, st.pos, st.A, 1, 2, 4, True)
+    ls.apply_relocate(C, 3, st.tour, st.pos, st.route, st.F, st.R, st.A, 1, 2, 4, True)
     assert st.routes() == [[0], [2, 1]]
     assert d == pytest.approx((0 + 7 + 3) - (0 + 1 + 1))
 
@@ -122,7 +123,7 @@ def test_local_search_claims_its_true_gain_and_never_worsens(make_costs: MakeCos
         before = st.cost()
         st.push(np.arange(len(st.tour)))
         delta, moves, done = ls.local_search(
-            st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R,
+            st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R, st.A,
             st.queue, st.inq, st.qs, 10**9,
         )  # fmt: skip
         assert done == 1 and moves > 0
@@ -141,7 +142,7 @@ def test_capped_local_search_resumes_and_keeps_count(make_costs: MakeCosts) -> N
     before = st.cost()
     while True:
         delta, _, done = ls.local_search(
-            st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R,
+            st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R, st.A,
             st.queue, st.inq, st.qs, 50,
         )  # fmt: skip
         total += delta
@@ -159,7 +160,7 @@ def test_local_search_removes_and_never_adds_impossible_moves(make_costs: MakeCo
     st, cand_out, cand_in = _state(costs, 3)
     st.push(np.arange(len(st.tour)))
     ls.local_search(
-        st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R,
+        st.C, st.m, cand_out, cand_in, 8, st.tour, st.pos, st.route, st.F, st.R, st.A,
         st.queue, st.inq, st.qs, 10**9,
     )  # fmt: skip
     assert np.isfinite(costs.total_cost(st.routes()))
@@ -172,10 +173,12 @@ def test_giant_costs_big_exceeds_every_finite_plan() -> None:
     S[0, 0] = np.inf
     costs = CostMatrices(S, costs.T, costs.L)
     C, big = ls.giant_costs(costs)
-    assert C[12, 0] == big
+    D = ls.dense_arcs(C)
+    assert D[12, 0] == big == ls.arc(C, 12, 0)
     worst = costs.S[np.isfinite(costs.S)].max() + costs.T.max() * 12
     assert big > worst
-    assert np.all(C[:, 12:] == 0.0)
+    assert np.all(D[:, 12:] == 0.0)
+    assert all(D[u, v] == ls.arc(C, u, v) for u in range(15) for v in range(15))
 
 
 def test_candidate_lists_are_cheapest_first() -> None:
@@ -183,6 +186,7 @@ def test_candidate_lists_are_cheapest_first() -> None:
     costs = euclidean_costs(random_scenario(2, 15, 10, 10, 1))
     C, _ = ls.giant_costs(costs)
     out, inn = ls.candidate_lists(C, 15, 4)
+    C = ls.dense_arcs(C)
     for u in range(17):
         row = C[u, :15].copy()
         if u < 15:
@@ -212,3 +216,51 @@ def test_ruin_recreate_returns_a_valid_tour(make_costs: MakeCosts) -> None:
         assert sorted(out.tolist()) == list(range(33))
         assert out[0] == 30
         st.set_tour(out)
+
+
+def test_near_lists_are_the_nearest_by_the_shorter_direction() -> None:
+    """near_lists(T, k) = the k smallest of min(T[j, k], T[k, j]), diagonal left out."""
+    rng = np.random.default_rng(4)
+    T = rng.random((150, 150))  # over two 64-wide tiles
+    got = ls.near_lists(T, 6)
+    sym = np.minimum(T, T.T) + np.diag(np.full(150, np.inf))
+    assert np.array_equal(got, np.argsort(sym, axis=1, kind="stable")[:, :6])
+
+
+def test_candidate_lists_of_float32_matrices_match_float64() -> None:
+    """Candidate lists read from a float32 T (large instances) agree with float64 ones."""
+    p = random_scenario(3, 200, 100, 100, 2)
+    c64 = euclidean_costs(p, dtype=np.float64)
+    c32 = euclidean_costs(p, dtype=np.float32)
+    a = ls.candidate_lists(ls.giant_costs(c64)[0], 200, 8)
+    b = ls.candidate_lists(ls.giant_costs(c32)[0], 200, 8)
+    # near-ties may swap order after rounding; the chosen sets agree almost everywhere
+    same = np.mean([set(x) == set(y) for x, y in zip(a[0], b[0], strict=True)])
+    assert same > 0.98
+    assert b[1].shape == (203, 8) and b[1][:200].max() < 203
+
+
+def test_large_instance_arcs_read_in_place_agree_with_the_dense_matrix(
+    make_costs: MakeCosts, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Above DENSE_MAX_BYTES arcs come from S and T: same candidates, same exact deltas."""
+    costs = make_costs(4, 70, 11, inf_fraction=0.1)
+    dense, big = ls.giant_costs(costs)
+    monkeypatch.setattr(ls, "DENSE_MAX_BYTES", 0)
+    C, big2 = ls.giant_costs(costs)
+    assert isinstance(C, tuple) and big2 == big and C[0] is costs.T
+    assert np.array_equal(ls.dense_arcs(C), dense)
+    for a, b in zip(ls.candidate_lists(C, 70, 6), ls.candidate_lists(dense, 70, 6), strict=True):
+        assert np.array_equal(a, b)
+    st, _, _ = _state(costs, 2)
+    assert isinstance(st.C, tuple)
+    rng = np.random.default_rng(5)
+    for _ in range(1500):
+        kind, a = _random_move(st, rng)
+        d = _delta(st, kind, a)
+        if not np.isfinite(d):
+            continue
+        before = st.cost()
+        _apply(st, kind, a)
+        _check_valid(st)
+        assert st.cost() - before == pytest.approx(d, abs=1e-6)
