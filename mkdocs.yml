@@ -62,6 +62,7 @@ nav:
   - ROS 2 dispatcher node: ros.md
   - Benchmarks and results: benchmarks.md
   - Ten thousand tasks: scale.md
+  - Benchmark sweeps: sweeps.md
   - Command line: cli.md
   - Robustness and limits: robustness.md
   - API reference:

@@ -1,4 +1,4 @@
-"""Defaults of the paper's experiment, importable without numpy (``mrta bench --help``)."""
+"""Defaults of the benchmark sweeps, importable without numpy (``mrta bench --help``)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,12 @@ PAPER_RUNS = 10
 #: Solvers benchmarked by default, where registered: the paper's three, the improved ACO,
 #: and greedy as the cheap reference.
 PREFERRED_SOLVERS = ("aco", "aco-paper", "pso", "greedy", "milp")
-#: The solver whose proven optima define the gap column.
+#: The solver whose proven bounds define the gap columns.
 OPTIMUM_SOLVER = "milp"
 #: Default output folder of ``mrta bench paper``.
 DEFAULT_OUT_DIR = "bench-paper"
+#: Default output folder of ``mrta bench run``.
+DEFAULT_SWEEP_DIR = "bench-run"
 
 
 def default_solvers() -> list[str]:
