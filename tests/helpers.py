@@ -163,3 +163,10 @@ def write_instances(folder: Path, sizes: list[int], seed: int = 0) -> list[Path]
         write_instance(paper_scenario(size, seed + k), path)
         paths.append(path)
     return paths
+
+
+class DistanceOnlyGreedy(Greedy):
+    """Greedy registered as a solver that can minimise only the total distance."""
+
+    name: ClassVar[str] = "distance-only"
+    objectives: ClassVar[frozenset[str]] = frozenset({"distance"})

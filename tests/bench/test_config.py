@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from helpers import DistanceOnlyGreedy
 
 from mrta.bench.config import (
     BenchConfig,
@@ -15,6 +16,7 @@ from mrta.bench.config import (
     supports,
 )
 from mrta.errors import InputError
+from mrta.solvers import SOLVERS
 
 
 def test_sources_and_seeds_parse() -> None:
@@ -50,12 +52,16 @@ def test_a_folder_gives_its_json_files_by_name(tmp_path: Path) -> None:
         instance_files(tmp_path / "empty")
 
 
-def test_objectives_are_named_canonically_and_pairs_checked() -> None:
-    """Objective text becomes its canonical name; milp cannot minimise makespan."""
-    cfg = BenchConfig(solvers=["greedy", "milp"], objectives=["distance", "makespan=2"])
+def test_objectives_are_named_canonically_and_pairs_checked(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Objective text becomes its canonical name; a distance-only solver is flagged for makespan."""
+    monkeypatch.setitem(SOLVERS, "distance-only", DistanceOnlyGreedy)
+    cfg = BenchConfig(solvers=["greedy", "distance-only"], objectives=["distance", "makespan=2"])
     assert cfg.objectives == ("distance", "makespan")
-    assert cfg.unsupported() == [("milp", "makespan")]
-    assert supports("greedy", "distance=1,makespan=0.5") and not supports("milp", "delivery")
+    assert cfg.unsupported() == [("distance-only", "makespan")]
+    assert supports("greedy", "distance=1,makespan=0.5") and supports("milp", "delivery")
+    assert not supports("distance-only", "delivery")
     with pytest.raises(InputError, match="objectives repeat"):
         BenchConfig(objectives=["distance", "distance=3"])
     with pytest.raises(InputError, match="unknown"):

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from helpers import RaisingGreedy, read_csv, run_cli, write_instances
+from helpers import DistanceOnlyGreedy, RaisingGreedy, read_csv, run_cli, write_instances
 
 import mrta
 from mrta.bench import BenchConfig, read_results_csv, run_paper_bench, run_sweep
@@ -78,24 +78,31 @@ def test_paper_preset_is_bench_run_on_paper_instances(tmp_path: Path) -> None:
     assert strip(read_csv(a / "results.csv")) == strip(read_csv(b / "results.csv"))
 
 
-def test_milp_in_the_sweep_gives_gaps_per_instance_and_objective(tmp_path: Path) -> None:
-    """With milp: distance rows get a gap to its bound, time objectives (no milp) none."""
+def test_milp_in_the_sweep_gives_gaps_per_instance_and_objective(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With milp every row gets a gap to milp's bound for its objective; pairs a solver
+    cannot minimise are left out with a warning."""
+    monkeypatch.setitem(SOLVERS, "distance-only", DistanceOnlyGreedy)
     write_instances(tmp_path, [4, 5])
     config = BenchConfig(
-        sources=[str(tmp_path)], solvers=["greedy", "milp"], objectives=["distance", "makespan"]
+        sources=[str(tmp_path)],
+        solvers=["greedy", "milp", "distance-only"],
+        objectives=["distance", "makespan"],
     )
-    with pytest.warns(MrtaWarning, match="'milp' cannot minimise objective 'makespan'"):
+    with pytest.warns(MrtaWarning, match="'distance-only' cannot minimise objective 'makespan'"):
         res = run_sweep(config)
     assert {(r.solver, r.objective) for r in res.rows} == {
         ("greedy", "distance"),
         ("milp", "distance"),
+        ("distance-only", "distance"),
         ("greedy", "makespan"),
+        ("milp", "makespan"),
     }
     for r in res.rows:
-        if r.objective == "distance":
-            assert r.gap_to_bound_pct is not None and r.gap_to_bound_pct >= 0
-        else:
-            assert r.gap_to_bound_pct is None
+        assert r.gap_to_bound_pct is not None and r.gap_to_bound_pct >= 0
+        if r.solver == "milp":
+            assert r.gap_to_bound_pct == pytest.approx(0.0, abs=1e-6)
 
 
 def test_a_raising_solver_gives_one_error_row_and_the_sweep_goes_on(
