@@ -387,6 +387,14 @@ def _task_succ(tour: np.ndarray, m: int) -> np.ndarray:
 _warmed_up = False
 
 
+def _tiny() -> tuple[CostMatrices, ACOParams]:
+    """A tiny problem and colony that run every kernel once (warm-up)."""
+    rng = np.random.default_rng(0)
+    n, m = 2, 7
+    costs = CostMatrices(rng.random((n, m)), rng.random((m, m)), rng.random(m))
+    return costs, ACOParams(ants=2, iterations=3, stall=1, candidates=4)
+
+
 def warm_up() -> float:
     """Load the compiled kernels (compiling them on a fresh machine); seconds taken.
 
@@ -400,10 +408,7 @@ def warm_up() -> float:
     if _warmed_up:
         return 0.0
     t0 = time.perf_counter()
-    rng = np.random.default_rng(0)
-    n, m = 2, 7
-    costs = CostMatrices(rng.random((n, m)), rng.random((m, m)), rng.random(m))
-    params = ACOParams(ants=2, iterations=3, stall=1, candidates=4)
+    costs, params = _tiny()
     _Colony(costs, params, 0, Budget(None)).run()
     _warmed_up = True
     return time.perf_counter() - t0
@@ -422,12 +427,9 @@ def warm_up_timed() -> float:
     if _timed_warmed_up:
         return 0.0
     t0 = time.perf_counter()
-    rng = np.random.default_rng(0)
-    n, m = 2, 7
-    costs = CostMatrices(rng.random((n, m)), rng.random((m, m)), rng.random(m))
-    params = ACOParams(ants=2, iterations=3, stall=1, candidates=4)
+    costs, params = _tiny()
     for objective in ("makespan", "delivery"):
-        ev = CostEvaluator(costs, objective, speed=np.ones(n))
+        ev = CostEvaluator(costs, objective)
         TimedColony(costs, params, 0, Budget(None), ev, None).run()
     _timed_warmed_up = True
     return time.perf_counter() - t0
