@@ -113,3 +113,19 @@ def test_greedy_checks_the_clock_and_still_returns_a_valid_plan() -> None:
     assert cut.cost == pytest.approx(costs.total_cost(cut.routes))
     none_left = Greedy().solve(costs, GreedyParams(), 0, _CutAfter(0))
     assert_valid_routes(costs, none_left.routes)  # every task appended
+
+
+def test_no_time_for_the_tables_gives_a_quick_valid_plan(monkeypatch: pytest.MonkeyPatch) -> None:
+    """When the tables would not fit in the time left, greedy appends every task and says so."""
+    import mrta
+    from mrta.solvers import greedy
+
+    problem = mrta.paper_scenario(30, seed=2)
+    monkeypatch.setattr(greedy, "TABLE_SECONDS_PER_CELL", 1e6)
+    quick = mrta.solve(problem, "greedy", time_limit=5.0)
+    assert quick.status == "time_limit"
+    assert sorted(t for r in quick.plan.routes.values() for t in r) == sorted(
+        t.id for t in problem.tasks
+    )
+    full = mrta.solve(problem, "greedy")  # no limit: the tables are always built
+    assert full.status == "feasible" and full.cost <= quick.cost + 1e-9

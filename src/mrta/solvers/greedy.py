@@ -69,7 +69,9 @@ def _insert(costs: CostMatrices, budget: Budget | None) -> tuple[list[list[int]]
     n, m = S.shape
     if m == 0:
         return [[] for _ in range(n)], False
-    if budget is not None and budget.exhausted():  # before the tasks x nodes tables
+    if budget is not None and (
+        budget.exhausted() or budget.remaining() < _table_seconds(m, n)
+    ):  # no time for the tasks x nodes tables
         routes: list[list[int]] = [[] for _ in range(n)]
         return (routes, True) if append_rest(costs, routes, np.ones(m, dtype=bool)) else None
     # Nodes 0..n-1 are robot starts, n..n+m-1 tasks; succ is -1 at a route's end.
@@ -136,6 +138,17 @@ def _routes(succ: np.ndarray, n: int) -> list[list[int]]:
     return routes
 
 
+#: Seconds per cell to build the two ``(m, n + m)`` tables of :func:`_insert`:
+#: filling fresh memory dominates (4.6 s for 10 000 tasks x 100 robots on the
+#: development machine, 1.0e8 cells).
+TABLE_SECONDS_PER_CELL = 4.6e-8
+
+
+def _table_seconds(m: int, n: int) -> float:
+    """Estimated seconds to build the tables of :func:`_insert` for ``m`` tasks, ``n`` robots."""
+    return TABLE_SECONDS_PER_CELL * m * (n + m)
+
+
 def append_rest(costs: CostMatrices, routes: list[list[int]], todo: np.ndarray) -> bool:
     """Append the tasks marked in ``todo`` to ``routes``, each where that is cheapest.
 
@@ -145,15 +158,16 @@ def append_rest(costs: CostMatrices, routes: list[list[int]], todo: np.ndarray) 
     appended with a finite-cost move.
     """
     S, T = costs.S, costs.T
-    n = S.shape[0]
-    last = [route[-1] if route else -1 for route in routes]
-    for u in np.flatnonzero(todo):
-        enter = np.array([S[i, u] if last[i] < 0 else T[last[i], u] for i in range(n)])
+    last = np.array([route[-1] if route else -1 for route in routes], dtype=np.int64)
+    at_start = last < 0
+    for u in np.flatnonzero(todo).tolist():
+        enter = np.where(at_start, S[:, u], T[np.maximum(last, 0), u])
         i = int(np.argmin(enter))
         if not np.isfinite(enter[i]):
             return False
-        routes[i].append(int(u))
-        last[i] = int(u)
+        routes[i].append(u)
+        last[i] = u
+        at_start[i] = False
     return True
 
 
