@@ -45,6 +45,11 @@ _TASK_KEYS = {"id", "pickup", "dropoff", "skills", "pickup_service", "dropoff_se
 
 def _point(value: Any, where: str) -> Point:
     """Return ``value`` as a finite 2-D point or raise naming ``where``."""
+    if type(value) in (list, tuple) and len(value) == 2:  # the common case, checked fast
+        x, y = value
+        plain = type(x) is float and type(y) is float
+        if plain and abs(x) <= MAX_COORDINATE_M and abs(y) <= MAX_COORDINATE_M:  # not NaN
+            return x, y
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
@@ -64,6 +69,8 @@ def _point(value: Any, where: str) -> Point:
 
 def _seconds(value: Any, where: str) -> float:
     """Return ``value`` as a finite number of seconds >= 0 or raise naming ``where``."""
+    if type(value) in (float, int) and 0 <= value <= MAX_DURATION_S:  # the common case
+        return float(value)
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InputError(f"{where} must be a number of seconds, got {value!r}")
     try:
@@ -79,6 +86,8 @@ def _seconds(value: Any, where: str) -> float:
 
 def _skills(value: Any, where: str) -> tuple[str, ...]:
     """Return ``value`` as a sorted tuple of distinct non-empty strings."""
+    if type(value) in (list, tuple) and not value:  # the common case: no skills
+        return ()
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, set, frozenset)):
         raise InputError(f"{where}: skills must be a list of strings, got {value!r}")
     out = set()
