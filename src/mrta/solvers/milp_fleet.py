@@ -460,6 +460,56 @@ class RouteColumns:
 # -- running HiGHS -------------------------------------------------------------
 
 
+def _members(subset: np.ndarray, m: int) -> np.ndarray:
+    """``(columns, m)`` 0/1 array: does the column with task bit mask ``subset[c]`` hold task j?"""
+    return np.asarray((subset[:, None] >> np.arange(m)[None, :]) & 1)
+
+
+def _partition_model(
+    m: int,
+    n: int,
+    member: np.ndarray,
+    robot: np.ndarray,
+    finish: np.ndarray,
+    has_z: bool,
+    cap_rows: Sequence[tuple[np.ndarray, float]],
+) -> tuple[csc_matrix, np.ndarray, np.ndarray]:
+    """Rows of a set-partitioning model over route columns: matrix, row lower and upper bounds.
+
+    Column ``c`` is robot ``robot[c]`` serving the tasks ``j`` with ``member[c, j]``;
+    every task is in exactly one chosen column, every robot has at most one;
+    with ``has_z`` a last column ``z`` (the makespan) with ``finish[c] y[c] <= z``
+    per robot; each ``(values, cap)`` of ``cap_rows`` adds ``sum values[c] y[c] <= cap``.
+    """
+    nc = len(robot)
+    rr, tt = np.nonzero(member)
+    rows = [tt, m + robot]
+    index = [rr, np.arange(nc)]
+    vals = [np.ones(len(rr)), np.ones(nc)]
+    row_lo = [np.ones(m), np.full(n, -np.inf)]
+    row_up = [np.ones(m), np.ones(n)]
+    num_rows = m + n
+    if has_z:
+        rows += [num_rows + robot, num_rows + np.arange(n)]
+        index += [np.arange(nc), np.full(n, nc)]
+        vals += [finish, -np.ones(n)]
+        row_lo.append(np.full(n, -np.inf))
+        row_up.append(np.zeros(n))
+        num_rows += n
+    for values, cap in cap_rows:
+        rows.append(np.full(nc, num_rows))
+        index.append(np.arange(nc))
+        vals.append(values)
+        row_lo.append(np.array([-np.inf]))
+        row_up.append(np.array([within_cap(cap)]))
+        num_rows += 1
+    mat = coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(index))),
+        shape=(num_rows, nc + int(has_z)),
+    ).tocsc()
+    return mat, np.concatenate(row_lo), np.concatenate(row_up)
+
+
 def _highs(
     params: MILPParams,
     mat: csc_matrix,
@@ -788,32 +838,9 @@ def solve_partition(
     robot, finish, col_cost = cols.robot[sel], cols.finish[sel], cols.cost[sel]
     nc = len(sel)
     num_cols = nc + int(has_z)
-    member = (cols.subset[sel, None] >> np.arange(m)[None, :]) & 1
-    rr, tt = np.nonzero(member)
-    rows = [tt, m + robot]
-    index = [rr, np.arange(nc)]
-    vals = [np.ones(len(rr)), np.ones(nc)]
-    row_lo = [np.ones(m), np.full(n, -np.inf)]
-    row_up = [np.ones(m), np.ones(n)]
-    num_rows = m + n
-    if has_z:
-        rows += [num_rows + robot, num_rows + np.arange(n)]
-        index += [np.arange(nc), np.full(n, nc)]
-        vals += [finish, -np.ones(n)]
-        row_lo.append(np.full(n, -np.inf))
-        row_up.append(np.zeros(n))
-        num_rows += n
-    if "distance" in caps:
-        rows.append(np.full(nc, num_rows))
-        index.append(np.arange(nc))
-        vals.append(col_cost / a)
-        row_lo.append(np.array([-np.inf]))
-        row_up.append(np.array([within_cap(caps["distance"])]))
-        num_rows += 1
-    mat = coo_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(index))),
-        shape=(num_rows, num_cols),
-    ).tocsc()
+    member = _members(cols.subset[sel], m)
+    cap_rows = [(col_cost / a, caps["distance"])] if "distance" in caps else []
+    mat, row_lo, row_up = _partition_model(m, n, member, robot, finish, has_z, cap_rows)
     if pure:
         cost = np.zeros(num_cols)  # feasibility during the bisection
     elif has_z:
@@ -822,16 +849,7 @@ def solve_partition(
         cost = col_cost.copy()
     col_upper = np.concatenate([np.ones(nc), [np.inf] if has_z else []])
     integrality = np.concatenate([np.ones(nc), [0] if has_z else []])
-    h = _highs(
-        params,
-        mat,
-        np.concatenate(row_lo),
-        np.concatenate(row_up),
-        cost,
-        0.0,
-        col_upper,
-        integrality,
-    )
+    h = _highs(params, mat, row_lo, row_up, cost, 0.0, col_upper, integrality)
     search.watch(h)
 
     def vector(routes: Sequence[Sequence[int]]) -> np.ndarray | None:
@@ -1051,40 +1069,20 @@ def solve_labels(
     has_z = ev.w_makespan > 0
     num_cols = nc + int(has_z)
     robot = cols.robot[sel]
-    member = (cols.subset[sel, None] >> np.arange(m)[None, :]) & 1
-    rr, tt = np.nonzero(member)
-    rows = [tt, m + robot]
-    index = [rr, np.arange(nc)]
-    vals = [np.ones(len(rr)), np.ones(nc)]
-    row_lo = [np.ones(m), np.full(n, -np.inf)]
-    row_up = [np.ones(m), np.ones(n)]
-    num_rows = m + n
-    if has_z:
-        rows += [num_rows + robot, num_rows + np.arange(n)]
-        index += [np.arange(nc), np.full(n, nc)]
-        vals += [cols.finish[sel], -np.ones(n)]
-        row_lo.append(np.full(n, -np.inf))
-        row_up.append(np.zeros(n))
-        num_rows += n
-    for name, values in (("distance", cols.distance), ("delivery", cols.delivery)):
-        if name in caps:
-            rows.append(np.full(nc, num_rows))
-            index.append(np.arange(nc))
-            vals.append(values[sel])
-            row_lo.append(np.array([-np.inf]))
-            row_up.append(np.array([within_cap(caps[name])]))
-            num_rows += 1
-    mat = coo_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(index))),
-        shape=(num_rows, num_cols),
-    ).tocsc()
+    cap_rows = [
+        (values[sel], caps[name])
+        for name, values in (("distance", cols.distance), ("delivery", cols.delivery))
+        if name in caps
+    ]
+    member = _members(cols.subset[sel], m)
+    mat, row_lo, row_up = _partition_model(m, n, member, robot, cols.finish[sel], has_z, cap_rows)
     cost = ev.w_distance * cols.distance[sel] + ev.w_delivery * cols.delivery[sel]
     cost = np.concatenate([cost, [ev.w_makespan] if has_z else []])
     h = _highs(
         params,
         mat,
-        np.concatenate(row_lo),
-        np.concatenate(row_up),
+        row_lo,
+        row_up,
         cost,
         0.0,
         np.concatenate([np.ones(nc), [np.inf] if has_z else []]),
