@@ -17,6 +17,7 @@ from PIL import Image
 
 from mrta.errors import InputError
 from mrta.problem import Problem
+from mrta.sim.render import save_gif
 
 if TYPE_CHECKING:
     from mrta.dispatch.run import RunResult
@@ -105,17 +106,7 @@ def animate_run(
             ax.draw_artist(artist)
         canvas.blit(fig.bbox)
         frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()))
-    palette = frames[-1].quantize(colors=64)
-    images = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
-    images[0].save(
-        str(path),
-        save_all=True,
-        append_images=images[1:],
-        duration=max(20, round(1000 / fps)),
-        loop=0,
-        optimize=True,
-    )
-    return len(images)
+    return save_gif(frames, path, fps)
 
 
 def _marker(kind: str) -> Any:

@@ -218,8 +218,15 @@ def animate(
             ax.draw_artist(artist)
         canvas.blit(fig.bbox)
         frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()))
-    # one palette for the whole film (from the last frame, which holds every
-    # trail) is much faster than quantizing each frame on its own
+    return save_gif(frames, path, fps)
+
+
+def save_gif(frames: list[Any], path: str | Path, fps: float) -> int:
+    """Write PIL ``frames`` as a looping GIF at ``fps``; return the number of frames.
+
+    One palette for the whole film (from the last frame, which holds every
+    trail) is much faster than quantizing each frame on its own.
+    """
     palette = frames[-1].quantize(colors=64)
     images = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     images[0].save(
