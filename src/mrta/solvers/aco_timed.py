@@ -103,6 +103,7 @@ class TimedColony:
         self.best_key = (math.inf, math.inf)
         self.current: list[list[int]] | None = None
         self.current_key = (math.inf, math.inf)
+        self.current_summed = math.inf  # the current plan's value without its makespan term
         self.history: list[float] = []
 
     # -- pieces -------------------------------------------------------------
@@ -235,18 +236,20 @@ class TimedColony:
         wake = np.array([j for i in changed for j in rebuilt[i]], dtype=np.int64)
         routes, _ = self._improve(rebuilt, wake)
         key = self._key(routes)
-        threshold = ACCEPT * max(0.0, 1.0 - frac) * self._summed(self.current)
+        threshold = ACCEPT * max(0.0, 1.0 - frac) * self.current_summed
         if self.ev.better(key, self.current_key) or key[0] < self.current_key[0] + threshold:
-            self.current, self.current_key = routes, key
+            self._set_current(routes, key)
         return self._offer(routes)
 
-    def _summed(self, routes: list[list[int]]) -> float:
-        """The part of the objective value that sums over tasks (all but the makespan)."""
+    def _set_current(self, routes: list[list[int]], key: tuple[float, float]) -> None:
+        """Make ``routes`` the plan ruin and recreate starts from."""
+        self.current, self.current_key = routes, key
         ev = self.ev
         if ev.w_makespan == 0.0:
-            return abs(self._key(routes)[0])
-        d, _, total = ev.components(routes)
-        return ev.w_distance * d + ev.w_delivery * total
+            self.current_summed = abs(key[0])
+        else:  # the summed terms only: a worse makespan is no small step
+            d, _, total = ev.components(routes)
+            self.current_summed = ev.w_distance * d + ev.w_delivery * total
 
     # -- main loop ------------------------------------------------------------
 
@@ -270,7 +273,7 @@ class TimedColony:
         routes, _ = self._improve(start)
         self._offer(routes)
         assert self.best is not None
-        self.current, self.current_key = self.best, self.best_key
+        self._set_current(self.best, self.best_key)
         stall = 0
         it = 0
         while it < p.iterations and not self.budget.exhausted():
@@ -281,7 +284,7 @@ class TimedColony:
             improved = self.ev.better(self.best_key, before)
             ant_key = self._key(ant)
             if self.ev.better(ant_key, self.current_key):
-                self.current, self.current_key = ant, ant_key
+                self._set_current(ant, ant_key)
             for _ in range(RUINS_PER_ANT * int(p.ants)):
                 if self.budget.exhausted():
                     break
