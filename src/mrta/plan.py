@@ -200,6 +200,8 @@ def evaluate(
     index_routes = plan.to_indices(problem)
     ev = evaluator_for(problem, costs, objective)
     robots = {}
+    robot_of: dict[int, str] = {}
+    makespan = delivery = 0.0
     for i, (robot, route) in enumerate(zip(problem.robots, index_routes, strict=True)):
         for j in route:
             if not ev.allowed[i, j]:
@@ -208,21 +210,25 @@ def evaluate(
                     f"plan: robot {robot.id!r} lacks skill(s) "
                     f"{sorted(set(task.skills) - set(robot.skills))} needed by task {task.id!r}"
                 )
-        dist, finish, _ = ev.route_stats(i, route)
+        dist, finish, completions = ev.route_stats(i, route)
         if not math.isfinite(dist):
             raise InputError(
                 f"plan: robot {robot.id!r} {_impossible_leg(problem, costs, i, route)}"
             )
         robots[robot.id] = RobotStats(dist, dist / robot.speed, len(route), finish)
-    dist, makespan, delivery = ev.components(index_routes)
-    arrive, done = ev.schedule(index_routes)
-    schedule = {}
-    for robot, route in zip(problem.robots, index_routes, strict=True):
+        delivery += completions
+        if route:
+            makespan = max(makespan, finish)
         for j in route:
-            schedule[problem.tasks[j].id] = TaskTimes(robot.id, float(arrive[j]), float(done[j]))
-    schedule = {t.id: schedule[t.id] for t in problem.tasks}
+            robot_of[j] = robot.id
+    dist = float(sum(s.distance for s in robots.values()))
+    arrive, done = ev.schedule(index_routes)
+    schedule = {
+        t.id: TaskTimes(robot_of[j], float(arrive[j]), float(done[j]))
+        for j, t in enumerate(problem.tasks)
+    }
     return Evaluation(
-        total_distance=float(sum(s.distance for s in robots.values())),
+        total_distance=dist,
         robots=robots,
         makespan=makespan,
         metric=costs.metric,
