@@ -454,7 +454,6 @@ def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evalua
             if not isinstance(entry, dict):
                 continue
             if entry.get("robot") != times.robot:
-                checks.append((f"robot of {tid!r}", None, 0.0))
                 warnings.warn(
                     f"the plan file's schedule gives task {tid!r} to {entry.get('robot')!r}, "
                     f"its route to {times.robot!r}",
