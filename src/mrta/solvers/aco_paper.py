@@ -281,7 +281,7 @@ class PaperACO:
             return SolverOutput([[] for _ in range(n)], 0.0, status="optimal")
         timed = not evaluator.is_distance
         if timed:
-            _, _, L_, inv_v, ready, tt, allowed, W = rs.kernel_arrays(evaluator)
+            times = rs.time_arrays(evaluator)
         rng = np.random.default_rng(seed)
         S, T = costs.S, costs.T
         L_sum = float(costs.L.sum())
@@ -313,7 +313,7 @@ class PaperACO:
             _construct(w_assign, w_seq, S, T, L_sum, u_assign, u_seq, robot_of, order, counts, cost)
             if timed:
                 robot = np.array([np.repeat(np.arange(n), c) for c in counts], dtype=np.int64)
-                cost[:] = rs.sequence_values(order, robot, S, T, L_, inv_v, ready, tt, allowed, W)
+                cost[:] = rs.sequence_values(order, robot, S, T, *times)
             a = int(np.argmin(cost))
             if cost[a] < best_cost:
                 best_cost = float(cost[a])

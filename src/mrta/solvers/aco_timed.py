@@ -268,7 +268,7 @@ class TimedColony:
             return SolverOutput([[] for _ in range(n)], self.ev.value([[]] * n), status="optimal")
         start = usable_initial(self.initial, self.ev)
         if start is None:
-            start, _ = exact_insertion(self.ev, self.budget)
+            start, _ = exact_insertion(self.ev, self.budget, self.arrays)
         self._offer(start)
         routes, _ = self._improve(start)
         self._offer(routes)

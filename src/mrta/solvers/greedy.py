@@ -216,15 +216,20 @@ class Greedy:
 
 
 def exact_insertion(
-    evaluator: CostEvaluator, budget: Budget | None = None
+    evaluator: CostEvaluator,
+    budget: Budget | None = None,
+    arrays: rs.KernelArrays | None = None,
 ) -> tuple[list[list[int]], str]:
     """Global cheapest insertion priced by ``evaluator``'s objective; routes and status.
 
     When ``budget`` runs out, the tasks left are inserted in index order
-    (status ``"time_limit"`` or ``"interrupted"``).
+    (status ``"time_limit"`` or ``"interrupted"``). ``arrays`` are the
+    evaluator's :func:`~mrta.solvers.route_search.kernel_arrays` if the caller
+    has them already.
     """
     n, m = evaluator.costs.num_robots, evaluator.costs.num_tasks
-    arrays = rs.kernel_arrays(evaluator)
+    if arrays is None:
+        arrays = rs.kernel_arrays(evaluator)
     R, K = rs.to_arrays([[] for _ in range(n)], n, m)
     tasks = np.arange(m, dtype=np.int64)
     status = "feasible"

@@ -140,10 +140,8 @@ def swarm_values(
     """Objective value of every decoded particle (``inf``: impossible move or missing skill)."""
     if evaluator.is_distance:
         return swarm_costs(costs, order, robot)
-    _, _, L, inv_v, ready, tt, allowed, W = rs.kernel_arrays(evaluator)
-    return np.asarray(
-        rs.sequence_values(order, robot, costs.S, costs.T, L, inv_v, ready, tt, allowed, W)
-    )
+    times = rs.time_arrays(evaluator)  # no copy of a matrix: cheap on every iteration
+    return np.asarray(rs.sequence_values(order, robot, costs.S, costs.T, *times))
 
 
 def routes_of(order: np.ndarray, robot: np.ndarray, num_robots: int) -> list[list[int]]:

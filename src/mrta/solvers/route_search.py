@@ -39,11 +39,13 @@ from mrta.objectives import CostEvaluator
 EPS = 1e-9
 
 
-def kernel_arrays(
-    ev: CostEvaluator, big: float | None = None
-) -> tuple[
+#: What :func:`kernel_arrays` returns: ``(S, T, L, inv_speed, ready, task_time, allowed, weights)``.
+KernelArrays = tuple[
     np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray
-]:
+]
+
+
+def kernel_arrays(ev: CostEvaluator, big: float | None = None) -> KernelArrays:
     """``(S, T, L, inv_speed, ready, task_time, allowed, weights)`` for the kernels.
 
     Infinite entries of ``S`` and ``T`` become ``big`` (default: ten times a
@@ -62,16 +64,23 @@ def kernel_arrays(
     S[~np.isfinite(S)] = big
     T[~np.isfinite(T)] = big
     np.fill_diagonal(T, big)
-    weights = np.array([ev.w_distance, ev.w_makespan, ev.w_delivery])
+    return (S, T, *time_arrays(ev))
+
+
+def time_arrays(
+    ev: CostEvaluator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(L, inv_speed, ready, task_time, allowed, weights)``: the kernels' arrays but ``S``, ``T``.
+
+    No copy of a cost matrix is made, so this is cheap to call.
+    """
     return (
-        S,
-        T,
-        L,
+        np.asarray(ev.costs.L, dtype=np.float64),
         1.0 / np.asarray(ev.speed, dtype=np.float64),
         np.asarray(ev.ready, dtype=np.float64),
         np.asarray(ev.task_time, dtype=np.float64),
         np.asarray(ev.allowed, dtype=np.bool_),
-        weights,
+        np.array([ev.w_distance, ev.w_makespan, ev.w_delivery]),
     )
 
 
