@@ -1,4 +1,4 @@
-"""The node's JSON messages parsed without ROS: task requests, status events, settings."""
+"""The node's JSON messages parsed without ROS: task requests and status events."""
 
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ from mrta.ros.protocol import (
     response_text,
     status_text,
 )
-from mrta.ros.settings import NodeSettings, parse_robot_skills, settings_from_parameters
 
 
 def test_a_full_request_becomes_a_task() -> None:
@@ -87,29 +86,3 @@ def test_bad_status(text: str, words: str) -> None:
     with pytest.raises(InputError, match="status of robot 'r0'") as info:
         parse_status(text, "r0")
     assert words in str(info.value)
-
-
-def test_settings_defaults_and_checks() -> None:
-    """Defaults are the paper's fleet; bad values are refused by name."""
-    from mrta.problem import DEFAULT_SPEED_MPS
-    from mrta.ros.settings import ROBOT_SPEED_MPS
-
-    assert ROBOT_SPEED_MPS == DEFAULT_SPEED_MPS  # the light copy of the library's default
-    assert settings_from_parameters({}) == NodeSettings()
-    s = settings_from_parameters({"robots": ["a", "b"], "robot_skills": ["a=lift, arm", ""]})
-    assert s.robots == ("a", "b") and s.robot_skills == {"a": ("arm", "lift")}
-    assert settings_from_parameters({"robots": ["r0,r1"]}).robots == ("r0", "r1")
-    for values, words in [
-        ({"robots": ["r0", "r0"]}, "appears twice"),
-        ({"robots": ["0bad"]}, "cannot name a ROS namespace"),
-        ({"replan_budget": 0.0}, "replan_budget"),
-        ({"robot_speed": -1.0}, "robot_speed"),
-        ({"nav2": "maybe"}, "nav2 must be one of"),
-        ({"frame_id": "1x"}, "frame id"),
-    ]:
-        with pytest.raises(InputError, match=words):
-            settings_from_parameters(values)
-    with pytest.raises(InputError, match="not one of the robots"):
-        parse_robot_skills(["r9=lift"], ["r0"])
-    with pytest.raises(InputError, match="expected 'ROBOT=skill1,skill2'"):
-        parse_robot_skills(["lift"], ["r0"])

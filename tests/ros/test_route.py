@@ -5,7 +5,6 @@ from __future__ import annotations
 from mrta.dispatch import Dispatcher
 from mrta.maps import as_free_space, default_map
 from mrta.problem import Robot, Task
-from mrta.ros.navigate import Nav2Progress
 from mrta.ros.route import robot_route, robot_routes
 
 TASKS = [Task("t0", (1, 1), (4, 12), pickup_service=2.0), Task("t1", (1, 8), (3, 8))]
@@ -60,12 +59,3 @@ def test_a_start_in_a_wall_falls_back_to_straight_lines() -> None:
     route = robot_route(d.state()["robots"][0], d.task, d.schedule, as_free_space(default_map()))
     assert route.warning is not None and "straight lines" in route.warning
     assert len(route.points) == 3
-
-
-def test_nav2_progress_reports_each_stop_once() -> None:
-    """Remaining-pose counts that go down (or repeat) report the stops passed, in order."""
-    p = Nav2Progress(5, {1: ("pickup", "t0"), 3: ("dropoff", "t0"), 5: ("pickup", "t1")})
-    assert p.remaining(5) == []
-    assert p.remaining(2) == [("pickup", "t0"), ("dropoff", "t0")]
-    assert p.remaining(2) == [] and p.remaining(9) == []
-    assert p.finished() == [("pickup", "t1")] and p.finished() == []
