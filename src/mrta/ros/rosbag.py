@@ -204,7 +204,7 @@ def read_rosbag(folder: str | Path) -> dict[str, BagPath]:
                     for p in msg.poses
                 ]
                 out[conn.topic] = BagPath(conn.topic, msg.header.frame_id, int(stamp), poses)
-    except ReaderError as exc:
+    except (ReaderError, FileNotFoundError) as exc:  # rosbags: no folder or no metadata.yaml
         raise InputError(f"cannot read bag {str(folder)!r}: {exc}") from None
     return out
 
