@@ -17,6 +17,9 @@ from pathlib import Path
 import pytest
 from ros_helpers import DOMAIN_IDS, Ros
 
+from mrta.plan import Plan
+from mrta.problem import Problem
+
 
 @pytest.fixture(scope="session")
 def ros_domain() -> Iterator[int]:
@@ -56,3 +59,13 @@ def ros(ros_domain: int) -> Iterator[Ros]:
         yield r
     finally:
         r.close()
+
+
+@pytest.fixture(scope="module")
+def planned() -> tuple[Problem, Plan]:
+    """Paper scenario, 6 tasks, seed 3, planned by the paper's ACO (for the export tests)."""
+    from mrta.generate import paper_scenario
+    from mrta.result import solve
+
+    problem = paper_scenario(6, seed=3)
+    return problem, solve(problem, "aco-paper", seed=3, params={"iterations": 10}).plan

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import doctest
+import math
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,7 @@ import mrta.ros.poses
 from mrta.generate import paper_scenario
 from mrta.result import solve
 from mrta.ros import export_nav2, load_mission
-from mrta.ros.mission import MissionError
+from mrta.ros.mission import MissionError, quaternion_to_yaw, yaw_to_quaternion
 
 
 @pytest.fixture
@@ -55,6 +56,15 @@ def test_missing_mission(tmp_path: Path) -> None:
     """A folder without mission.yaml is reported."""
     with pytest.raises(MissionError, match=r"holds no mission\.yaml"):
         load_mission(tmp_path)
+
+
+def test_quaternion_round_trip() -> None:
+    """yaw -> quaternion -> yaw is the identity on (-pi, pi]; quaternions are unit."""
+    for k in range(-15, 16):
+        yaw = k * math.pi / 15.5
+        q = yaw_to_quaternion(yaw)
+        assert math.isclose(sum(c * c for c in q), 1.0)
+        assert quaternion_to_yaw(*q) == pytest.approx(yaw)
 
 
 @pytest.mark.parametrize("module", [mission, mrta.ros.poses])

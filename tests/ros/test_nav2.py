@@ -1,58 +1,22 @@
-"""Nav2 waypoint files and the rosbag2 export: round trips and errors."""
+"""Nav2 waypoint files: one robot's file, the mission folder, and what is refused."""
 
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import pytest
 import yaml
 
-from mrta.errors import InputError, MrtaWarning, OutputError
+from mrta.errors import InputError, OutputError
 from mrta.generate import paper_scenario
 from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
 from mrta.problem import Problem, Robot, Task
-from mrta.result import solve
-from mrta.ros import (
-    bag_info,
-    export_nav2,
-    export_rosbag,
-    load_mission,
-    read_rosbag,
-    ros_namespace,
-    waypoint_poses,
-)
-from mrta.ros.mission import quaternion_to_yaw, yaw_to_quaternion
-
-
-@pytest.fixture(scope="module")
-def planned() -> tuple[Problem, Plan]:
-    """Paper scenario, 6 tasks, seed 3, planned by the paper's ACO."""
-    problem = paper_scenario(6, seed=3)
-    return problem, solve(problem, "aco-paper", seed=3, params={"iterations": 10}).plan
-
-
-def test_poses_face_the_next_point() -> None:
-    """Each pose's yaw points at the next point; the last keeps its arrival heading."""
-    pts = [
-        Waypoint(0, 0, "start"),
-        Waypoint(1, 1, "pickup", "t0"),
-        Waypoint(1, 1, "dropoff", "t0"),  # same place: keeps the heading before it
-        Waypoint(1, 3, "pickup", "t1"),
-        Waypoint(-1, 3, "dropoff", "t1"),
-    ]
-    yaws = [p.yaw for p in waypoint_poses(pts)]
-    assert yaws == pytest.approx([math.pi / 4, math.pi / 4, math.pi / 2, math.pi, math.pi])
-
-
-def test_quaternion_round_trip() -> None:
-    """yaw -> quaternion -> yaw is the identity on (-pi, pi]; quaternions are unit."""
-    for k in range(-15, 16):
-        yaw = k * math.pi / 15.5
-        q = yaw_to_quaternion(yaw)
-        assert math.isclose(sum(c * c for c in q), 1.0)
-        assert quaternion_to_yaw(*q) == pytest.approx(yaw)
+from mrta.ros import export_nav2, load_mission, waypoint_poses
+from mrta.ros.mission import pose_stamped_dict
+from mrta.ros.nav2 import check_namespaces, robot_mission_dict
 
 
 def test_nav2_round_trip(planned: tuple[Problem, Plan], tmp_path: Path) -> None:
@@ -109,82 +73,11 @@ def test_nav2_via_points_only_on_request(tmp_path: Path) -> None:
     assert via.stop_at(0) is None and via.stop_at(1) is not None
 
 
-@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
-def test_rosbag_round_trip(planned: tuple[Problem, Plan], tmp_path: Path, storage: str) -> None:
-    """The bag holds one nav_msgs/Path per robot with exactly the planned poses."""
-    problem, plan = planned
-    folder = export_rosbag(
-        problem, plan, tmp_path / "bag", storage=storage, stamp_ns=1_700_000_000_5
-    )
-    info = bag_info(folder)
-    assert info["version"] == 8 and info["storage"] == storage
-    assert info["topics"] == ["/r0/plan", "/r1/plan", "/r2/plan"]
-    paths = read_rosbag(folder)
-    wps = plan_waypoints(problem, plan)
-    for robot in problem.robots:
-        bag = paths[f"/{robot.id}/plan"]
-        assert bag.frame_id == "map" and bag.stamp_ns == 1_700_000_000_5
-        want = [(p.x, p.y, p.yaw) for p in waypoint_poses(wps[robot.id])]
-        assert len(bag.poses) == len(want) == 1 + 2 * len(plan.route(robot.id))
-        for got, exp in zip(bag.poses, want, strict=True):
-            assert got == pytest.approx(exp)
-
-
-def test_rosbag_refuses_a_foreign_folder(planned: tuple[Problem, Plan], tmp_path: Path) -> None:
-    """A folder with files mrta did not write is kept and refused; force replaces it whole."""
-    problem, plan = planned
-    (tmp_path / "bag").mkdir()
-    (tmp_path / "bag" / "data.txt").write_text("mine")
-    with pytest.raises(OutputError, match=r"data\.txt"):
-        export_rosbag(problem, plan, tmp_path / "bag")
-    assert (tmp_path / "bag" / "data.txt").read_text() == "mine"
-    export_rosbag(problem, plan, tmp_path / "bag", force=True)
-    assert not (tmp_path / "bag" / "data.txt").exists()
-    assert set(read_rosbag(tmp_path / "bag")) == {"/r0/plan", "/r1/plan", "/r2/plan"}
-
-
-def test_export_rejects_plan_of_another_instance(tmp_path: Path) -> None:
-    """Exports validate the plan against the problem."""
-    problem = paper_scenario(3, seed=0)
-    with pytest.raises(InputError, match="unknown task"):
-        export_nav2(problem, Plan({"r0": ["t0", "t1", "t2", "t7"]}), tmp_path / "n")
-    with pytest.raises(InputError, match="unknown robot 'rx'"):
-        export_rosbag(problem, Plan({"rx": ["t0", "t1", "t2"]}), tmp_path / "b")
-
-
 def test_bad_frame_id(planned: tuple[Problem, Plan], tmp_path: Path) -> None:
     """A frame id that is not a TF frame name is refused."""
     problem, plan = planned
     with pytest.raises(InputError, match="frame id"):
         export_nav2(problem, plan, tmp_path, frame_id="my map")
-
-
-def test_robot_ids_that_are_not_ros_names_warn() -> None:
-    """An id like 'robot-1' becomes namespace /robot_1 with a warning."""
-    assert ros_namespace("r0") == "/r0"
-    with pytest.warns(MrtaWarning, match="not a valid ROS name"):
-        assert ros_namespace("robot-1") == "/robot_1"
-    with pytest.warns(MrtaWarning):
-        assert ros_namespace("7") == "/robot_7"
-
-
-def test_rosbag_full_disk_leaves_no_partial_bag(
-    planned: tuple[Problem, Plan], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """sqlite failing half-way (a full disk) is one OutputError, and no partial bag is left."""
-    import sqlite3
-
-    from rosbags.rosbag2 import Writer
-
-    problem, plan = planned
-
-    def full(self: object, *args: object, **kwargs: object) -> None:
-        raise sqlite3.OperationalError("database or disk is full")
-
-    monkeypatch.setattr(Writer, "write", full)
-    with pytest.raises(OutputError, match="database or disk is full"):
-        export_rosbag(problem, plan, tmp_path / "bag")
-    assert list(tmp_path.iterdir()) == []
 
 
 def test_nav2_failure_half_way_keeps_the_old_mission(
@@ -210,3 +103,81 @@ def test_nav2_failure_half_way_keeps_the_old_mission(
         export_nav2(problem, plan, tmp_path / "m")
     assert {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()} == before
     assert [p.name for p in tmp_path.iterdir()] == ["m"]
+
+
+def test_nav2_rejects_a_plan_of_another_instance(tmp_path: Path) -> None:
+    """The export validates the plan against the problem."""
+    problem = paper_scenario(3, seed=0)
+    with pytest.raises(InputError, match="unknown task"):
+        export_nav2(problem, Plan({"r0": ["t0", "t1", "t2", "t7"]}), tmp_path / "n")
+
+
+def test_robot_mission_dict_of_one_robot() -> None:
+    """Start as initial pose facing the first point; via points only on request; stops indexed."""
+    half = math.pi / 2
+    pts = [
+        Waypoint(0, 0, "start"),
+        Waypoint(0, 2, "via"),
+        Waypoint(2, 2, "pickup", "t0"),
+        Waypoint(2, -1, "dropoff", "t0"),
+    ]
+    doc = robot_mission_dict("tb3", pts, frame_id="odom", instance="inst")
+    assert {k: doc[k] for k in ("robot", "namespace", "frame_id", "instance")} == {
+        "robot": "tb3",
+        "namespace": "/tb3",
+        "frame_id": "odom",
+        "instance": "inst",
+    }
+    assert doc["initial_pose"] == pose_stamped_dict(0, 0, half, "odom")
+    stops = [
+        pose_stamped_dict(2, 2, -half, "odom"),
+        pose_stamped_dict(2, -1, -half, "odom"),
+    ]
+    assert doc["waypoints"] == stops
+    assert doc["stops"] == [
+        {"index": 0, "kind": "pickup", "task": "t0"},
+        {"index": 1, "kind": "dropoff", "task": "t0"},
+    ]
+    via = robot_mission_dict("tb3", pts, frame_id="odom", with_via=True)
+    assert via["waypoints"] == [pose_stamped_dict(0, 2, 0.0, "odom"), *stops]
+    assert [s["index"] for s in via["stops"]] == [1, 2] and via["instance"] is None
+
+
+def test_mission_index_counts_each_robots_tasks(
+    planned: tuple[Problem, Plan], tmp_path: Path
+) -> None:
+    """mission.yaml names the instance and map and counts each robot's tasks and waypoints."""
+    problem, plan = planned
+    export_nav2(problem, plan, tmp_path, map_name="default")
+    index = yaml.safe_load((tmp_path / "mission.yaml").read_text())
+    assert (index["instance"], index["map"], index["frame_id"]) == (problem.name, "default", "map")
+    assert index["robots"] == [
+        {
+            "id": r.id,
+            "namespace": f"/{r.id}",
+            "file": f"{r.id}.yaml",
+            "num_tasks": len(plan.route(r.id)),
+            "num_waypoints": 2 * len(plan.route(r.id)),
+        }
+        for r in problem.robots
+    ]
+
+
+def test_two_ids_of_one_namespace_are_refused() -> None:
+    """'r-1' and 'r_1' would share /r_1: refused naming both; one renamed id alone passes."""
+    task = (Task("t0", (1, 1), (2, 2)),)
+    clash = Problem((Robot("r-1", (0, 0)), Robot("r_1", (1, 0))), task)
+    with pytest.raises(InputError, match=r"robots 'r-1' and 'r_1' map to one ROS namespace '/r_1'"):
+        check_namespaces(clash)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_namespaces(Problem((Robot("r-1", (0, 0)), Robot("r2", (1, 0))), task))
+
+
+def test_a_robot_without_waypoints_is_refused_and_nothing_written(tmp_path: Path) -> None:
+    """Waypoints that leave out a robot: InputError naming it, and no mission folder."""
+    problem = Problem((Robot("r0", (0, 0)), Robot("r1", (5, 0))), (Task("a", (1, 0), (2, 0)),))
+    wps = {"r0": [Waypoint(0, 0, "start"), Waypoint(1, 0, "pickup", "a")]}
+    with pytest.raises(InputError, match="no waypoints for robot 'r1'"):
+        export_nav2(problem, Plan({"r0": ["a"]}), tmp_path / "m", waypoints=wps)
+    assert list(tmp_path.iterdir()) == []
