@@ -188,15 +188,25 @@ def test_node_overrides_are_the_options_given() -> None:
 
 
 class _Recorder:
-    """Stands in for a node runner: records its call and returns ``code``."""
+    """Stands in for a node runner: records each call and returns ``result``."""
 
-    def __init__(self, code: int = 0, result: Any = None) -> None:
+    def __init__(self, result: Any) -> None:
         self.calls: list[tuple[tuple[Any, ...], dict[str, Any]]] = []
-        self.code, self.result = code, result
+        self.result = result
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         self.calls.append((args, kwargs))
-        return self.result if self.result is not None else self.code
+        return self.result
+
+
+def _replace(monkeypatch: pytest.MonkeyPatch, runner: str, result: Any = 0) -> _Recorder:
+    """A recorder in the place of ``runner`` (the command imports it when it runs)."""
+    import importlib
+
+    module, _, name = runner.rpartition(".")
+    rec = _Recorder(result)
+    monkeypatch.setattr(importlib.import_module(module), name, rec)
+    return rec
 
 
 @pytest.fixture
@@ -211,10 +221,7 @@ def test_ros_run_hands_its_options_to_the_dispatcher(
     ros_installed: None, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
     """Given options, sim time, duration and --ros-args reach run_dispatcher; it gives the exit."""
-    import mrta.ros.app as app
-
-    rec = _Recorder(code=0)
-    monkeypatch.setattr(app, "run_dispatcher", rec)
+    rec = _replace(monkeypatch, "mrta.ros.app.run_dispatcher")
     args = ["ros", "run", "--robots", "a,b", "--policy", "batch", "--use-sim-time"]
     args += ["--duration", "2", "--ros-args", "-p", "seed:=4"]
     assert run(args, capsys)[0] == 0
@@ -230,10 +237,7 @@ def test_ros_fake_robot_hands_its_options_to_the_robot(
     ros_installed: None, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
     """Id, start, speed, failure times and rate arrive as run_fake_robot's arguments."""
-    import mrta.ros.app as app
-
-    rec = _Recorder(code=0)
-    monkeypatch.setattr(app, "run_fake_robot", rec)
+    rec = _replace(monkeypatch, "mrta.ros.app.run_fake_robot")
     args = ["ros", "fake-robot", "tb3", "--start", "1,2", "--speed", "0.5"]
     args += ["--fail-at", "3", "--recover-at", "9", "--rate", "20"]
     assert run(args, capsys)[0] == 0
@@ -262,11 +266,8 @@ def test_ros_demo_runs_the_scenario_with_its_options(
     ros_installed: None, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
     """The paper scenario and every option reach run_demo; all delivered: the table and exit 0."""
-    import mrta.ros.demo as demo
-
     result = _demo_result(["t0", "t1", "t2"], refused=["tx: bad point"])
-    rec = _Recorder(result=result)
-    monkeypatch.setattr(demo, "run_demo", rec)
+    rec = _replace(monkeypatch, "mrta.ros.demo.run_demo", result)
     args = ["ros", "demo", "--tasks", "3", "--seed", "2", "--interval", "4", "--time-scale", "8"]
     node_options = ["--objective", "makespan", "--policy", "batch", "--replan-budget", "0.5"]
     args += node_options
@@ -311,9 +312,7 @@ def test_ros_demo_exit_codes(
     words: str,
 ) -> None:
     """Undelivered tasks exit 1 naming them; a stopped node is named; Ctrl-C exits 130."""
-    import mrta.ros.demo as demo
-
-    monkeypatch.setattr(demo, "run_demo", _Recorder(result=result))
+    _replace(monkeypatch, "mrta.ros.demo.run_demo", result)
     got, _, err = run(["ros", "demo", "--tasks", "2"], capsys)
     assert got == code and words in err
     if result.stopped:

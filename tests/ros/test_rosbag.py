@@ -13,7 +13,7 @@ from mrta.paths import Waypoint, plan_waypoints
 from mrta.plan import Plan
 from mrta.problem import Problem, Robot, Task
 from mrta.ros import bag_info, export_rosbag, read_rosbag, waypoint_poses
-from mrta.ros.mission import quaternion_to_yaw
+from mrta.ros.mission import yaw_to_quaternion
 from mrta.ros.rosbag import PATH_MSGTYPE, _latched_qos, _typestore, path_message
 
 
@@ -84,22 +84,11 @@ def test_path_message_fields() -> None:
     stamps = [msg.header.stamp, *(p.header.stamp for p in msg.poses)]
     assert all((s.sec, s.nanosec) == (3, 7) for s in stamps)
     assert {msg.header.frame_id, *(p.header.frame_id for p in msg.poses)} == {"odom"}
-    got = [
-        (
-            p.pose.position.x,
-            p.pose.position.y,
-            p.pose.position.z,
-            quaternion_to_yaw(
-                p.pose.orientation.x,
-                p.pose.orientation.y,
-                p.pose.orientation.z,
-                p.pose.orientation.w,
-            ),
-        )
-        for p in msg.poses
-    ]
-    want = [(0, 0, 0, math.pi / 2), (0, 2, 0, math.pi), (-1, 2, 0, math.pi)]
-    assert all(g == pytest.approx(w) for g, w in zip(got, want, strict=True))
+    positions = [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in msg.poses]
+    assert positions == [(0, 0, 0), (0, 2, 0), (-1, 2, 0)]
+    for p, yaw in zip(msg.poses, (math.pi / 2, math.pi, math.pi), strict=True):  # face the next
+        o = p.pose.orientation
+        assert (o.x, o.y, o.z, o.w) == pytest.approx(yaw_to_quaternion(yaw))
 
 
 @pytest.mark.parametrize(
