@@ -81,7 +81,7 @@ def test_weighted_sum_sweep_is_non_dominated_and_never_beats_the_exact_front() -
     """aco's points dominate one another nowhere and lie on or above the exact front."""
     problem = paper_scenario(6, seed=2)
     exact = pareto_front(problem, time_limit=120)
-    sweep = pareto_front(problem, solver="aco", time_limit=4, points=3)
+    sweep = pareto_front(problem, solver="aco", time_limit=1.5, points=3)
     assert sweep.solver == "aco" and sweep.points
     vals = [p.values for p in sweep.points]
     assert vals == sorted(vals)

@@ -19,6 +19,7 @@ def strip(rows: list[dict[str, str]]) -> list[dict[str, str]]:
     return [{k: v for k, v in r.items() if k not in RUNTIME_COLUMNS} for r in rows]
 
 
+@pytest.mark.slow
 def test_dask_local_gives_the_same_rows_as_one_worker(tmp_path: Path) -> None:
     """A folder x 3 solvers x 2 seeds: --dask local (2 processes) gives the rows of --workers 1."""
     write_instances(tmp_path / "set", [3, 4, 5, 3, 4, 5])

@@ -186,6 +186,7 @@ def test_switching_the_objective_reaches_the_fleet(page: Any, server: str) -> No
     assert httpx.get(f"{server}/fleets/{fleet}").json()["objective"] == "makespan"
 
 
+@pytest.mark.slow
 def test_screenshot_of_a_running_shift(page: Any, tmp_path: Path) -> None:
     """The live page a minute into a shift with a task added, as in docs/serve_page.png."""
     _click_task(page, (2.0, 1.0), (8.5, 13.5))
