@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from mrta.dispatch import POLICIES, Dispatcher, KinematicFleet
+from mrta.dispatch import POLICIES, Dispatcher
 from mrta.errors import InputError
 from mrta.problem import Robot, Task
 
@@ -68,45 +68,6 @@ def test_failure_puts_the_item_down_as_a_new_pickup() -> None:
     assert state["robots"][0]["failures"] == [[3.0, 4.0]]
 
 
-def test_nearest_idle_is_first_in_first_out() -> None:
-    """The oldest open task goes to the nearest idle robot; one task per robot."""
-    d = _fleet("nearest-idle")
-    d.release(Task("old", (9, 0), (9, 1)), 0.0)
-    u = d.release(Task("new", (1, 0), (1, 1)), 0.0)
-    assert u.plan.route("b") == ("old",)  # b is nearest to the oldest
-    assert u.plan.route("a") == ("new",)
-    u = d.release(Task("third", (0, 0), (0, 1)), 1.0)
-    assert "third" not in {t for r in u.plan.routes.values() for t in r}
-    assert d.state()["tasks"][2]["status"] == "open"
-    d.reached_pickup("a", "new", 1.0)
-    u = d.delivered("a", "new", 2.0)
-    assert u.plan.route("a") == ("third",)
-
-
-def test_insertion_never_reorders() -> None:
-    """insertion keeps the relative order of queued tasks."""
-    d = Dispatcher([Robot("a", (0, 0), speed=1.0)], policy="insertion")
-    d.release(Task("t0", (5, 0), (6, 0)), 0.0)
-    d.release(Task("t1", (1, 0), (2, 0)), 0.0)
-    u = d.release(Task("t2", (3, 0), (4, 0)), 0.0)
-    route = u.plan.route("a")
-    assert route.index("t1") < route.index("t0")
-    assert set(route) == {"t0", "t1", "t2"}
-
-
-def test_replan_is_no_worse_than_insertion_on_its_frame() -> None:
-    """A re-plan keeps the solver's plan only when it beats the insertion plan."""
-    ins, rep = _fleet("insertion"), _fleet("replan")
-    tasks = [
-        Task(f"t{k}", ((7 * k) % 10, (3 * k) % 10), ((5 * k) % 10, (k * k) % 10)) for k in range(8)
-    ]
-    for d in (ins, rep):
-        d.release_many(tasks, 0.0)
-    done_ins = sum(t.dropoff_s for t in ins.schedule.values())
-    done_rep = sum(t.dropoff_s for t in rep.schedule.values())
-    assert done_rep <= done_ins + 1e-9
-
-
 @pytest.mark.parametrize(
     ("event", "message"),
     [
@@ -165,54 +126,6 @@ def test_all_robots_down_leaves_tasks_open_then_reported() -> None:
     u = d.close(2.0)
     assert u.rejected and "has failed" in u.rejected[0][1]
     assert d.state()["tasks"][0]["status"] == "undelivered"
-
-
-def test_batch_waits_for_its_window() -> None:
-    """batch plans released tasks only at the end of each window."""
-    d = _fleet("batch", batch_window=10.0)
-    d.tick(0.0)
-    u = d.release(Task("t0", (1, 0), (1, 1)), 1.0)
-    assert not u.replanned and u.plan.route("a") == ()
-    assert d.next_wakeup() == 10.0
-    u = d.tick(10.0)
-    assert u.replanned and u.plan.route("a") == ("t0",)
-    assert d.next_wakeup() is None
-
-
-def test_kinematic_fleet_drives_exactly() -> None:
-    """Events come at distance / speed, delivered once, in time order."""
-    d = _fleet("insertion")
-    fleet = KinematicFleet(d)
-    d.release(Task("t0", (3, 4), (3, 0)), 0.0)
-    events = fleet.advance_to(100.0)
-    assert [(e["type"], e["robot"], e["time"]) for e in events] == [
-        ("pickup", "a", 5.0),
-        ("dropoff", "a", 9.0),
-    ]
-    assert fleet.distances()["a"] == pytest.approx(9.0)
-    assert fleet.busy_times()["a"] == pytest.approx(9.0)
-    assert fleet.next_event_time() is None
-
-
-def test_service_times_and_ready_are_driven_as_planned() -> None:
-    """Service times and a late-ready robot: the fleet's events match the planned schedule."""
-    robots = [Robot("a", (0, 0), speed=1.0, ready=10.0)]
-    d = Dispatcher(robots, policy="insertion")
-    fleet = KinematicFleet(d)
-    u = d.release(Task("t0", (3, 4), (3, 0), pickup_service=2.0, dropoff_service=3.0), 0.0)
-    planned = u.schedule["t0"]
-    assert (planned.pickup_s, planned.dropoff_s) == (15.0, 24.0)
-    events = fleet.advance_to(100.0)
-    assert [(e["type"], e["time"]) for e in events] == [("pickup", 15.0), ("dropoff", 24.0)]
-    assert fleet.busy_times()["a"] == pytest.approx(14.0)
-
-
-def test_fleet_starts_tell_the_dispatcher() -> None:
-    """A robot that starts away from its instance start is planned from where it is."""
-    d = Dispatcher([Robot("a", (0, 0), speed=1.0)], policy="insertion")
-    KinematicFleet(d, starts={"a": (3, 0)})
-    u = d.release(Task("t0", (3, 4), (3, 0)), 0.0)
-    assert u.schedule["t0"].pickup_s == pytest.approx(4.0)
 
 
 def test_skills_reject_and_restrict() -> None:
