@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 from typing import Any
 
@@ -222,13 +223,16 @@ def animate(
 
 
 def save_gif(frames: list[Any], path: str | Path, fps: float) -> int:
-    """Write PIL ``frames`` as a looping GIF at ``fps``; return the number of frames.
+    """Write PIL ``frames`` as a looping GIF at ``fps``; return the number of frames written.
 
     One palette for the whole film (from the last frame, which holds every
-    trail) is much faster than quantizing each frame on its own.
+    trail) is much faster than quantizing each frame on its own. Pillow writes
+    a frame equal to the one before it as a longer showing of that one, so
+    such a frame is not counted.
     """
     palette = frames[-1].quantize(colors=64)
     images = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    num_written: int = 1 + sum(a.tobytes() != b.tobytes() for a, b in itertools.pairwise(images))
     images[0].save(
         str(path),
         save_all=True,
@@ -237,4 +241,4 @@ def save_gif(frames: list[Any], path: str | Path, fps: float) -> int:
         loop=0,
         optimize=True,
     )
-    return len(images)
+    return num_written
