@@ -1,13 +1,20 @@
-"""``mrta dispatch`` and ``mrta generate --scenario stream``."""
+"""``mrta dispatch`` and ``mrta generate --scenario stream``; the table and Ctrl-C handling."""
 
 from __future__ import annotations
 
 import json
+import signal
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 from helpers import read_csv
 from helpers import run_mrta as run
+
+import mrta.dispatch.cli as dispatch_cli
+from mrta.dispatch.cli import _ctrl_c_flag, format_metrics
 
 
 @pytest.fixture
@@ -198,3 +205,84 @@ def test_dispatch_simulated_with_gif(tmp_path: Path, capsys: pytest.CaptureFixtu
         if s["robot"] == "r0" and s["type"] in ("pickup", "dropoff") and 4 < s["time"] < 30
     ]
     assert gif.read_bytes()[:6] == b"GIF89a"
+
+
+def test_metrics_table_by_hand() -> None:
+    """Labels aligned; None as '-', floats below 10 with 3 decimals, from 10 on with 1."""
+    metrics = {
+        "num_delivered": 3,
+        "num_released": 4,
+        "num_rejected": 1,
+        "num_undelivered": 0,
+        "lost_tasks": 0,
+        "mean_delivery_s": 12.345,
+        "p95_delivery_s": None,
+        "mean_wait_s": 3.14159,
+        "makespan_s": 0.0,
+        "total_distance_m": 100,
+        "num_replans": 7,
+        "replan_latency_s": {"p50": 0.0123, "p95": 0.5, "max": 10.25},
+        "num_reassignments": 2,
+    }
+    assert format_metrics(metrics).splitlines() == [
+        "tasks            3 delivered of 4 released (1 rejected, 0 undelivered, 0 lost)",
+        "delivery time    mean 12.3 s, p95 -",
+        "wait for pickup  mean 3.142 s",
+        "makespan         0.000 s",
+        "total distance   100 m",
+        "re-plans         7, latency p50 0.012 s, p95 0.500 s, max 10.2 s",
+        "reassignments    2",
+    ]
+
+
+def test_first_ctrl_c_asks_to_stop_and_the_second_aborts(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The first SIGINT sets the flag and says so; the second raises; the old handler returns."""
+    before = signal.getsignal(signal.SIGINT)
+    with _ctrl_c_flag() as stop:
+        assert not stop()
+        signal.raise_signal(signal.SIGINT)
+        assert stop()
+        assert "stopping, writing the run so far" in capsys.readouterr().err
+        with pytest.raises(KeyboardInterrupt):
+            signal.raise_signal(signal.SIGINT)
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_ctrl_c_flag_outside_the_main_thread_never_stops() -> None:
+    """Off the main thread no handler can be set: the flag stays False and nothing changes."""
+    before = signal.getsignal(signal.SIGINT)
+    seen: list[bool] = []
+
+    def body() -> None:
+        with _ctrl_c_flag() as stop:
+            seen.append(stop())
+
+    worker = threading.Thread(target=body)
+    worker.start()
+    worker.join()
+    assert seen == [False] and signal.getsignal(signal.SIGINT) is before
+
+
+def test_interrupted_dispatch_writes_the_run_and_exits_130(
+    stream_file: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A Ctrl-C before the first event: exit 130, the run written, every task with a reason."""
+
+    @contextmanager
+    def pressed() -> Iterator[Callable[[], bool]]:
+        yield lambda: True
+
+    monkeypatch.setattr(dispatch_cli, "_ctrl_c_flag", pressed)
+    out_json = tmp_path / "run.json"
+    code, out, err = run(["dispatch", str(stream_file), "--out", str(out_json)], capsys)
+    assert code == 130, err
+    assert "execution (interrupted)" in out
+    data = json.loads(out_json.read_text())
+    assert data["interrupted"] is True and data["metrics"]["lost_tasks"] == 0
+    n = len(json.loads(stream_file.read_text())["tasks"])
+    assert data["metrics"]["num_unreleased"] == n and data["metrics"]["num_delivered"] == 0
