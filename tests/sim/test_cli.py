@@ -111,3 +111,18 @@ def test_run_that_gets_stuck_exits_1(
     inst, plan = files
     code, out, _ = run(["simulate", str(inst), str(plan), "--max-time", "5"], capsys)
     assert code == 1 and "stuck" in out
+
+
+@pytest.mark.parametrize("limit", ["--max-time", "--max-sim-time"])
+def test_dwell_and_time_options_reach_the_run(
+    files: tuple[Path, Path], limit: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--dwell-pickup overrides --dwell for pickups only; both time-limit spellings apply."""
+    inst, plan = files
+    out_json = tmp_path / "sim.json"
+    args = ["--dwell", "2", "--dwell-pickup", "0.5", limit, "3", "--dt", "0.05"]
+    code, _, err = run(["simulate", str(inst), str(plan), *args, "--out", str(out_json)], capsys)
+    assert code == 1, err  # cut off after 3 s: robots are still driving
+    config = json.loads(out_json.read_text())["config"]
+    assert (config["dwell_pickup"], config["dwell_dropoff"]) == (0.5, 2.0)
+    assert (config["max_time"], config["dt"]) == (3.0, 0.05)
