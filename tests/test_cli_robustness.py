@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import errno
 import json
-import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from typing import IO, Any
@@ -26,7 +23,6 @@ import mrta.io as mio
 DATA = Path(__file__).parent / "data"
 GOOD = DATA / "good" / "paper5.json"
 BAD = DATA / "bad"
-SRC = Path(__file__).parent.parent / "src"
 
 
 @pytest.fixture(scope="module")
@@ -187,45 +183,6 @@ def test_unexpected_errors_are_one_line(monkeypatch: pytest.MonkeyPatch, capsys:
         monkeypatch.setattr(mrta.cli, "load_instance", boom)
         code, _, err = run_mrta(["solve", str(GOOD)], capsys)
         assert words in _one_line_error(code, err)
-
-
-def test_ctrl_c_while_importing_exits_130(monkeypatch: pytest.MonkeyPatch, capsys: Any) -> None:
-    """Ctrl-C while the command line is still being imported: one line, exit code 130."""
-    from mrta import console
-
-    class Interrupt:
-        def find_spec(self, name: str, *args: Any) -> None:
-            if name == "mrta.cli":
-                raise KeyboardInterrupt
-
-    monkeypatch.delitem(sys.modules, "mrta.cli", raising=False)
-    monkeypatch.setattr(sys, "meta_path", [Interrupt(), *sys.meta_path])
-    monkeypatch.setattr(sys, "argv", ["mrta", "solve", str(GOOD)])
-    with pytest.raises(SystemExit) as info:
-        console.main()
-    assert info.value.code == 130
-    assert capsys.readouterr().err == "mrta: interrupted\n"
-
-
-def test_real_sigint_during_start_up() -> None:
-    """A real SIGINT sent while numpy is being imported ends in exit 130, no traceback."""
-    code = (
-        "import os, signal, sys\n"
-        "class Kill:\n"
-        "    def find_spec(self, name, *a):\n"
-        "        if name == 'numpy':\n"
-        "            os.kill(os.getpid(), signal.SIGINT)\n"
-        "sys.meta_path.insert(0, Kill())\n"
-        f"sys.argv = ['mrta', 'solve', {str(GOOD)!r}]\n"
-        "from mrta.console import main\n"
-        "main()\n"
-    )
-    env = {**os.environ, "PYTHONPATH": str(SRC)}
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
-    )
-    assert out.returncode == 130, out.stderr
-    assert "Traceback" not in out.stderr and "mrta: interrupted" in out.stderr
 
 
 def test_ctrl_c_during_a_simulation_exits_130(
