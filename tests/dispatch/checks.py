@@ -1,4 +1,4 @@
-"""Checks of a dispatch run shared by the dispatch tests."""
+"""Checks of a dispatch run, and a small fleet, shared by the dispatch tests."""
 
 from __future__ import annotations
 
@@ -7,7 +7,9 @@ from typing import Any
 
 import pytest
 
+from mrta.dispatch.dispatcher import Dispatcher
 from mrta.dispatch.scenario import DynamicInstance
+from mrta.problem import Robot
 
 
 def check_run(inst: DynamicInstance, run: dict[str, Any]) -> None:
@@ -36,3 +38,9 @@ def check_run(inst: DynamicInstance, run: dict[str, Any]) -> None:
             ]
             assert not bad, f"robot {r['id']} stopped while down: {bad[:2]}"
     assert run["metrics"]["lost_tasks"] == 0
+
+
+def fleet_of_two(policy: str = "insertion", **kw: object) -> Dispatcher:
+    """A dispatcher of robots ``a`` at (0, 0) and ``b`` at (10, 0), 1 m/s, 20 iterations."""
+    robots = [Robot("a", (0, 0), speed=1.0), Robot("b", (10, 0), speed=1.0)]
+    return Dispatcher(robots, policy=policy, replan_iterations=20, **kw)  # type: ignore[arg-type]

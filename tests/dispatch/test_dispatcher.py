@@ -5,20 +5,16 @@ from __future__ import annotations
 import copy
 
 import pytest
+from dispatch.checks import fleet_of_two
 
 from mrta.dispatch import POLICIES, Dispatcher
 from mrta.errors import InputError
 from mrta.problem import Robot, Task
 
 
-def _fleet(policy: str = "insertion", **kw: object) -> Dispatcher:
-    robots = [Robot("a", (0, 0), speed=1.0), Robot("b", (10, 0), speed=1.0)]
-    return Dispatcher(robots, policy=policy, replan_iterations=20, **kw)  # type: ignore[arg-type]
-
-
 def test_schedule_follows_the_time_rule() -> None:
     """Arrival = ready + distance / speed; completion adds the loaded leg."""
-    d = _fleet()
+    d = fleet_of_two()
     u = d.release(Task("t0", (3, 4), (3, 0)), 2.0)
     assert u.plan.route("a") == ("t0",)
     assert u.schedule["t0"].pickup_s == pytest.approx(7.0)
@@ -28,7 +24,7 @@ def test_schedule_follows_the_time_rule() -> None:
 @pytest.mark.parametrize("policy", POLICIES)
 def test_carried_item_stays_with_its_robot(policy: str) -> None:
     """After a pickup, no later plan moves the item or puts anything before its drop-off."""
-    d = _fleet(policy, batch_window=1.0)
+    d = fleet_of_two(policy, batch_window=1.0)
     d.release(Task("t0", (1, 0), (9, 0)), 0.0)
     d.tick(1.0)
     assert d.plan.route("a")[0] == "t0"
@@ -44,7 +40,7 @@ def test_carried_item_stays_with_its_robot(policy: str) -> None:
 
 def test_failure_puts_the_item_down_as_a_new_pickup() -> None:
     """A failed robot stops; its item becomes a pickup where it stood, same drop-off."""
-    d = _fleet("replan")
+    d = fleet_of_two("replan")
     d.release(Task("t0", (1, 0), (5, 0)), 0.0)
     d.reached_pickup("a", "t0", 1.0)
     u = d.fail("a", 3.0, (3.0, 0.0))
@@ -83,7 +79,7 @@ def test_failure_puts_the_item_down_as_a_new_pickup() -> None:
 )
 def test_bad_events_raise_and_change_nothing(event: object, message: str) -> None:
     """A bad event raises a one-line InputError; the state is as before."""
-    d = _fleet()
+    d = fleet_of_two()
     d.release(Task("t0", (1, 0), (1, 1)), 2.0)
     before = copy.deepcopy(d.state())
     with pytest.raises(InputError, match=message):
@@ -93,7 +89,7 @@ def test_bad_events_raise_and_change_nothing(event: object, message: str) -> Non
 
 def test_failing_twice_is_an_error() -> None:
     """A robot that is down cannot fail again."""
-    d = _fleet()
+    d = fleet_of_two()
     d.fail("a", 1.0)
     with pytest.raises(InputError, match="has failed already"):
         d.fail("a", 2.0)
@@ -118,7 +114,7 @@ def test_bad_options(kwargs: dict[str, object], message: str) -> None:
 
 def test_all_robots_down_leaves_tasks_open_then_reported() -> None:
     """With every robot failed tasks wait; close() reports them with the reason."""
-    d = _fleet()
+    d = fleet_of_two()
     d.fail("a", 0.0)
     d.fail("b", 0.0)
     u = d.release(Task("t0", (1, 0), (1, 1)), 1.0)
@@ -162,7 +158,7 @@ def test_replan_after_an_objective_change() -> None:
     """replan(t) plans at once, with the objective as it is now."""
     from mrta.objectives import parse_objective
 
-    d = _fleet("replan")
+    d = fleet_of_two("replan")
     d.release_many([Task("near", (1, 0), (1, 1)), Task("far", (0, 8), (0, 9))], 0.0)
     d.objective = parse_objective("distance")
     u = d.replan(0.0)

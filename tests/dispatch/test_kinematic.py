@@ -5,20 +5,16 @@ from __future__ import annotations
 import math
 
 import pytest
+from dispatch.checks import fleet_of_two
 
 from mrta.dispatch import Dispatcher, KinematicFleet
 from mrta.errors import InputError
 from mrta.problem import Robot, Task
 
 
-def _fleet(policy: str = "insertion", **kw: object) -> Dispatcher:
-    robots = [Robot("a", (0, 0), speed=1.0), Robot("b", (10, 0), speed=1.0)]
-    return Dispatcher(robots, policy=policy, replan_iterations=20, **kw)  # type: ignore[arg-type]
-
-
 def test_kinematic_fleet_drives_exactly() -> None:
     """Events come at distance / speed, delivered once, in time order."""
-    d = _fleet("insertion")
+    d = fleet_of_two("insertion")
     fleet = KinematicFleet(d)
     d.release(Task("t0", (3, 4), (3, 0)), 0.0)
     events = fleet.advance_to(100.0)
@@ -93,7 +89,7 @@ def test_events_of_two_robots_come_in_time_order_however_time_is_cut() -> None:
     tasks = [Task("t0", (0, 1), (0, 5)), Task("t1", (10, 2), (10, 3))]
     runs = []
     for stops in ([100.0], [0.5, 2.5, 2.5, 4.0, 100.0]):
-        d = _fleet("insertion")
+        d = fleet_of_two("insertion")
         fleet = KinematicFleet(d)
         d.release_many(tasks, 0.0)
         runs.append([e for t in stops for e in fleet.advance_to(t)])
@@ -120,7 +116,7 @@ def test_a_new_stop_is_driven_from_where_the_robot_is() -> None:
 
 def test_a_failed_robot_stands_and_its_item_is_fetched_where_it_fell() -> None:
     """A failure stops the robot where it is; another fetches the item from there."""
-    d = _fleet("insertion")
+    d = fleet_of_two("insertion")
     fleet = KinematicFleet(d)
     d.release(Task("t0", (4, 0), (4, 3)), 0.0)  # a is nearer: 4 m against 6 m
     fleet.advance_to(5.0)  # a picked up at 4 s and is 1 m up the loaded leg
@@ -152,7 +148,7 @@ def test_a_recovered_robot_drives_again() -> None:
 @pytest.mark.parametrize("t", [4.0, math.nan, math.inf])
 def test_advancing_backwards_or_to_no_time_is_refused(t: float) -> None:
     """The fleet moves forward only, to a finite time."""
-    fleet = KinematicFleet(_fleet())
+    fleet = KinematicFleet(fleet_of_two())
     fleet.advance_to(5.0)
     with pytest.raises(InputError, match=r"it is at 5\.0 s already"):
         fleet.advance_to(t)
@@ -161,4 +157,4 @@ def test_advancing_backwards_or_to_no_time_is_refused(t: float) -> None:
 def test_starts_of_unknown_robots_are_refused() -> None:
     """Starts must name robots of the dispatcher's fleet."""
     with pytest.raises(InputError, match="unknown robot\\(s\\) 'zz'"):
-        KinematicFleet(_fleet(), starts={"a": (1, 1), "zz": (0, 0)})
+        KinematicFleet(fleet_of_two(), starts={"a": (1, 1), "zz": (0, 0)})

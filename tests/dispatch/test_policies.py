@@ -9,17 +9,12 @@ from __future__ import annotations
 import argparse
 
 import pytest
+from dispatch.checks import fleet_of_two
 
 from mrta.dispatch import Dispatcher
 from mrta.dispatch.cli import register
 from mrta.dispatch.policies import POLICIES
 from mrta.problem import Robot, Task
-
-
-def _fleet(policy: str = "insertion", **kw: object) -> Dispatcher:
-    robots = [Robot("a", (0, 0), speed=1.0), Robot("b", (10, 0), speed=1.0)]
-    return Dispatcher(robots, policy=policy, replan_iterations=20, **kw)  # type: ignore[arg-type]
-
 
 #: Tasks each policy plans when three arrive together at two idle robots (see the
 #: dispatcher's docstring): batch waits for its window, nearest-idle gives one task
@@ -34,7 +29,7 @@ def test_each_named_policy_plans_as_documented(policy: str) -> None:
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
     assert parser.parse_args(["dispatch", "x.json", "--policy", policy]).policy == policy
-    d = _fleet(policy, batch_window=10.0)
+    d = fleet_of_two(policy, batch_window=10.0)
     assert d.policy == policy
     tasks = [Task("t0", (1, 0), (1, 1)), Task("t1", (9, 0), (9, 1)), Task("t2", (5, 5), (5, 6))]
     u = d.release_many(tasks, 1.0)
@@ -47,7 +42,7 @@ def test_each_named_policy_plans_as_documented(policy: str) -> None:
 
 def test_nearest_idle_is_first_in_first_out() -> None:
     """The oldest open task goes to the nearest idle robot; one task per robot."""
-    d = _fleet("nearest-idle")
+    d = fleet_of_two("nearest-idle")
     d.release(Task("old", (9, 0), (9, 1)), 0.0)
     u = d.release(Task("new", (1, 0), (1, 1)), 0.0)
     assert u.plan.route("b") == ("old",)  # b is nearest to the oldest
@@ -73,7 +68,7 @@ def test_insertion_never_reorders() -> None:
 
 def test_replan_is_no_worse_than_insertion_on_its_frame() -> None:
     """A re-plan keeps the solver's plan only when it beats the insertion plan."""
-    ins, rep = _fleet("insertion"), _fleet("replan")
+    ins, rep = fleet_of_two("insertion"), fleet_of_two("replan")
     tasks = [
         Task(f"t{k}", ((7 * k) % 10, (3 * k) % 10), ((5 * k) % 10, (k * k) % 10)) for k in range(8)
     ]
@@ -86,7 +81,7 @@ def test_replan_is_no_worse_than_insertion_on_its_frame() -> None:
 
 def test_batch_waits_for_its_window() -> None:
     """batch plans released tasks only at the end of each window."""
-    d = _fleet("batch", batch_window=10.0)
+    d = fleet_of_two("batch", batch_window=10.0)
     d.tick(0.0)
     u = d.release(Task("t0", (1, 0), (1, 1)), 1.0)
     assert not u.replanned and u.plan.route("a") == ()
