@@ -66,12 +66,20 @@ class ServeConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise InputError(f"{name} must be an integer >= 0, got {value!r}")
-        if not (0 <= self.port <= 65535):
-            raise InputError(f"port must lie in 0..65535, got {self.port}")
+        port = self.port
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+            raise InputError(f"port must be an integer in 0..65535, got {port!r}")
         limit = self.max_time_limit
-        if not math.isfinite(limit) or limit <= 0:
-            raise InputError(f"max_time_limit must be a positive number of seconds, got {limit}")
+        if (
+            isinstance(limit, bool)
+            or not isinstance(limit, (int, float))
+            or not math.isfinite(limit)
+            or limit <= 0
+        ):
+            raise InputError(f"max_time_limit must be a positive number of seconds, got {limit!r}")
+        if isinstance(self.maps, str):  # a string would be read as one map per character
+            raise InputError(f"maps must be a sequence of map specs, got the string {self.maps!r}")
         if not self.maps:
             raise InputError("a server needs at least one map (e.g. 'default')")
-        if self.token is not None and not self.token.strip():
-            raise InputError("the token must not be empty")
+        if self.token is not None and (not isinstance(self.token, str) or not self.token.strip()):
+            raise InputError("the token must be a non-empty string")
