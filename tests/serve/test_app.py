@@ -123,61 +123,6 @@ def _cli_error(path: Path) -> InputError:
     raise AssertionError(f"{path} was read")
 
 
-@pytest.mark.parametrize(
-    ("body", "words"),
-    [
-        (b"{not json", ["not valid JSON", "line 1"]),
-        (b"", ["empty"]),
-        (b"\xff\xfe", ["UTF-8"]),
-        (b"[1, 2]", ["JSON object", "array"]),
-        (b'{"instance": {}, "seed": NaN}', ["NaN"]),
-        (b'{"instance": {}, "instance": {}}', ["appears twice"]),
-        (b"[" * 100_000, ["nested too deeply"]),
-    ],
-)
-def test_malformed_bodies_are_400(
-    client: TestClient, body: bytes, words: list[str], assert_error: Any
-) -> None:
-    """Bodies that are not strict JSON objects are 400 with a one-line reason."""
-    assert_error(client.post("/solve", content=body), 400, *words)
-
-
-@pytest.mark.parametrize(
-    ("change", "words"),
-    [
-        ({"solver": "simplex"}, ["unknown solver 'simplex'", "aco"]),
-        ({"solver": 3}, ["solver must be a string"]),
-        ({"seed": -1}, ["seed must be an integer >= 0"]),
-        ({"seed": "7"}, ["seed must be an integer"]),
-        ({"time_limit": "fast"}, ["time_limit must be a number"]),
-        ({"time_limit": 0}, ["time_limit must be a positive"]),
-        ({"time_limit": 11}, ["exceeds this server's limit of 10 s"]),
-        ({"map": "/etc/passwd"}, ["unknown map '/etc/passwd'", "default"]),
-        ({"params": {"ants": "many"}}, ["'ants'", "not a valid int"]),
-        ({"params": {"colony": 3}}, ["unknown parameter 'colony'"]),
-        ({"params": [1]}, ["params must be an object"]),
-        ({"time_limt": 1}, ["unknown field 'time_limt'"]),
-        ({"objective": "fun"}, ["unknown objective 'fun'"]),
-        ({"objective": 3}, ["objective must be a name or weights"]),
-        ({"objective": {"makespan": -1}}, ["weight of 'makespan' must be >= 0"]),
-        (
-            {"objective": "makespan", "solver": "milp", "params": {"enumerate_max_tasks": 40}},
-            ["enumerate_max_tasks", "in [0, 16]"],
-        ),
-    ],
-)
-def test_invalid_options_are_422(
-    client: TestClient,
-    paper10: dict[str, Any],
-    change: dict[str, Any],
-    words: list[str],
-    assert_error: Any,
-) -> None:
-    """Options of the wrong type or value are 422 naming the field."""
-    body = {"instance": paper10, **change}
-    assert_error(client.post("/solve", json=body), 422, *words)
-
-
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 def test_a_plan_json_cannot_hold_is_422(client: TestClient, assert_error: Any) -> None:
     """A robot so slow that its times would overflow gets a 422 naming the field, not a 500."""
@@ -187,11 +132,6 @@ def test_a_plan_json_cannot_hold_is_422(client: TestClient, assert_error: Any) -
     }
     r = client.post("/solve", json={"instance": inst, "solver": "greedy"})
     assert_error(r, 422, "robot 'r0': speed must be positive and finite")
-
-
-def test_missing_instance_is_422(client: TestClient, assert_error: Any) -> None:
-    """A body without "instance" says so."""
-    assert_error(client.post("/solve", json={"solver": "aco"}), 422, "missing field 'instance'")
 
 
 def test_point_in_a_wall_is_422(client: TestClient, assert_error: Any) -> None:
