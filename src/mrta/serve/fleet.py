@@ -60,7 +60,7 @@ def parse_task(data: Any, default_id: str) -> Task:
     if not isinstance(data, Mapping):
         raise invalid(f"a task must be a JSON object, got {data!r}")
     check_fields(data, TASK_FIELDS, "task")
-    entry = {"id": default_id, **data}
+    entry = {**data, "id": default_id if data.get("id") is None else data["id"]}
     placeholder = {"id": "_", "start": [0.0, 0.0]}  # problem_from_dict needs a robot
     with library_errors():
         return problem_from_dict({"robots": [placeholder], "tasks": [entry]}).tasks[0]
@@ -193,8 +193,9 @@ class LiveFleet:
             return {"state": self.state()}
 
     def configure(self, changes: Mapping[str, Any]) -> dict[str, Any]:
-        """Change ``speed``, ``running`` or ``objective`` (the fleet re-plans for it at once)."""
+        """Change ``speed``, ``running`` or ``objective`` (null: unchanged; re-plans at once)."""
         check_fields(changes, ("speed", "running", "objective"), "fleet")
+        changes = {k: v for k, v in changes.items() if v is not None}  # null: unchanged
         with self._lock:
             speed = _speed(changes["speed"]) if "speed" in changes else self.speed
             running = changes.get("running", self.running)
@@ -377,7 +378,9 @@ class FleetStore:
         config = self._config
         names = tuple(self._maps)
         name = parse_map_name(body["map"], names) if "map" in body else names[0]
-        raw_robots = body.get("robots", _paper_robots())
+        raw_robots = body.get("robots")
+        if raw_robots is None:  # null is the schema's default: the paper's robots
+            raw_robots = _paper_robots()
         if isinstance(raw_robots, list) and len(raw_robots) > config.max_robots:
             raise too_large(
                 f"the fleet has {len(raw_robots)} robots; this server accepts at most "
