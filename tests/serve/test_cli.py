@@ -8,18 +8,29 @@ from typing import Any
 import pytest
 from helpers import run_mrta
 
+from mrta.serve.config import TOKEN_ENV, ServeConfig
+
 
 @pytest.fixture
 def started(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
-    """Replace uvicorn.run: record what it would serve instead of serving."""
+    """Replace uvicorn.run: record what it would serve instead of serving.
+
+    The solvers' warm-up is replaced too, by a flag that ``warmed`` reports at
+    the time the server would start.
+    """
     import uvicorn
 
+    from mrta.serve import service
+
     seen: dict[str, Any] = {}
+    warmed: list[bool] = []
 
     def fake_run(app: Any, host: str, port: int, **kwargs: Any) -> None:
-        seen.update(app=app, host=host, port=port)
+        seen.update(app=app, host=host, port=port, warmed=bool(warmed))
 
     monkeypatch.setattr(uvicorn, "run", fake_run)
+    monkeypatch.setattr(service, "warm_up", lambda: warmed.append(True))
+    monkeypatch.delenv(TOKEN_ENV, raising=False)
     return seen
 
 
@@ -69,3 +80,58 @@ def test_without_the_extra_says_how_to_install(
     monkeypatch.setitem(sys.modules, "uvicorn", None)
     code, _, err = run_mrta(["serve"], capsys)
     assert code == 2 and 'pip install "mrta[serve]"' in err
+
+
+def test_the_defaults_are_the_configs(
+    started: dict[str, Any], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """With no option the server runs on ServeConfig's defaults, solvers loaded before it starts."""
+    code, out, _ = run_mrta(["serve"], capsys)
+    assert code == 0 and started["app"].state.config == ServeConfig()
+    assert started["warmed"] and "warning" not in out
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--port", "-1"),
+        ("--port", "70000"),
+        ("--max-tasks", "0"),
+        ("--max-robots", "many"),
+        ("--max-body-bytes", "1.5"),
+        ("--max-time-limit", "0"),
+        ("--max-time-limit", "nan"),
+        ("--workers", "0"),
+        ("--max-queue", "-1"),
+        ("--token", " "),
+    ],
+)
+def test_a_bad_option_is_a_one_line_error(
+    started: dict[str, Any], capsys: pytest.CaptureFixture[str], option: str, value: str
+) -> None:
+    """A bad value is exit code 2 with one line naming the option; nothing is served."""
+    code, _, err = run_mrta(["serve", option, value], capsys)
+    assert code == 2 and "Traceback" not in err and "app" not in started
+    line = err.strip().splitlines()[-1]
+    assert option.lstrip("-").replace("-", "_") in line.replace("-", "_")
+
+
+def test_an_empty_token_variable_means_no_token(
+    started: dict[str, Any], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """$MRTA_SERVE_TOKEN set but empty is no token, and no queue is a valid choice."""
+    monkeypatch.setenv(TOKEN_ENV, "")
+    code, _, _ = run_mrta(["serve", "--max-queue", "0"], capsys)
+    config = started["app"].state.config
+    assert code == 0 and config.token is None and config.max_queue == 0
+
+
+@pytest.mark.parametrize(
+    "args", [["--host", "localhost"], ["--host", "::1"], ["--host", "0.0.0.0", "--token", "t"]]
+)
+def test_loopback_or_a_token_starts_without_the_warning(
+    started: dict[str, Any], capsys: pytest.CaptureFixture[str], args: list[str]
+) -> None:
+    """Only an open address without a token warns; loopback ones, or a token, do not."""
+    code, out, _ = run_mrta(["serve", *args], capsys)
+    assert code == 0 and started["host"] == args[1] and "warning" not in out
