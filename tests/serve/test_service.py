@@ -329,6 +329,17 @@ def pool(gate: threading.Event) -> Iterator[SolvePool]:
     p.shutdown()
 
 
+@pytest.fixture
+def store(pool: SolvePool) -> JobStore:
+    """Jobs on ``pool``, up to ten."""
+    return JobStore(pool, {}, max_jobs=10)
+
+
+def counts(**num: int) -> dict[str, int]:
+    """Job counts of every state: ``num`` of some, none of the others."""
+    return dict.fromkeys(JOB_STATES, 0) | num
+
+
 def finish(job: Job) -> Job:
     """``job`` once its solve has returned (or was cancelled before it ran)."""
     assert job.future is not None
@@ -337,10 +348,9 @@ def finish(job: Job) -> Job:
 
 
 def test_a_job_reports_progress_and_stops_on_cancel(
-    pool: SolvePool, fake: FakeSolve, gate: threading.Event
+    store: JobStore, fake: FakeSolve, gate: threading.Event
 ) -> None:
     """While running a job shows the solver's progress; cancelled, it keeps the plan it has."""
-    store = JobStore(pool, {}, max_jobs=10)
     job = store.submit(request())
     gate.set()
     assert fake.reported.wait(WAIT_S)
@@ -354,10 +364,9 @@ def test_a_job_reports_progress_and_stops_on_cancel(
 
 
 def test_a_job_cancelled_before_its_budget_stops_at_once(
-    pool: SolvePool, fake: FakeSolve, gate: threading.Event
+    store: JobStore, fake: FakeSolve, gate: threading.Event
 ) -> None:
     """A cancel that comes before the cost matrices are ready stops the budget as it is made."""
-    store = JobStore(pool, {}, max_jobs=10)
     job = store.submit(request())
     assert fake.entered.wait(WAIT_S)
     store.cancel(job.id)
@@ -367,14 +376,13 @@ def test_a_job_cancelled_before_its_budget_stops_at_once(
 
 
 def test_a_queued_job_cancelled_never_runs(
-    pool: SolvePool, fake: FakeSolve, gate: threading.Event
+    store: JobStore, fake: FakeSolve, gate: threading.Event
 ) -> None:
     """Cancelled while waiting for a worker, a job ends without a start or a plan."""
-    store = JobStore(pool, {}, max_jobs=10)
     first = store.submit(request())
     assert fake.entered.wait(WAIT_S)
     second = store.submit(request())
-    assert store.counts() == dict.fromkeys(JOB_STATES, 0) | {"running": 1, "queued": 1}
+    assert store.counts() == counts(running=1, queued=1)
     assert store.cancel(second.id).status == "cancelled"
     store.cancel(first.id)
     gate.set()
@@ -383,16 +391,15 @@ def test_a_queued_job_cancelled_never_runs(
     assert second.finished is not None
 
 
-def test_a_job_runs_to_done(pool: SolvePool, fake: FakeSolve) -> None:
+def test_a_job_runs_to_done(store: JobStore, fake: FakeSolve) -> None:
     """A job that ends by itself is done with the plan's value as its best; cancel is a no-op."""
     fake.until_stopped = False
     fake.gate.set()
-    store = JobStore(pool, {}, max_jobs=10)
     job = finish(store.submit(request()))
     assert (job.status, job.result, job.best, job.iteration) == ("done", PLAN, 11.0, 3)
     ended = job.finished
     assert store.cancel(job.id) is job and (job.status, job.finished) == ("done", ended)
-    assert store.counts() == dict.fromkeys(JOB_STATES, 0) | {"done": 1}
+    assert store.counts() == counts(done=1)
 
 
 @pytest.mark.parametrize(
@@ -406,21 +413,19 @@ def test_a_job_runs_to_done(pool: SolvePool, fake: FakeSolve) -> None:
     ],
 )
 def test_a_failed_job_keeps_its_error(
-    pool: SolvePool, fake: FakeSolve, error: Exception, body: dict[str, str] | None
+    store: JobStore, fake: FakeSolve, error: Exception, body: dict[str, str] | None
 ) -> None:
     """A refusal keeps its JSON body; an unexpected error is reported, not lost."""
     fake.error = error
     fake.gate.set()
-    store = JobStore(pool, {}, max_jobs=10)
     job = finish(store.submit(request()))
     expected = error.body() if isinstance(error, RequestError) else body
     assert (job.status, job.result, job.error) == ("failed", None, expected)
     assert store.counts()["failed"] == 1
 
 
-def test_unknown_jobs_are_404(pool: SolvePool) -> None:
+def test_unknown_jobs_are_404(store: JobStore) -> None:
     """An id never given out is a 404 naming it, for get and cancel alike."""
-    store = JobStore(pool, {}, max_jobs=10)
     for call in (store.get, store.cancel):
         with pytest.raises(RequestError) as info:
             call("nope")
@@ -453,8 +458,8 @@ def test_a_full_store_or_pool_keeps_no_trace(
     with pytest.raises(RequestError, match="workers are busy"):
         bigger.submit(request())
     assert sum(bigger.counts().values()) == 0
-    assert store.counts() == dict.fromkeys(JOB_STATES, 0) | {"running": 1, "queued": 1}
+    assert store.counts() == counts(running=1, queued=1)
     store.cancel_all()
     gate.set()
     finish(first)
-    assert store.counts() == dict.fromkeys(JOB_STATES, 0) | {"cancelled": 2}
+    assert store.counts() == counts(cancelled=2)
