@@ -27,13 +27,13 @@ from mrta.serve.schemas import (
 from mrta.serve.service import ServerMap
 
 CONFIG = ServeConfig(max_time_limit=10.0)
-EXAMPLE = SolveBody.model_fields["instance"].examples[0]  # type: ignore[index]
+EXAMPLE = SolveBody.model_fields["instance"].examples[0]
 
 
-def allowed_fields(error: RequestError) -> list[str]:
+def allowed_fields(detail: str) -> list[str]:
     """The fields a check_fields refusal lists as expected."""
-    match = re.search(r"expected some of (.*)$", error.detail)
-    assert match is not None, error.detail
+    match = re.search(r"expected some of (.*)$", detail)
+    assert match is not None, detail
     return match.group(1).split(", ")
 
 
@@ -55,7 +55,7 @@ def test_the_solve_schema_is_what_the_parser_reads() -> None:
 
 
 def test_the_example_instance_is_valid() -> None:
-    """The example shown in the API docs reads without a warning and can be solved."""
+    """The example shown in the API docs reads without a warning, as an instance and a body."""
     with warnings.catch_warnings():
         warnings.simplefilter("error", MrtaWarning)
         problem = problem_from_dict(EXAMPLE)
@@ -67,8 +67,7 @@ def test_the_waypoints_schema_is_what_the_endpoint_reads(client: TestClient) -> 
     """WaypointsBody names exactly the fields /waypoints accepts."""
     r = client.post("/waypoints", json={"instance": EXAMPLE, "plan": {}, "plans": 1})
     assert r.status_code == 422
-    fields = allowed_fields(RequestError(422, "", r.json()["detail"]))
-    assert fields == list(WaypointsBody.model_fields)
+    assert allowed_fields(r.json()["detail"]) == list(WaypointsBody.model_fields)
 
 
 @pytest.fixture
@@ -84,7 +83,7 @@ def test_the_fleet_schemas_are_what_the_fleet_reads(store: FleetStore) -> None:
     fleet = store.create({"map": None})
     with pytest.raises(RequestError) as info:
         fleet.configure({"paused": True})
-    assert allowed_fields(info.value) == list(FleetChange.model_fields)
+    assert allowed_fields(info.value.detail) == list(FleetChange.model_fields)
 
 
 def test_fleet_defaults_sent_mean_leaving_them_out(store: FleetStore) -> None:
@@ -101,7 +100,7 @@ def test_fleet_defaults_sent_mean_leaving_them_out(store: FleetStore) -> None:
 def test_task_defaults_sent_mean_leaving_them_out() -> None:
     """A task of TaskBody's defaults is the task given with only its points."""
     points = {"pickup": [2.0, 1.0], "dropoff": [8.5, 13.5]}
-    explicit = parse_task(TaskBody(**points).model_dump(), "c7")  # type: ignore[arg-type]
+    explicit = parse_task(TaskBody(**points).model_dump(), "c7")
     assert explicit == parse_task(points, "c7") and explicit.id == "c7"
 
 
@@ -120,5 +119,5 @@ def test_the_task_example_lies_in_the_default_maps_free_space(
     """The pickup and drop-off shown in the API docs can be released on the default map."""
     space = server_maps["default"].space
     for name in ("pickup", "dropoff"):
-        point: Any = TaskBody.model_fields[name].examples[0]  # type: ignore[index]
+        point: Any = TaskBody.model_fields[name].examples[0]
         space.check_point(tuple(point), name)  # raises if inside a wall
