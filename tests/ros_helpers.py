@@ -16,8 +16,9 @@ import pytest
 
 #: Domain ids a run may take (ROS 2's portable range is 0..101; 0 is everyone's default).
 DOMAIN_IDS = range(1, 102)
-#: Wall-clock seconds a test waits for something to arrive before it fails.
-WAIT_S = 10.0
+#: Wall-clock seconds a test waits for something to arrive before it fails (generous: a
+#: first plan on a clean machine compiles the numba kernels while the test waits).
+WAIT_S = 60.0
 
 
 def ros_or_skip() -> None:
