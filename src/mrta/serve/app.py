@@ -72,6 +72,7 @@ class TokenGuard:
         self.token = token
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """Pass a request on when its token matches (or no token is set); else answer 401."""
         if scope["type"] != "http" or self.token is None:
             await self.app(scope, receive, send)
             return

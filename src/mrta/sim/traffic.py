@@ -70,6 +70,7 @@ class Agent:
 
     @property
     def active(self) -> bool:
+        """True while the robot still drives (neither done nor stuck)."""
         return self.mode not in ("done", "stuck")
 
     rest: list[float] = field(default_factory=list)  # length of the legs after each leg

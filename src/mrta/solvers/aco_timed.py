@@ -260,6 +260,7 @@ class TimedColony:
         return it / max(1, int(self.p.iterations))
 
     def run(self) -> SolverOutput:
+        """Run the colony until its budget ends; the best plan found and its stats."""
         from mrta.solvers.greedy import exact_insertion
 
         n, m = self.n, self.m
