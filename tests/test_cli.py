@@ -222,3 +222,45 @@ def test_plan_json_has_gap(
     assert code == 0
     data = json.loads(plan.read_text())
     assert data["status"] == "optimal" and data["gap"] == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("limit", "age", "left"),
+    [(20.0, 1.0, 18.0), (20.0, 5.0, 16.0), (0.1, 0.3, 0.08)],
+    ids=["start-up-counted-and-kept", "at-most-a-tenth-each", "tiny-limit"],
+)
+def test_command_budget_counts_the_start_up_and_keeps_as_much_for_the_end(
+    limit: float, age: float, left: float
+) -> None:
+    """The start-up so far is counted and kept again at the end, each <= 10 % of the limit."""
+    import time
+
+    from mrta.cli import command_budget
+
+    budget = command_budget(limit, time.perf_counter() - age)
+    assert budget.time_limit == limit
+    assert left - 0.01 < budget.remaining() <= left
+    in_process = command_budget(limit, None)  # mrta called from Python: from now, no reserve
+    assert in_process.reserve == 0.0 and limit - 0.01 < in_process.remaining() <= limit
+    assert command_budget(None, time.perf_counter() - age).remaining() == float("inf")
+
+
+def test_solve_and_pareto_take_the_process_start(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``main(started=...)`` reaches the budget of ``solve`` and ``pareto``."""
+    import mrta.cli
+
+    seen: list[float | None] = []
+    real = mrta.cli.command_budget
+
+    def spy(limit: float | None, started: float | None, *rest: object) -> object:
+        seen.append(started)
+        return real(limit, started, *rest)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(mrta.cli, "command_budget", spy)
+    paper5 = str(Path(__file__).parent / "data" / "good" / "paper5.json")
+    assert mrta.cli.main(["solve", paper5, "--time-limit", "1"], started=12.5) == 0
+    assert mrta.cli.main(["pareto", paper5, "--time-limit", "5", "--points", "2"]) == 0
+    assert seen == [12.5, None]
+    capsys.readouterr()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -26,10 +27,44 @@ def test_exit_code_is_the_command_lines(
         console.main()
     assert info.value.code == 2
     assert capsys.readouterr().err.startswith("mrta: error: cannot read instance")
-    monkeypatch.setattr(mrta.cli, "main", lambda: 7)
+    calls: list[float | None] = []
+    monkeypatch.setattr(mrta.cli, "main", lambda *, started: calls.append(started) or 7)
     with pytest.raises(SystemExit) as info:
         console.main()
     assert info.value.code == 7
+    assert len(calls) == 1 and calls[0] is not None and calls[0] <= time.perf_counter()
+
+
+def test_process_start_is_when_python_started() -> None:
+    """In a fresh interpreter that slept 0.3 s first, the process is at least that old."""
+    code = (
+        "import time; time.sleep(0.3)\n"
+        "from mrta.console import process_start\n"
+        "print(time.perf_counter() - process_start())\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
+    )
+    age = float(out.stdout)
+    assert 0.3 <= age < console.STARTUP_MAX_S
+
+
+def test_process_start_is_now_for_an_old_process_or_without_proc(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """mrta run from a long-lived program, or where /proc cannot be read: the start is now."""
+    monkeypatch.setattr(console, "STARTUP_MAX_S", -1.0)
+    before = time.perf_counter()
+    assert before <= console.process_start() <= time.perf_counter()
+    monkeypatch.setattr(console, "STARTUP_MAX_S", 30.0)
+
+    def no_proc(*args: Any, **kwargs: Any) -> Any:
+        raise FileNotFoundError("/proc/self/stat")
+
+    monkeypatch.setattr("builtins.open", no_proc)
+    before = time.perf_counter()
+    assert before <= console.process_start() <= time.perf_counter()
 
 
 def test_ctrl_c_while_importing_exits_130(monkeypatch: pytest.MonkeyPatch, capsys: Any) -> None:

@@ -15,6 +15,7 @@ import math
 import os
 import signal
 import sys
+import time
 import traceback
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -225,10 +226,37 @@ def _plot(problem: Problem, result: Result, plot: str, space: FreeSpace | None) 
     )
 
 
+#: Most of a command's time limit that its start-up counts for, and that is
+#: kept for writing its results (each).
+STARTUP_SHARE = 0.1
+
+
+def command_budget(
+    time_limit: float | None,
+    started: float | None,
+    on_progress: Callable[[int, float], None] | None = None,
+) -> Budget:
+    """The budget of a command's ``--time-limit``, counted as the user sees it.
+
+    With ``started`` (the process start), the limit counts the start-up so far
+    (Python, imports, reading the input) and keeps as much again at its end
+    for writing the results, each at most :data:`STARTUP_SHARE` of the limit,
+    so that the whole command takes about ``time_limit`` seconds. Without
+    it (mrta called in-process), the limit counts from now.
+    """
+    from mrta.solvers import Budget
+
+    if time_limit is None or started is None:
+        return Budget(time_limit, on_progress=on_progress)
+    now = time.perf_counter()
+    counted = min(max(0.0, now - started), STARTUP_SHARE * time_limit)
+    return Budget(time_limit, on_progress=on_progress, start=now - counted, reserve=counted)
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     """``mrta solve``: plan an instance file."""
     from mrta.result import solve
-    from mrta.solvers import Budget, make_params
+    from mrta.solvers import make_params
     from mrta.solvers.memory import check_solver_memory
 
     _check_output(args.out, "--out")
@@ -238,7 +266,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     unit = "m" if args.objective.is_distance else ""
     with _progress_bar(args.solver, args.time_limit, unit) as progress:
         # the clock starts before the set-up (map, matrices, compilation): the limit covers it
-        budget = Budget(args.time_limit, on_progress=progress)
+        budget = command_budget(args.time_limit, getattr(args, "started", None), progress)
         with _stop_on_ctrl_c(budget):
             prm = make_params(get_solver(args.solver).Params, params)
             check_solver_memory(args.solver, prm, problem.num_robots, problem.num_tasks)
@@ -261,7 +289,6 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     """``mrta pareto``: the non-dominated plans for two objectives."""
     from mrta.pareto import pareto_front
     from mrta.problem import read_instance
-    from mrta.solvers import Budget
 
     problem = read_instance(args.instance)
     if args.out:
@@ -269,7 +296,7 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     space = _free_space(args)
     costs = _map_costs(problem, space)
     params = _parse_params(args.param)
-    budget = Budget(args.time_limit)
+    budget = command_budget(args.time_limit, getattr(args, "started", None))
     with _stop_on_ctrl_c(budget):
         front = pareto_front(
             problem,
@@ -547,7 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive_float,
         default=None,
         metavar="S",
-        help="wall-clock limit for the solver, in seconds",
+        help="wall-clock limit of the whole command (start-up and writing included), in seconds",
     )
     p.add_argument(
         "--param",
@@ -581,7 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive_float,
         default=60.0,
         metavar="S",
-        help="seconds for the whole front (default 60)",
+        help="seconds for the whole command and front (default 60)",
     )
     p.add_argument(
         "--points",
@@ -677,14 +704,20 @@ def build_parser() -> argparse.ArgumentParser:
 EXIT_INTERRUPTED = 130
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``mrta`` with ``argv``; return the exit code (see the module docstring)."""
+def main(argv: Sequence[str] | None = None, *, started: float | None = None) -> int:
+    """Run ``mrta`` with ``argv``; return the exit code (see the module docstring).
+
+    ``started`` is the ``time.perf_counter()`` value at which the ``mrta``
+    process started (:func:`mrta.console.process_start`): given, a
+    ``--time-limit`` covers the start-up and the writing of the results too.
+    """
     args_in = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_in or os.environ.get("MRTA_DEBUG", "") not in ("", "0")
     args_in = [a for a in args_in if a != "--debug"]
     try:
         parser = build_parser()
         args = parser.parse_args(args_in)
+        args.started = started
         with warnings.catch_warnings():
             warnings.simplefilter("always")
             warnings.showwarning = _show_warning

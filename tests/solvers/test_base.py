@@ -47,6 +47,20 @@ def test_budget_reports_progress_to_its_observer() -> None:
     assert 0 < budget.remaining() <= 5.0
 
 
+def test_budget_counts_from_its_start_and_keeps_its_reserve() -> None:
+    """A start 3 s ago and a 2 s reserve leave 5 of 10 s; the used share counts to 8 s."""
+    import time
+
+    budget = Budget(10.0, start=time.perf_counter() - 3.0, reserve=2.0)
+    assert 4.9 < budget.remaining() <= 5.0
+    assert 3.0 / 8.0 <= budget.used_fraction() < 3.1 / 8.0  # type: ignore[operator]
+    assert Budget(None).used_fraction() is None
+    late = Budget(1.0, start=time.perf_counter() - 5.0, reserve=0.5)
+    assert late.exhausted() and late.used_fraction() == 1.0
+    with pytest.raises(InputError, match="reserve must be >= 0"):
+        Budget(1.0, reserve=-1.0)
+
+
 @pytest.mark.parametrize("limit", [0.0, -1.0, float("nan"), float("inf")])
 def test_budget_rejects_limits_that_are_not_positive_and_finite(limit: float) -> None:
     """A time limit must be a positive number of seconds."""

@@ -254,9 +254,9 @@ class TimedColony:
     # -- main loop ------------------------------------------------------------
 
     def _done_share(self, it: int) -> float:
-        limit = self.budget.time_limit
-        if limit is not None:
-            return min(1.0, self.budget.elapsed() / limit)
+        used = self.budget.used_fraction()
+        if used is not None:
+            return used
         return it / max(1, int(self.p.iterations))
 
     def run(self) -> SolverOutput:

@@ -34,20 +34,31 @@ class Budget:
     Parameters
     ----------
     time_limit
-        Seconds allowed from construction, or ``None`` for no limit.
+        Seconds allowed from ``start``, or ``None`` for no limit.
     on_progress
         Called as ``on_progress(iteration, best_cost)`` when a solver reports.
+    start
+        ``time.perf_counter()`` value the limit counts from (default: now).
+    reserve
+        Seconds at the end of the limit kept for the work after the solve
+        (writing the results): the solver sees them as already spent.
     """
 
     def __init__(
         self,
         time_limit: float | None = None,
         on_progress: Callable[[int, float], None] | None = None,
+        *,
+        start: float | None = None,
+        reserve: float = 0.0,
     ) -> None:
         if time_limit is not None and (not math.isfinite(time_limit) or time_limit <= 0):
             raise InputError(f"time limit must be a positive number of seconds, got {time_limit}")
+        if not (math.isfinite(reserve) and reserve >= 0):
+            raise InputError(f"a budget's reserve must be >= 0 seconds, got {reserve}")
         self.time_limit = time_limit
-        self.start = time.perf_counter()
+        self.start = time.perf_counter() if start is None else start
+        self.reserve = reserve
         self.stop_requested = False
         self.on_progress = on_progress
 
@@ -61,7 +72,14 @@ class Budget:
             return 0.0
         if self.time_limit is None:
             return math.inf
-        return max(0.0, self.time_limit - self.elapsed())
+        return max(0.0, self.time_limit - self.reserve - self.elapsed())
+
+    def used_fraction(self) -> float | None:
+        """Share of the solver's part of the limit used so far (``None`` without a limit)."""
+        if self.time_limit is None:
+            return None
+        span = self.time_limit - self.reserve
+        return 1.0 if span <= 0 else min(1.0, self.elapsed() / span)
 
     def exhausted(self) -> bool:
         """True once the time is up or a stop was requested."""
