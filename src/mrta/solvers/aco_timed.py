@@ -25,6 +25,7 @@ Plans are compared by ``(objective value, total distance)``.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -97,7 +98,8 @@ class TimedColony:
         self.near = rs.near_tasks(self.arrays[1], max(2 * k, 10))
         self.mask = np.asarray(evaluator.allowed.T, dtype=float)  # (m, n)
         self.tau_assign = self.mask.copy()
-        self.tau_seq = np.ones((m, m))
+        # sequence pheromone on the candidate arcs only (all the construction reads)
+        self.tau_seq = np.ones((m, kc + 1))
         self.tau_rest = 1.0  # arcs never deposited on (what the construction's fallback reads)
         self.best: list[list[int]] | None = None
         self.best_key = (math.inf, math.inf)
@@ -171,7 +173,7 @@ class TimedColony:
         # the construction reads sequence pheromone per candidate slot
         slots = self.cand[:m]
         seq = np.ones(self.cand.shape)
-        seq[:m] = np.where(slots >= 0, self.tau_seq[np.arange(m)[:, None], slots.clip(0)], 1.0)
+        seq[:m] = np.where(slots >= 0, self.tau_seq, 1.0)
         no_best = np.full(n + m, -1, dtype=np.int64)
         _construct(
             self.C, m, n, self.cand, self.eta, self.tau_assign, seq, self.tau_rest,
@@ -194,12 +196,12 @@ class TimedColony:
         self.tau_rest = max(lo, self.tau_rest * (1.0 - rho))
         amount = rho * self.best_key[0] / value if value > 0 else rho
         for i, r in enumerate(routes):
-            prev = -1
-            for j in r:
-                self.tau_assign[j, i] += amount
-                if prev >= 0:
-                    self.tau_seq[prev, j] += amount
-                prev = j
+            self.tau_assign[r, i] += amount
+        # the plan's task-to-task arcs that are candidate arcs, by (row, slot)
+        arcs = np.array([(a, b) for r in routes for a, b in itertools.pairwise(r)], dtype=np.int64)
+        if arcs.size:
+            rows, slots = np.nonzero(self.cand[arcs[:, 0]] == arcs[:, 1:])
+            self.tau_seq[arcs[rows, 0], slots] += amount
         np.minimum(self.tau_assign, 1.0, out=self.tau_assign)
         np.minimum(self.tau_seq, 1.0, out=self.tau_seq)
         self.tau_assign *= self.mask

@@ -31,6 +31,7 @@ index order, each at its best place, so a plan always comes back.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -215,6 +216,11 @@ class Greedy:
         return SolverOutput(routes, cost, num_iterations=1, history=[cost], status=status)
 
 
+#: Most of the time left that global cheapest insertion may take (estimated
+#: as it goes); beyond it, the tasks left are inserted in index order.
+CHEAPEST_SHARE = 0.25
+
+
 def exact_insertion(
     evaluator: CostEvaluator,
     budget: Budget | None = None,
@@ -222,10 +228,18 @@ def exact_insertion(
 ) -> tuple[list[list[int]], str]:
     """Global cheapest insertion priced by ``evaluator``'s objective; routes and status.
 
-    When ``budget`` runs out, the tasks left are inserted in index order
-    (status ``"time_limit"`` or ``"interrupted"``). ``arrays`` are the
-    evaluator's :func:`~mrta.solvers.route_search.kernel_arrays` if the caller
-    has them already.
+    Each step of global cheapest insertion prices every task left at every
+    position of the plan, so finishing it costs about
+    ``c (P left**2 / 2 + left**3 / 6)`` with ``P`` positions now and a price
+    ``c`` per task and position that each step measures. Once that estimate
+    exceeds :data:`CHEAPEST_SHARE` of the time left in ``budget`` (thousands
+    of tasks with a time limit of seconds), the tasks left are inserted one by
+    one in index order, each where it raises the objective least, so the
+    solver keeps most of its time for improving the plan. When ``budget``
+    runs out, the same happens with status ``"time_limit"`` (or
+    ``"interrupted"``). ``arrays`` are the evaluator's
+    :func:`~mrta.solvers.route_search.kernel_arrays` if the caller has them
+    already.
     """
     n, m = evaluator.costs.num_robots, evaluator.costs.num_tasks
     if arrays is None:
@@ -234,11 +248,19 @@ def exact_insertion(
     tasks = np.arange(m, dtype=np.int64)
     status = "feasible"
     chunk = max(1, 200_000 // max(1, m * max(1, m // n)))
-    while (tasks >= 0).any():
-        cheapest = budget is None or not budget.exhausted()
-        steps = chunk if cheapest else m
-        if not cheapest and status == "feasible":
-            status = "interrupted" if budget is not None and budget.stop_requested else "time_limit"
+    cheapest = True
+    while (left := int((tasks >= 0).sum())) > 0:
+        if cheapest and budget is not None and budget.exhausted():
+            cheapest = False
+            status = "interrupted" if budget.stop_requested else "time_limit"
+        steps = min(chunk, left) if cheapest else left
+        began = time.perf_counter()
         if rs.insert_tasks(R, K, tasks, cheapest, steps, *arrays) == 0:
             break
+        if cheapest and budget is not None:
+            positions = n + m - left  # route ends and tasks placed, before this step
+            price = (time.perf_counter() - began) / (steps * left * positions)
+            left -= steps
+            rest = price * (positions * left * left / 2 + left**3 / 6)
+            cheapest = rest <= CHEAPEST_SHARE * budget.remaining()
     return rs.from_arrays(R, K), status

@@ -53,18 +53,36 @@ def kernel_arrays(ev: CostEvaluator, big: float | None = None) -> KernelArrays:
     """
     c = ev.costs
     S = np.array(c.S, dtype=np.float64)
-    T = np.array(c.T, dtype=np.float64)
+    T = np.array(c.T, dtype=np.float64)  # the one N x N copy: no temporaries beside it
     L = np.asarray(c.L, dtype=np.float64)
     if big is None:
-        fin_s = S[np.isfinite(S)]
-        fin_t = T[np.isfinite(T)]
-        bound = (fin_s.max() if fin_s.size else 0.0) * S.shape[0]
-        bound += (fin_t.max() if fin_t.size else 0.0) * T.shape[0] + float(L.sum())
+        bound = _max_finite(S) * S.shape[0] + _max_finite(T) * T.shape[0] + float(L.sum())
         big = 10.0 * (bound + 1.0)
-    S[~np.isfinite(S)] = big
-    T[~np.isfinite(T)] = big
+    _replace_infinite(S, big)
+    _replace_infinite(T, big)
     np.fill_diagonal(T, big)
     return (S, T, *time_arrays(ev))
+
+
+@numba.njit(cache=True)
+def _max_finite(A: np.ndarray) -> float:
+    """Largest finite entry of the 2-D ``A`` (0 if none)."""
+    best = 0.0
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            v = A[i, j]
+            if np.isfinite(v) and v > best:
+                best = v
+    return best
+
+
+@numba.njit(cache=True)
+def _replace_infinite(A: np.ndarray, value: float) -> None:
+    """Set every non-finite entry of the 2-D ``A`` to ``value``, in place."""
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            if not np.isfinite(A[i, j]):
+                A[i, j] = value
 
 
 def time_arrays(
@@ -853,13 +871,10 @@ def from_arrays(R: np.ndarray, K: np.ndarray) -> list[list[int]]:
 
 
 def near_tasks(T: np.ndarray, k: int) -> np.ndarray:
-    """For each task, the ``k`` tasks nearest by ``min(T[j, x], T[x, j])``."""
-    from mrta.solvers.local_search import smallest_k
+    """For each task, the ``k`` tasks nearest by ``min(T[j, x], T[x, j])`` (no copy of ``T``)."""
+    from mrta.solvers.local_search import near_lists
 
-    m = T.shape[0]
-    kk = max(0, min(k, m - 1))
-    sym = np.minimum(T, T.T)
-    return smallest_k(np.ascontiguousarray(sym), kk)
+    return near_lists(T, max(0, min(k, T.shape[0] - 1)))
 
 
 @numba.njit(cache=True)
