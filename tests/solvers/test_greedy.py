@@ -129,3 +129,35 @@ def test_no_time_for_the_tables_gives_a_quick_valid_plan(monkeypatch: pytest.Mon
     )
     full = mrta.solve(problem, "greedy")  # no limit: the tables are always built
     assert full.status == "feasible" and full.cost <= quick.cost + 1e-9
+
+
+def test_exact_insertion_gives_way_to_index_order_when_its_rest_would_not_fit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With no share of the time for it, global cheapest insertion stops after its first
+    step and the rest go in index order, each where cheapest: that plan exactly."""
+    import mrta.solvers.greedy as greedy
+    from mrta.generate import fleet_scenario
+    from mrta.objectives import evaluator_for, parse_objective
+    from mrta.solvers import route_search as rs
+
+    problem = fleet_scenario(4, 200, 2)  # a first step of 20 cheapest insertions
+    ev = evaluator_for(problem, euclidean_costs(problem), parse_objective("makespan"))
+    arrays = rs.kernel_arrays(ev)
+    n, m = problem.num_robots, problem.num_tasks
+    unlimited, status = greedy.exact_insertion(ev, Budget(None))
+    R, K = rs.to_arrays([[] for _ in range(n)], n, m)
+    tasks = np.arange(m, dtype=np.int64)
+    assert rs.insert_tasks(R, K, tasks, True, m, *arrays) == m
+    assert unlimited == rs.from_arrays(R, K) and status == "feasible"
+
+    monkeypatch.setattr(greedy, "CHEAPEST_SHARE", 0.0)
+    quick, status = greedy.exact_insertion(ev, Budget(60.0))
+    R, K = rs.to_arrays([[] for _ in range(n)], n, m)
+    tasks = np.arange(m, dtype=np.int64)
+    chunk = max(1, 200_000 // (m * max(1, m // n)))
+    assert chunk < m
+    rs.insert_tasks(R, K, tasks, True, chunk, *arrays)
+    rs.insert_tasks(R, K, tasks, False, m, *arrays)
+    assert quick == rs.from_arrays(R, K) and status == "feasible"  # chosen, not forced
+    assert quick != unlimited and ev.feasible(quick)

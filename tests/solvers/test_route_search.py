@@ -56,3 +56,26 @@ def test_insertion_places_every_task_on_an_allowed_robot(objective: str) -> None
     routes = rs.from_arrays(R, K)
     assert ev.feasible(routes)
     assert sorted(j for r in routes for j in r) == list(range(12))
+
+
+def test_kernel_arrays_and_near_tasks_match_their_dense_definitions() -> None:
+    """Infinite entries become one big value (10 x a bound on any finite plan), the diagonal
+    of T too; near lists are the k smallest of min(T, T.T), lower index first on ties."""
+    from mrta.costs import CostMatrices
+    from mrta.objectives import CostEvaluator
+    from mrta.solvers.local_search import smallest_k
+
+    rng = np.random.default_rng(4)
+    S = rng.integers(1, 9, (3, 12)).astype(float)
+    T = rng.integers(1, 9, (12, 12)).astype(float)  # small integers: many ties
+    L = rng.random(12)
+    S[0, 2] = T[4, 5] = T[7, 1] = np.inf
+    ev = CostEvaluator(CostMatrices(S=S, T=T, L=L))
+    S2, T2 = rs.kernel_arrays(ev)[:2]
+    finite_s, finite_t = S[np.isfinite(S)], T[np.isfinite(T)]
+    big = 10 * (finite_s.max() * 3 + finite_t.max() * 12 + L.sum() + 1)
+    want_t = np.where(np.isfinite(T), T, big)
+    np.fill_diagonal(want_t, big)
+    assert np.array_equal(S2, np.where(np.isfinite(S), S, big))
+    assert np.array_equal(T2, want_t)
+    assert np.array_equal(rs.near_tasks(T2, 4), smallest_k(np.minimum(T2, T2.T), 4))
