@@ -205,6 +205,12 @@ def simulate(
     if not isinstance(cfg, SimConfig):
         raise InputError(f"config must be a SimConfig, got {type(cfg).__name__}")
     check_plan(problem, plan)
+    speeds = {r.id: r.speed if cfg.max_speed is None else cfg.max_speed for r in problem.robots}
+    # Straight lines are the shortest paths: a plan whose run is too long even on them is
+    # refused before any path is built (the check below, on the paths, may refuse more).
+    check_step_budget(
+        time_bound(cfg, _straight_trips(problem, plan, speeds)), cfg.dt, problem.num_robots
+    )
     if grid is not None:
         if obstacles is not None:
             raise InputError("give a map (grid) or obstacles, not both")
@@ -215,7 +221,6 @@ def simulate(
         problem, plan, plan_waypoints(problem, plan) if waypoints is None else waypoints
     )
     planned = {rid: path_length(list(pts)) for rid, pts in wps.items()}
-    speeds = {r.id: r.speed if cfg.max_speed is None else cfg.max_speed for r in problem.robots}
     max_time = time_bound(
         cfg, [(planned[r.id], speeds[r.id], 2 * len(plan.route(r.id))) for r in problem.robots]
     )
@@ -316,6 +321,22 @@ def _check_stops(
                 MrtaWarning,
                 stacklevel=4,
             )
+
+
+def _straight_trips(
+    problem: Problem, plan: Plan, speeds: Mapping[str, float]
+) -> list[tuple[float, float, int]]:
+    """Per robot, :func:`time_bound`'s trip on straight lines between its stops."""
+    pickups, dropoffs, starts = problem.pickups(), problem.dropoffs(), problem.starts()
+    trips = []
+    for k, robot in enumerate(problem.robots):
+        route = plan.route(robot.id)
+        idx = np.array([problem.task_index(t) for t in route], dtype=np.int64)
+        stops = np.empty((2 * len(idx) + 1, 2))
+        stops[0], stops[1::2], stops[2::2] = starts[k], pickups[idx], dropoffs[idx]
+        length = float(np.hypot(*np.diff(stops, axis=0).T).sum())
+        trips.append((length, speeds[robot.id], 2 * len(route)))
+    return trips
 
 
 def time_bound(cfg: SimConfig, trips: Sequence[tuple[float, float, int]]) -> float:
