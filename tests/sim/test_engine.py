@@ -255,3 +255,25 @@ def test_config_must_be_a_simconfig(crossing) -> None:
     problem, plan = crossing
     with pytest.raises(InputError, match="config must be a SimConfig"):
         simulate(problem, plan, config={"dt": 0.1})  # type: ignore[arg-type]
+
+
+def test_a_run_too_long_on_straight_lines_is_refused_before_any_path_is_built(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The straight-line bound (4 x 1000 m at 0.22 m/s + 120 s: about 1e5 steps) beats a budget of
+    1e4 steps, so no path is built; a budget above it lets the run through that check."""
+    import mrta.sim.engine as engine
+
+    problem = Problem((Robot("r0", (0, 0)),), (Task("t0", (0, 0), (1000, 0)),))
+    plan = Plan({"r0": ["t0"]})
+
+    def no_paths(*args: object) -> None:
+        raise AssertionError("paths were built")
+
+    monkeypatch.setattr(engine, "plan_waypoints", no_paths)
+    monkeypatch.setenv("MRTA_MAX_SIM_STEPS", "10000")
+    with pytest.raises(InputError, match="the run may take up to"):
+        simulate(problem, plan, config=SimConfig(dt=0.2))
+    monkeypatch.setenv("MRTA_MAX_SIM_STEPS", "200000")
+    with pytest.raises(AssertionError, match="paths were built"):
+        simulate(problem, plan, config=SimConfig(dt=0.2))
