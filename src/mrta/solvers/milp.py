@@ -478,6 +478,11 @@ class MILP:
         )
 
 
+#: Seconds HiGHS takes per column of the distance model to return after an interrupt
+#: (measured: 2.2 s for the 2.25 million columns of 15 robots x 1500 tasks).
+STOP_S_PER_COLUMN = 1e-6
+
+
 def _solve_distance(
     costs: CostMatrices, params: MILPParams, budget: Budget, start: list[list[int]] | None
 ) -> SolverOutput:
@@ -486,13 +491,17 @@ def _solve_distance(
     L_sum = float(costs.L.sum())
     h = model.highs(L_sum, params)
 
+    all_cols = np.arange(model.ny + model.nx, dtype=np.int32)
+    # HiGHS needs a while to return after an interrupt on a large model: stop that much early
+    limit = budget.time_limit
+    slack = min(STOP_S_PER_COLUMN * len(all_cols), 0.1 * limit) if limit is not None else 0.0
+
     def interrupt(event: highspy.HighsCallbackEvent) -> None:
-        if budget.exhausted():
+        if budget.exhausted() or (slack > 0 and budget.remaining() <= slack):
             event.interrupt()
 
     h.cbMipInterrupt.subscribe(interrupt)
     h.cbSimplexInterrupt.subscribe(interrupt)
-    all_cols = np.arange(model.ny + model.nx, dtype=np.int32)
     state = _State()
     state.lower = _trivial_bound(costs)
     if start is not None:
@@ -504,7 +513,7 @@ def _solve_distance(
         if state.routes is not None and state.cost <= _tolerance(state.lower, params):
             status = "optimal"
             break
-        remaining = budget.remaining()
+        remaining = budget.remaining() - slack
         if remaining <= 0.0:
             status = "interrupted" if budget.stop_requested else "time_limit"
             break
