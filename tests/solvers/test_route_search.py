@@ -14,22 +14,28 @@ OBJECTIVES = ["distance", "makespan", "delivery", "distance=1,makespan=2,deliver
 
 
 @pytest.mark.parametrize("objective", OBJECTIVES)
-@pytest.mark.parametrize("seed", range(8))
-def test_each_move_lowers_the_evaluators_key_and_keeps_skills(objective: str, seed: int) -> None:
-    problem = _hetero(seed, n=4, m=14)
+@pytest.mark.parametrize(
+    ("seed", "n", "m"),
+    [*((seed, 4, 14) for seed in range(8)), (0, 3, 120), (1, 3, 120)],
+)  # 3 x 120: routes longer than FULL_INTRA_MAX, where intra-route moves are granular
+def test_each_move_lowers_the_evaluators_key_and_keeps_skills(
+    objective: str, seed: int, n: int, m: int
+) -> None:
+    problem = _hetero(seed, n=n, m=m)
     ev = evaluator_for(problem, euclidean_costs(problem), objective)
     S, T, L, inv_v, ready, tt, allowed, W = rs.kernel_arrays(ev)
     rng = np.random.default_rng(seed)
-    routes: list[list[int]] = [[] for _ in range(4)]
-    for j in range(14):
+    routes: list[list[int]] = [[] for _ in range(n)]
+    for j in range(m):
         routes[int(rng.choice(np.flatnonzero(allowed[:, j])))].append(j)
-    R, K = rs.to_arrays(routes, 4, 14)
+    assert m < 20 or max(map(len, routes)) > rs.FULL_INTRA_MAX
+    R, K = rs.to_arrays(routes, n, m)
     near = rs.near_tasks(T, 6)
     prev = ev.key(rs.from_arrays(R, K))
     applied = 0
     while True:
-        order = rng.permutation(14).astype(np.int64)
-        active = np.ones(14, dtype=np.bool_)
+        order = rng.permutation(m).astype(np.int64)
+        active = np.ones(m, dtype=np.bool_)
         moves, _ = rs.search(R, K, S, T, L, inv_v, ready, tt, allowed, W, near, order, 1, active)
         if moves == 0:
             break
@@ -38,7 +44,7 @@ def test_each_move_lowers_the_evaluators_key_and_keeps_skills(objective: str, se
         key = ev.key(now)
         assert ev.better(key, prev)
         assert ev.feasible(now)
-        assert sorted(j for r in now for j in r) == list(range(14))
+        assert sorted(j for r in now for j in r) == list(range(m))
         prev = key
     assert applied > 0
     value, dist = rs.plan_value(R, K, S, T, L, inv_v, ready, tt, W)

@@ -241,6 +241,83 @@ def _leg(S: np.ndarray, T: np.ndarray, i: int, prev: int, j: int) -> float:
 # ---------------------------------------------------------------------------
 # The search
 
+#: Routes of up to this many tasks try every intra-route place (O(length^2) per task);
+#: longer ones only the places next to the task's near tasks on the route.
+FULL_INTRA_MAX = 32
+
+
+@numba.njit(cache=True)
+def _intra_places(
+    a: int,
+    p: int,
+    length: int,
+    ka: int,
+    u: int,
+    near: np.ndarray,
+    where_r: np.ndarray,
+    where_p: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """Where the string ``R[a, p : p + length]`` may go back into its route; how many.
+
+    Places are indices in the route without the string: all of them on a
+    route of up to :data:`FULL_INTRA_MAX` tasks, else just before and just
+    after each near task of ``u`` on the route.
+    """
+    if ka <= FULL_INTRA_MAX:
+        for q in range(ka - length + 1):
+            out[q] = q
+        return ka - length + 1
+    num = 0
+    for c in range(near.shape[1]):
+        x = near[u, c]
+        if x < 0:
+            break
+        px = where_p[x]
+        if where_r[x] != a or p <= px < p + length:
+            continue
+        q = px if px < p else px - length
+        out[num] = q
+        out[num + 1] = q + 1
+        num += 2
+    return num
+
+
+@numba.njit(cache=True)
+def _reversal_ends(
+    a: int,
+    p: int,
+    ka: int,
+    u: int,
+    near: np.ndarray,
+    where_r: np.ndarray,
+    where_p: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """Last positions ``e > p`` of the 2-opt reversals of ``R[a, p : e + 1]`` to try; how many.
+
+    All of them on a route of up to :data:`FULL_INTRA_MAX` tasks, else those
+    that make ``u`` the neighbour of one of its near tasks, or put that task
+    at the reversed stretch's head.
+    """
+    num = 0
+    if ka <= FULL_INTRA_MAX:
+        for e in range(p + 1, ka):
+            out[num] = e
+            num += 1
+        return num
+    for c in range(near.shape[1]):
+        x = near[u, c]
+        if x < 0:
+            break
+        if where_r[x] != a:
+            continue
+        for e in (where_p[x] - 1, where_p[x]):
+            if p < e < ka:
+                out[num] = e
+                num += 1
+    return num
+
 
 @numba.njit(cache=True)
 def search(
@@ -292,6 +369,7 @@ def search(
     wd, wm, wl = W[0], W[1], W[2]
     moves = 0
     Kn = near.shape[1]
+    bufq = np.empty(m + 2 * Kn + 2, dtype=np.int64)  # intra-route places to try
     improved = True
     while improved:
         improved = False
@@ -545,11 +623,13 @@ def search(
                                 best_dv, best_dd = dv, dd
                                 best_kind, best_b, best_q = 6, b, q
                                 best_x = length * 2 + rev
-            # --- intra-route: or-opt of strings of 1-3 from u, and 2-opt from u (O(length^2))
+            # --- intra-route: or-opt of strings of 1-3 from u, and 2-opt from u (O(length) per
+            #     place; every place on short routes, places near u on long ones)
             for length in range(1, 4):
                 if p + length > ka:
                     break
-                for q in range(ka - length + 1):
+                for qi in range(_intra_places(a, p, length, ka, u, near, where_r, where_p, bufq)):
+                    q = bufq[qi]
                     if q == p:
                         continue
                     la = 0
@@ -574,7 +654,8 @@ def search(
                     if _better(dv - best_dv, dd - best_dd, sv, sd):
                         best_dv, best_dd = dv, dd
                         best_kind, best_q, best_x = 4, q, length
-            for e in range(p + 1, ka):
+            for ei in range(_reversal_ends(a, p, ka, u, near, where_r, where_p, bufq)):
+                e = bufq[ei]
                 la = 0
                 for s in range(p):
                     bufa[la] = R[a, s]
