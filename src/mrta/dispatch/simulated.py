@@ -17,13 +17,17 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from mrta.errors import UnreachableError
 from mrta.geodesic import shortest_path
 from mrta.sim.config import SimConfig
-from mrta.sim.engine import _advance, _count_contacts, _target, obstacles_from_grid
-from mrta.sim.follower import Leg, drive_command
+from mrta.sim.engine import (
+    _advance,
+    _count_contacts,
+    _step_world,
+    _traffic_commands,
+    obstacles_from_grid,
+)
+from mrta.sim.follower import Leg
 from mrta.sim.result import SimEvent
 from mrta.sim.traffic import MOVING, Agent, Fleet
 from mrta.sim.world import IrsimWorld
@@ -163,36 +167,11 @@ class SimulatedFleet:
                 a.mode = "stuck"
                 d.fail(a.rid, t, (float(xy[a.k, 0]), float(xy[a.k, 1])))
             self._sync()
-        n = len(self._agents)
-        commands = np.zeros((n, 2))
-        targets: dict[int, tuple[float, float]] = {}
-        to_stop: dict[int, float] = {}
+        commands, _ = _traffic_commands(self._fleet, t, xy, yaw, cfg)
         for a in self._agents:
-            if a.mode != MOVING:
-                continue
-            target, left = _target(a, xy[a.k], cfg)
-            targets[a.k], to_stop[a.k] = target, left
-            commands[a.k] = drive_command(
-                float(xy[a.k, 0]), float(xy[a.k, 1]), float(yaw[a.k]), target, left, a.vmax, cfg
-            )
-        moving = [k for k in targets if commands[k, 0] > 1e-9]
-        waiting = self._fleet.resolve(t, moving, xy, yaw, targets, to_stop)
-        for a in self._agents:
-            if a.k in waiting:
-                commands[a.k] = 0.0
-                if a.wait_since is None:
-                    a.wait_since, a.num_waits = t, a.num_waits + 1
-                a.waiting_time += cfg.dt
-            elif a.mode == MOVING and a.k in moving:
-                a.wait_since = None
             if a.mode not in ("done", "stuck"):
                 self._busy[a.k] += cfg.dt
-        self._world.step(commands)
-        new = self._world.states()
-        moved = np.hypot(*(new[:, :2] - self._state[:, :2]).T)
-        for a in self._agents:
-            a.distance += float(moved[a.k])
-        self._state = new
+        self._state = _step_world(self._world, self._agents, self._state, commands)
         self._contacts, self.collisions = _count_contacts(
             self._world, self._agents, self._contacts, self.collisions
         )

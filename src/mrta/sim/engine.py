@@ -431,37 +431,12 @@ def _drive(
                 a.mode = "stuck"
                 a.stuck_reason = f"no progress for {cfg.stuck_time + max_dwell:.0f} s"
                 a.completion = t
-        commands = np.zeros((n, 2))
-        targets: dict[int, tuple[float, float]] = {}
-        to_stop: dict[int, float] = {}
+        commands, waiting = _traffic_commands(fleet, t, xy, yaw, cfg)
         for a in agents:
-            if a.mode != MOVING:
-                continue
-            target, left = _target(a, xy[a.k], cfg)
-            targets[a.k], to_stop[a.k] = target, left
-            commands[a.k] = drive_command(
-                float(xy[a.k, 0]), float(xy[a.k, 1]), float(yaw[a.k]), target, left, a.vmax, cfg
-            )
-        moving = [k for k in targets if commands[k, 0] > 1e-9]
-        waiting = fleet.resolve(t, moving, xy, yaw, targets, to_stop)
-        for a in agents:
-            if a.k in waiting:
-                commands[a.k] = 0.0
-                if a.wait_since is None:
-                    a.wait_since = t
-                    a.num_waits += 1
+            if a.mode == "hold" and a.k not in waiting:
                 a.waiting_time += dt
-            elif a.mode == "hold":
-                a.waiting_time += dt
-            elif a.mode == MOVING and a.k in moving:
-                a.wait_since = None
-        world.step(commands)
+        state = _step_world(world, agents, state, commands)
         step += 1
-        new_state = world.states()
-        moved = np.hypot(*(new_state[:, :2] - state[:, :2]).T)
-        for a in agents:
-            a.distance += float(moved[a.k])
-        state = new_state
         run.frames.append(state.copy())
         run.times.append(step * dt)
         contacts, run.collisions = _count_contacts(world, agents, contacts, run.collisions)
@@ -480,6 +455,51 @@ def _count_contacts(
             if what == "obstacle" or int(what.split(":")[1]) > a.k:
                 total += 1
     return now, total
+
+
+def _traffic_commands(
+    fleet: Fleet, t: float, xy: np.ndarray, yaw: np.ndarray, cfg: SimConfig
+) -> tuple[np.ndarray, set[int]]:
+    """This step's drive commands after the traffic rules, and the robots told to wait.
+
+    A waiting robot's command is zero; its waits and waiting time are counted.
+    """
+    agents = fleet.agents
+    commands = np.zeros((len(agents), 2))
+    targets: dict[int, tuple[float, float]] = {}
+    to_stop: dict[int, float] = {}
+    for a in agents:
+        if a.mode != MOVING:
+            continue
+        target, left = _target(a, xy[a.k], cfg)
+        targets[a.k], to_stop[a.k] = target, left
+        commands[a.k] = drive_command(
+            float(xy[a.k, 0]), float(xy[a.k, 1]), float(yaw[a.k]), target, left, a.vmax, cfg
+        )
+    moving = [k for k in targets if commands[k, 0] > 1e-9]
+    waiting = fleet.resolve(t, moving, xy, yaw, targets, to_stop)
+    for a in agents:
+        if a.k in waiting:
+            commands[a.k] = 0.0
+            if a.wait_since is None:
+                a.wait_since = t
+                a.num_waits += 1
+            a.waiting_time += cfg.dt
+        elif a.mode == MOVING and a.k in moving:
+            a.wait_since = None
+    return commands, waiting
+
+
+def _step_world(
+    world: IrsimWorld, agents: list[Agent], state: np.ndarray, commands: np.ndarray
+) -> np.ndarray:
+    """Step ``world`` with ``commands``, add the distance each robot drove; the new state."""
+    world.step(commands)
+    new_state = world.states()
+    moved = np.hypot(*(new_state[:, :2] - state[:, :2]).T)
+    for a in agents:
+        a.distance += float(moved[a.k])
+    return new_state
 
 
 def _target(a: Agent, p: np.ndarray, cfg: SimConfig) -> tuple[tuple[float, float], float]:
