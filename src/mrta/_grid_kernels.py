@@ -167,6 +167,16 @@ class MarchBuffers:
         self.entry_next = np.empty(cap, dtype=np.int64)
         self.head = np.empty(ring_size(seed_radius), dtype=np.int64)
 
+    def march(
+        self, flat: np.ndarray, Wp: int, seeds: np.ndarray, seed_values: np.ndarray
+    ) -> np.ndarray:
+        """:func:`fast_march` from ``seeds`` in these buffers; the distance field (``dist``)."""
+        fast_march(
+            flat, Wp, seeds, seed_values, self.dist, self.val,
+            self.entry_key, self.entry_cell, self.entry_next, self.head,
+        )  # fmt: skip
+        return self.dist
+
 
 @numba.njit(cache=True)
 def ring_size(seed_radius: float) -> int:

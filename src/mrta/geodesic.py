@@ -244,20 +244,9 @@ def distance_field(space: FreeSpace, source: tuple[float, float]) -> np.ndarray:
     buf = kernels.MarchBuffers(flat.shape[0], SEED_RADIUS_CELLS)
     su, sv = grid.to_cells(np.array(source, float))[0]
     seeds, seed_values = kernels.point_seeds(blocked, su, sv, SEED_RADIUS_CELLS)
-    kernels.fast_march(
-        flat,
-        Wp,
-        seeds,
-        seed_values,
-        buf.dist,
-        buf.val,
-        buf.entry_key,
-        buf.entry_cell,
-        buf.entry_next,
-        buf.head,
-    )
+    dist = buf.march(flat, Wp, seeds, seed_values)
     p = kernels.PAD
-    field = buf.dist.reshape(grid.height + 2 * p, grid.width + 2 * p)[p:-p, p:-p]
+    field = dist.reshape(grid.height + 2 * p, grid.width + 2 * p)[p:-p, p:-p]
     return np.asarray(field * grid.resolution)
 
 

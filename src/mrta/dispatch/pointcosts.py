@@ -211,19 +211,7 @@ class GeodesicCosts(PointCosts):
         k, buf = self._k, self._buf
         (su, sv) = self._cells(self._pick[s : s + 1])[0]
         seeds, values = k.point_seeds(self._blocked, su, sv, self._seed_radius)
-        k.fast_march(
-            self._flat,
-            self._Wp,
-            seeds,
-            values,
-            buf.dist,
-            buf.val,
-            buf.entry_key,
-            buf.entry_cell,
-            buf.entry_next,
-            buf.head,
-        )
-        self._fields[s] = buf.dist
+        self._fields[s] = buf.march(self._flat, self._Wp, seeds, values)
 
     def _lookup(self, points: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """``(len(points), len(cols))`` metres from ``points`` to the pickups in slots ``cols``."""
