@@ -134,7 +134,9 @@ def route_around_obstacles(
 
 def path_length(points: list[Waypoint]) -> float:
     """Length of the polyline through ``points`` in metres."""
-    if len(points) < 2:
-        return 0.0
-    xy = np.array([p.xy for p in points])
+    return polyline_length(np.array([p.xy for p in points]).reshape(-1, 2))
+
+
+def polyline_length(xy: np.ndarray) -> float:
+    """Length of the polyline through the ``(k, 2)`` points ``xy`` in metres."""
     return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())

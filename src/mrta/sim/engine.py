@@ -30,7 +30,7 @@ import numpy as np
 from mrta.errors import InputError, MrtaWarning
 from mrta.limits import check_memory, env_limit
 from mrta.maps import FreeSpace, OccupancyGrid
-from mrta.paths import Waypoint, path_length, plan_waypoints
+from mrta.paths import Waypoint, path_length, plan_waypoints, polyline_length
 from mrta.plan import Plan, check_plan
 from mrta.problem import Problem
 from mrta.sim.config import SimConfig
@@ -334,8 +334,7 @@ def _straight_trips(
         idx = np.array([problem.task_index(t) for t in route], dtype=np.int64)
         stops = np.empty((2 * len(idx) + 1, 2))
         stops[0], stops[1::2], stops[2::2] = starts[k], pickups[idx], dropoffs[idx]
-        length = float(np.hypot(*np.diff(stops, axis=0).T).sum())
-        trips.append((length, speeds[robot.id], 2 * len(route)))
+        trips.append((polyline_length(stops), speeds[robot.id], 2 * len(route)))
     return trips
 
 
