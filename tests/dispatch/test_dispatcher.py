@@ -164,3 +164,56 @@ def test_replan_after_an_objective_change() -> None:
     u = d.replan(0.0)
     assert u.replanned
     assert sorted(t for r in u.plan.routes.values() for t in r) == ["far", "near"]
+
+
+@pytest.mark.parametrize("policy", POLICIES)
+def test_a_restored_snapshot_goes_on_as_the_original(policy: str) -> None:
+    """restore(snapshot()) through JSON: same state and plan, then the same answers to events."""
+    import json
+
+    def make() -> Dispatcher:
+        return fleet_of_two(policy, batch_window=1.0)
+
+    d = make()
+    d.release_many([Task(f"t{k}", (1.0 + k, 0.5), (2.0 + k, 3.0)) for k in range(5)], 0.0)
+    d.tick(1.0)
+    carrier = next(rid for rid in ("a", "b") if d.plan.route(rid))
+    first = d.plan.route(carrier)[0]
+    d.reached_pickup(carrier, first, 2.0)
+    d.fail("b", 3.0, (9.0, 0.0))
+    copy_ = make()
+    copy_.restore(json.loads(json.dumps(d.snapshot())))
+    assert copy_.state() == d.state() and copy_.plan == d.plan
+    assert copy_.schedule == d.schedule and copy_.now == d.now
+    for dd in (d, copy_):
+        dd.recover("b", 4.0)
+    u1 = d.release(Task("late", (5, 5), (6, 6)), 5.0)
+    u2 = copy_.release(Task("late", (5, 5), (6, 6)), 5.0)
+    assert (u1.plan, u1.schedule) == (u2.plan, u2.schedule)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda s: s["robots"].pop(), "this fleet has"),
+        (lambda s: s["tasks"][0].update(status="lost"), "unknown status 'lost'"),
+        (lambda s: s["robots"][0].update(route=["nope"]), "holds task 'nope'"),
+        (lambda s: s.pop("rng"), "cannot be read: KeyError"),
+    ],
+)
+def test_a_snapshot_that_does_not_hold_together_is_refused(change: object, message: str) -> None:
+    """Other robots, a bad status, a route naming no open task, a missing key: InputError."""
+    d = fleet_of_two("insertion")
+    d.release(Task("t0", (1, 0), (5, 0)), 0.0)
+    snap = d.snapshot()
+    change(snap)  # type: ignore[operator]
+    with pytest.raises(InputError, match=message):
+        fleet_of_two("insertion").restore(snap)
+
+
+def test_restore_needs_a_new_dispatcher() -> None:
+    """A dispatcher that has had events refuses to take up a snapshot."""
+    d = fleet_of_two("insertion")
+    d.release(Task("t0", (1, 0), (5, 0)), 0.0)
+    with pytest.raises(InputError, match="needs a new dispatcher"):
+        d.restore(d.snapshot())

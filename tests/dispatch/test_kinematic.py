@@ -158,3 +158,11 @@ def test_starts_of_unknown_robots_are_refused() -> None:
     """Starts must name robots of the dispatcher's fleet."""
     with pytest.raises(InputError, match="unknown robot\\(s\\) 'zz'"):
         KinematicFleet(fleet_of_two(), starts={"a": (1, 1), "zz": (0, 0)})
+
+
+def test_metres_driven_before_carry_on() -> None:
+    """``driven`` sets each robot's odometer; an unknown robot is refused."""
+    fleet = KinematicFleet(fleet_of_two(), driven={"a": 12.5})
+    assert fleet.distances() == {"a": 12.5, "b": 0.0}
+    with pytest.raises(InputError, match="driven names unknown robot 'zz'"):
+        KinematicFleet(fleet_of_two(), driven={"zz": 1.0})

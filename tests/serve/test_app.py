@@ -228,10 +228,10 @@ def test_cancel_a_queued_job(make_client: Any, paper10: dict[str, Any]) -> None:
         assert job["progress"]["elapsed_s"] is None
 
 
-def test_stopping_the_server_cancels_running_jobs(
+def test_stopping_the_server_interrupts_running_jobs(
     make_client: Any, paper10: dict[str, Any]
 ) -> None:
-    """Leaving the app's lifespan stops a running job early, keeping its best plan."""
+    """Leaving the app's lifespan stops a running job early as interrupted, with its best plan."""
     params = {"iterations": 10_000_000, "patience": 0}  # runs until stopped
     long = {"instance": paper10, "time_limit": 10, "params": params}
     with make_client(workers=1) as client:
@@ -239,7 +239,7 @@ def test_stopping_the_server_cancels_running_jobs(
         _wait(client, job_id, ("running",))
         jobs = client.app.state.jobs  # type: ignore[attr-defined]
     job = jobs.get(job_id).to_dict()
-    assert job["status"] == "cancelled" and job["progress"]["elapsed_s"] < 10
+    assert job["status"] == "interrupted" and job["progress"]["elapsed_s"] < 10
     assert job["result"]["status"] == "interrupted"
 
 

@@ -12,12 +12,14 @@ from mrta.serve.config import TOKEN_ENV, ServeConfig
 
 
 @pytest.fixture
-def started(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
+def started(monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> dict[str, Any]:
     """Replace uvicorn.run: record what it would serve instead of serving.
 
     The solvers' warm-up is replaced too, by a flag that ``warmed`` reports at
-    the time the server would start.
+    the time the server would start. The working directory is a fresh folder
+    (the default store file is made there).
     """
+    monkeypatch.chdir(tmp_path)
     import uvicorn
 
     from mrta.serve import service

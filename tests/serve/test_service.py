@@ -462,4 +462,4 @@ def test_a_full_store_or_pool_keeps_no_trace(
     store.cancel_all()
     gate.set()
     finish(first)
-    assert store.counts() == counts(cancelled=2)
+    assert store.counts() == counts(interrupted=2)  # stopped by the server, not the client

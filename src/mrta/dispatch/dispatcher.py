@@ -574,6 +574,134 @@ class Dispatcher:
             undone.append((rec.task.id, rec.reason))
         return self._update(t0, False, undone)
 
+    # ------------------------------------------------------------ persistence
+    def snapshot(self) -> dict[str, Any]:
+        """Everything this dispatcher knows, as JSON-able data, for :meth:`restore`.
+
+        The robots' positions, states, carried items and routes, every task as
+        released and as it stands (status, robot, times, put-downs), the
+        schedule, the counters and the random generator's state. Whoever keeps
+        it (a file, a database) is the caller's business: the dispatcher
+        knows none.
+        """
+        robots = [
+            {
+                "id": rid,
+                "position": list(r.position),
+                "time": r.time,
+                "failed": r.failed,
+                "carrying": r.carrying,
+                "route": list(r.route),
+                "failures": [list(f) for f in r.failures],
+            }
+            for rid, r in ((rid, self._robots[rid]) for rid in self._order)
+        ]
+        tasks = [
+            {
+                "task": _task_dict(rec.task),
+                "pickup": list(rec.current.pickup),
+                "release_s": rec.release_s,
+                "status": rec.status,
+                "robot": rec.robot,
+                "pickup_s": rec.pickup_s,
+                "last_pickup_s": rec.last_pickup_s,
+                "dropoff_s": rec.dropoff_s,
+                "reason": rec.reason,
+                "reassignments": rec.reassignments,
+                "owner": rec.owner,
+                "put_down": list(rec.put_down),
+            }
+            for rec in self._tasks.values()
+        ]
+        return {
+            "time": self._now,
+            "objective": self.objective.name,
+            "next_batch": self._next_batch,
+            "robots": robots,
+            "tasks": tasks,
+            "schedule": {t: [s.robot, s.pickup_s, s.dropoff_s] for t, s in self._schedule.items()},
+            "num_replans": self.num_replans,
+            "latencies": list(self.latencies),
+            "num_reassignments": self.num_reassignments,
+            "rng": self._rng.bit_generator.state,
+        }
+
+    def restore(self, snapshot: Any) -> None:
+        """Take up the state of :meth:`snapshot` (of a dispatcher with the same robots).
+
+        The plan, schedule, task states and counters are those of the snapshot;
+        nothing is re-planned. Call it on a new dispatcher, before any event.
+
+        Raises
+        ------
+        InputError
+            If the snapshot is not one of this fleet (other robot ids) or does
+            not hold together (a route naming an unknown task, a bad status, ...).
+        """
+        if self._tasks or self._now > 0:
+            raise InputError("restore needs a new dispatcher (this one has had events)")
+        try:
+            self._restore(snapshot)
+        except InputError:
+            raise
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            why = f"{type(exc).__name__}: {exc}"
+            raise InputError(f"the dispatcher state cannot be read: {why}") from None
+
+    def _restore(self, snap: dict[str, Any]) -> None:
+        ids = [r["id"] for r in snap["robots"]]
+        if ids != self._order:
+            raise InputError(f"the state is of robots {ids}, this fleet has {self._order}")
+        tasks: dict[str, _Task] = {}
+        for entry in snap["tasks"]:
+            task = Task(**entry["task"])
+            if task.id in tasks:
+                raise InputError(f"the state holds task {task.id!r} twice")
+            status = entry["status"]
+            if status not in TASK_STATES:
+                raise InputError(f"task {task.id!r}: unknown status {status!r}")
+            rec = _Task(
+                task,
+                replace(task, pickup=_point(entry["pickup"], f"task {task.id!r}: pickup")),
+                float(entry["release_s"]),
+                status,
+                entry["robot"],
+                entry["pickup_s"],
+                entry["last_pickup_s"],
+                entry["dropoff_s"],
+                entry["reason"],
+                int(entry["reassignments"]),
+                entry["owner"],
+                [dict(p) for p in entry["put_down"]],
+            )
+            tasks[task.id] = rec
+        for entry in snap["robots"]:
+            r = self._robots[entry["id"]]
+            r.position = _point(entry["position"], f"robot {r.spec.id!r}: position")
+            r.time = float(entry["time"])
+            r.failed = bool(entry["failed"])
+            r.carrying = entry["carrying"]
+            r.route = [str(t) for t in entry["route"]]
+            r.failures = [list(f) for f in entry["failures"]]
+            held = ([r.carrying] if r.carrying is not None else []) + r.route
+            for tid in held:
+                if tid not in tasks or tasks[tid].status not in ("assigned", "picked"):
+                    raise InputError(f"robot {r.spec.id!r} holds task {tid!r}, which is not open")
+        self.objective = parse_objective(snap["objective"])
+        self._tasks = tasks
+        for rec in tasks.values():  # distances of the work still to do
+            if rec.status in ("open", "assigned", "picked"):
+                self._costs.add(rec.task.id, rec.current.pickup, rec.current.dropoff)
+        self._now = float(snap["time"])
+        self._next_batch = float(snap["next_batch"])
+        self._schedule = {
+            t: TaskTimes(str(v[0]), float(v[1]), float(v[2])) for t, v in snap["schedule"].items()
+        }
+        self.num_replans = int(snap["num_replans"])
+        self.latencies = [float(v) for v in snap["latencies"]]
+        self.num_reassignments = int(snap["num_reassignments"])
+        self._rng.bit_generator.state = snap["rng"]
+
     # ---------------------------------------------------------------- internals
     def _check_time(self, time: float) -> float:
         if isinstance(time, bool) or not isinstance(time, (int, float, np.number)):
@@ -842,6 +970,19 @@ class Dispatcher:
             for j in routes[i]:
                 schedule[frame.task_ids[j]] = TaskTimes(robot.id, float(arrive[j]), float(done[j]))
         self._schedule = schedule
+
+
+def _task_dict(task: Task) -> dict[str, Any]:
+    """A task's fields as keyword arguments of :class:`~mrta.problem.Task`."""
+    return {
+        "id": task.id,
+        "pickup": list(task.pickup),
+        "dropoff": list(task.dropoff),
+        "skills": list(task.skills),
+        "pickup_service": task.pickup_service,
+        "dropoff_service": task.dropoff_service,
+        "release": task.release,
+    }
 
 
 def _solve_frame(

@@ -62,6 +62,9 @@ class KinematicFleet:
     paths
         ``paths(a, b)`` giving the points a robot drives through from ``a``
         to ``b`` (default: a straight line).
+    driven
+        Metres each robot has driven already (default 0), e.g. when a fleet
+        is taken up again from a stored state.
 
     Examples
     --------
@@ -79,6 +82,7 @@ class KinematicFleet:
         dispatcher: Dispatcher,
         starts: Mapping[str, Sequence[float]] | None = None,
         paths: PathFunction | None = None,
+        driven: Mapping[str, float] | None = None,
     ) -> None:
         self.dispatcher = dispatcher
         self._paths = paths
@@ -94,6 +98,10 @@ class KinematicFleet:
             )
             for r in dispatcher.robots
         }
+        for rid, metres in (driven or {}).items():
+            if rid not in self._movers:
+                raise InputError(f"driven names unknown robot {rid!r}")
+            self._movers[rid].distance = float(metres)
         for r in dispatcher.robots:  # tell the dispatcher where robots start elsewhere
             here = self._movers[r.id].position
             if here != r.start and dispatcher.status(r.id) != "failed":

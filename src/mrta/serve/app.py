@@ -53,6 +53,7 @@ from mrta.serve.schemas import (
 )
 from mrta.serve.service import JobStore, ServerMap, SolvePool, load_maps, run_solve
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS
+from mrta.store import Store
 
 STATIC = Path(__file__).parent / "static"
 TOKEN_COOKIE = "mrta_token"
@@ -185,7 +186,9 @@ async def _event_stream(
 
 
 def create_app(
-    config: ServeConfig | None = None, maps: dict[str, ServerMap] | None = None
+    config: ServeConfig | None = None,
+    maps: dict[str, ServerMap] | None = None,
+    store: Store | None = None,
 ) -> FastAPI:
     """Build the application for ``config``.
 
@@ -195,19 +198,26 @@ def create_app(
         Server settings (defaults: :class:`~mrta.serve.config.ServeConfig`).
     maps
         Maps already loaded for ``config.maps`` (loaded here if not given).
+    store
+        Where fleets and jobs are committed before each answer, and from
+        which they are restored here (``None``: kept in memory only). The
+        caller closes it.
 
     Raises
     ------
     InputError
         If a map of ``config`` cannot be read.
+    StoreError
+        If a fleet of ``store`` cannot be restored.
     """
     config = config or ServeConfig()
     maps = maps if maps is not None else load_maps(config.maps)
     map_names = tuple(maps)
     pool = SolvePool(config.workers, config.max_queue)
-    jobs = JobStore(pool, maps, config.max_jobs)
-
-    fleets = FleetStore(maps, config)
+    jobs = JobStore(pool, maps, config.max_jobs, store)
+    fleets = FleetStore(maps, config, store)
+    fleets.restore()
+    jobs.restore(config, map_names)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -237,6 +247,7 @@ def create_app(
     app.state.jobs = jobs
     app.state.maps = maps
     app.state.fleets = fleets
+    app.state.store = store
 
     @app.exception_handler(RequestError)
     async def on_request_error(request: Request, exc: RequestError) -> Response:
@@ -276,13 +287,15 @@ def create_app(
 
     @app.get("/health", tags=["service"], summary="Liveness and load")
     async def health() -> dict[str, Any]:
-        """``ok`` while the server answers, with its solver load and job counts."""
+        """``ok`` while the server answers, with its solver load, job counts and store."""
         return {
             "status": "ok",
             "version": mrta.__version__,
             **pool.load(),
             "jobs": jobs.counts(),
             "fleets": len(fleets),
+            "store": None if store is None else str(store.path),
+            "restored": {**fleets.restored, **jobs.restored},
         }
 
     @app.get("/info", tags=["service"], summary="Solvers, maps and limits of this server")
@@ -415,7 +428,7 @@ def create_app(
         req = parse_solve_request(
             await read_body(request, config.max_body_bytes), config, map_names
         )
-        job = jobs.submit(req)
+        job = await asyncio.to_thread(jobs.submit, req)
         return JSONResponse(
             job.to_dict(),
             status_code=202,
@@ -427,10 +440,21 @@ def create_app(
         """``status`` is queued, running, done, failed or cancelled; ``result`` the plan JSON."""
         return jobs.get(job_id).to_dict()
 
+    @app.post(
+        "/jobs/{job_id}/rerun",
+        tags=["jobs"],
+        status_code=202,
+        summary="Run an interrupted job again",
+    )
+    async def rerun_job(job_id: str) -> Response:
+        """A job the server's stop interrupted is queued again under its id (409 otherwise)."""
+        job = await asyncio.to_thread(jobs.rerun, job_id)
+        return JSONResponse(job.to_dict(), status_code=202, headers={"Location": f"/jobs/{job_id}"})
+
     @app.delete("/jobs/{job_id}", tags=["jobs"], summary="Cancel a job")
     async def delete_job(job_id: str) -> dict[str, Any]:
         """A queued job never runs; a running one stops and keeps its best plan so far."""
-        return jobs.cancel(job_id).to_dict()
+        return (await asyncio.to_thread(jobs.cancel, job_id)).to_dict()
 
     # --- live fleets -----------------------------------------------------------------
 
@@ -472,7 +496,7 @@ def create_app(
     @app.delete("/fleets/{fleet_id}", tags=["fleets"], summary="Forget a fleet")
     async def delete_fleet(fleet_id: str) -> dict[str, Any]:
         """The fleet stops and is forgotten."""
-        fleets.delete(fleet_id)
+        await asyncio.to_thread(fleets.delete, fleet_id)
         return {"deleted": fleet_id}
 
     @app.post("/fleets/{fleet_id}/start", tags=["fleets"], summary="Start the shift clock")

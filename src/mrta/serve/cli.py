@@ -10,6 +10,9 @@ from mrta.argtypes import int_at_least, non_negative_int, positive_float
 from mrta.errors import MrtaError
 from mrta.serve.config import TOKEN_ENV, ServeConfig
 
+#: Store file of ``mrta serve`` when ``--db`` is not given (in the working directory).
+DEFAULT_DB = "mrta-serve.db"
+
 INSTALL_HINT = (
     'mrta serve needs the serve extra: pip install "mrta[serve]" (FastAPI, uvicorn, Swagger UI)'
 )
@@ -35,16 +38,43 @@ def cmd_serve(args: argparse.Namespace) -> int:
         workers=args.workers,
         max_queue=args.max_queue,
     )
-    app = create_app(config)
-    from mrta.serve.service import warm_up
+    from mrta.serve.service import load_maps, warm_up
+    from mrta.store import open_store
 
-    warm_up()
-    where = f"http://{config.host}:{config.port}"
-    print(f"mrta serve: {where}/ (page), {where}/docs (API); maps: {', '.join(app.state.maps)}")
-    if config.token is None and config.host not in ("127.0.0.1", "localhost", "::1"):
-        print(f"mrta serve: warning: listening on {config.host} without a token (--token)")
-    uvicorn.run(app, host=config.host, port=config.port, log_level="warning")
+    maps = load_maps(config.maps)  # a bad map is refused before the store is touched
+    store = open_store(args.db)
+    try:
+        app = create_app(config, maps, store)
+        warm_up()
+        where = f"http://{config.host}:{config.port}"
+        print(
+            f"mrta serve: {where}/ (page), {where}/docs (API); maps: {', '.join(app.state.maps)}; "
+            + _store_line(app)
+        )
+        for job_id, why in app.state.jobs.not_restored:
+            print(f"mrta serve: warning: job {job_id} kept in the store, not restored: {why}")
+        if config.token is None and config.host not in ("127.0.0.1", "localhost", "::1"):
+            print(f"mrta serve: warning: listening on {config.host} without a token (--token)")
+        uvicorn.run(app, host=config.host, port=config.port, log_level="warning")
+    finally:
+        if store is not None:
+            store.close()
     return 0
+
+
+def _store_line(app: Any) -> str:
+    """What the start-up line says of the store: its file and what was restored from it."""
+    store = app.state.store
+    if store is None:
+        return "store: none (--db :memory:), nothing survives a stop"
+    got = {**app.state.fleets.restored, **app.state.jobs.restored}
+    migrated = (
+        f", migrated from schema version {store.migrated_from}" if store.migrated_from else ""
+    )
+    return (
+        f"store: {store.path} (restored {got['fleets']} fleets, {got['tasks']} tasks, "
+        f"{got['jobs']} jobs of which {got['interrupted']} interrupted{migrated})"
+    )
 
 
 def register(sub: Any) -> None:
@@ -83,5 +113,12 @@ def register(sub: Any) -> None:
         default=64,
         metavar="N",
         help="solves waiting for a worker before the server answers 503 (default 64)",
+    )
+    p.add_argument(
+        "--db",
+        default=DEFAULT_DB,
+        metavar="PATH",
+        help=f"SQLite file where fleets and jobs are kept and restored from (default "
+        f"{DEFAULT_DB} in the working directory; :memory: for none)",
     )
     p.set_defaults(func=cmd_serve)

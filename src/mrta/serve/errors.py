@@ -50,6 +50,11 @@ def not_found(detail: str) -> RequestError:
     return RequestError(404, "not_found", detail)
 
 
+def conflict(detail: str) -> RequestError:
+    """409: the request does not fit the resource's state (e.g. re-running a finished job)."""
+    return RequestError(409, "conflict", detail)
+
+
 def too_large(detail: str) -> RequestError:
     """413: the body or the instance is larger than this server accepts."""
     return RequestError(413, "too_large", detail)

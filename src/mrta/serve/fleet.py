@@ -20,13 +20,15 @@ from collections.abc import Mapping
 from typing import Any
 
 from mrta.dispatch import POLICIES, Dispatcher, KinematicFleet
+from mrta.errors import InputError
 from mrta.generate import PAPER_STARTS
 from mrta.objectives import parse_objective
-from mrta.problem import DEFAULT_SPEED_MPS, Robot, Task, problem_from_dict
+from mrta.problem import DEFAULT_SPEED_MPS, Problem, Robot, Task, problem_from_dict, problem_to_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import invalid, not_found, queue_full, too_large
 from mrta.serve.requests import check_fields, library_errors, parse_map_name
 from mrta.serve.service import ServerMap
+from mrta.store import Store, StoredFleet, StoreError
 
 Point = tuple[float, float]
 
@@ -38,6 +40,10 @@ TASK_FIELDS = ("id", "pickup", "dropoff", "skills", "pickup_service", "dropoff_s
 MAX_WALL_STEP_S = 0.5
 #: Most simulated seconds per wall-clock second.
 MAX_SPEED = 1000.0
+#: ``kind`` of the fleets this service keeps in a store.
+STORE_KIND = "serve"
+#: Wall seconds between two commits of a running shift in which nothing but positions changed.
+POSITION_COMMIT_S = 1.0
 
 
 def _paper_robots() -> list[dict[str, Any]]:
@@ -95,6 +101,9 @@ class LiveFleet:
         Simulated seconds per wall-clock second while the shift runs.
     max_tasks
         Most tasks released over the shift (413 beyond).
+    store
+        Where every change is committed before the method that made it
+        returns (``None``: nowhere).
     """
 
     def __init__(
@@ -109,9 +118,19 @@ class LiveFleet:
         replan_budget: float = 0.2,
         speed: float = 10.0,
         max_tasks: int = 1000,
+        store: Store | None = None,
     ) -> None:
         self.id = fleet_id
         self.map = server_map
+        self.store = store
+        self._spec = {
+            "robots": problem_to_dict(Problem(tuple(robots), ()))["robots"],
+            "map": None if server_map is None else server_map.name,
+            "objective": objective if isinstance(objective, str) else str(objective),
+            "policy": policy,
+            "seed": seed,
+            "replan_budget": replan_budget,
+        }
         space = None if server_map is None else server_map.space
         with library_errors():
             self.dispatcher = Dispatcher(
@@ -145,6 +164,86 @@ class LiveFleet:
         self._events: list[dict[str, Any]] = []
         self._legs: OrderedDict[tuple[Point, Point], list[list[float]]] = OrderedDict()
         self._snapshot: tuple[int, dict[str, Any]] | None = None
+        self._saved_at = time.monotonic()
+
+    @classmethod
+    def restore(
+        cls,
+        stored: StoredFleet,
+        maps: Mapping[str, ServerMap],
+        *,
+        max_tasks: int = 1000,
+        store: Store | None = None,
+    ) -> LiveFleet:
+        """The fleet ``stored`` as it was committed, its shift clock paused.
+
+        Raises
+        ------
+        StoreError
+            If its map is not offered by this server or its state does not
+            fit its robots.
+        """
+        spec, state = stored.spec, stored.state
+        where = f"fleet {stored.id!r} in store {'' if store is None else store.path}"
+        try:
+            name = spec["map"]
+            if name is not None and name not in maps:
+                raise StoreError(
+                    f"{where} drives on map {name!r}, which this server does not offer "
+                    f"(give --map for it)"
+                )
+            robots = list(problem_from_dict({"robots": spec["robots"], "tasks": []}).robots)
+            fleet = cls(
+                stored.id,
+                robots,
+                None if name is None else maps[name],
+                objective=spec["objective"],
+                policy=spec["policy"],
+                seed=spec["seed"],
+                replan_budget=spec["replan_budget"],
+                speed=float(state["speed"]),
+                max_tasks=max_tasks,
+            )
+            fleet.dispatcher.restore(state["dispatcher"])
+            fleet.executor = KinematicFleet(
+                fleet.dispatcher,
+                starts={k: tuple(v) for k, v in state["positions"].items()},
+                paths=fleet._paths,
+                driven=state["distances"],
+            )
+            fleet.time = float(state["time"])
+            fleet._num_added = int(state["num_added"])
+            fleet._events = list(state["events"])
+            fleet.error = state["error"]
+        except StoreError:
+            raise
+        except (InputError, KeyError, TypeError, ValueError) as exc:
+            detail = getattr(exc, "detail", None) or str(exc)
+            raise StoreError(f"{where} cannot be restored: {detail}") from None
+        fleet.store = store
+        return fleet
+
+    def stored_state(self) -> dict[str, Any]:
+        """What :meth:`restore` needs beside the spec: the dispatcher's snapshot and the shift's."""
+        with self._lock:
+            return {
+                "dispatcher": self.dispatcher.snapshot(),
+                "time": self.time,
+                "speed": self.speed,
+                "positions": {k: list(v) for k, v in self.executor.positions().items()},
+                "distances": self.executor.distances(),
+                "num_added": self._num_added,
+                "events": list(self._events),
+                "error": self.error,
+            }
+
+    def save(self) -> None:
+        """Commit the fleet to its store (if any) now; the caller answers only after this."""
+        if self.store is None:
+            return
+        with self._lock:
+            self.store.save_fleet(self.id, STORE_KIND, self._spec, self.stored_state())
+            self._saved_at = time.monotonic()
 
     # --- events -----------------------------------------------------------------------
     def release(self, tasks: list[Any]) -> dict[str, Any]:
@@ -166,6 +265,7 @@ class LiveFleet:
             with library_errors():
                 update = self.dispatcher.release_many(parsed, self.time)
             self._changed()
+            self.save()
             return {
                 "released": [t.id for t in parsed],
                 "rejected": [{"task": t, "reason": why} for t, why in update.rejected],
@@ -180,6 +280,7 @@ class LiveFleet:
                 update = self.dispatcher.fail(robot_id, self.time, self._position(robot_id))
             self.executor.advance_to(self.time)  # the executor stops the robot
             self._changed()
+            self.save()
             return {"reassigned": update.reassigned, "state": self.state()}
 
     def recover(self, robot_id: str) -> dict[str, Any]:
@@ -190,6 +291,7 @@ class LiveFleet:
                 self.dispatcher.recover(robot_id, self.time)
             self.executor.advance_to(self.time)
             self._changed()
+            self.save()
             return {"state": self.state()}
 
     def configure(self, changes: Mapping[str, Any]) -> dict[str, Any]:
@@ -206,12 +308,14 @@ class LiveFleet:
             self.speed = speed
             self.set_running(running)
             self._changed()
+            self.save()
             return self.state()
 
     def _set_objective(self, objective: Any) -> None:
         with library_errors():
             parsed = parse_objective(objective)
         self.dispatcher.objective = parsed  # a public attribute, read at each re-plan
+        self._spec["objective"] = parsed.name
         with library_errors():
             self.dispatcher.replan(self.time)
 
@@ -246,6 +350,9 @@ class LiveFleet:
             self.time = target
             self._events = (self._events + events)[-50:]
             self._changed()
+            # a pickup or delivery is committed before any answer can show it
+            if events or now - self._saved_at >= POSITION_COMMIT_S:
+                self.save()
 
     # --- state ------------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
@@ -365,12 +472,35 @@ class LiveFleet:
 class FleetStore:
     """Live fleets by id, at most ``config.max_fleets`` (idle ones are forgotten first)."""
 
-    def __init__(self, maps: dict[str, ServerMap], config: ServeConfig) -> None:
+    def __init__(
+        self, maps: dict[str, ServerMap], config: ServeConfig, store: Store | None = None
+    ) -> None:
         self._maps = maps
         self._config = config
         self._max = config.max_fleets
         self._fleets: dict[str, LiveFleet] = {}
         self._lock = threading.Lock()
+        self._store = store
+        #: Fleets and tasks taken up from the store at start-up.
+        self.restored = {"fleets": 0, "tasks": 0}
+
+    def restore(self) -> None:
+        """Take up every fleet of the store, paused (its shift clock waits for a start).
+
+        Raises
+        ------
+        StoreError
+            If a stored fleet cannot be rebuilt (see :meth:`LiveFleet.restore`).
+        """
+        if self._store is None:
+            return
+        for stored in self._store.fleets(STORE_KIND):
+            fleet = LiveFleet.restore(
+                stored, self._maps, max_tasks=self._config.max_tasks, store=self._store
+            )
+            self._fleets[fleet.id] = fleet
+            self.restored["fleets"] += 1
+            self.restored["tasks"] += stored.num_tasks
 
     def create(self, body: Mapping[str, Any]) -> LiveFleet:
         """A fleet from a ``POST /fleets`` body; its ``tasks`` are released at time 0."""
@@ -422,6 +552,13 @@ class FleetStore:
         with self._lock:
             self._make_room()
             self._fleets[fleet.id] = fleet
+        fleet.store = self._store
+        try:
+            fleet.save()
+        except BaseException:
+            with self._lock:
+                self._fleets.pop(fleet.id, None)
+            raise
         return fleet
 
     def _make_room(self) -> None:
@@ -432,7 +569,10 @@ class FleetStore:
                     f"this server runs at most {self._max} fleets and all are in use; "
                     "delete one (DELETE /fleets/{id}) or retry later"
                 )
-            del self._fleets[min(idle, key=lambda f: f.touched).id]
+            gone = min(idle, key=lambda f: f.touched).id
+            if self._store is not None:
+                self._store.delete_fleet(gone)
+            del self._fleets[gone]
 
     def get(self, fleet_id: str) -> LiveFleet:
         """The fleet ``fleet_id`` (404 if unknown)."""
@@ -446,6 +586,8 @@ class FleetStore:
         """Forget a fleet."""
         fleet = self.get(fleet_id)
         fleet.set_running(False)
+        if self._store is not None:
+            self._store.delete_fleet(fleet_id)
         with self._lock:
             self._fleets.pop(fleet_id, None)
 

@@ -24,10 +24,15 @@ import numpy as np
 
 from mrta.errors import InputError, MrtaError
 from mrta.maps import FreeSpace, OccupancyGrid, as_free_space, load_map
+from mrta.problem import problem_to_dict
 from mrta.result import solve
-from mrta.serve.errors import RequestError, invalid, not_found, queue_full
-from mrta.serve.requests import SolveRequest, non_finite
+from mrta.serve.errors import RequestError, conflict, invalid, not_found, queue_full
+from mrta.serve.requests import SolveRequest, non_finite, parse_solve_request
 from mrta.solvers import SOLVERS, Budget, get_solver
+
+if TYPE_CHECKING:
+    from mrta.serve.config import ServeConfig
+    from mrta.store import Store, StoredJob
 
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
@@ -207,8 +212,24 @@ class SolvePool:
         self._executor.shutdown(wait=True, cancel_futures=True)
 
 
-#: States of a job. ``cancelled`` jobs that had started keep their best plan.
-JOB_STATES = ("queued", "running", "done", "failed", "cancelled")
+#: States of a job. ``cancelled`` jobs that had started keep their best plan;
+#: ``interrupted`` ones were cut short by a stop of the server (re-run on request).
+JOB_STATES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
+#: States in which a job is over.
+FINISHED_STATES = ("done", "failed", "cancelled", "interrupted")
+
+
+def request_to_dict(request: SolveRequest) -> dict[str, Any]:
+    """A solve request as the body that :func:`parse_solve_request` reads back to it."""
+    return {
+        "instance": problem_to_dict(request.problem),
+        "solver": request.solver,
+        "objective": request.objective.name,
+        "time_limit": request.time_limit,
+        "seed": request.seed,
+        "map": request.map,
+        "params": dict(request.params),
+    }
 
 
 @dataclass
@@ -227,12 +248,13 @@ class Job:
     error: dict[str, str] | None = None
     budget: Budget | None = None
     cancel_requested: bool = False
+    interrupt_requested: bool = False
     future: Future[None] | None = None
 
     @property
     def is_finished(self) -> bool:
-        """True once done, failed or cancelled."""
-        return self.status in ("done", "failed", "cancelled")
+        """True once done, failed, cancelled or interrupted."""
+        return self.status in FINISHED_STATES
 
     def to_dict(self) -> dict[str, Any]:
         """JSON view: status, progress, the plan (when there is one), the error (if any)."""
@@ -262,14 +284,76 @@ class Job:
 
 
 class JobStore:
-    """Jobs by id: started on a :class:`SolvePool`, cancelled on request, kept up to a cap."""
+    """Jobs by id: started on a :class:`SolvePool`, cancelled on request, kept up to a cap.
 
-    def __init__(self, pool: SolvePool, maps: dict[str, ServerMap], max_jobs: int) -> None:
+    With a ``store``, every change of a job's status is committed before it
+    can be seen (before ``submit``/``cancel`` return, before a finished job
+    reads as finished).
+    """
+
+    def __init__(
+        self,
+        pool: SolvePool,
+        maps: dict[str, ServerMap],
+        max_jobs: int,
+        store: Store | None = None,
+    ) -> None:
         self._pool = pool
         self._maps = maps
         self._max_jobs = max_jobs
         self._jobs: OrderedDict[str, Job] = OrderedDict()
         self._lock = threading.Lock()
+        self._store = store
+        #: Jobs taken up from the store, those of them that were interrupted,
+        #: and (id, reason) of stored jobs this server could not take up.
+        self.restored: dict[str, int] = {"jobs": 0, "interrupted": 0}
+        self.not_restored: list[tuple[str, str]] = []
+
+    def _save(self, job: Job, status: str | None = None) -> None:
+        if self._store is not None:
+            self._store.save_job(
+                job.id,
+                request_to_dict(job.request),
+                status or job.status,
+                created=job.created,
+                started=job.started,
+                finished=job.finished,
+                result=job.result,
+                error=job.error,
+            )
+
+    def restore(self, config: ServeConfig, map_names: tuple[str, ...]) -> None:
+        """Take up the store's jobs: finished ones as they were, unfinished ones as ``interrupted``.
+
+        A job whose request this server now refuses (a map it does not offer,
+        a smaller limit) stays in the store, untouched, and is listed in
+        :attr:`not_restored`.
+        """
+        if self._store is None:
+            return
+        for stored in self._store.jobs():
+            try:
+                request = parse_solve_request(stored.request, config, map_names)
+            except RequestError as exc:
+                self.not_restored.append((stored.id, exc.detail))
+                continue
+            job = self._from_stored(stored, request)
+            if stored.status not in FINISHED_STATES:
+                job.status = "interrupted"
+                self._save(job)
+                self.restored["interrupted"] += 1
+            self._jobs[job.id] = job
+            self.restored["jobs"] += 1
+
+    @staticmethod
+    def _from_stored(stored: StoredJob, request: SolveRequest) -> Job:
+        job = Job(stored.id, request, stored.status, stored.created, stored.started)
+        job.finished = stored.finished
+        job.result = stored.result
+        job.error = stored.error
+        if job.result is not None:
+            job.best = job.result["objective"]["value"]
+        return job
 
     def submit(self, request: SolveRequest) -> Job:
         """Queue a job (503 if the pool's queue or this store is full)."""
@@ -278,19 +362,45 @@ class JobStore:
             self._make_room()
             self._jobs[job.id] = job
         try:
+            self._save(job)
+            job.future = self._pool.submit(lambda: self._run(job))
+        except BaseException:
+            with self._lock:
+                del self._jobs[job.id]
+            if self._store is not None:
+                self._store.delete_jobs([job.id])
+            raise
+        return job
+
+    def rerun(self, job_id: str) -> Job:
+        """Queue an ``interrupted`` job again, under its id (409 for any other state)."""
+        job = self.get(job_id)
+        with self._lock:
+            if job.status != "interrupted":
+                raise conflict(f"job {job_id!r} is {job.status}; only an interrupted job re-runs")
+            job.status, job.started, job.finished = "queued", None, None
+            job.result, job.error, job.best, job.iteration = None, None, None, 0
+            job.cancel_requested = job.interrupt_requested = False
+        self._save(job)
+        try:
             job.future = self._pool.submit(lambda: self._run(job))
         except RequestError:
             with self._lock:
-                del self._jobs[job.id]
+                job.status = "interrupted"
+            self._save(job)
             raise
         return job
 
     def _make_room(self) -> None:
+        gone = []
         while len(self._jobs) >= self._max_jobs:
             oldest = next((k for k, j in self._jobs.items() if j.is_finished), None)
             if oldest is None:
                 raise queue_full(f"{len(self._jobs)} jobs are unfinished; retry later")
             del self._jobs[oldest]
+            gone.append(oldest)
+        if gone and self._store is not None:
+            self._store.delete_jobs(gone)
 
     def get(self, job_id: str) -> Job:
         """The job ``job_id`` (404 if unknown or forgotten)."""
@@ -300,33 +410,44 @@ class JobStore:
             raise not_found(f"unknown job {job_id!r}")
         return job
 
-    def cancel(self, job_id: str) -> Job:
-        """Stop a job: a queued one never runs, a running one keeps its best plan so far."""
+    def cancel(self, job_id: str, *, interrupt: bool = False) -> Job:
+        """Stop a job: a queued one never runs, a running one keeps its best plan so far.
+
+        ``interrupt``: the server stops, not the client; the job ends as
+        ``interrupted`` rather than ``cancelled``.
+        """
         job = self.get(job_id)
         with self._lock:
             if job.is_finished:
                 return job
             job.cancel_requested = True
+            job.interrupt_requested = interrupt
             if job.budget is not None:
                 job.budget.request_stop()
             if job.status == "queued" and job.future is not None and job.future.cancel():
-                job.status = "cancelled"
                 job.finished = time.time()
+                self._save(job, "interrupted" if interrupt else "cancelled")
+                job.status = "interrupted" if interrupt else "cancelled"
         return job
 
     def cancel_all(self) -> None:
-        """Cancel every unfinished job (when the server stops)."""
+        """Interrupt every unfinished job (when the server stops)."""
         with self._lock:
             unfinished = [k for k, j in self._jobs.items() if not j.is_finished]
         for job_id in unfinished:
-            self.cancel(job_id)
+            self.cancel(job_id, interrupt=True)
 
     def _run(self, job: Job) -> None:
         with self._lock:
             if job.cancel_requested:
-                job.status, job.finished = "cancelled", time.time()
+                job.finished = time.time()
+                ended = "interrupted" if job.interrupt_requested else "cancelled"
+                self._save(job, ended)
+                job.status = ended
                 return
-            job.status, job.started = "running", time.time()
+            job.started = time.time()
+            self._save(job, "running")
+            job.status = "running"
 
         def progress(iteration: int, best: float) -> None:
             job.iteration, job.best = iteration, best
@@ -350,12 +471,19 @@ class JobStore:
         except Exception as exc:  # never lose a job to an unexpected error; report it
             outcome = ("failed", None, {"error": "internal_error", "detail": str(exc)})
         else:
-            outcome = ("cancelled" if job.cancel_requested else "done", plan, None)
+            ended = "interrupted" if job.interrupt_requested else "cancelled"
+            outcome = (ended if job.cancel_requested else "done", plan, None)
             job.best = plan["objective"]["value"]
         with self._lock:
-            job.status, job.result, job.error = outcome
+            _, job.result, job.error = outcome
             job.finished = time.time()
             job.budget = None
+            try:  # committed before the job reads as finished
+                self._save(job, outcome[0])
+            except Exception as exc:
+                outcome = ("failed", None, {"error": "internal_error", "detail": str(exc)})
+                job.result, job.error = None, outcome[2]
+            job.status = outcome[0]
 
     def counts(self) -> dict[str, int]:
         """Number of jobs in each state."""
