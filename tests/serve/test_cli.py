@@ -137,3 +137,38 @@ def test_loopback_or_a_token_starts_without_the_warning(
     """Only an open address without a token warns; loopback ones, or a token, do not."""
     code, out, _ = run_mrta(["serve", *args], capsys)
     assert code == 0 and started["host"] == args[1] and "warning" not in out
+
+
+def test_the_start_up_line_names_the_store(
+    started: dict[str, Any], capsys: pytest.CaptureFixture[str], tmp_path: Any
+) -> None:
+    """By default the store is mrta-serve.db in the working directory; :memory: is none."""
+    code, out, _ = run_mrta(["serve"], capsys)
+    path = tmp_path / "mrta-serve.db"
+    assert code == 0 and f"store: {path} (restored 0 fleets, 0 tasks, 0 jobs" in out
+    assert path.is_file() and started["app"].state.store.path == path
+    code, out, _ = run_mrta(["serve", "--db", ":memory:"], capsys)
+    assert code == 0 and "store: none" in out and started["app"].state.store is None
+
+
+@pytest.mark.parametrize(
+    ("content", "words"),
+    [
+        (b"\x00garbage" * 300, "not an SQLite database"),
+        (b"SQLite format 3\x00" + b"\x10" * 40, "truncated"),
+    ],
+)
+def test_a_bad_store_file_stops_the_start_in_one_line(
+    started: dict[str, Any],
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Any,
+    content: bytes,
+    words: str,
+) -> None:
+    """A file that is no store: exit 2, one line naming it, the file untouched, nothing served."""
+    path = tmp_path / "bad.db"
+    path.write_bytes(content)
+    code, _, err = run_mrta(["serve", "--db", str(path)], capsys)
+    assert code == 2 and "app" not in started and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1 and str(path) in err and words in err
+    assert path.read_bytes() == content
