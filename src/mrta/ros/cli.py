@@ -169,6 +169,7 @@ def _node_overrides(args: argparse.Namespace) -> dict[str, Any]:
         "frame_id": args.frame_id,
         "nav2": args.nav2,
         "seed": args.seed,
+        "db": args.db,
     }
     return {k: v for k, v in given.items() if v is not None}
 
@@ -179,7 +180,11 @@ def cmd_ros_run(args: argparse.Namespace) -> int:
     from mrta.ros.runtime import require_ros
     from mrta.ros.settings import settings_from_parameters
 
-    settings_from_parameters(_node_overrides(args))  # bad options: one line before ROS starts
+    settings = settings_from_parameters(_node_overrides(args))  # bad options: one line first
+    if settings.db:  # a bad, foreign or busy store file: one line before ROS starts
+        from mrta.store import Store
+
+        Store.open(settings.db).close()
     require_ros()
     from mrta.ros.app import run_dispatcher
 
@@ -315,6 +320,11 @@ def register_ros(sub: Any) -> None:
     q.add_argument("--frame-id", help="TF frame of plans and poses (default map)")
     q.add_argument("--nav2", choices=NAV2_MODES, help="drive robots through Nav2 (default auto)")
     q.add_argument("--seed", type=int_at_least(0), help="solver seed (default 0)")
+    q.add_argument(
+        "--db",
+        metavar="PATH",
+        help="SQLite store: open tasks and plans survive a restart of the node (default: none)",
+    )
     _add_ros_common(q)
     q.set_defaults(func=cmd_ros_run)
 

@@ -23,6 +23,7 @@ each route to the robot's Nav2 ``NavigateThroughPoses`` server.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
@@ -51,6 +52,7 @@ from mrta.ros.runtime import (
     subscribe_any,
 )
 from mrta.ros.settings import PARAMETERS, NodeSettings, settings_from_parameters
+from mrta.store import Store, StoredFleet, StoreError
 
 #: Node name of the dispatcher.
 NODE_NAME = "mrta_dispatcher"
@@ -63,6 +65,11 @@ ASSIGNMENTS_TOPIC = "/mrta/assignments"
 RELEASE_PERIOD_S = 0.05
 #: Wall seconds between two reports of robots whose pose is still unknown.
 POSE_WAIT_REPORT_S = 5.0
+#: ``kind`` and id of the node's fleet in its store (one node per store file).
+STORE_KIND = "ros"
+STORE_FLEET = "ros"
+#: Wall seconds between two commits in which nothing but robots' positions changed.
+POSITION_COMMIT_S = 1.0
 
 
 def _parameter(name: str, value: Any) -> Parameter[Any]:
@@ -117,6 +124,11 @@ class DispatcherNode(Node):
         self._new_dispatcher({r: (0.0, 0.0) for r in self.settings.robots}, None)  # checks options
         self._t0 = self._clock_s()
         self._tasks: dict[str, Task] = {}
+        self._store: Store | None = None
+        self._stored: StoredFleet | None = None
+        self._saved_at = 0.0
+        if self.settings.db:
+            self._open_store(self.settings.db)
         self._routes: dict[str, RobotRoute] = {}
         self._stamps: dict[str, int] = {}
         self._positions: dict[str, Point] = {}
@@ -169,6 +181,73 @@ class DispatcherNode(Node):
         )
 
     # --- set-up -------------------------------------------------------------------------
+    def _store_spec(self) -> dict[str, Any]:
+        st = self.settings
+        return {
+            "robots": list(st.robots),
+            "robot_speed": st.robot_speed,
+            "robot_skills": {r: list(s) for r, s in st.robot_skills.items()},
+            "objective": st.objective,
+            "policy": st.policy,
+            "replan_budget": st.replan_budget,
+            "map": st.map,
+            "seed": st.seed,
+        }
+
+    def _open_store(self, path: str) -> None:
+        """Open the store; take up the fleet of an earlier run (its tasks wait for the poses).
+
+        Raises
+        ------
+        StoreError
+            If the file is no intact store, another process holds it, or it
+            holds a fleet of other robots.
+        """
+        self._store = Store.open(path)
+        try:
+            found = [f for f in self._store.fleets(STORE_KIND) if f.id == STORE_FLEET]
+            if not found:
+                return
+            stored = found[0]
+            robots = list(stored.spec.get("robots", []))
+            if robots != list(self.settings.robots):
+                raise StoreError(
+                    f"store {self._store.path} holds the tasks of robots {', '.join(robots)}; "
+                    f"this node dispatches for {', '.join(self.settings.robots)} "
+                    "(give another --db)"
+                )
+            snap = stored.state["dispatcher"]
+            # node time goes on from the stored run: the time since its start if the
+            # clock says so (the system clock), else from where it stopped (a reset /clock)
+            stored_t0, then = float(stored.state["t0"]), float(snap["time"])
+            clock = self._clock_s()
+            self._t0 = stored_t0 if clock - stored_t0 >= then else clock - then
+            for entry in snap["tasks"]:
+                self._tasks[entry["task"]["id"]] = Task(**entry["task"])
+            self._stored = stored
+        except BaseException:
+            self._store.close()
+            raise
+
+    def destroy_node(self) -> None:
+        """Destroy the node and let go of its store."""
+        store = getattr(self, "_store", None)
+        if store is not None:
+            store.close()
+        super().destroy_node()
+
+    def _save(self) -> None:
+        """Commit the dispatcher's state to the store (if any); answers wait for this."""
+        if self._store is None or self.dispatcher is None:
+            return
+        self._store.save_fleet(
+            STORE_FLEET,
+            STORE_KIND,
+            self._store_spec(),
+            {"dispatcher": self.dispatcher.snapshot(), "t0": self._t0},
+        )
+        self._saved_at = time.monotonic()
+
     def _setup_planning(self) -> None:
         """The map's free space (geodesic costs and paths), or None for straight lines."""
         self._space: FreeSpace | None = None
@@ -250,6 +329,7 @@ class DispatcherNode(Node):
                 self._respond(task.id, error)
             self.get_logger().error(f"release of {len(batch)} task(s) failed: {error}")
             return
+        self._save()  # a task is answered only once it is stored
         rejected = dict(update.rejected)
         for task in batch:
             why = rejected.get(task.id)
@@ -326,6 +406,8 @@ class DispatcherNode(Node):
         except MrtaError as exc:
             self.get_logger().warning(f"{robot}: {what} refused: {exc}")
             return
+        if not quiet or time.monotonic() - self._saved_at >= POSITION_COMMIT_S:
+            self._save()
         if not quiet:
             self.get_logger().info(f"{robot}: {what}")
         self._publish(update, changed=not quiet)
@@ -348,8 +430,30 @@ class DispatcherNode(Node):
             return
         self.dispatcher = self._new_dispatcher(self._positions, self._space)
         self.get_logger().info("every robot has a pose: dispatching")
-        self._publish(None)
+        if self._stored is None:
+            self._publish(None)
+        else:
+            self._publish(self._take_up(self._stored))
+            self._stored = None
         self._release_waiting()
+
+    def _take_up(self, stored: StoredFleet) -> Update:
+        """Restore the stored run on the new dispatcher, from where the robots are now."""
+        assert self.dispatcher is not None
+        d = self.dispatcher
+        d.restore(stored.state["dispatcher"])
+        now = max(self.now_s(), d.now)
+        for r, xy in self._positions.items():
+            d.position(r, xy, now)
+        update = d.replan(now)  # re-announce every plan, from the robots' poses
+        self._save()
+        open_ = [
+            t["id"] for t in d.state()["tasks"] if t["status"] in ("open", "assigned", "picked")
+        ]
+        where = "" if self._store is None else f" from store {self._store.path}"
+        listed = f": {', '.join(open_)}" if open_ else ""
+        self.get_logger().info(f"restored {len(open_)} open task(s){where}{listed}")
+        return update
 
     def _new_dispatcher(self, starts: Mapping[str, Point], space: FreeSpace | None) -> Dispatcher:
         """A dispatcher for the robots at ``starts`` with the node's settings.

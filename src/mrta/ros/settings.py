@@ -31,6 +31,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "frame_id": ("map", "TF frame of the plans and of the poses read"),
     "nav2": ("auto", "drive robots through Nav2 NavigateThroughPoses: auto | on | off"),
     "seed": (0, "seed of the solver's random generator"),
+    "db": ("", "'' (nothing kept) or an SQLite store file: tasks and plans survive a restart"),
 }
 
 
@@ -48,6 +49,7 @@ class NodeSettings:
     frame_id: str = "map"
     nav2: str = "auto"
     seed: int = 0
+    db: str = ""
 
 
 def parse_robot_skills(entries: Sequence[str], robots: Sequence[str]) -> dict[str, tuple[str, ...]]:
@@ -152,4 +154,7 @@ def settings_from_parameters(values: Mapping[str, Any]) -> NodeSettings:
         frame_id=_frame_id(str(values.get("frame_id", "map"))),
         nav2=nav2,
         seed=seed,
+        db=""
+        if str(values.get("db", "")).strip() == ":memory:"
+        else str(values.get("db", "")).strip(),
     )
