@@ -60,6 +60,7 @@ nav:
   - ROS 2 export: export.md
   - HTTP service and live page: serve.md
   - ROS 2 dispatcher node: ros.md
+  - Durable state: store.md
   - Benchmarks and results: benchmarks.md
   - Ten thousand tasks: scale.md
   - Benchmark sweeps: sweeps.md

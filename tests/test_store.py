@@ -201,3 +201,20 @@ def test_folders_and_missing_parents_are_refused(tmp_path: Path) -> None:
         Store.open(tmp_path / "nope" / "s.db")
     with pytest.raises(StoreError, match="means no store"):
         Store.open(":memory:")
+
+
+def test_an_online_backup_while_the_store_is_held(tmp_path: Path) -> None:
+    """SQLite's backup API copies a store that a process holds; the copy opens as a store."""
+    path = tmp_path / "s.db"
+    d = _dispatcher()
+    d.release(Task("t0", (1, 0), (2, 0)), 0.0)
+    with Store.open(path) as st:
+        st.save_fleet("f", "serve", {}, _state(d))
+        with (
+            contextlib.closing(sqlite3.connect(path)) as src,
+            contextlib.closing(sqlite3.connect(tmp_path / "copy.db")) as dst,
+        ):
+            src.backup(dst)
+        st.save_job("j", {}, "queued", created=0.0)  # the holder goes on writing
+    with Store.open(tmp_path / "copy.db") as copy:
+        assert [f.id for f in copy.fleets()] == ["f"] and copy.jobs() == []

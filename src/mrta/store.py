@@ -12,9 +12,11 @@ What is kept (schema version :data:`SCHEMA_VERSION`, in ``PRAGMA user_version``)
 
 - ``fleets``: one row per fleet: the interface that owns it (``kind``), how
   to rebuild it (``spec``: robots, objective, policy, map, ...) and its last
-  committed state (the dispatcher's snapshot plus the interface's extras);
-- ``tasks`` and ``task_history``: every task of a fleet with its current
-  status, and one row for each status it went through (time, robot);
+  committed state (the dispatcher's snapshot, less its tasks, plus the
+  interface's extras);
+- ``tasks`` and ``task_history``: every task of a fleet as it stands (its
+  entry of the snapshot, rewritten only when it changed), and one row for
+  each status it went through (time, robot);
 - ``robot_events``: every failure and recovery of a robot (time, position);
 - ``plans``: each fleet's current routes and schedule;
 - ``jobs``: asynchronous solves: request, status, times, plan or error.
@@ -76,7 +78,7 @@ CREATE TABLE tasks (
     fleet TEXT NOT NULL REFERENCES fleets(id) ON DELETE CASCADE,
     id TEXT NOT NULL,
     seq INTEGER NOT NULL,
-    spec TEXT NOT NULL,
+    state TEXT NOT NULL,
     status TEXT NOT NULL,
     robot TEXT,
     release_s REAL,
@@ -244,10 +246,10 @@ class Store:
         self._conn = conn
         self._lock_fd = lock_fd
         self._lock = threading.Lock()
-        # last committed (status, robot) of each task and failures of each robot, per fleet
-        self._known: dict[str, dict[str, tuple[str, str | None]]] = {}
+        # last committed entry of each task, failures of each robot and plan, per fleet
+        self._known: dict[str, dict[str, dict[str, Any]]] = {}
         self._failures: dict[str, dict[str, list[list[Any]]]] = {}
-        self._plans: dict[str, str] = {}
+        self._plans: dict[str, tuple[Any, Any]] = {}
         self.migrated_from: int | None = None
 
     # ------------------------------------------------------------------ opening
@@ -399,74 +401,74 @@ class Store:
         spec: Mapping[str, Any],
         state: Mapping[str, Any],
     ) -> None:
-        """Commit a fleet's state: the fleet row, its tasks' new statuses, failures and plan.
+        """Commit a fleet's state: the fleet row, its changed tasks, failures and plan.
 
         ``state["dispatcher"]`` is a :meth:`~mrta.dispatch.Dispatcher.snapshot`;
-        the rest of ``state`` is the interface's own. Tasks whose status or
-        robot changed since the last call get a history row.
+        the rest of ``state`` is the interface's own. Each task is a row of its
+        own, written only when it changed since the last call (so a save costs
+        what changed, not the whole fleet); a task whose status or robot
+        changed also gets a history row.
         """
         snap = state["dispatcher"]
         now = time.time()
         t = float(snap["time"])
+        known = self._known.setdefault(fleet_id, {})
+        rows, history = [], []
+        current = set()
+        for seq, entry in enumerate(snap["tasks"]):
+            tid = entry["task"]["id"]
+            current.add(tid)
+            old = known.get(tid)
+            if old == entry:
+                continue
+            mark = (entry["status"], entry["robot"] or entry.get("owner"))
+            rows.append(
+                (fleet_id, tid, seq, _dumps(entry), mark[0], mark[1], entry["release_s"], now)
+            )
+            if old is None or (old["status"], old["robot"] or old.get("owner")) != mark:
+                history.append((fleet_id, tid, mark[0], mark[1], t, now))
+        gone = [(fleet_id, tid) for tid in known if tid not in current]
+        failures = self._failures.setdefault(fleet_id, {})
+        events = []
+        for r in snap["robots"]:
+            old_failures = failures.get(r["id"], [])
+            for k, (down, up) in enumerate(r["failures"]):
+                was = old_failures[k] if k < len(old_failures) else [None, None]
+                if was[0] is None:
+                    events.append((fleet_id, r["id"], "failed", down, _dumps(r["position"]), now))
+                if up is not None and was[1] is None:
+                    events.append((fleet_id, r["id"], "recovered", up, _dumps(r["position"]), now))
+        routes = {
+            r["id"]: ([r["carrying"]] if r["carrying"] else []) + r["route"] for r in snap["robots"]
+        }
+        plan = (routes, snap["schedule"])
+        fleet_state = {**state, "dispatcher": {**snap, "tasks": None}}  # tasks: in their rows
         with self._transaction() as c:
             c.execute(
                 "INSERT INTO fleets (id, kind, spec, state, time_s, created, updated) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?) ON CONFLICT (id) DO UPDATE SET "
                 "kind = excluded.kind, spec = excluded.spec, state = excluded.state, "
                 "time_s = excluded.time_s, updated = excluded.updated",
-                (fleet_id, kind, _dumps(spec), _dumps(state), t, now, now),
+                (fleet_id, kind, _dumps(spec), _dumps(fleet_state), t, now, now),
             )
-            known = self._known.setdefault(fleet_id, {})
-            rows, history = [], []
-            for seq, entry in enumerate(snap["tasks"]):
-                tid = entry["task"]["id"]
-                mark = (entry["status"], entry["robot"] or entry.get("owner"))
-                if known.get(tid) == mark:
-                    continue
-                rows.append(
-                    (
-                        fleet_id,
-                        tid,
-                        seq,
-                        _dumps(entry["task"]),
-                        mark[0],
-                        mark[1],
-                        entry["release_s"],
-                        now,
-                    )
-                )
-                history.append((fleet_id, tid, mark[0], mark[1], t, now))
             c.executemany(
-                "INSERT INTO tasks (fleet, id, seq, spec, status, robot, release_s, updated) "
+                "INSERT INTO tasks (fleet, id, seq, state, status, robot, release_s, updated) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (fleet, id) DO UPDATE SET "
-                "status = excluded.status, robot = excluded.robot, updated = excluded.updated",
+                "seq = excluded.seq, state = excluded.state, status = excluded.status, "
+                "robot = excluded.robot, updated = excluded.updated",
                 rows,
             )
+            c.executemany("DELETE FROM tasks WHERE fleet = ? AND id = ?", gone)
             c.executemany(
                 "INSERT INTO task_history (fleet, task, status, robot, time_s, wall) "
                 "VALUES (?, ?, ?, ?, ?, ?)",
                 history,
             )
-            failures = self._failures.setdefault(fleet_id, {})
-            events = []
-            for r in snap["robots"]:
-                old = failures.get(r["id"], [])
-                for k, (down, up) in enumerate(r["failures"]):
-                    was = old[k] if k < len(old) else [None, None]
-                    if was[0] is None:
-                        events.append((fleet_id, r["id"], "failed", down, r["position"], now))
-                    if up is not None and was[1] is None:
-                        events.append((fleet_id, r["id"], "recovered", up, r["position"], now))
             c.executemany(
                 "INSERT INTO robot_events (fleet, robot, event, time_s, position, wall) "
                 "VALUES (?, ?, ?, ?, ?, ?)",
-                [(*e[:4], _dumps(e[4]), e[5]) for e in events],
+                events,
             )
-            routes = {
-                r["id"]: ([r["carrying"]] if r["carrying"] else []) + r["route"]
-                for r in snap["robots"]
-            }
-            plan = _dumps([routes, snap["schedule"]])
             if self._plans.get(fleet_id) != plan:
                 c.execute(
                     "INSERT INTO plans (fleet, routes, schedule, time_s) VALUES (?, ?, ?, ?) "
@@ -474,9 +476,11 @@ class Store:
                     "schedule = excluded.schedule, time_s = excluded.time_s",
                     (fleet_id, _dumps(routes), _dumps(snap["schedule"]), t),
                 )
-        # only once committed: a rolled-back save must be written again next time
-        for row in rows:
-            known[row[1]] = (row[4], row[5])
+        # only once committed: what a rolled-back save held is written again next time
+        for entry in snap["tasks"]:
+            known[entry["task"]["id"]] = entry
+        for tid in [g[1] for g in gone]:
+            del known[tid]
         for r in snap["robots"]:
             failures[r["id"]] = [list(f) for f in r["failures"]]
         self._plans[fleet_id] = plan
@@ -490,7 +494,7 @@ class Store:
         self._plans.pop(fleet_id, None)
 
     def fleets(self, kind: str | None = None) -> list[StoredFleet]:
-        """Every stored fleet (of ``kind``, if given), oldest first.
+        """Every stored fleet (of ``kind``, if given), oldest first, its tasks in order.
 
         Raises
         ------
@@ -503,19 +507,22 @@ class Store:
             query, args = query + " WHERE kind = ?", (kind,)
         with self._lock:
             rows = self._conn.execute(query + " ORDER BY created, id", args).fetchall()
-            tasks = self._conn.execute("SELECT fleet, id, status, robot FROM tasks").fetchall()
+            tasks = self._conn.execute(
+                "SELECT fleet, state FROM tasks ORDER BY fleet, seq"
+            ).fetchall()
+        by_fleet: dict[str, list[dict[str, Any]]] = {}
+        for fid, text in tasks:
+            by_fleet.setdefault(fid, []).append(self._load(text, f"a task of fleet {fid}"))
         out = []
-        for fid, k, spec, state in rows:
-            out.append(
-                StoredFleet(
-                    fid, k, self._load(spec, f"fleet {fid}"), self._load(state, f"fleet {fid}")
-                )
-            )
-        for fid, tid, status, robot in tasks:
-            self._known.setdefault(fid, {})[tid] = (status, robot)
-        for f in out:
-            snap = f.state.get("dispatcher", {})
-            self._failures[f.id] = {
+        for fid, k, spec, text in rows:
+            state = self._load(text, f"fleet {fid}")
+            entries = by_fleet.get(fid, [])
+            if isinstance(state.get("dispatcher"), dict):
+                state["dispatcher"]["tasks"] = entries
+            out.append(StoredFleet(fid, k, self._load(spec, f"fleet {fid}"), state))
+            self._known[fid] = {e["task"]["id"]: e for e in entries}
+            snap = state.get("dispatcher", {})
+            self._failures[fid] = {
                 r["id"]: [list(x) for x in r.get("failures", [])] for r in snap.get("robots", [])
             }
         return out
