@@ -352,7 +352,12 @@ class LiveFleet:
             self._changed()
             # a pickup or delivery is committed before any answer can show it
             if events or now - self._saved_at >= POSITION_COMMIT_S:
-                self.save()
+                try:
+                    self.save()
+                except Exception as exc:  # a full disk: stop the shift, say why
+                    self.running = False
+                    self.error = f"the store cannot be written: {type(exc).__name__}: {exc}"
+                    self._changed()
 
     # --- state ------------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
