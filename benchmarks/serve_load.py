@@ -56,7 +56,7 @@ def start_server(port: int, workers: int, max_queue: int) -> subprocess.Popen[by
     env = {**os.environ, "PYTHONPATH": src + os.pathsep + os.environ.get("PYTHONPATH", "")}
     env.pop("MRTA_SERVE_TOKEN", None)
     cmd = [sys.executable, "-m", "mrta", "serve", "--host", "127.0.0.1", "--port", str(port)]
-    cmd += ["--workers", str(workers), "--max-queue", str(max_queue)]
+    cmd += ["--workers", str(workers), "--max-queue", str(max_queue), "--db", ":memory:"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
