@@ -137,3 +137,25 @@ def test_without_a_store_nothing_is_restored(make_client: Callable[..., TestClie
     with make_client() as c:
         health = c.get("/health").json()
     assert health["store"] is None and health["restored"]["fleets"] == 0
+
+
+def test_a_store_that_cannot_be_written_pauses_the_shift(tmp_path: Path) -> None:
+    """A commit that fails in the clock step pauses the fleet and says why; nothing crashes."""
+    from mrta.problem import Robot
+    from mrta.serve.fleet import LiveFleet
+
+    class FullDisk:
+        path = tmp_path / "full.db"
+
+        def save_fleet(self, *args: Any) -> None:
+            raise OSError(28, "No space left on device")
+
+    fleet = LiveFleet("f", [Robot("r0", (0, 0), speed=1.0)], None, policy="insertion", speed=100)
+    fleet.release([{"id": "t0", "pickup": [1, 0], "dropoff": [2, 0]}])
+    fleet.store = FullDisk()  # type: ignore[assignment]
+    fleet.set_running(True)
+    time.sleep(0.05)
+    fleet.step()
+    state = fleet.state()
+    assert state["running"] is False
+    assert "the store cannot be written: OSError" in state["error"]

@@ -177,7 +177,8 @@ class DispatcherNode(Node):
         st = self.settings
         self.get_logger().info(
             f"dispatching for {', '.join(st.robots)} (objective {st.objective}, "
-            f"policy {st.policy}, map {st.map or 'none'}); waiting for every robot's pose"
+            f"policy {st.policy}, map {st.map or 'none'}, "
+            f"store {self._store.path if self._store else 'none'}); waiting for every robot's pose"
         )
 
     # --- set-up -------------------------------------------------------------------------
