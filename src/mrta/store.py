@@ -284,6 +284,7 @@ class Store:
             ) from None
         # fd stays open while SQLite works on the file: closing any descriptor of it
         # would drop SQLite's own POSIX locks (see SQLite's "How To Corrupt" page)
+        conn: sqlite3.Connection | None = None
         try:
             version = cls._inspect(p)
             conn = sqlite3.connect(p, isolation_level=None, check_same_thread=False)
@@ -293,8 +294,9 @@ class Store:
                 store._migrate(version)
                 store.migrated_from = version if version else None
         except BaseException:
-            with contextlib.suppress(Exception):
-                conn.close()
+            if conn is not None:
+                with contextlib.suppress(sqlite3.Error):
+                    conn.close()
             os.close(fd)
             raise
         return store
