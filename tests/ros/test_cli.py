@@ -171,6 +171,7 @@ def test_node_overrides_are_the_options_given() -> None:
     options = ["--robots", "a,b", "--map", "default", "--objective", "makespan"]
     options += ["--policy", "batch", "--replan-budget", "0.5", "--robot-speed", "1", "--skills"]
     options += ["a=lift", "--skills", "b=arm", "--frame-id", "odom", "--nav2", "off", "--seed", "4"]
+    options += ["--db", "node.db"]
     every = parse(["ros", "run", *options])
     assert _node_overrides(every) == {
         "robots": ["a", "b"],
@@ -183,6 +184,7 @@ def test_node_overrides_are_the_options_given() -> None:
         "frame_id": "odom",
         "nav2": "off",
         "seed": 4,
+        "db": "node.db",
     }
     assert set(_node_overrides(every)) == set(PARAMETERS)
 

@@ -98,3 +98,10 @@ def test_skills_of_listed_robots_only() -> None:
     got = parse_robot_skills([" r1 = b , a,b ", "  "], ["r0", "r1"])
     assert got == {"r1": ("a", "b")}
     assert parse_robot_skills([], ["r0"]) == {}
+
+
+def test_the_store_parameter() -> None:
+    """``db`` is a path, or '' / ':memory:' for no store."""
+    assert settings_from_parameters({}).db == ""
+    assert settings_from_parameters({"db": " node.db "}).db == "node.db"
+    assert settings_from_parameters({"db": ":memory:"}).db == ""
