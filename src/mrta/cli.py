@@ -692,12 +692,14 @@ def build_parser() -> argparse.ArgumentParser:
     from mrta.ros.cli import register as register_export
     from mrta.serve.cli import register as register_serve
     from mrta.sim.cli import register as register_simulate
+    from mrta.vda5050.cli import register as register_vda5050
 
     register_bench(sub)
     register_simulate(sub)
     register_export(sub)
     register_dispatch(sub)
     register_serve(sub)
+    register_vda5050(sub)
     return parser
 
 
