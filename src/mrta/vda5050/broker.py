@@ -13,7 +13,6 @@ import signal
 import socket
 import subprocess
 import time
-from pathlib import Path
 from types import TracebackType
 
 from mrta.errors import MrtaError
@@ -79,13 +78,15 @@ class Mosquitto:
     def start(self) -> Mosquitto:
         """Start the broker and wait until it accepts connections."""
         # No config file: mosquitto 2 then listens on the loopback interface only.
-        self.process = subprocess.Popen(
-            [self.executable, "-p", str(self.port)],
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            cwd=Path.home() if Path.home().is_dir() else None,
-        )
+        try:
+            self.process = subprocess.Popen(
+                [self.executable, "-p", str(self.port)],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+            )
+        except OSError as exc:
+            raise MrtaError(f"cannot start {self.executable}: {exc.strerror or exc}") from None
         end = time.monotonic() + START_TIMEOUT_S
         while time.monotonic() < end:
             if self.process.poll() is not None:

@@ -40,10 +40,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mrta.errors import InputError
-from mrta.problem import Point
 from mrta.vda5050.messages import (
     DEFAULT_INTERFACE,
     VERSION,
@@ -54,6 +53,9 @@ from mrta.vda5050.messages import (
     split_topic,
     topic,
 )
+
+if TYPE_CHECKING:
+    from mrta.problem import Point
 
 #: Seconds a pick or drop takes when the order gives no ``duration`` parameter.
 DEFAULT_ACTION_S = 1.0
