@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import threading
 import time
 from typing import Any
@@ -216,7 +217,5 @@ def test_on_a_broker_online_state_at_1_hz_and_offline(broker: Any, spy: Any) -> 
     stamps = [
         time.mktime(time.strptime(s.data["timestamp"][:19], "%Y-%m-%dT%H:%M:%S")) for s in states
     ]
-    assert (
-        max(b - a for a, b in zip(stamps, stamps[1:], strict=False)) <= 2
-    )  # >= 1 Hz, 1 s resolution
+    assert max(b - a for a, b in itertools.pairwise(stamps)) <= 2  # >= 1 Hz, 1 s resolution
     assert all(s.errors == [] for s in spy.messages())

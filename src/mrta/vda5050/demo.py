@@ -12,6 +12,7 @@ import subprocess
 import sys
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mrta.dispatch.scenario import DynamicInstance
@@ -76,10 +77,21 @@ def fake_agv_command(
     ]
 
 
+def child_environment() -> dict[str, str]:
+    """The environment of a child process that imports the same ``mrta`` as this one."""
+    import mrta
+
+    env = dict(os.environ)
+    here = str(Path(mrta.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (here, env.get("PYTHONPATH", "")) if p)
+    return env
+
+
 def spawn_fake_agv(command: list[str], *, quiet: bool = True) -> subprocess.Popen[bytes]:
-    """Start a fake AGV process (its own process group, stopped by :func:`stop_process`)."""
+    """Start a fake AGV process (its own session, stopped by :func:`stop_process`)."""
     return subprocess.Popen(
         command,
+        env=child_environment(),
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL if quiet else None,
