@@ -20,7 +20,11 @@ markdown_extensions:
   - toc:
       permalink: true
   - pymdownx.highlight
-  - pymdownx.superfences
+  - pymdownx.superfences:
+      custom_fences:
+        - name: mermaid
+          class: mermaid
+          format: !!python/name:pymdownx.superfences.fence_code_format
   - pymdownx.details
 
 hooks:
@@ -60,6 +64,7 @@ nav:
   - ROS 2 export: export.md
   - HTTP service and live page: serve.md
   - ROS 2 dispatcher node: ros.md
+  - VDA 5050 master over MQTT: vda5050.md
   - Benchmarks and results: benchmarks.md
   - Ten thousand tasks: scale.md
   - Benchmark sweeps: sweeps.md
@@ -73,4 +78,5 @@ nav:
       - mrta.bench: api/bench.md
       - mrta.dispatch: api/dispatch.md
       - mrta.serve: api/serve.md
+      - mrta.vda5050: api/vda5050.md
   - Development: development.md

@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -149,6 +150,9 @@ def run_demo(
             bar.n = settled
             bar.refresh()
 
+    def log(text: str) -> None:  # above the progress bar
+        bar.write(f"{time.strftime('%H:%M:%S')} {text}", file=sys.stderr)
+
     try:
         master = Master(
             instance,
@@ -157,6 +161,7 @@ def run_demo(
             objective=objective,
             policy=policy,
             wait_s=wait_s,
+            log=log,
         )
         print(
             f"mrta vda5050 demo: broker {broker_url}, {instance.problem.num_robots} fake AGVs "
