@@ -376,3 +376,20 @@ def test_kill_9_while_driving_to_a_pickup_and_restart(broker: Any, spy: Spy) -> 
     assert {t["id"]: t["status"] for t in run.tasks} == {"t0": "delivered", "t1": "delivered"}
     assert [f[0] is not None for f in run.robots[0]["failures"]] == [True]
     assert all(s.errors == [] for s in spy.messages())
+
+
+def test_a_defect_on_one_message_is_logged_and_serving_goes_on(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """An exception while handling a message is one log line, not the end of the master."""
+    lb = _loopback([("r0", (0, 0))], [Task("t0", (1, 0), (2, 0))])
+
+    def broken(v: Any, msg: Any) -> None:
+        raise KeyError("boom")
+
+    monkeypatch.setattr(lb.master, "_on_state", broken)
+    msg = Headers(MANUFACTURER, "r0").message("state", lb.agvs["r0"].state_body())
+    lb.master._handle_safely(topic("uagv", MANUFACTURER, "r0", "state"), encode(msg), False)
+    assert lb.logs[-1] == "internal error on a message of uagv/v2/acme/r0/state: KeyError: 'boom'"
+    monkeypatch.undo()
+    lb.run_until(lambda: _delivered(lb) == {"t0"})

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
@@ -103,8 +104,26 @@ def cmd_run(args: argparse.Namespace) -> int:
         map_id=args.map_id,
         wait_s=args.wait,
     )
+    from tqdm import tqdm
+
+    bar = tqdm(desc="vda5050", unit="task", delay=1.0, leave=False, file=sys.stderr)
+
+    def progress(t: float, settled: int, known: int) -> None:
+        if (settled, known) != (bar.n, bar.total):
+            bar.total, bar.n = known, settled
+            bar.refresh()
+
+    master.log = lambda text: bar.write(f"{time.strftime('%H:%M:%S')} {text}", file=sys.stderr)
     with _stop_on_signals() as stop:
-        run = master.run(until_done=args.until_done, duration_s=args.duration, should_stop=stop)
+        try:
+            run = master.run(
+                until_done=args.until_done,
+                duration_s=args.duration,
+                should_stop=stop,
+                on_progress=progress,
+            )
+        finally:
+            bar.close()
     _report(run, args.out)
     if run.interrupted:
         return 130

@@ -271,17 +271,16 @@ class Master:
         try:
             self._wait_for_vehicles(should_stop)
             self._start()
-            total = len(self.instance.problem.tasks)
             while True:
                 if should_stop is not None and should_stop():
                     interrupted = True
                     break
                 item = self._link.get(TICK_S)
                 if item is not None:
-                    self._handle(*item)
+                    self._handle_safely(*item)
                 self._turn()
                 if on_progress is not None:
-                    on_progress(self.now(), self._num_settled(), total)
+                    on_progress(self.now(), self._num_settled(), len(self._known))
                 if until_done and self._done():
                     break
                 if duration_s is not None and self.now() >= duration_s:
@@ -374,6 +373,14 @@ class Master:
         self._after(update)
 
     # --------------------------------------------------------------- messages
+    def _handle_safely(self, name: str, payload: bytes, retained: bool) -> None:
+        """:meth:`_handle`, and a message that breaks it is logged, not fatal: serving goes on."""
+        try:
+            self._handle(name, payload, retained)
+        except Exception as exc:  # a defect must not stop the fleet
+            self.counts["refused"] += 1
+            self.log(f"internal error on a message of {name}: {type(exc).__name__}: {exc}")
+
     def _handle(self, name: str, payload: bytes, retained: bool) -> None:
         if name == REQUESTS_TOPIC:
             self.received["task_requests"] += 1
