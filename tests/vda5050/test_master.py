@@ -393,3 +393,20 @@ def test_a_defect_on_one_message_is_logged_and_serving_goes_on(
     assert lb.logs[-1] == "internal error on a message of uagv/v2/acme/r0/state: KeyError: 'boom'"
     monkeypatch.undo()
     lb.run_until(lambda: _delivered(lb) == {"t0"})
+
+
+@pytest.mark.slow
+def test_on_a_map_orders_lead_around_obstacles() -> None:
+    """--map: via nodes from the shortest path, every node in free space, the task delivered."""
+    from mrta.loaders import load_free_space
+
+    space = load_free_space("default", None, None)
+    task = Task("t0", (6.37, 4.047), (0.41, 0.248))  # from (0, 0) the path bends round walls
+    lb = _loopback([("r0", (0.0, 0.0))], [task], space=space)
+    lb.step()
+    nodes = lb.orders("r0")[0]["nodes"]
+    vias = [n for n in nodes if ".n" in n["nodeId"]]
+    assert vias and all(n["actions"] == [] for n in vias)
+    assert all(space.is_free(n["nodePosition"]["x"], n["nodePosition"]["y"]) for n in nodes)
+    assert [n["nodeId"] for n in nodes if n["actions"]] == ["t0.pick", "t0.drop"]
+    lb.run_until(lambda: _delivered(lb) == {"t0"})
