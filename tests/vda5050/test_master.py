@@ -410,3 +410,26 @@ def test_on_a_map_orders_lead_around_obstacles() -> None:
     assert all(space.is_free(n["nodePosition"]["x"], n["nodePosition"]["y"]) for n in nodes)
     assert [n["nodeId"] for n in nodes if n["actions"]] == ["t0.pick", "t0.drop"]
     lb.run_until(lambda: _delivered(lb) == {"t0"})
+
+
+@pytest.mark.slow
+def test_a_task_moved_by_a_replan_is_cancelled_before_the_other_vehicle_gets_it() -> None:
+    """Replan moves t0 from r0 (on its way) to r1 (now beside it): cancelOrder to r0 first."""
+    lb = _loopback(
+        [("r0", (0.0, 0.0)), ("r1", (20.0, 0.0))],
+        [Task("t0", (9.0, 0.0), (9.0, 1.0))],
+        policy="replan",
+        replan_iterations=50,
+    )
+    lb.step()
+    assert lb.orders("r0") and not lb.orders("r1")
+    lb.agvs["r1"].x = 9.5  # r1 stands beside the pickup now
+    lb.state("r1")
+    lb.master._requests.append(Task("t1", (0.5, 0.0), (0.5, 1.0)))
+    lb.step()
+    names = [n.rsplit("/", 2)[1:] for n, _ in lb.sent]
+    cancel = names.index(["r0", "instantActions"])
+    to_r1 = [k for k, (n, d) in enumerate(lb.sent) if n.endswith("/r1/order")]
+    assert to_r1 and cancel < to_r1[0]
+    lb.run_until(lambda: _delivered(lb) == {"t0", "t1"})
+    assert {(s["task"], s["robot"]) for s in lb.master._stops} == {("t0", "r1"), ("t1", "r0")}

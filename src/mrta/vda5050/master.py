@@ -137,7 +137,7 @@ class Master:
         The vehicles' manufacturer (second topic level).
     interface
         First topic level (default ``uagv``).
-    objective, policy, replan_budget, seed
+    objective, policy, replan_budget, replan_iterations, seed
         The dispatcher's (see :class:`~mrta.dispatch.Dispatcher`).
     space
         A map's free space: geodesic costs, and via nodes around obstacles.
@@ -167,6 +167,7 @@ class Master:
         objective: str = "delivery",
         policy: str = "replan",
         replan_budget: float = 0.2,
+        replan_iterations: int | None = None,
         seed: int = 0,
         space: FreeSpace | None = None,
         map_id: str = DEFAULT_MAP_ID,
@@ -207,6 +208,7 @@ class Master:
             objective=objective,
             policy=policy,
             replan_budget=replan_budget,
+            replan_iterations=replan_iterations,
             costs=space,
             seed=seed,
         )
