@@ -82,6 +82,7 @@ class _Pending:
     update_id: int = 0
     sends: int = 1
     sent_at: float = 0.0
+    first_sent_at: float = 0.0
 
 
 @dataclass
@@ -226,6 +227,8 @@ class Master:
         self.sent: Counter[str] = Counter()
         self.received: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()  # orders, updates, cancels, resends, refused
+        #: Seconds from sending an order (or update) to the state that echoes it.
+        self.accept_latencies: list[float] = []
         self._t0: float | None = None
         self._link: Link | None = None
 
@@ -484,6 +487,7 @@ class Master:
         if p.kind == "order":
             if msg["orderId"] == p.key and msg["orderUpdateId"] >= p.update_id:
                 v.pending = None
+                self.accept_latencies.append(self.now() - p.first_sent_at)
             return
         for a in msg["actionStates"]:
             if a["actionId"] == p.key:
@@ -630,7 +634,7 @@ class Master:
         self._send_pending(v, _Pending("cancel", cancel_order_body(action_id), action_id))
 
     def _send_pending(self, v: _Vehicle, p: _Pending) -> None:
-        p.sent_at = self.now()
+        p.sent_at = p.first_sent_at = self.now()
         v.pending = p
         self._send(v, "order" if p.kind == "order" else "instantActions", p.body)
 
@@ -725,8 +729,21 @@ class Master:
                 "messages_received": dict(self.received),
                 **{k: self.counts[k] for k in ("orders", "order_updates", "cancels", "resends")},
                 "messages_refused": self.counts["refused"],
+                "order_accept_s": _quantiles(self.accept_latencies),
             },
         )
+
+
+def _quantiles(values: list[float]) -> dict[str, float | None]:
+    """p50, p95 and max of ``values`` (``None`` when empty)."""
+    if not values:
+        return {"p50": None, "p95": None, "max": None}
+    ordered = sorted(values)
+
+    def at(q: float) -> float:
+        return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
+
+    return {"p50": at(0.5), "p95": at(0.95), "max": ordered[-1]}
 
 
 def _cancelled(state: dict[str, Any]) -> bool:
