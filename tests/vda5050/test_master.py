@@ -293,6 +293,13 @@ def test_two_agvs_four_tasks_on_mosquitto(broker: Any, spy: Spy) -> None:
                 seq0 + 2 * k for k in range(len(cur["nodes"]))
             ]
     assert updates >= 2
+    for tid in ("t2", "t3"):  # both arrived while the vehicles were busy: by an update
+        first = next(
+            s.data
+            for s in spy.messages("order")
+            if any(n["nodeId"] == f"{tid}.pick" for n in s.data["nodes"])
+        )
+        assert first["orderUpdateId"] >= 1, (tid, first["orderId"])
     # QoS 0 except connection (1); only connection and factsheet are retained
     assert {s.qos for s in spy.messages("connection")} == {1}
     assert {s.qos for s in spy.messages("order")} == {0}
