@@ -12,3 +12,37 @@
 See ``docs/vda5050.md``. Importing this package imports neither paho-mqtt nor
 jsonschema; the modules that need them do.
 """
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from mrta._lazy import attach
+
+if TYPE_CHECKING:
+    from mrta.vda5050.broker import Mosquitto
+    from mrta.vda5050.fake_agv import AgvModel, run_fake_agv
+    from mrta.vda5050.master import Master
+    from mrta.vda5050.messages import parse_message, schema_errors
+    from mrta.vda5050.orders import VehicleOrder
+
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "mrta.vda5050.broker": ["Mosquitto"],
+        "mrta.vda5050.fake_agv": ["AgvModel", "run_fake_agv"],
+        "mrta.vda5050.master": ["Master"],
+        "mrta.vda5050.messages": ["parse_message", "schema_errors"],
+        "mrta.vda5050.orders": ["VehicleOrder"],
+    },
+)
+
+__all__ = [
+    "AgvModel",
+    "Master",
+    "Mosquitto",
+    "VehicleOrder",
+    "parse_message",
+    "run_fake_agv",
+    "schema_errors",
+]
