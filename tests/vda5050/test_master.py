@@ -275,6 +275,7 @@ def test_two_agvs_four_tasks_on_mosquitto(broker: Any, spy: Spy) -> None:
     assert len(injected) == 2
     violations = [(s.topic, s.errors) for s in spy.messages() if s not in injected and s.errors]
     assert violations == []
+    print(f"{len(spy.messages()) - len(injected)} messages checked against the schemas")
     assert sum(1 for line in logs if "ignored: state of r0 is not valid JSON" in line) == 1
     assert sum(1 for line in logs if "ignored: state of r1: version '1.0.0'" in line) == 1
     # floor 2: an order update of a busy vehicle: same orderId, orderUpdateId + 1, ids continue
@@ -402,7 +403,6 @@ def test_a_defect_on_one_message_is_logged_and_serving_goes_on(
     lb.run_until(lambda: _delivered(lb) == {"t0"})
 
 
-@pytest.mark.slow
 def test_on_a_map_orders_lead_around_obstacles() -> None:
     """--map: via nodes from the shortest path, every node in free space, the task delivered."""
     from mrta.loaders import load_free_space
@@ -419,7 +419,6 @@ def test_on_a_map_orders_lead_around_obstacles() -> None:
     lb.run_until(lambda: _delivered(lb) == {"t0"})
 
 
-@pytest.mark.slow
 def test_a_task_moved_by_a_replan_is_cancelled_before_the_other_vehicle_gets_it() -> None:
     """Replan moves t0 from r0 (on its way) to r1 (now beside it): cancelOrder to r0 first."""
     lb = _loopback(
