@@ -103,6 +103,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         space=space,
         map_id=args.map_id,
         wait_s=args.wait,
+        db=args.db,
     )
     from tqdm import tqdm
 
@@ -249,6 +250,12 @@ def register(sub: Any) -> None:
         default=5.0,
         metavar="S",
         help="seconds to wait at start for every vehicle to be ONLINE (default 5)",
+    )
+    q.add_argument(
+        "--db",
+        metavar="PATH",
+        help="SQLite store: open tasks, orders and plans survive a restart of the master "
+        "(default: none; :memory: is none too)",
     )
     q.add_argument("--out", metavar="RUN.json", help="write the run as JSON (as mrta dispatch)")
     _add_map_options(q, "geodesic costs, and order nodes that lead around its obstacles")

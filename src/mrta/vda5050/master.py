@@ -25,6 +25,15 @@ gone). An order counts as accepted only when the vehicle's state echoes its
 ``orderId`` and ``orderUpdateId``; until then it is re-sent every
 ``resend_s`` seconds, at most ``max_sends`` times (then the vehicle is taken
 as failed). A message that cannot be read is logged in one line and dropped.
+
+With a store (``db``, see :mod:`mrta.store`) every event is committed, task
+responses go out only once their task is committed, an order only once it
+(and its pick/drop action ids) is, and positions at most once a second. A
+master restarted on the same store takes up the open tasks once every vehicle
+has reported a state: the picks and drops that the vehicles finished while it
+was away (in the state of the order it had sent) become events, then it
+re-plans from where the vehicles are and sends new orders (cancelling the old
+ones). The dispatcher knows nothing of the store.
 """
 
 from __future__ import annotations
@@ -43,6 +52,7 @@ from mrta.dispatch.run import RunResult
 from mrta.dispatch.scenario import DynamicInstance
 from mrta.errors import InputError, MrtaError, UnreachableError
 from mrta.problem import Point, Task
+from mrta.store import Store, StoredFleet, StoreError, open_store
 from mrta.vda5050.fake_agv import DEFAULT_MAP_ID
 from mrta.vda5050.messages import (
     DEFAULT_INTERFACE,
@@ -70,6 +80,11 @@ WAIT_S = 5.0
 #: Seconds between two turns of the main loop when nothing arrives.
 TICK_S = 0.05
 _TERMINAL = ("FINISHED", "FAILED")
+#: ``kind`` and id of the master's fleet in its store (one master per store file).
+STORE_KIND = "vda5050"
+STORE_FLEET = "vda5050"
+#: Seconds between two commits in which nothing but vehicles' positions changed.
+POSITION_COMMIT_S = 1.0
 
 
 @dataclass
@@ -150,12 +165,18 @@ class Master:
         Seconds to wait at start for every vehicle (the missing ones start failed).
     log
         Where the one-line log goes (default: stderr).
+    db
+        A store file (:class:`mrta.store.Store`): open tasks, orders and
+        plans survive a restart. ``None`` or ``":memory:"``: nothing is kept.
 
     Raises
     ------
     InputError
         For an id that VDA 5050 does not allow, fleet events in the
         instance, or an option the dispatcher refuses.
+    StoreError
+        If ``db`` is no intact store, another process holds it, or it holds
+        the fleet of other vehicles (one line naming the file).
     """
 
     def __init__(
@@ -176,6 +197,7 @@ class Master:
         max_sends: int = MAX_SENDS,
         wait_s: float = WAIT_S,
         log: Callable[[str], None] | None = None,
+        db: str | None = None,
     ) -> None:
         from mrta.vda5050.mqtt import parse_broker
 
@@ -231,6 +253,127 @@ class Master:
         self.accept_latencies: list[float] = []
         self._t0: float | None = None
         self._link: Link | None = None
+        self._spec: dict[str, Any] = {
+            "robots": [r.id for r in instance.problem.robots],
+            "manufacturer": manufacturer,
+            "interface": interface,
+            "objective": objective,
+            "policy": policy,
+            "replan_budget": replan_budget,
+            "seed": seed,
+        }
+        self._stored: StoredFleet | None = None
+        self._saved_at = 0.0
+        self.num_saves = 0  # commits to the store, for tests and logs
+        self._store = open_store(db)  # last: nothing after it can fail but its own checks
+        if self._store is not None:
+            self._open_store(self._store)
+
+    # ------------------------------------------------------------------ store
+    def _open_store(self, store: Store) -> None:
+        """Find the fleet of an earlier run in ``store``; its tasks are not released again."""
+        try:
+            found = [f for f in store.fleets(STORE_KIND) if f.id == STORE_FLEET]
+            if not found:
+                return
+            stored = found[0]
+            robots = list(stored.spec.get("robots", []))
+            if robots != self._spec["robots"]:
+                raise StoreError(
+                    f"store {store.path} holds the tasks of vehicles {', '.join(robots)}; "
+                    f"this master drives {', '.join(self._spec['robots'])} (give another --db)"
+                )
+            had = {e["task"]["id"] for e in stored.state["dispatcher"]["tasks"]}
+            self._known |= had
+            self._pending_releases = [t for t in self._pending_releases if t.id not in had]
+            self._stored = stored
+        except BaseException:
+            store.close()
+            self._store = None
+            raise
+
+    @property
+    def store(self) -> Store | None:
+        """The open store, or ``None``."""
+        return self._store
+
+    def close(self) -> None:
+        """Let go of the store (:meth:`run` does it when it ends)."""
+        if self._store is not None:
+            self._store.close()
+            self._store = None
+
+    def _save(self) -> None:
+        """Commit the dispatcher's state and the vehicles' orders (if there is a store)."""
+        if self._store is None or not self.started:
+            return
+        orders = {}
+        for v in self.vehicles.values():
+            if v.order is not None:
+                orders[v.serial] = {
+                    "order_id": v.order.order_id,
+                    "actions": {
+                        a: [ref.task, ref.kind, ref.sequence_id]
+                        for a, ref in v.order.actions.items()
+                    },
+                    "finished": sorted(v.finished & set(v.order.actions)),
+                }
+        self._store.save_fleet(
+            STORE_FLEET,
+            STORE_KIND,
+            self._spec,
+            {
+                "dispatcher": self.dispatcher.snapshot(),
+                "wall_t0": time.time() - self.now(),
+                "orders": orders,
+            },
+        )
+        self._saved_at = time.monotonic()
+        self.num_saves += 1
+
+    def _take_up(self, stored: StoredFleet) -> None:
+        """Restore the stored run: catch up on finished picks and drops, re-plan from here."""
+        d = self.dispatcher
+        snap = stored.state["dispatcher"]
+        d.restore(snap)
+        # time goes on from the stored run: the wall time since its start, or where it stopped
+        then = float(snap["time"])
+        elapsed = time.time() - float(stored.state.get("wall_t0", time.time() - then))
+        self._t0 = time.monotonic() - max(then, elapsed)
+        now = self.now()
+        for v in self.vehicles.values():
+            if v.position is not None:
+                d.position(v.serial, v.position, now)
+        for serial, order in stored.state.get("orders", {}).items():
+            veh = self.vehicles.get(serial)
+            if veh is None or veh.state is None or veh.state["orderId"] != order["order_id"]:
+                continue
+            done = set(order["finished"])
+            news = sorted(
+                (order["actions"][a["actionId"]][2], a["actionId"])
+                for a in veh.state["actionStates"]
+                if a["actionStatus"] == "FINISHED"
+                and a["actionId"] in order["actions"]
+                and a["actionId"] not in done
+            )
+            for _, aid in news:
+                task, kind = order["actions"][aid][:2]
+                call = d.reached_pickup if kind == "pickup" else d.delivered
+                what = "pick" if kind == "pickup" else "drop"
+                try:
+                    call(serial, task, now)
+                except MrtaError as exc:
+                    self.log(f"{serial}: {what} of {task} FINISHED while away, refused: {exc}")
+                    continue
+                self.log(f"{serial}: {what} of {task} FINISHED while the master was away")
+                self._stops.append({"time": now, "robot": serial, "task": task, "type": kind})
+        d.replan(now)  # every route from where the vehicles are now
+        open_ = [
+            t["id"] for t in d.state()["tasks"] if t["status"] in ("open", "assigned", "picked")
+        ]
+        listed = f": {', '.join(open_)}" if open_ else ""
+        where = "" if self._store is None else f" from store {self._store.path}"
+        self.log(f"took up {len(open_)} open task(s){where}{listed}")
 
     # ------------------------------------------------------------------- time
     @property
@@ -270,7 +413,10 @@ class Master:
         self._link.connect()
         self.log(
             f"master on {self.broker.url} for {self.manufacturer}: "
-            f"vehicles {', '.join(self.vehicles)}; waiting up to {self.wait_s:g} s for them"
+            f"vehicles {', '.join(self.vehicles)}; "
+            f"store {self._store.path if self._store is not None else 'none'}"
+            f"{' (with open tasks to take up)' if self._stored is not None else ''}; "
+            f"waiting up to {self.wait_s:g} s for them"
         )
         interrupted = False
         try:
@@ -293,8 +439,10 @@ class Master:
         finally:
             now = self.now()
             self._start()  # a run stopped while waiting still reports its tasks
+            # not committed: a restart on the store takes the open tasks up again
             self.dispatcher.close(now, f"run interrupted at {now:.1f} s" if interrupted else None)
             self._link.close()
+            self.close()
         return self._result(interrupted, time.perf_counter() - wall0)
 
     def _wait_for_vehicles(self, should_stop: Callable[[], bool] | None) -> None:
@@ -313,10 +461,15 @@ class Master:
         """Start the clock: vehicles at their reported positions; the missing ones failed."""
         if self._t0 is not None:
             return
-        self._t0 = time.monotonic()
-        for v in self.vehicles.values():
-            if v.position is not None:
-                self.dispatcher.position(v.serial, v.position, 0.0)
+        if self._stored is not None:
+            stored, self._stored = self._stored, None
+            self._take_up(stored)
+        else:
+            self._t0 = time.monotonic()
+            for v in self.vehicles.values():
+                if v.position is not None:
+                    self.dispatcher.position(v.serial, v.position, 0.0)
+        self._save()
         for v in self.vehicles.values():
             if not (v.online and v.state is not None):
                 self._fail(v, "not ONLINE with a state at the start")
@@ -368,6 +521,7 @@ class Master:
                 self._respond(t.id, str(exc))
             self.log(f"release of {', '.join(t.id for t in tasks)} refused: {exc}")
             return
+        self._save()  # a task is answered only once it is stored
         rejected = dict(update.rejected)
         for t in requested:
             why = rejected.get(t.id)
@@ -549,7 +703,12 @@ class Master:
             return False
         if not quiet:
             self.log(f"{v.serial}: {what}")
-        self._after(update)
+        saves = self.num_saves
+        self._after(update)  # an order sent here was committed first, with this event
+        if self.num_saves == saves and (
+            not quiet or time.monotonic() - self._saved_at >= POSITION_COMMIT_S
+        ):
+            self._save()
         return True
 
     def _fail(self, v: _Vehicle, why: str, cause: str = "connection") -> None:
@@ -634,6 +793,8 @@ class Master:
         self._send_pending(v, _Pending("cancel", cancel_order_body(action_id), action_id))
 
     def _send_pending(self, v: _Vehicle, p: _Pending) -> None:
+        if p.kind == "order":
+            self._save()  # its action ids are stored before the vehicle can finish one
         p.sent_at = p.first_sent_at = self.now()
         v.pending = p
         self._send(v, "order" if p.kind == "order" else "instantActions", p.body)
@@ -754,4 +915,4 @@ def _cancelled(state: dict[str, Any]) -> bool:
     )
 
 
-__all__ = ["REQUESTS_TOPIC", "RESPONSES_TOPIC", "Master", "is_busy"]
+__all__ = ["REQUESTS_TOPIC", "RESPONSES_TOPIC", "STORE_FLEET", "STORE_KIND", "Master", "is_busy"]
