@@ -262,3 +262,4 @@ def test_kill_9_master_and_restart_on_the_same_db(broker: Any, spy: Spy, tmp_pat
     assert "took up" in text and "open task(s) from store" in text, text
     assert all(s.errors == [] for s in spy.messages())
     print(f"killed after {killed_at} finished pick/drop actions; restarted master finished")
+    print("\n".join(x for x in text.splitlines() if "took up" in x or "was away" in x))

@@ -342,6 +342,7 @@ class Master:
         self._t0 = time.monotonic() - max(then, elapsed)
         now = self.now()
         for v in self.vehicles.values():
+            v.last_state_s = now if v.last_state_s is not None else None  # busy time from here
             if v.position is not None:
                 d.position(v.serial, v.position, now)
         for serial, order in stored.state.get("orders", {}).items():
