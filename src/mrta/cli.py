@@ -23,16 +23,15 @@ from contextlib import contextmanager
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
-from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
+from mrta.argtypes import non_negative_int, positive_float
+from mrta.cli_options import add_map_options, add_objective_option, check_output, free_space
 from mrta.errors import MrtaError, MrtaWarning
 from mrta.io import (
     atomic_folder,
-    check_output_file,
     check_output_folder,
-    check_picture_file,
     write_with,
 )
-from mrta.loaders import load_free_space, load_instance, load_plan_data
+from mrta.loaders import load_instance, load_plan_data
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver
 
 # The library is imported inside the commands, so that ``mrta --help`` stays fast.
@@ -162,11 +161,6 @@ def _progress_bar(
         bar.close()
 
 
-def _free_space(args: argparse.Namespace) -> FreeSpace | None:
-    """The inflated map named by ``--map`` (``None`` without one)."""
-    return load_free_space(args.map, args.robot_radius, args.safety_margin)
-
-
 def _map_costs(problem: Problem, space: FreeSpace | None) -> CostMatrices | None:
     """Geodesic matrices on ``space`` (``None``, i.e. Euclidean, without a map)."""
     if space is None:
@@ -259,8 +253,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from mrta.solvers import make_params
     from mrta.solvers.memory import check_solver_memory
 
-    _check_output(args.out, "--out")
-    _check_output(args.plot, "--plot")
+    check_output(args.out, "--out")
+    check_output(args.plot, "--plot")
     params = _parse_params(args.param)
     problem = load_instance(args.instance, matrices=True)
     unit = "m" if args.objective.is_distance else ""
@@ -270,7 +264,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         with _stop_on_ctrl_c(budget):
             prm = make_params(get_solver(args.solver).Params, params)
             check_solver_memory(args.solver, prm, problem.num_robots, problem.num_tasks)
-            space = _free_space(args)
+            space = free_space(args)
             costs = _map_costs(problem, space)
             result = solve(
                 problem,
@@ -293,7 +287,7 @@ def cmd_pareto(args: argparse.Namespace) -> int:
     problem = read_instance(args.instance)
     if args.out:
         check_output_folder(args.out, "--out", force=args.force)
-    space = _free_space(args)
+    space = free_space(args)
     costs = _map_costs(problem, space)
     params = _parse_params(args.param)
     budget = command_budget(args.time_limit, getattr(args, "started", None))
@@ -324,8 +318,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
     from mrta.generate import fleet_scenario, paper_scenario, random_scenario
     from mrta.problem import write_instance
 
-    _check_output(args.out, "--out")
-    space = _free_space(args)
+    check_output(args.out, "--out")
+    space = free_space(args)
     stream_only = (args.rate, args.duration, args.failures, args.downtime)
     if args.scenario == "stream":
         return _generate_stream(args, space)
@@ -359,7 +353,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             args.seed,
         )
     out = args.out or f"{problem.name}.json"
-    _check_output(out, "--out")
+    check_output(out, "--out")
     write_instance(problem, out)
     print(f"{problem.name}: {problem.num_robots} robots, {problem.num_tasks} tasks -> {out}")
     return 0
@@ -396,8 +390,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from mrta.generate import paper_scenario
     from mrta.result import solve
 
-    _check_output(args.plot, "--plot")
-    space = _free_space(args)
+    check_output(args.plot, "--plot")
+    space = free_space(args)
     problem = paper_scenario(args.tasks, args.seed, space)
     where = "in 10 m x 15 m" if space is None else f"in the free space of map {args.map!r}"
     print(
@@ -422,7 +416,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     problem = load_instance(args.instance, matrices=True)
     plan, data = load_plan_data(problem, args.plan)
-    space = _free_space(args)
+    space = free_space(args)
     obj = args.objective
     if obj is None:  # score by the objective the plan file names, if it names a valid one
         stored = data.get("objective")
@@ -511,50 +505,6 @@ def _differs(stored: Any, recomputed: float) -> bool:
     return not math.isclose(value, recomputed, rel_tol=1e-6, abs_tol=1e-6)
 
 
-def _check_output(path: str | None, what: str) -> None:
-    """Fail before any work if an output file cannot be written."""
-    if what == "--plot":
-        check_picture_file(path, what)
-    else:
-        check_output_file(path, what)
-
-
-def _add_map_options(p: argparse.ArgumentParser, what: str) -> None:
-    p.add_argument(
-        "--map",
-        metavar="MAP.yaml",
-        help=f"ROS map_server map (YAML + image), or 'default' (embedded warehouse): {what}",
-    )
-    p.add_argument(
-        "--robot-radius",
-        type=non_negative_float,
-        default=None,
-        metavar="M",
-        help="inflate obstacles by this robot radius in metres (default 0.105, TurtleBot3)",
-    )
-    p.add_argument(
-        "--safety-margin",
-        type=non_negative_float,
-        default=None,
-        metavar="M",
-        help="extra clearance around obstacles in metres (default 0)",
-    )
-
-
-def _add_objective_option(
-    p: argparse.ArgumentParser, default: str | None = "distance", extra: str = ""
-) -> None:
-    p.add_argument(
-        "--objective",
-        type=objective,
-        default=default,  # argparse converts a string default when it is used
-        metavar="NAME|WEIGHTS",
-        help="what to minimise: distance (total metres), makespan (last drop-off done), "
-        "delivery (sum of drop-off times), or weights such as distance=1,makespan=0.5"
-        + (extra or f" (default {default})"),
-    )
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mrta`` (solvers come from the registry)."""
     parser = _Parser(prog="mrta", description="Plan fleets of pickup-and-delivery robots.")
@@ -583,10 +533,10 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="set a solver parameter (repeatable)",
     )
-    _add_objective_option(p)
+    add_objective_option(p)
     p.add_argument("--out", metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--plot", metavar="ROUTES.png", help="write a route picture")
-    _add_map_options(p, "plan on geodesic distances around the obstacles of this map")
+    add_map_options(p, "plan on geodesic distances around the obstacles of this map")
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("pareto", help="the non-dominated plans for two objectives")
@@ -628,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--force", action="store_true", help="replace an --out folder that holds other files"
     )
-    _add_map_options(p, "plan on geodesic distances around the obstacles of this map")
+    add_map_options(p, "plan on geodesic distances around the obstacles of this map")
     p.set_defaults(func=cmd_pareto)
 
     p = sub.add_parser("generate", help="write a random instance")
@@ -665,7 +615,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=positive_float, default=None, help="metres (default 15)")
     p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--out", metavar="F.json", help="output file (default NAME.json)")
-    _add_map_options(p, "draw pickups and drop-offs only in the free space of this map")
+    add_map_options(p, "draw pickups and drop-offs only in the free space of this map")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("demo", help="solve the paper's scenario and draw it")
@@ -673,17 +623,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--solver", default=DEFAULT_SOLVER, choices=list(SOLVERS))
     p.add_argument("--plot", default="demo_routes.png", metavar="PNG")
-    _add_objective_option(p)
-    _add_map_options(p, "tasks in the map's free space, planned and drawn around obstacles")
+    add_objective_option(p)
+    add_map_options(p, "tasks in the map's free space, planned and drawn around obstacles")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("evaluate", help="validate and score a plan")
     p.add_argument("instance")
     p.add_argument("plan")
-    _add_objective_option(
+    add_objective_option(
         p, default=None, extra=" (default: the one the plan file names, else distance)"
     )
-    _add_map_options(p, "score on geodesic distances (the Euclidean score is printed beside)")
+    add_map_options(p, "score on geodesic distances (the Euclidean score is printed beside)")
     p.set_defaults(func=cmd_evaluate)
 
     # Further commands live beside their features; each adds its own subparser.

@@ -208,7 +208,7 @@ def test_focused_ants_give_valid_plans_and_improve() -> None:
 
 def test_a_focused_ant_without_free_steps_rebuilds_the_best_plan() -> None:
     """An ant that chooses no step itself follows the best plan exactly."""
-    from mrta.solvers import aco
+    from mrta.solvers import aco, aco_ants
 
     costs = euclidean_costs(random_scenario(3, 40, 100, 100, 1))
     col = aco._Colony(costs, ACOParams(), 0, Budget(None))
@@ -219,7 +219,7 @@ def test_a_focused_ant_without_free_steps_rebuilds_the_best_plan() -> None:
     u[:, :, 2] = 0.5  # every step >= p_free: follow the best plan
     order = np.empty((1, m), dtype=np.int64)
     counts = np.empty((1, n), dtype=np.int64)
-    aco._construct(
+    aco_ants.construct(
         col.C, m, n, col.cand, col.eta, col.tau_assign, col.tau_seq, col.tau_rest,
         2.0, 0.0, col.best_succ, 0.1, u, order, counts,
     )  # fmt: skip

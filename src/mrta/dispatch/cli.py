@@ -77,7 +77,7 @@ def cmd_dispatch(args: argparse.Namespace) -> int:
     """``mrta dispatch``: releases and failures in simulated time, plans executed."""
     from tqdm import tqdm
 
-    from mrta.cli import _check_output, _free_space
+    from mrta.cli_options import check_output, free_space
     from mrta.dispatch.dispatcher import Dispatcher
     from mrta.dispatch.kinematic import KinematicFleet
     from mrta.dispatch.run import run_dispatch
@@ -85,10 +85,10 @@ def cmd_dispatch(args: argparse.Namespace) -> int:
 
     instance = read_dynamic(args.instance)
     for path, what in ((args.out, "--out"), (args.csv, "--csv"), (args.gif, "--gif")):
-        _check_output(path, what)
+        check_output(path, what)
     if args.gif is not None and not args.gif.lower().endswith(".gif"):
         raise MrtaError(f"--gif {args.gif!r}: the file name must end in .gif")
-    space = _free_space(args)
+    space = free_space(args)
     if args.simulate and space is None:
         raise MrtaError("--simulate needs --map (the simulator drives around its obstacles)")
     if space is not None:
@@ -175,7 +175,7 @@ def cmd_dispatch(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     """Add the ``dispatch`` subcommand."""
-    from mrta.cli import _add_map_options
+    from mrta.cli_options import add_map_options
     from mrta.dispatch.policies import POLICIES
 
     p = sub.add_parser("dispatch", help="play a dynamic instance through the online dispatcher")
@@ -216,5 +216,5 @@ def register(sub: Any) -> None:
     p.add_argument("--out", metavar="RUN.json", help="write the run as JSON")
     p.add_argument("--csv", metavar="TASKS.csv", help="write one row per task")
     p.add_argument("--gif", metavar="RUN.gif", help="write an animation of the run")
-    _add_map_options(p, "plan on geodesic distances and drive around its obstacles")
+    add_map_options(p, "plan on geodesic distances and drive around its obstacles")
     p.set_defaults(func=cmd_dispatch)

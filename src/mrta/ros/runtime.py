@@ -62,10 +62,8 @@ def child_environment(domain_id: int | None = None) -> dict[str, str]:
     A copy of this one, on ``domain_id`` if given, with the folder that holds
     this ``mrta`` first on ``PYTHONPATH`` so the child runs the same code.
     """
-    import mrta
-
     env = dict(os.environ)
-    root = str(Path(mrta.__file__).resolve().parents[1])
+    root = str(Path(__file__).resolve().parents[2])  # src/mrta/ros/runtime.py -> src
     env["PYTHONPATH"] = os.pathsep.join(
         [root, *[p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]]
     )

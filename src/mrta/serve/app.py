@@ -25,12 +25,13 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from swagger_ui_bundle import swagger_ui_path
 
-import mrta
+from mrta import __version__
 from mrta.dispatch import POLICIES
 from mrta.generate import paper_scenario
 from mrta.objectives import COMPONENTS
 from mrta.paths import plan_waypoints
 from mrta.plan import plan_from_dict
+from mrta.problem import problem_to_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import RequestError, invalid, not_found, too_large, unauthorized
 from mrta.serve.fleet import FleetStore, LiveFleet
@@ -221,7 +222,7 @@ def create_app(
 
     app = FastAPI(
         title="mrta",
-        version=mrta.__version__,
+        version=__version__,
         summary="Plan fleets of pickup-and-delivery robots over HTTP.",
         description=(
             "Send an instance, get a plan (`POST /solve`, or asynchronously `POST /jobs`). "
@@ -279,7 +280,7 @@ def create_app(
         """``ok`` while the server answers, with its solver load and job counts."""
         return {
             "status": "ok",
-            "version": mrta.__version__,
+            "version": __version__,
             **pool.load(),
             "jobs": jobs.counts(),
             "fleets": len(fleets),
@@ -289,7 +290,7 @@ def create_app(
     async def info() -> dict[str, Any]:
         """What a client may ask for."""
         return {
-            "version": mrta.__version__,
+            "version": __version__,
             "solvers": list(SOLVERS),
             "default_solver": DEFAULT_SOLVER,
             "objectives": list(COMPONENTS),
@@ -346,7 +347,7 @@ def create_app(
         space = None if name is None else maps[name].space
         with library_errors():
             problem = paper_scenario(counts["tasks"], counts["seed"], space)
-        return mrta.problem_to_dict(problem)
+        return problem_to_dict(problem)
 
     # --- planning -------------------------------------------------------------------
 

@@ -35,6 +35,7 @@ from mrta.errors import NoSolutionError
 from mrta.objectives import CostEvaluator
 from mrta.solvers import local_search as ls
 from mrta.solvers import route_search as rs
+from mrta.solvers.aco_ants import ACOParams, construct
 from mrta.solvers.base import Budget, SolverOutput, usable_initial
 
 #: Moves applied between two looks at the clock. Between two moves the search
@@ -65,15 +66,12 @@ class TimedColony:
     def __init__(
         self,
         costs: CostMatrices,
-        params: object,
+        params: ACOParams,
         seed: int,
         budget: Budget,
         evaluator: CostEvaluator,
         initial: list[list[int]] | None,
     ) -> None:
-        from mrta.solvers.aco import ACOParams
-
-        assert isinstance(params, ACOParams)
         self.p = params
         self.costs = costs
         self.ev = evaluator
@@ -164,8 +162,6 @@ class TimedColony:
 
     def _ant(self) -> list[list[int]] | None:
         """One ant's plan, locally improved (None if the budget ended during the search)."""
-        from mrta.solvers.aco import _construct
-
         m, n = self.m, self.n
         u = self.rng.random((1, m, 2))
         order = np.empty((1, m), dtype=np.int64)
@@ -175,7 +171,7 @@ class TimedColony:
         seq = np.ones(self.cand.shape)
         seq[:m] = np.where(slots >= 0, self.tau_seq, 1.0)
         no_best = np.full(n + m, -1, dtype=np.int64)
-        _construct(
+        construct(
             self.C, m, n, self.cand, self.eta, self.tau_assign, seq, self.tau_rest,
             float(self.p.beta), float(self.p.q0), no_best, 1.0, u, order, counts,
         )  # fmt: skip

@@ -62,10 +62,10 @@ from scipy.sparse import coo_matrix, csc_matrix  # type: ignore[import-untyped]
 from mrta.errors import InputError, NoSolutionError
 from mrta.objectives import COMPONENTS
 from mrta.solvers.base import Budget
+from mrta.solvers.highs import MILPParams, new_highs
 
 if TYPE_CHECKING:
     from mrta.objectives import CostEvaluator
-    from mrta.solvers.milp import MILPParams
 
 _STATUS = highspy.HighsModelStatus
 
@@ -521,8 +521,6 @@ def _highs(
     integrality: np.ndarray,
 ) -> highspy.Highs:
     """A HiGHS instance holding ``min cost x + offset, row_lower <= mat x <= row_upper``."""
-    from mrta.solvers.milp import new_highs
-
     h = new_highs()
     h.setOptionValue("output_flag", bool(params.verbose))
     # Half the gap: HiGHS stops at its relative gap, which then still has to
