@@ -4,7 +4,8 @@ Small block (``--blocks small``): the paper scenario at 5 and 10 tasks and
 the heterogeneous fleet (``fleet_scenario``: 4 robots of different speeds and
 skills, 9 tasks with service times), ``--seeds`` instances each, objectives
 ``makespan`` and ``delivery``. ``milp`` runs with ``--milp-time`` (60 s) and
-must prove the optimum; ``aco`` and OR-Tools (``ortools_routing.py``) get
+must prove the optimum; ``aco`` and OR-Tools (``peers.py``, in the same
+run, with the same wall-clock budget including model building) get
 ``--small-time`` (1 s) each. The table counts proven optima and hits (value
 within 1e-6 of the optimum) and gives mean and worst gaps.
 
@@ -20,6 +21,10 @@ earlier than the quickest robot can do it alone: weak).
 Pareto block (``--blocks pareto``): exact fronts of distance vs makespan
 and distance vs delivery on the small sets: points, time, and what the far
 end of the front costs and saves against the distance-optimal end.
+
+Each line ends with the 1-minute load average before its first solve and
+after its last, marked "loaded" when above the core count (such figures do
+not go into the README).
 
 Usage::
 
@@ -39,7 +44,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ortools_routing import have_ortools, ortools_solve
+from peers import Load, cores, have_ortools, load_average, ortools_solve
 
 import mrta
 from mrta.costs import euclidean_costs
@@ -74,7 +79,7 @@ def small_block(seeds: int, milp_time: float, small_time: float) -> None:
     head = (
         f"{'set':<10} {'objective':<9} {'milp proven':>11} {'milp med (s)':>12} "
         f"{'milp max (s)':>12} {'aco hits':>8} {'aco mean':>8} {'aco max':>8} "
-        f"{'ort hits':>8} {'ort mean':>8} {'ort max':>8}"
+        f"{'ort hits':>8} {'ort mean':>8} {'ort max':>8}  load"
     )
     print(head)
     print("-" * len(head))
@@ -82,6 +87,7 @@ def small_block(seeds: int, milp_time: float, small_time: float) -> None:
         for objective in OBJECTIVES:
             proven, times = 0, []
             gaps: dict[str, list[float]] = {"aco": [], "ortools": []}
+            before = load_average()
             for seed in range(seeds):
                 problem = make(seed)
                 ev = evaluator_for(problem, euclidean_costs(problem), objective)
@@ -106,9 +112,12 @@ def small_block(seeds: int, milp_time: float, small_time: float) -> None:
                     )
                 else:
                     cells.append(f"{'-':>8} {'-':>8} {'-':>8}")
+            load = Load(before, load_average(), cores())
             print(
                 f"{name:<10} {objective:<9} {proven:>8}/{seeds:<2} "
                 f"{statistics.median(times):>12.2f} {max(times):>12.2f} {cells[0]} {cells[1]}"
+                f"  {load}",
+                flush=True,
             )
 
 
@@ -121,6 +130,7 @@ def large_block(seeds: int, large_time: float, long_time: float | None, bound_ti
     head = f"{'case':<8} {'seed':>4} {'objective':<9} {'bound':>9} " + " ".join(
         f"{c:>10} {'x bound':>7}" for c in cols
     )
+    head += "  load (solves)"
     print(head)
     print("-" * len(head))
     for name, make in LARGE.items():
@@ -135,6 +145,7 @@ def large_block(seeds: int, large_time: float, long_time: float | None, bound_ti
                 bound = simple_bound(ev)
                 if objective == "makespan":
                     bound = max(bound, least / (problem.num_robots * speed))
+                before = load_average()
                 values = [
                     mrta.solve(
                         problem,
@@ -149,8 +160,12 @@ def large_block(seeds: int, large_time: float, long_time: float | None, bound_ti
                     values.append(ortools_solve(ev, large_time).value)
                     if long_time is not None:
                         values.append(ortools_solve(ev, long_time).value)
+                load = Load(before, load_average(), cores())
                 cells = " ".join(f"{v:>10.1f} {v / bound:>7.3f}" for v in values)
-                print(f"{name:<8} {seed:>4} {objective:<9} {bound:>9.1f} {cells}", flush=True)
+                print(
+                    f"{name:<8} {seed:>4} {objective:<9} {bound:>9.1f} {cells}  {load}",
+                    flush=True,
+                )
 
 
 def pareto_block(seeds: int, time_limit: float) -> None:

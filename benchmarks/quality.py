@@ -1,4 +1,4 @@
-"""Solution quality of ``aco`` (and OR-Tools) against the MILP's optimum or bound.
+"""Solution quality of ``aco`` (and OR-Tools, PyVRP) against the MILP's optimum or bound.
 
 One row per line of the table in issue 4 (instances as ``mrta generate``
 makes them):
@@ -15,16 +15,19 @@ paper     paper scenario, 5 / 10 / 20 tasks x seeds  0.1 s   the optimum on >= 2
 For each row and solver it prints the budget, runs, the mean and max gap
 ``(cost - reference) / reference`` (the reference is the proven optimum, or
 the MILP's lower bound where it proved none), hits (runs that found a proven
-optimum), the median wall time of a solve, and whether the floor is met.
+optimum), the median wall time of a solve, the load average (before the
+row's first run - after its last; "loaded" when above the core count: such
+a figure does not go into the README) and whether the floor is met.
 
 The references come from the exact ``milp`` solver, run by this script with
 ``--milp-time`` seconds per instance. They are expensive (minutes at 1000
 tasks), so the script caches them in ``benchmarks/quality_reference.json``
-(keyed by instance name; ``--refresh`` recomputes them). With OR-Tools
-installed (``pip install ortools``) it adds OR-Tools' routing solver with
-guided local search at the same budget: one vehicle per robot starting at its
-start, open routes ending at a dummy depot with cost 0, arc cost into a task
-``T`` (or ``S``) plus its loaded leg ``L``, scaled to integer millimetres.
+(keyed by instance name; ``--refresh`` recomputes them). The peers
+``ortools`` and ``pyvrp`` (``pip install ".[peers]"``) are those of
+``benchmarks/peers.py``, in the same run, with the same wall-clock budget
+as ``aco`` (building the cost matrices and their models included): OR-Tools'
+guided local search from the better first solution of parallel cheapest
+insertion and path cheapest arc, PyVRP's default ``solve``.
 
 Timings are wall-clock seconds on whatever shares the CPU; read them as
 noisy, which is why the table shows medians.
@@ -45,6 +48,7 @@ import argparse
 import json
 import math
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -52,13 +56,29 @@ from pathlib import Path
 
 import numpy as np
 
-from mrta.costs import CostMatrices, euclidean_costs
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from peers import (
+    Load,
+    cores,
+    have_ortools,
+    have_pyvrp,
+    load_average,
+    ortools_solve,
+    pyvrp_solve,
+    worst,
+)
+
+from mrta.costs import euclidean_costs
 from mrta.generate import paper_scenario, random_scenario
+from mrta.objectives import CostEvaluator
 from mrta.problem import Problem
 from mrta.result import solve
 from mrta.solvers import get_solver
 
 CACHE = Path(__file__).with_name("quality_reference.json")
+#: Peers (``peers.py``) the table can add beside the registry's solvers.
+PEERS = {"ortools": have_ortools, "pyvrp": have_pyvrp}
 
 
 @dataclass(frozen=True)
@@ -116,69 +136,26 @@ def reference(problem: Problem, milp_time: float, cache: dict[str, dict[str, flo
     return entry
 
 
-# -- OR-Tools ------------------------------------------------------------------
-
-
-def have_ortools() -> bool:
-    """True if OR-Tools can be imported."""
-    try:
-        import ortools.constraint_solver.pywrapcp  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def ortools_routes(costs: CostMatrices, time_limit: float) -> list[list[int]] | None:
-    """OR-Tools routing with guided local search for ``time_limit`` s; None if absent."""
-    if not have_ortools():
-        return None
-    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
-
-    n, m = costs.num_robots, costs.num_tasks
-    S, T, L = np.asarray(costs.S), np.asarray(costs.T), np.asarray(costs.L)
-    # nodes 0..m-1 tasks, m..m+n-1 robot starts, m+n the free end of every route
-    N = m + n + 1
-    M = np.zeros((N, N))
-    M[:m, :m] = T + L[None, :]
-    M[m : m + n, :m] = S + L[None, :]
-    M[:, m + n] = 0.0
-    big = 10**12
-    Mi = np.where(np.isfinite(M), np.round(M * 1000.0), big).astype(np.int64)
-    manager = pywrapcp.RoutingIndexManager(N, n, [m + i for i in range(n)], [m + n] * n)
-    routing = pywrapcp.RoutingModel(manager)
-    transit = routing.RegisterTransitMatrix(Mi.tolist())
-    routing.SetArcCostEvaluatorOfAllVehicles(transit)
-    prm = pywrapcp.DefaultRoutingSearchParameters()
-    prm.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
-    prm.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
-    prm.time_limit.FromMilliseconds(max(1, int(time_limit * 1000)))
-    sol = routing.SolveWithParameters(prm)
-    if sol is None:
-        return None
-    routes = []
-    for v in range(n):
-        idx = sol.Value(routing.NextVar(routing.Start(v)))
-        route = []
-        while not routing.IsEnd(idx):
-            route.append(manager.IndexToNode(idx))
-            idx = sol.Value(routing.NextVar(idx))
-        routes.append(route)
-    return routes
-
-
 def run_solver(
     name: str, problem: Problem, budget: float, seed: int, params: dict[str, str] | None = None
-) -> tuple[float, float]:
-    """Cost and wall time of one solve of ``problem`` by ``name`` (with ``params``)."""
-    if name == "ortools":
-        costs = euclidean_costs(problem)
-        t = time.perf_counter()
-        routes = ortools_routes(costs, budget)
-        wall = time.perf_counter() - t
-        return (costs.total_cost(routes) if routes is not None else math.inf), wall
+) -> tuple[float, float, Load]:
+    """Cost, wall time and load of one solve of ``problem`` by ``name`` (with ``params``).
+
+    ``ortools`` and ``pyvrp`` are the peers of ``peers.py``; their clock
+    starts before the cost matrices are built, as ``mrta``'s does.
+    """
+    before = load_average()
     t = time.perf_counter()
+    if name in PEERS:
+        costs = euclidean_costs(problem)
+        if name == "ortools":
+            found = ortools_solve(CostEvaluator(costs, "distance"), budget, started=t)
+        else:
+            found = pyvrp_solve(costs, budget, seed=seed, started=t)
+        return found.value, found.wall_s, Load(before, found.load.after, found.load.cores)
     r = solve(problem, name, seed=seed, time_limit=budget, params=params)
-    return r.cost, time.perf_counter() - t
+    wall = time.perf_counter() - t
+    return r.cost, wall, Load(before, load_average(), cores())
 
 
 # -- main --------------------------------------------------------------------
@@ -189,7 +166,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rows", default="paper,100,500", help="comma-separated: paper,100,500,1000")
     ap.add_argument(
-        "--solvers", default="aco,ortools", help="comma-separated registry names and/or ortools"
+        "--solvers",
+        default="aco,ortools,pyvrp",
+        help="comma-separated registry names and/or the peers ortools, pyvrp",
     )
     ap.add_argument(
         "--seeds",
@@ -226,19 +205,23 @@ def main() -> None:
     for spec in args.variant:
         params = dict(item.split("=", 1) for item in spec.split(","))
         solvers.append((f"aco[{spec}]", "aco", params))
-    if ("ortools", "ortools", {}) in solvers and not have_ortools():
-        print("OR-Tools is not installed: its lines are left out")
-        solvers.remove(("ortools", "ortools", {}))
+    for peer, have in PEERS.items():
+        if (peer, peer, {}) in solvers and not have():
+            print(f"{peer} is not installed: its lines are left out")
+            solvers.remove((peer, peer, {}))
     cache: dict[str, dict[str, float | str]] = {}
     if CACHE.exists() and not args.refresh:
         cache = json.loads(CACHE.read_text(encoding="utf-8"))
     for _, name, _ in solvers:  # load compiled code before any clock starts
-        if name != "ortools":
+        if name not in PEERS:
             get_solver(name)
     w = max(9, *(len(label) for label, _, _ in solvers))
     header = (
         f"{'row':<5} {'solver':<{w}} {'budget':>7} {'runs':>4} {'mean gap':>9} {'max gap':>8} "
-        f"{'hits':>7} {'median s':>8} {'max s':>7}  {'vs':<8} floor"
+        f"{'hits':>7} {'median s':>8} {'max s':>7}  {'vs':<8} {'load':<18} floor"
+    )
+    print(
+        f"load: 1-minute load average before a line's first run - after its last; {cores()} cores"
     )
     print(header)
     print("-" * (len(header) + 26))
@@ -249,17 +232,18 @@ def main() -> None:
         proven = sum(r["status"] == "optimal" for r in refs)
         vs = "optimum" if proven == len(refs) else f"bound ({proven} opt)"
         for label, name, params in solvers:
-            gaps, walls, hits = [], [], 0
+            gaps, walls, loads, hits = [], [], [], 0
             for k, (problem, ref) in enumerate(zip(problems, refs, strict=True)):
                 seed = first + k  # the solver's seed
-                cost, wall = run_solver(name, problem, row.budget, seed, params)
+                cost, wall, load = run_solver(name, problem, row.budget, seed, params)
+                loads.append(load)
                 base = float(ref["cost"] if ref["status"] == "optimal" else ref["lower_bound"])
                 gaps.append((cost - base) / base)
                 walls.append(wall)
                 if args.verbose:
                     print(
                         f"  {problem.name} {label}: cost {cost:.3f} gap {100 * gaps[-1]:.4f}% "
-                        f"wall {wall:.3f} s",
+                        f"wall {wall:.3f} s load {load}",
                         flush=True,
                     )
                 if ref["status"] == "optimal" and cost <= float(ref["cost"]) * (1 + 1e-9):
@@ -269,7 +253,7 @@ def main() -> None:
                 f"{row.name:<5} {label:<{w}} {row.budget:>6g}s {len(gaps):>4} "
                 f"{100 * statistics.mean(gaps):>8.3f}% {100 * max(gaps):>7.3f}% "
                 f"{hits:>3}/{len(gaps):<3} {statistics.median(walls):>8.3f} {max(walls):>7.3f}  "
-                f"{vs:<8} "
+                f"{vs:<8} {worst(loads)!s:<18} "
                 f"{row.floor}: {'met' if ok else 'NOT met'}",
                 flush=True,
             )

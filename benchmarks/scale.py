@@ -13,19 +13,21 @@ instance:
 - *f32*: how far the plan's distance on float32 matrices (used above
   ``FLOAT32_ABOVE_TASKS`` tasks) is from the same plan measured in float64
   from the coordinates (relative);
-- *pyvrp*: PyVRP's ``solve`` with ``MaxRuntime(B)`` in a fresh process, its
-  whole wall time (building its dense integer matrices included) and peak
-  RSS. The model: one vehicle type per robot starting at its start and
-  ending at a dummy depot reached at no cost; the arc into a task costs the
-  drop-off-to-pickup (or start-to-pickup) distance plus the task's loaded
-  leg, in integer millimetres. Its plan is scored on our matrices (PyVRP
-  only up to ``--pyvrp-max-tasks``: its dense matrices need about 13 GB at
-  20 000 tasks);
+- *pyvrp*: ``python benchmarks/peers.py pyvrp INSTANCE --time-limit B`` in a
+  fresh process: PyVRP's default ``solve`` with the same wall-clock budget
+  as ``mrta solve``, counted the same way (start-up up to 10 % of ``B``,
+  then building the matrices and its dense integer model and the search;
+  :func:`peers.pyvrp_solve` has the model), its whole wall time and peak
+  RSS. Its plan is scored on our matrices (PyVRP only up to
+  ``--pyvrp-max-tasks``: its dense matrices need about 13 GB at 20 000
+  tasks);
 - *ratio*: aco's distance / PyVRP's;
 - *bound*: a lower bound on any plan's distance (the loaded legs plus each
   task's cheapest way in) and aco's distance over it.
 
-Timings are wall-clock seconds on whatever shares the CPU.
+Timings are wall-clock seconds on whatever shares the CPU; *load* is the
+1-minute load average before the row's first run and after its last,
+marked "loaded" above the core count (such a row does not go into the README).
 
 Usage::
 
@@ -52,44 +54,7 @@ import numpy as np
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 TIME = "/usr/bin/time"
 
-PYVRP = """
-import json, sys, time
-import numpy as np
-from mrta.costs import euclidean_costs
-from mrta.problem import read_instance
-import pyvrp
-from pyvrp.stop import MaxRuntime
-
-t0 = time.perf_counter()
-problem = read_instance(sys.argv[1])
-budget, seed = float(sys.argv[2]), int(sys.argv[3])
-costs = euclidean_costs(problem, dtype=np.float64)
-n, m = costs.num_robots, costs.num_tasks
-S, T, L = np.asarray(costs.S), np.asarray(costs.T), np.asarray(costs.L)
-# locations: robot starts 0..n-1, the free end n, tasks n+1..n+m
-N = n + 1 + m
-big = 10**12
-D = np.full((N, N), big, dtype=np.int64)
-D[:, n] = 0
-D[:n, n + 1:] = np.round((S + L[None, :]) * 1000.0)
-for a in range(0, m, 1000):  # in row blocks, without an N x N float temporary
-    b = min(m, a + 1000)
-    D[n + 1 + a:n + 1 + b, n + 1:] = np.round((T[a:b] + L[None, :]) * 1000.0)
-np.fill_diagonal(D, 0)
-del costs, T
-locs = [pyvrp.Location(0.0, 0.0) for _ in range(N)]
-depots = [pyvrp.Depot(location=i) for i in range(n + 1)]
-clients = [pyvrp.Client(location=n + 1 + j) for j in range(m)]
-vts = [pyvrp.VehicleType(1, start_depot=i, end_depot=n) for i in range(n)]
-data = pyvrp.ProblemData(locs, clients, depots, vts, [D], [np.zeros((N, N), dtype=np.int64)])
-del D
-t1 = time.perf_counter()
-res = pyvrp.solve(data, MaxRuntime(budget), seed=seed)
-routes = [[] for _ in range(n)]
-for route in res.best.routes():
-    routes[route.vehicle_type()] = [a.idx for a in route if a.is_client()]  # client index
-print(json.dumps({"routes": routes, "cost_mm": res.cost(), "setup_s": t1 - t0}))
-"""
+PEERS = str(Path(__file__).resolve().with_name("peers.py"))
 
 
 def run_measured(cmd: list[str], env: dict[str, str]) -> tuple[str, float, float]:
@@ -168,6 +133,9 @@ def main() -> None:
     )
     args = ap.parse_args()
     sys.path.insert(0, SRC)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from peers import Load, cores, load_average
+
     from mrta.generate import random_scenario
     from mrta.plan import read_plan
     from mrta.problem import write_instance
@@ -178,7 +146,10 @@ def main() -> None:
     header = (
         f"{'tasks':>6} {'robots':>6} {'limit':>5} {'build s':>7} | {'aco wall':>8} {'RSS MB':>7} "
         f"{'iters':>6} {'distance':>12} {'f32':>8} | {'pyvrp wall':>10} {'RSS MB':>7} "
-        f"{'distance':>12} | {'ratio':>6} | {'bound':>12} {'aco/bd':>6}"
+        f"{'distance':>12} | {'ratio':>6} | {'bound':>12} {'aco/bd':>6} | load"
+    )
+    print(
+        f"load: 1-minute load average before the row's first run - after its last; {cores()} cores"
     )
     print(header)
     print("-" * len(header), flush=True)
@@ -190,6 +161,7 @@ def main() -> None:
             inst = Path(tmp) / f"{m}.json"
             plan_path = Path(tmp) / f"{m}.plan.json"
             write_instance(problem, inst)
+            before = load_average()
             build_s, bound = build(problem)
             cmd = [sys.executable, "-m", "mrta", "solve", str(inst), "--seed", str(args.seed)]
             cmd += ["--time-limit", str(limit), "--out", str(plan_path)]
@@ -204,14 +176,17 @@ def main() -> None:
             )
             tail = f" | {bound:>12.0f} {dist / bound:>6.3f}"
             if args.no_pyvrp or m > args.pyvrp_max_tasks:
-                print(cells + f"{'-':>10} {'-':>7} {'-':>12} | {'-':>6}" + tail, flush=True)
+                load = Load(before, load_average(), cores())
+                print(cells + f"{'-':>10} {'-':>7} {'-':>12} | {'-':>6}" + tail + f" | {load}")
                 continue
-            py = [sys.executable, "-c", PYVRP, str(inst), str(limit), str(args.seed)]
-            text, pwall, prss = run_measured(py, env)
-            pdist = exact_distance(problem, json.loads(text)["routes"])
-            ratio = dist / pdist if pdist > 0 else math.nan
+            py = [sys.executable, PEERS, "pyvrp", str(inst), "--time-limit", str(limit)]
+            text, pwall, prss = run_measured([*py, "--seed", str(args.seed)], env)
+            load = Load(before, load_average(), cores())
+            proutes = json.loads(text)["routes"]
+            pdist = exact_distance(problem, proutes) if proutes is not None else math.inf
+            ratio = dist / pdist if 0 < pdist < math.inf else math.nan
             pcells = f"{pwall:>10.1f} {prss:>7.0f} {pdist:>12.0f} | {ratio:>6.3f}"
-            print(cells + pcells + tail, flush=True)
+            print(cells + pcells + tail + f" | {load}", flush=True)
 
 
 if __name__ == "__main__":
