@@ -411,7 +411,10 @@ def pyvrp_solve(
     ev = CostEvaluator(costs, "distance")
     value = ev.value(routes) if routes is not None and ev.feasible(routes) else float("inf")
     wall = time.perf_counter() - t0
-    detail = "default solve" if remaining > 0 else "budget spent building the model"
+    if remaining <= 0:
+        detail = f"budget spent building the model ({wall:.1f} s)"
+    else:
+        detail = "default solve" if routes is not None else "default solve, no feasible plan"
     return PeerResult("pyvrp", routes, value, wall, time_limit, detail, _load(before))
 
 

@@ -249,12 +249,17 @@ def main() -> None:
                 if ref["status"] == "optimal" and cost <= float(ref["cost"]) * (1 + 1e-9):
                     hits += 1
             ok = row.check(gaps, hits, len(gaps))
+            # A run without a plan (a peer out of time before its first solution) has an
+            # infinite gap: the means are over the runs with a plan, and the line says how many.
+            found = [g for g in gaps if math.isfinite(g)] or [math.inf]
+            missing = len(gaps) - sum(math.isfinite(g) for g in gaps)
             print(
                 f"{row.name:<5} {label:<{w}} {row.budget:>6g}s {len(gaps):>4} "
-                f"{100 * statistics.mean(gaps):>8.3f}% {100 * max(gaps):>7.3f}% "
+                f"{100 * statistics.mean(found):>8.3f}% {100 * max(found):>7.3f}% "
                 f"{hits:>3}/{len(gaps):<3} {statistics.median(walls):>8.3f} {max(walls):>7.3f}  "
                 f"{vs:<8} {worst(loads)!s:<18} "
-                f"{row.floor}: {'met' if ok else 'NOT met'}",
+                f"{row.floor}: {'met' if ok else 'NOT met'}"
+                + (f"; {missing} run(s) without a plan" if missing else ""),
                 flush=True,
             )
 

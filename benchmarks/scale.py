@@ -182,11 +182,13 @@ def main() -> None:
             py = [sys.executable, PEERS, "pyvrp", str(inst), "--time-limit", str(limit)]
             text, pwall, prss = run_measured([*py, "--seed", str(args.seed)], env)
             load = Load(before, load_average(), cores())
-            proutes = json.loads(text)["routes"]
+            peer = json.loads(text)
+            proutes = peer["routes"]
             pdist = exact_distance(problem, proutes) if proutes is not None else math.inf
             ratio = dist / pdist if 0 < pdist < math.inf else math.nan
             pcells = f"{pwall:>10.1f} {prss:>7.0f} {pdist:>12.0f} | {ratio:>6.3f}"
-            print(cells + pcells + tail + f" | {load}", flush=True)
+            note = "" if proutes is not None else f" | PyVRP: no plan ({peer['detail']})"
+            print(cells + pcells + tail + f" | {load}" + note, flush=True)
 
 
 if __name__ == "__main__":
