@@ -2,21 +2,38 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-
-import peers
 
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.generate import fleet_scenario, random_scenario
 from mrta.objectives import CostEvaluator, evaluator_for
 from mrta.result import solve
+
+PEERS = Path(__file__).resolve().parents[2] / "benchmarks" / "peers.py"
+
+
+def _load_peers() -> ModuleType:
+    """``benchmarks/peers.py`` as a module, without putting ``benchmarks/`` on ``sys.path``.
+
+    (That folder holds scripts such as ``dispatch.py`` that would shadow the
+    test helpers' packages.)
+    """
+    spec = importlib.util.spec_from_file_location("benchmarks_peers", PEERS)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+peers = _load_peers()
 
 
 def _every_task_once(routes: list[list[int]] | None, m: int) -> bool:
