@@ -81,13 +81,13 @@ def _report(run: Any, out: str | None) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``mrta vda5050 run``: the master control until Ctrl-C (or ``--until-done``)."""
-    from mrta.cli import _check_output, _free_space
+    from mrta.cli_options import check_output, free_space
     from mrta.dispatch.scenario import read_dynamic
     from mrta.vda5050.master import Master
 
-    _check_output(args.out, "--out")
+    check_output(args.out, "--out")
     instance = read_dynamic(args.instance)
-    space = _free_space(args)
+    space = free_space(args)
     if space is not None:
         for robot in instance.problem.robots:
             space.check_point(robot.start, f"robot {robot.id!r}: start")
@@ -207,7 +207,7 @@ def _common(q: argparse.ArgumentParser, broker_required: bool = True) -> None:
 
 def register(sub: Any) -> None:
     """Add ``mrta vda5050`` (``run``, ``fake-agv``, ``demo``) to the ``mrta`` subcommands."""
-    from mrta.cli import _add_map_options
+    from mrta.cli_options import add_map_options
     from mrta.dispatch.policies import POLICIES
 
     p = sub.add_parser("vda5050", help="VDA 5050 master control over MQTT, fake AGVs, a demo")
@@ -251,7 +251,7 @@ def register(sub: Any) -> None:
         help="seconds to wait at start for every vehicle to be ONLINE (default 5)",
     )
     q.add_argument("--out", metavar="RUN.json", help="write the run as JSON (as mrta dispatch)")
-    _add_map_options(q, "geodesic costs, and order nodes that lead around its obstacles")
+    add_map_options(q, "geodesic costs, and order nodes that lead around its obstacles")
     q.set_defaults(func=cmd_run)
 
     q = kinds.add_parser(

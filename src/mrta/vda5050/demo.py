@@ -80,10 +80,8 @@ def fake_agv_command(
 
 def child_environment() -> dict[str, str]:
     """The environment of a child process that imports the same ``mrta`` as this one."""
-    import mrta
-
     env = dict(os.environ)
-    here = str(Path(mrta.__file__).resolve().parents[1])
+    here = str(Path(__file__).resolve().parents[2])  # src/mrta/vda5050/demo.py -> src
     env["PYTHONPATH"] = os.pathsep.join(p for p in (here, env.get("PYTHONPATH", "")) if p)
     return env
 
