@@ -263,3 +263,45 @@ def test_kill_9_master_and_restart_on_the_same_db(broker: Any, spy: Spy, tmp_pat
     assert all(s.errors == [] for s in spy.messages())
     print(f"killed after {killed_at} finished pick/drop actions; restarted master finished")
     print("\n".join(x for x in text.splitlines() if "took up" in x or "was away" in x))
+
+
+def test_a_store_in_use_is_refused(tmp_path: Path) -> None:
+    """A second master on the file of a running one: one line saying it is in use."""
+    db = str(tmp_path / "m.db")
+    first = _master(db)
+    try:
+        with pytest.raises(StoreError, match="in use by another process"):
+            _master(db)
+    finally:
+        first.close()
+
+
+def test_a_request_is_answered_only_once_committed(tmp_path: Path) -> None:
+    """The answer on mrta/v1/task_responses comes after a commit that holds the task."""
+    from mrta.vda5050.master import REQUESTS_TOPIC
+
+    lb = Loopback(_master(str(tmp_path / "m.db")), _agvs())
+    store = lb.master.store
+    assert store is not None
+    committed: list[set[str]] = []
+    save = store.save_fleet
+
+    def spy_save(fleet_id: str, kind: str, spec: Any, state: Any) -> None:
+        save(fleet_id, kind, spec, state)
+        committed.append({e["task"]["id"] for e in state["dispatcher"]["tasks"]})
+
+    answered_with: dict[str, set[str]] = {}
+    respond = lb.master._respond
+
+    def spy_respond(task_id: str | None, error: str | None) -> None:
+        answered_with[str(task_id)] = committed[-1] if committed else set()
+        respond(task_id, error)
+
+    store.save_fleet = spy_save  # type: ignore[method-assign]
+    lb.master._respond = spy_respond
+    lb.master._handle(
+        REQUESTS_TOPIC, b'{"task_id": "t9", "pickup": [1, 1], "dropoff": [2, 2]}', False
+    )
+    lb.step()
+    assert "t9" in answered_with and "t9" in answered_with["t9"], answered_with
+    lb.master.close()
