@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from mrta.comm import CommSpec
     from mrta.objectives import Objective
 
 
@@ -67,5 +68,16 @@ def objective(text: str) -> Objective:
 
     try:
         return parse_objective(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def comm(text: str) -> CommSpec:
+    """A communication model spec (``range=6,loss=0.1,delay=1,seed=3`` or ``full``)."""
+    from mrta.comm import parse_comm
+    from mrta.errors import InputError
+
+    try:
+        return parse_comm(text)
     except InputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None

@@ -23,6 +23,7 @@ from contextlib import contextmanager
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
+from mrta.argtypes import comm as comm_spec
 from mrta.argtypes import non_negative_float, non_negative_int, objective, positive_float
 from mrta.errors import MrtaError, MrtaWarning
 from mrta.io import (
@@ -37,6 +38,7 @@ from mrta.solvers import DEFAULT_SOLVER, SOLVERS, get_solver
 
 # The library is imported inside the commands, so that ``mrta --help`` stays fast.
 if TYPE_CHECKING:
+    from mrta.comm import CommSpec
     from mrta.costs import CostMatrices
     from mrta.maps import FreeSpace
     from mrta.plan import Evaluation, Plan
@@ -280,9 +282,23 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 budget=budget,
                 costs=costs,
                 objective=args.objective,
+                comm=_comm(args, problem),
             )
     _report(problem, result, args.out, args.plot, space)
     return 0
+
+
+def _comm(args: argparse.Namespace, problem: Problem) -> CommSpec | None:
+    """``--comm`` with the instance's scheduled partitions, for a decentralised solver."""
+    spec = getattr(args, "comm", None)
+    if not getattr(SOLVERS[args.solver], "is_decentral", False):
+        return spec  # None, or refused by solve() with the reason
+    from mrta.comm import FULL, instance_partitions
+
+    parts = instance_partitions(args.instance, [r.id for r in problem.robots])
+    if not parts:
+        return spec
+    return (spec or FULL).with_partitions(parts)
 
 
 def cmd_pareto(args: argparse.Namespace) -> int:
@@ -584,6 +600,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="set a solver parameter (repeatable)",
     )
     _add_objective_option(p)
+    p.add_argument(
+        "--comm",
+        type=comm_spec,
+        default=None,
+        metavar="SPEC",
+        help="network of a decentralised solver (cbba, auction, cbba-aco): "
+        "range=M,loss=P,delay=ROUNDS,seed=K,round=S (default: everyone hears everyone); "
+        "the instance's 'partitions' apply too",
+    )
     p.add_argument("--out", metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--plot", metavar="ROUTES.png", help="write a route picture")
     _add_map_options(p, "plan on geodesic distances around the obstacles of this map")

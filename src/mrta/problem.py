@@ -38,7 +38,7 @@ DEFAULT_SPEED_MPS = 0.22
 
 Point = tuple[float, float]
 
-_TOP_LEVEL_KEYS = {"name", "robots", "tasks"}
+_TOP_LEVEL_KEYS = {"name", "robots", "tasks", "partitions"}  # partitions: mrta.comm
 _ROBOT_KEYS = {"id", "start", "speed", "skills", "ready"}
 _TASK_KEYS = {"id", "pickup", "dropoff", "skills", "pickup_service", "dropoff_service", "release"}
 

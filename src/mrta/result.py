@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mrta.comm import CommSpec, Network, parse_comm
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError, MrtaError
 from mrta.generate import check_seed
@@ -47,6 +48,9 @@ class Result:
     note
         What the user should know about how the plan came about, e.g. that
         the time limit ran out during the set-up.
+    decentral
+        A decentralised solver's protocol figures (rounds, messages, bytes,
+        converged, conflicts, diameter, ...), with task ids; ``None`` otherwise.
     """
 
     plan: Plan
@@ -61,6 +65,7 @@ class Result:
     lower_bound: float | None = None
     setup_s: float = 0.0
     note: str | None = None
+    decentral: dict[str, Any] | None = None
 
     @property
     def cost(self) -> float:
@@ -89,6 +94,13 @@ class Result:
         gap = "" if self.gap is None else f", gap {100 * self.gap:.2f}%"
         setup = f" after {self.setup_s:.1f} s of set-up" if self.setup_s >= 0.1 else ""
         note = f"; {self.note}" if self.note else ""
+        if self.decentral is not None:
+            d = self.decentral
+            note += (
+                f"; {d['rounds']} rounds, {d['messages']} messages, {d['bytes']} bytes, "
+                f"{'converged' if d['converged'] else 'NOT converged'}, "
+                f"{d['conflicts']} conflict(s), diameter {d['diameter']}"
+            )
         ev = self.evaluation
         if self.objective.is_distance:
             head = f"total distance {self.cost:.2f} m"
@@ -117,6 +129,7 @@ class Result:
             num_iterations=self.num_iterations,
             params=self.params,
             history=self.history,
+            **({} if self.decentral is None else {"decentral": self.decentral}),
         )
 
     def write(self, problem: Problem, path: str | Path) -> None:
@@ -135,6 +148,7 @@ def solve(
     budget: Budget | None = None,
     objective: str | Objective | Mapping[str, float] | None = None,
     initial: Plan | None = None,
+    comm: str | CommSpec | Network | None = None,
 ) -> Result:
     """Plan ``problem`` with a registered solver.
 
@@ -165,6 +179,12 @@ def solve(
         such as ``"distance=1,makespan=0.5"`` (see :mod:`mrta.objectives`).
     initial
         A plan to start from (warm start); solvers that cannot use one ignore it.
+    comm
+        The network of a decentralised solver (``cbba``, ``auction``,
+        ``cbba-aco``): a spec such as ``"range=6,loss=0.1"`` (robots at their
+        starts, partitions from ``problem``'s instance are not read here: pass a
+        :class:`~mrta.comm.CommSpec` with them) or a ready
+        :class:`~mrta.comm.Network`. Default: everyone hears everyone.
 
     Raises
     ------
@@ -203,8 +223,12 @@ def solve(
             f"the time limit of {budget.time_limit:g} s ran out during the set-up "
             f"({setup_s:.1f} s); this is the solver's first construction"
         )
+    network = _network(problem, impl, comm)
     t0 = time.perf_counter()
-    out = impl.solve(costs, prm, seed, budget, evaluator, start)
+    if network is not None:
+        out = impl.solve(costs, prm, seed, budget, evaluator, start, network=network)  # type: ignore[call-arg]
+    else:
+        out = impl.solve(costs, prm, seed, budget, evaluator, start)
     runtime = time.perf_counter() - t0
     plan = Plan.from_indices(problem, out.routes)
     evaluation = evaluate(problem, plan, costs, obj)
@@ -226,4 +250,51 @@ def solve(
         lower_bound=out.lower_bound,
         setup_s=setup_s,
         note=note,
+        decentral=_decentral_ids(problem, out.decentral),
     )
+
+
+def _network(problem: Problem, impl: Any, comm: str | CommSpec | Network | None) -> Network | None:
+    """The network a decentralised solver runs on (``None``: its default, or not decentral)."""
+    decentral = getattr(impl, "is_decentral", False)
+    if comm is None:
+        return None
+    if not decentral:
+        from mrta.solvers import SOLVERS
+
+        names = [n for n in SOLVERS if getattr(SOLVERS[n], "is_decentral", False)]
+        raise InputError(
+            f"a communication model applies to the decentralised solvers "
+            f"({', '.join(names)}), not to {impl.name!r}"
+        )
+    if isinstance(comm, Network):
+        if comm.num_robots != problem.num_robots:
+            raise InputError(
+                f"the network has {comm.num_robots} robots, the problem {problem.num_robots}"
+            )
+        return comm
+    spec = parse_comm(comm)
+    ids = [r.id for r in problem.robots]
+    for part in spec.partitions:
+        for g in part.groups:
+            for rid in g:
+                if rid not in ids:
+                    raise InputError(f"partition: unknown robot {rid!r}")
+    return Network(spec, ids, problem.starts())
+
+
+def _decentral_ids(problem: Problem, block: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The protocol figures with task and robot ids instead of indices."""
+    if block is None:
+        return None
+    out = dict(block)
+    robots = [r.id for r in problem.robots]
+    out["resolved"] = [
+        {
+            "task": problem.tasks[e["task"]].id,
+            "claimed_by": [robots[i] for i in e["claimed_by"]],
+            "kept_by": robots[e["kept_by"]],
+        }
+        for e in block.get("resolved", [])
+    ]
+    return out

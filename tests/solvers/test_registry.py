@@ -19,6 +19,7 @@ QUICK = {
     "aco-paper": {"ants": 8, "iterations": 15},
     "aco": {"iterations": 20},
     "pso": {"particles": 10, "iterations": 20},
+    "cbba-aco": {"colony_iterations": 20},
 }
 
 

@@ -75,6 +75,9 @@ SOLVERS = SolverRegistry(
         "milp": "mrta.solvers.milp:MILP",
         "pso": "mrta.solvers.pso:PSO",
         "greedy": "mrta.solvers.greedy:Greedy",
+        "cbba": "mrta.solvers.decentral:CBBA",
+        "auction": "mrta.solvers.decentral:Auction",
+        "cbba-aco": "mrta.solvers.decentral:CBBAACO",
     }
 )
 

@@ -115,6 +115,9 @@ class SolverOutput:
         ``"interrupted"``.
     lower_bound
         A proven lower bound on the optimal objective value, if the solver has one.
+    decentral
+        What a decentralised solver's protocol cost (rounds, messages, bytes,
+        converged, conflicts, diameter); ``None`` for the others.
     """
 
     routes: list[list[int]]
@@ -123,6 +126,7 @@ class SolverOutput:
     history: list[float] = field(default_factory=list)
     status: str = "feasible"
     lower_bound: float | None = None
+    decentral: dict[str, Any] | None = None
 
 
 class Solver(Protocol):
