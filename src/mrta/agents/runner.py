@@ -180,7 +180,7 @@ class AgentProcess:
     """
 
     def __init__(self, agent: Any, method: str = "spawn") -> None:
-        ctx = mp.get_context(method)
+        ctx: Any = mp.get_context(method)
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_serve, args=(child, agent), daemon=True)
         self._proc.start()
@@ -190,7 +190,8 @@ class AgentProcess:
     @property
     def pid(self) -> int | None:
         """The agent's process id."""
-        return self._proc.pid
+        pid: int | None = self._proc.pid
+        return pid
 
     def step(self, round_index: int, inbox: Sequence[Message]) -> list[Message]:
         """Send the inbox to the process and wait for its outbox."""
