@@ -18,8 +18,17 @@ from mrta.problem import Robot, Task
 
 #: Tasks each policy plans when three arrive together at two idle robots (see the
 #: dispatcher's docstring): batch waits for its window, nearest-idle gives one task
-#: per idle robot, the others plan all of them.
-PLANNED_AT_ONCE = {"replan": 3, "insertion": 3, "nearest-idle": 2, "batch": 0}
+#: per idle robot, the others plan all of them (the decentralised ones on the default
+#: network, where every robot hears every station and every robot).
+PLANNED_AT_ONCE = {
+    "replan": 3,
+    "insertion": 3,
+    "nearest-idle": 2,
+    "batch": 0,
+    "cbba": 3,
+    "auction": 3,
+    "cbba-aco": 3,
+}
 
 
 @pytest.mark.parametrize("policy", POLICIES)

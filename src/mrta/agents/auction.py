@@ -63,7 +63,7 @@ class AuctionAgent:
         self._final: list[int] | None = None
         self.patience = patience
         self._round = 0
-        self._roster_since = 0
+        self._roster_since: int | None = None
 
     def _known(self) -> tuple[int, ...]:
         return tuple(k for k, b in enumerate(self.bids) if b is not None)
@@ -87,6 +87,8 @@ class AuctionAgent:
         """One round: merge tables and bids, close the epoch if every bid is in."""
         before = (list(self.owner), self.epoch, self.done)
         self._round = round_index
+        if self._roster_since is None:
+            self._roster_since = round_index
         if self.bids[self.me] is None:
             self._refresh_bid()
         roster = self._known()
@@ -145,7 +147,7 @@ class AuctionAgent:
     def _close_epoch(self) -> bool:
         """Close the epoch if every known agent's bid for it is in and all know the same agents."""
         known = self._known()
-        if self._round - self._roster_since < self.patience:
+        if self._roster_since is None or self._round - self._roster_since < self.patience:
             return False
         entries = [self.bids[k] for k in known]
         if any(e is None or e[0] != self.epoch or tuple(e[3]) != known for e in entries):

@@ -51,7 +51,7 @@ class Quiescence:
     def __init__(self, me: int, num_agents: int, patience: int = 3) -> None:
         self.me = me
         self.patience = patience
-        self._known_since = 0
+        self._known_since: int | None = None  # the first round counts from the first stamp
         self._round = 0
         #: ``acks[k] = (round, digest, settled)`` or None (never heard of ``k``).
         self.acks: list[tuple[int, int, bool] | None] = [None] * num_agents
@@ -72,6 +72,8 @@ class Quiescence:
         """Record this agent's own state at the end of ``round_index``."""
         if changed:
             self.last_change = round_index
+        if self._known_since is None:
+            self._known_since = round_index
         self._round = round_index + 1
         self.acks[self.me] = (round_index, table_digest, not changed and not pending)
 
@@ -79,7 +81,10 @@ class Quiescence:
     def converged(self) -> bool:
         """Everyone heard of has settled on this agent's digest after its last change."""
         mine = self.acks[self.me]
-        if mine is None or not mine[2] or mine[0] - self._known_since < self.patience:
+        if mine is None or not mine[2]:
+            return False
+        since = mine[0] if self._known_since is None else self._known_since
+        if mine[0] - since < self.patience:
             return False
         for entry in self.acks:
             if entry is None:

@@ -10,6 +10,7 @@ from contextlib import contextmanager
 from types import FrameType
 from typing import Any
 
+from mrta.argtypes import comm as comm_spec
 from mrta.argtypes import int_at_least, non_negative_int, positive_float
 from mrta.errors import MrtaError
 
@@ -69,6 +70,17 @@ def format_metrics(metrics: dict[str, Any]) -> str:
         ),
         ("reassignments", str(metrics["num_reassignments"])),
     ]
+    dc = metrics.get("decentral")
+    if dc is not None:
+        rows.append(
+            (
+                "protocol",
+                f"{dc['planning_events']} planning events, {dc['rounds_per_event']:.1f} rounds and "
+                f"{dc['messages_per_event']:.1f} messages per event, "
+                f"{dc['events_not_converged']} not converged",
+            )
+        )
+        rows.append(("duplicate trips", f"{dc['duplicate_trips']} ({dc['wasted_m']:.1f} m wasted)"))
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
@@ -103,6 +115,7 @@ def cmd_dispatch(args: argparse.Namespace) -> int:
         costs=space,
         seed=args.seed,
         batch_window=args.batch_window,
+        comm=args.comm,
     )
     executor: Any
     if args.simulate:
@@ -206,6 +219,14 @@ def register(sub: Any) -> None:
         default=30.0,
         metavar="S",
         help="seconds collected per batch (policy batch; default 30)",
+    )
+    p.add_argument(
+        "--comm",
+        type=comm_spec,
+        default=None,
+        metavar="SPEC",
+        help="network of the cbba, auction and cbba-aco policies: range=M,loss=P,delay=ROUNDS,"
+        "seed=K (default: everyone hears everyone)",
     )
     p.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
     p.add_argument(

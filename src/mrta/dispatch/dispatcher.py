@@ -31,7 +31,11 @@ Policies (what happens when tasks arrive or the fleet changes):
 - ``nearest-idle``: first in, first out: the oldest open task goes to the
   nearest idle robot, one task per robot at a time;
 - ``batch``: releases are collected for ``batch_window`` seconds, then the
-  open tasks are solved together, as in ``replan``.
+  open tasks are solved together, as in ``replan``;
+- ``cbba``, ``auction``, ``cbba-aco``: no central plan: each robot's agent
+  plans with what it knows, over the ``comm`` network
+  (:mod:`mrta.dispatch.decentral`); two robots that do not hear each other
+  may drive to one pickup, and the later one learns there that it is gone.
 
 The dispatcher knows no executor: whoever drives the robots (the kinematic
 fleet, the simulator, a ROS 2 node) reports what they did.
@@ -50,7 +54,7 @@ import numpy as np
 
 from mrta.dispatch.frame import Frame, Routes
 from mrta.dispatch.pointcosts import Metric, PointCosts, euclidean_metric
-from mrta.dispatch.policies import POLICIES
+from mrta.dispatch.policies import DECENTRAL_POLICIES, POLICIES
 from mrta.errors import InputError, MrtaError
 from mrta.generate import check_seed
 from mrta.objectives import parse_objective
@@ -58,6 +62,8 @@ from mrta.plan import Plan, TaskTimes
 from mrta.problem import Problem, Robot, Task, _point
 
 if TYPE_CHECKING:
+    from mrta.comm import CommSpec
+    from mrta.dispatch.decentral import DecentralPlanner
     from mrta.maps import FreeSpace, OccupancyGrid
 
 Point = tuple[float, float]
@@ -121,6 +127,7 @@ class _Robot:
     carrying: str | None = None
     route: list[str] = field(default_factory=list)
     failures: list[list[float | None]] = field(default_factory=list)
+    heading: tuple[str, Point] | None = None  # (pickup it drives to, where it turned to it)
 
     @property
     def status(self) -> str:
@@ -180,6 +187,10 @@ class Dispatcher:
         Seconds between two solves of the ``batch`` policy.
     solver
         Static solver used by ``replan`` and ``batch``.
+    comm
+        The network of the decentralised policies (``cbba``, ``auction``,
+        ``cbba-aco``): a spec such as ``"range=6,loss=0.1"`` (default:
+        everyone hears everyone). Only those policies take one.
 
     Raises
     ------
@@ -206,6 +217,7 @@ class Dispatcher:
         seed: int = 0,
         batch_window: float = 30.0,
         solver: str = "aco",
+        comm: str | CommSpec | None = None,
     ) -> None:
         fleet = Problem(tuple(robots), ())  # validates robots and unique ids
         if policy not in POLICIES:
@@ -250,6 +262,16 @@ class Dispatcher:
         # that the whole event, not only the solver, keeps to the budget.
         self._overheads: deque[float] = deque([0.02], maxlen=20)
         self._solve_mark: tuple[float, float] | None = None
+        self._planner: DecentralPlanner | None = None
+        if policy in DECENTRAL_POLICIES:
+            from mrta.dispatch.decentral import DecentralPlanner
+
+            self._planner = DecentralPlanner(policy, comm, self._order, seed=self.seed)
+        elif comm is not None:
+            raise InputError(
+                f"a communication model applies to the policies {', '.join(DECENTRAL_POLICIES)}, "
+                f"not to {policy!r}"
+            )
 
     # ----------------------------------------------------------------- queries
     @property
@@ -354,6 +376,7 @@ class Dispatcher:
                 "max": max(lat) if lat else None,
             },
             "num_reassignments": self.num_reassignments,
+            **({} if self._planner is None else {"decentral": self._planner.stats.to_dict()}),
         }
 
     # ------------------------------------------------------------------ events
@@ -423,6 +446,19 @@ class Dispatcher:
             raise InputError(
                 f"robot {robot_id!r} carries {r.carrying!r}; it cannot pick up {task_id!r}"
             )
+        if (
+            self._planner is not None
+            and task_id in r.route
+            and rec.status in ("picked", "delivered")
+            and rec.robot != robot_id
+        ):  # another robot took it out of this one's hearing: a duplicate trip
+            self._now = time
+            r.route.remove(task_id)
+            here = rec.current.pickup if rec.status == "picked" else rec.task.pickup
+            start = r.heading[1] if r.heading and r.heading[0] == task_id else r.position
+            r.position, r.time = here, time
+            self._planner.record_duplicate(robot_id, task_id, math.dist(start, here), time)
+            return self._after_change(t0, fleet_event=True)
         if task_id not in r.route:
             where = f"queued for {rec.owner!r}" if rec.status == "assigned" else rec.status
             raise InputError(f"task {task_id!r} is not queued for robot {robot_id!r} ({where})")
@@ -432,6 +468,8 @@ class Dispatcher:
         r.position, r.time = rec.current.pickup, time
         rec.status, rec.robot = "picked", robot_id
         rec.last_pickup_s = time
+        if self._planner is not None:
+            self._planner.learn_taken(robot_id, task_id, time)
         if rec.pickup_s is None:
             rec.pickup_s = time
         old = self._schedule.get(task_id)
@@ -471,6 +509,17 @@ class Dispatcher:
         self._now = time
         if not r.failed:
             r.position, r.time = point, time
+        if self._planner is not None and self._working():
+            # robots that meet pass on what they know; news of open work is a reason to plan
+            live = {
+                rec.task.id: rec.current.pickup
+                for rec in self._tasks.values()
+                if rec.status in ("open", "assigned")
+            }
+            positions = {rid: x.position for rid, x in self._robots.items()}
+            working = [x.spec.id for x in self._working()]
+            if self._planner.listen(live, positions, self._now, working):
+                return self._after_change(t0, release_event=True)
         return self._after_change(t0, event_only=True)
 
     def replan(self, time: float) -> Update:
@@ -512,8 +561,9 @@ class Dispatcher:
         r.position, r.time = point, time
         r.failures.append([time, None])
         for tid in r.route:
-            self._tasks[tid].status = "open"
-            self._schedule.pop(tid, None)
+            if self._tasks[tid].status == "assigned":  # not one another robot took meanwhile
+                self._tasks[tid].status = "open"
+                self._schedule.pop(tid, None)
         r.route = []
         rejected: list[tuple[str, str]] = []
         if r.carrying is not None:
@@ -653,7 +703,9 @@ class Dispatcher:
         """Let the policy act on the event, then report."""
         self._event_t0 = t0
         plan_now = False
-        if self.policy == "nearest-idle":
+        if self._planner is not None:
+            plan_now = release_event or fleet_event or freed
+        elif self.policy == "nearest-idle":
             plan_now = not event_only
         elif self.policy in ("replan", "insertion"):
             plan_now = release_event or fleet_event
@@ -676,6 +728,8 @@ class Dispatcher:
         for rid, r in self._robots.items():
             for tid in ([r.carrying] if r.carrying else []) + r.route:
                 rec = self._tasks[tid]
+                if tid != r.carrying and rec.status in ("picked", "delivered"):
+                    continue  # taken by another robot out of this one's hearing
                 if rec.status == "open":
                     rec.status = "assigned"
                 if rec.owner is not None and rec.owner != rid:
@@ -704,6 +758,12 @@ class Dispatcher:
         if replanned:
             self.num_replans += 1
             self.latencies.append(latency)
+        for r in self._robots.values():
+            first = r.route[0] if r.route and r.carrying is None and not r.failed else None
+            if first is None:
+                r.heading = None
+            elif r.heading is None or r.heading[0] != first:
+                r.heading = (first, r.position)
         return Update(
             self.plan, self.schedule, replanned, latency, reassigned or [], rejected, self._now
         )
@@ -755,6 +815,8 @@ class Dispatcher:
             return self._assign_nearest_idle()
         if not self._working():
             return False
+        if self._planner is not None:
+            return self._plan_decentral()
         planned = [t for r in self._working() for t in r.route]
         waiting = [rec.task.id for rec in self._waiting_tasks()]
         frame = self._frame(planned + waiting)
@@ -762,6 +824,37 @@ class Dispatcher:
         if self.policy in ("replan", "batch"):
             routes = self._optimise(frame, routes)
         self._apply(frame, routes)
+        return True
+
+    def _plan_decentral(self) -> bool:
+        """The robots' agents plan with what each knows (see :mod:`mrta.dispatch.decentral`)."""
+        planner = self._planner
+        assert planner is not None
+        working = self._working()
+        positions = {rid: r.position for rid, r in self._robots.items()}
+        live = [rec for rec in self._tasks.values() if rec.status in ("open", "assigned")]
+        planner.announce({rec.task.id: rec.current.pickup for rec in live}, positions, self._now)
+        planner.gossip(positions, self._now, [r.spec.id for r in working])
+        planned = [t for r in working for t in r.route if self._tasks[t].status == "assigned"]
+        planned = list(dict.fromkeys(planned))
+        waiting = [rec.task.id for rec in self._waiting_tasks() if rec.task.id not in planned]
+        frame = self._frame(planned + waiting)
+        routes = planner.plan(frame, positions, self._now)
+        for i, rid in enumerate(frame.robot_ids):
+            r = self._robots[rid]
+            stale = [
+                t
+                for t in r.route
+                if self._tasks[t].status in ("picked", "delivered")
+                and self._tasks[t].robot != rid
+                and planner.believes_open(rid, t)
+            ]
+            r.route = stale + [frame.task_ids[j] for j in routes[i]]
+        placed = {frame.task_ids[j] for r in routes for j in r}
+        for tid in frame.task_ids:
+            if tid not in placed:
+                self._tasks[tid].status = "open"
+        self._set_schedule(frame, routes)
         return True
 
     def _optimise(self, frame: Frame, routes: Routes) -> Routes:
@@ -824,8 +917,10 @@ class Dispatcher:
         if not self._working():
             self._schedule = {}
             return
-        planned = [t for r in self._working() for t in r.route]
-        frame = self._frame(planned)
+        planned = [
+            t for r in self._working() for t in r.route if self._tasks[t].status == "assigned"
+        ]
+        frame = self._frame(list(dict.fromkeys(planned)))
         self._set_schedule(frame, self._current_routes(frame))
 
     def _set_schedule(self, frame: Frame, routes: Routes) -> None:

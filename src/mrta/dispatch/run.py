@@ -113,6 +113,8 @@ class RunResult:
             "num_replans": dm["num_replans"],
             "replan_latency_s": dm["replan_latency_s"],
             "num_reassignments": dm["num_reassignments"],
+            # decentralised policies: rounds and messages per event, duplicate trips
+            **({"decentral": dm["decentral"]} if "decentral" in dm else {}),
         }
 
     def to_dict(self) -> dict[str, Any]:

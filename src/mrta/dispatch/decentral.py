@@ -1,0 +1,251 @@
+"""Online decentralised policies (``cbba``, ``auction``, ``cbba-aco``): what each robot knows.
+
+The dispatcher stays the record of what physically happened (which robot
+holds which item); it does not plan for these policies. Planning is done by
+the robots' agents (:mod:`mrta.agents`) over a :class:`~mrta.comm.Network`
+recomputed from the robots' positions at every event, and each robot plans
+only with what it knows:
+
+- a task is announced by its pickup station to the robots within range of
+  the pickup, at every event while it waits (so a robot driving by learns it);
+  robots pass what they know on to everyone they can reach (gossip: the
+  robots of one connected component share their knowledge);
+- a robot learns that a task is taken when it picks it itself, when it
+  reaches a pickup whose item is gone, or from any robot of its component
+  that knows it (on reconnection);
+- at each planning event, the agents of the working robots run the protocol
+  to convergence (or ``max_rounds``) on the frame's open tasks that they
+  know of. Two components that do not hear each other may both claim a
+  task; a robot keeps driving to a task it believes open even when another
+  took it out of its hearing, and learns at the pickup (a duplicate trip,
+  whose metres are counted as wasted).
+
+Figures per event (rounds, messages, bytes) and the duplicate trips are
+reported in the dispatcher's metrics under ``decentral``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mrta.comm import CommSpec, Network, components, parse_comm
+
+if TYPE_CHECKING:
+    from mrta.dispatch.frame import Frame, Routes
+
+#: Dispatch policies served by this module.
+DECENTRAL_POLICIES = ("cbba", "auction", "cbba-aco")
+
+Point = tuple[float, float]
+
+
+@dataclass
+class DecentralStats:
+    """Counters of the protocol over a whole run."""
+
+    events: int = 0
+    rounds: list[int] = field(default_factory=list)
+    messages: int = 0
+    bytes: int = 0
+    lost: int = 0
+    not_converged: int = 0
+    duplicate_trips: int = 0
+    wasted_m: float = 0.0
+    duplicates: list[dict[str, Any]] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able summary."""
+        rounds = self.rounds
+        return {
+            "planning_events": self.events,
+            "rounds_per_event": float(np.mean(rounds)) if rounds else 0.0,
+            "max_rounds_per_event": max(rounds, default=0),
+            "messages": self.messages,
+            "messages_per_event": self.messages / self.events if self.events else 0.0,
+            "bytes": self.bytes,
+            "lost_messages": self.lost,
+            "events_not_converged": self.not_converged,
+            "duplicate_trips": self.duplicate_trips,
+            "wasted_m": self.wasted_m,
+            "duplicates": list(self.duplicates),
+        }
+
+
+class DecentralPlanner:
+    """The robots' knowledge and agents for one online run.
+
+    Parameters
+    ----------
+    policy
+        ``cbba``, ``auction`` or ``cbba-aco``.
+    comm
+        The communication model (spec string or :class:`~mrta.comm.CommSpec`).
+    robot_ids
+        The fleet.
+    seed
+        Seed of the agents' colonies and of the message losses.
+    max_rounds
+        Most protocol rounds per planning event.
+    """
+
+    def __init__(
+        self,
+        policy: str,
+        comm: str | CommSpec | None,
+        robot_ids: Sequence[str],
+        *,
+        seed: int = 0,
+        max_rounds: int = 500,
+    ) -> None:
+        if policy not in DECENTRAL_POLICIES:
+            raise ValueError(f"not a decentralised policy: {policy!r}")
+        self.policy = policy
+        self.spec = parse_comm(comm)
+        self.robot_ids = list(robot_ids)
+        self.seed = seed
+        self.max_rounds = max_rounds
+        #: Per robot, per task it knows of: ``(time of the news, open?)``; newer news wins.
+        self.news: dict[str, dict[str, tuple[float, bool]]] = {r: {} for r in self.robot_ids}
+        self.stats = DecentralStats()
+        self._round = 0
+        self._network = Network(self.spec, self.robot_ids, np.zeros((len(self.robot_ids), 2)))
+
+    # -- knowledge --------------------------------------------------------------
+
+    def _adjacency(self, positions: Mapping[str, Point], now: float) -> np.ndarray:
+        self._network.move([positions[r] for r in self.robot_ids])
+        return self._network.adjacency(now)
+
+    def _tell(self, robot_id: str, task_id: str, time: float, is_open: bool) -> None:
+        old = self.news[robot_id].get(task_id)
+        if old is None or time >= old[0]:
+            self.news[robot_id][task_id] = (time, is_open)
+
+    def announce(
+        self, waiting: Mapping[str, Point], positions: Mapping[str, Point], now: float
+    ) -> None:
+        """Stations of waiting tasks (id -> pickup) tell the robots within range."""
+        rng = self.spec.range_m
+        for tid, pickup in waiting.items():
+            for rid in self.robot_ids:
+                if rng is None or math.dist(positions[rid], pickup) <= rng + 1e-12:
+                    self._tell(rid, tid, now, True)
+
+    def gossip(
+        self, positions: Mapping[str, Point], now: float, working: Sequence[str]
+    ) -> list[list[str]]:
+        """Robots of one component share what they know; returns the components (ids)."""
+        adj = self._adjacency(positions, now)
+        alive = [self.robot_ids.index(r) for r in working]
+        sub = adj[np.ix_(alive, alive)] if alive else np.zeros((0, 0), bool)
+        groups = [[working[k] for k in comp] for comp in components(sub)] if alive else []
+        for group in groups:
+            merged: dict[str, tuple[float, bool]] = {}
+            for r in group:
+                for tid, item in self.news[r].items():
+                    if tid not in merged or item[0] > merged[tid][0]:
+                        merged[tid] = item
+            for r in group:
+                self.news[r] = dict(merged)
+        return groups
+
+    def listen(
+        self,
+        waiting: Mapping[str, Point],
+        positions: Mapping[str, Point],
+        now: float,
+        working: Sequence[str],
+    ) -> bool:
+        """Announcements and gossip as robots move; True if a robot's view of open work changed."""
+        before = {r: self._open_set(r) for r in working}
+        self.announce(waiting, positions, now)
+        self.gossip(positions, now, working)
+        return any(self._open_set(r) != before[r] for r in working)
+
+    def _open_set(self, robot_id: str) -> set[str]:
+        return {t for t, (_, is_open) in self.news[robot_id].items() if is_open}
+
+    def learn_taken(self, robot_id: str, task_id: str, time: float) -> None:
+        """``robot_id`` knows that ``task_id`` is taken (it picked it, or found it gone)."""
+        self._tell(robot_id, task_id, time, False)
+
+    def believes_open(self, robot_id: str, task_id: str) -> bool:
+        """True if ``robot_id`` knows of ``task_id`` and not that it is taken."""
+        item = self.news[robot_id].get(task_id)
+        return item is not None and item[1]
+
+    def record_duplicate(self, robot_id: str, task_id: str, wasted_m: float, time: float) -> None:
+        """A robot reached a pickup whose item another robot had taken."""
+        self.stats.duplicate_trips += 1
+        self.stats.wasted_m += wasted_m
+        self.stats.duplicates.append(
+            {"robot": robot_id, "task": task_id, "time": time, "wasted_m": wasted_m}
+        )
+        self.learn_taken(robot_id, task_id, time)
+
+    # -- planning ---------------------------------------------------------------
+
+    def plan(self, frame: Frame, positions: Mapping[str, Point], now: float) -> Routes:
+        """Each working robot's route over the frame's tasks it knows, by the protocol."""
+        from mrta.agents.routing import RobotModel
+        from mrta.agents.runner import run_agents
+
+        ids = list(frame.robot_ids)
+        n = len(ids)
+        ev = frame.evaluator
+        col = {t: j for j, t in enumerate(frame.task_ids)}
+        agents = []
+        for i, rid in enumerate(ids):
+            model = RobotModel.of(ev, i)
+            mask = np.zeros(frame.num_tasks, dtype=bool)
+            for t, (_, is_open) in self.news[rid].items():
+                if is_open and t in col:
+                    mask[col[t]] = True
+            model = _with_allowed(model, model.allowed & mask)
+            agents.append(self._agent(model, n))
+        # a fresh draw of losses per event, reproducible from the spec's seed
+        spec = replace(self.spec, seed=(self.spec.seed + 7919 * self._round) % (2**31 - 1))
+        net = Network(spec, ids, [positions[r] for r in ids])
+        start = self._round
+        report = run_agents(
+            agents,
+            net,
+            max_rounds=self.max_rounds,
+            start_round=start,
+            time_s=lambda r: now,
+        )
+        self._round += report.rounds
+        self.stats.events += 1
+        self.stats.rounds.append(report.rounds)
+        self.stats.messages += report.messages
+        self.stats.bytes += report.bytes
+        self.stats.lost += report.lost
+        self.stats.not_converged += not report.converged
+        return [list(r) for r in report.routes]
+
+    def _agent(self, model: Any, n: int) -> Any:
+        patience = self.spec.delay + 3
+        if self.policy == "cbba":
+            from mrta.agents.cbba import CBBAAgent
+
+            return CBBAAgent(model, n, patience=patience)
+        if self.policy == "auction":
+            from mrta.agents.auction import AuctionAgent
+
+            return AuctionAgent(model, n, patience=patience)
+        from mrta.agents.hybrid import HybridAgent
+
+        return HybridAgent(model, n, seed=self.seed, colony_iterations=40, patience=patience)
+
+
+def _with_allowed(model: Any, allowed: np.ndarray) -> Any:
+    """``model`` that may do only the tasks of ``allowed``."""
+    return replace(model, allowed=allowed)
+
+
+__all__ = ["DECENTRAL_POLICIES", "DecentralPlanner", "DecentralStats"]

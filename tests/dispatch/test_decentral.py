@@ -1,0 +1,93 @@
+"""Online decentralised policies: knowledge by range and gossip, duplicate trips, no loss."""
+
+from __future__ import annotations
+
+import pytest
+
+from mrta.comm import CommSpec, Partition
+from mrta.dispatch.decentral import DECENTRAL_POLICIES, DecentralPlanner
+from mrta.dispatch.dispatcher import Dispatcher
+from mrta.dispatch.kinematic import KinematicFleet
+from mrta.dispatch.policies import POLICIES
+from mrta.dispatch.run import run_dispatch
+from mrta.dispatch.scenario import DynamicInstance
+from mrta.errors import InputError
+from mrta.problem import Robot, Task
+from tests.dispatch.checks import check_run
+
+
+@pytest.mark.parametrize(
+    "policy",
+    [
+        "cbba",
+        pytest.param("auction", marks=pytest.mark.slow),
+        pytest.param("cbba-aco", marks=pytest.mark.slow),
+    ],
+)
+def test_failing_stream_every_task_delivered_once(
+    policy: str, failing_stream: DynamicInstance
+) -> None:
+    """~80 % load, a failure, range 6 and 10 % loss: nothing lost, each delivered once."""
+    d = Dispatcher(failing_stream.problem.robots, policy=policy, comm="range=6,loss=0.1")
+    run = run_dispatch(failing_stream, d, KinematicFleet(d)).to_dict()
+    check_run(failing_stream, run)
+    dc = run["metrics"]["decentral"]
+    assert dc["planning_events"] > 0 and dc["messages"] > 0 and dc["rounds_per_event"] >= 1
+    assert dc["duplicate_trips"] == len(dc["duplicates"])
+
+
+def test_two_robots_out_of_hearing_both_drive_and_the_later_learns_at_the_pickup() -> None:
+    """Both hear the station, not each other: both claim; the slower one wastes its trip."""
+    robots = [Robot("a", (0, 0), speed=1.0), Robot("b", (10, 0), speed=0.5)]
+    apart = CommSpec(partitions=(Partition(0.0, 1e9, (("a",), ("b",))),))
+    d = Dispatcher(robots, policy="cbba", comm=apart)
+    fleet = KinematicFleet(d)
+    d.release(Task("t0", (5.0, 0.0), (5.0, 4.0)), 0.0)
+    assert d.plan.route("a") == ("t0",) and d.plan.route("b") == ("t0",)
+    for t in range(1, 40):
+        fleet.advance_to(float(t))
+    m = d.metrics()
+    assert m["num_delivered"] == 1
+    dc = m["decentral"]
+    assert dc["duplicate_trips"] == 1
+    assert dc["duplicates"][0]["robot"] == "b"
+    assert dc["wasted_m"] == pytest.approx(5.0)
+    assert d.plan.route("b") == ()
+
+
+def test_a_task_no_robot_hears_waits_until_one_comes_near() -> None:
+    """Out of every robot's range, a task is planned once a robot drives within range."""
+    robots = [Robot("a", (0, 0), speed=1.0)]
+    d = Dispatcher(robots, policy="auction", comm="range=3")
+    d.release(Task("far", (8.0, 0.0), (9.0, 0.0)), 0.0)
+    assert d.plan.route("a") == ()
+    d.release(Task("near", (1.0, 0.0), (6.0, 0.0)), 0.0)
+    assert d.plan.route("a") == ("near",)
+    fleet = KinematicFleet(d)
+    for t in range(1, 60):
+        fleet.advance_to(float(t))
+    assert d.metrics()["num_delivered"] == 2
+
+
+def test_news_of_a_put_down_item_beats_older_news_that_it_was_taken() -> None:
+    """Knowledge is versioned by time: the newer 'open again' wins over 'taken'."""
+    p = DecentralPlanner("cbba", "range=5", ["a", "b"])
+    pos = {"a": (0.0, 0.0), "b": (1.0, 0.0)}
+    p.announce({"t": (0.5, 0.0)}, pos, 0.0)
+    p.learn_taken("a", "t", 1.0)
+    p.gossip(pos, 1.0, ["a", "b"])
+    assert not p.believes_open("b", "t")
+    p.announce({"t": (0.5, 0.0)}, pos, 2.0)
+    assert p.believes_open("a", "t") and p.believes_open("b", "t")
+
+
+def test_policies_and_bad_comm() -> None:
+    """The three policies are listed; a network for a central policy is refused."""
+    assert set(DECENTRAL_POLICIES) <= set(POLICIES)
+    robots = [Robot("a", (0, 0))]
+    with pytest.raises(InputError, match="applies to the policies cbba"):
+        Dispatcher(robots, policy="replan", comm="range=5")
+    with pytest.raises(InputError, match="loss must lie"):
+        Dispatcher(robots, policy="cbba", comm="loss=3")
+    with pytest.raises(ValueError, match="not a decentralised policy"):
+        DecentralPlanner("replan", None, ["a"])
