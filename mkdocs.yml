@@ -55,6 +55,7 @@ nav:
   - Pareto fronts: pareto.md
   - The MILP models: milp.md
   - Online dispatch: dispatch.md
+  - No central planner: decentral.md
   - Maps: maps.md
   - Simulation: simulation.md
   - ROS 2 export: export.md

@@ -113,6 +113,29 @@ def test_demo_delivers_every_task(ros_domain: int) -> None:
 
 
 @pytest.mark.slow
+def test_decentral_demo_delivers_every_task_once(ros_domain: int) -> None:
+    """3 CBBA agents + 3 fake robots, no dispatcher node, 10 requests: each delivered once."""
+    out = run_demo(
+        "--decentral",
+        "--robots",
+        "3",
+        "--tasks",
+        "10",
+        "--time-scale",
+        "50",
+        "--interval",
+        "5",
+        domain=ros_domain,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    rows = delivered_rows(out.stdout)
+    assert sorted(rows) == sorted(f"t{k}" for k in range(10))
+    assert "delivered 10/10 tasks" in out.stdout
+    assert "delivered twice" not in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("fail", "extra"),
     [("r1@15:120", []), ("r2@20", ["--map", "default"])],

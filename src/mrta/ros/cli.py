@@ -216,6 +216,34 @@ def cmd_ros_fake_robot(args: argparse.Namespace) -> int:
     )
 
 
+def cmd_ros_agent(args: argparse.Namespace) -> int:
+    """``mrta ros agent``: one robot's decentralised allocation agent, until Ctrl-C."""
+    _quiet_ros_warnings()
+    from mrta.objectives import parse_objective
+    from mrta.ros.agent import RobotAllocator
+    from mrta.ros.runtime import require_ros
+    from mrta.ros.settings import check_robot_ids
+
+    robots = args.robots or [args.robot]
+    check_robot_ids(robots)
+    objective = parse_objective(args.objective).name
+    # bad options: one line before ROS starts
+    RobotAllocator(args.robot, robots, speed=args.speed, objective=objective, range_m=args.range)
+    require_ros()
+    from mrta.ros.agent import run_agent_node
+
+    return run_agent_node(
+        args.robot,
+        robots,
+        speed=args.speed,
+        objective=objective,
+        range_m=args.range,
+        use_sim_time=args.use_sim_time,
+        ros_args=args.ros_args or (),
+        duration_s=args.duration,
+    )
+
+
 def cmd_ros_demo(args: argparse.Namespace) -> int:
     """``mrta ros demo``: dispatcher + 3 fake robots + a stream of tasks over ROS 2."""
     _quiet_ros_warnings()
@@ -229,10 +257,16 @@ def cmd_ros_demo(args: argparse.Namespace) -> int:
     budget = {} if args.replan_budget is None else {"replan_budget": args.replan_budget}
     # the dispatcher's own checks of the options, before any process starts
     Dispatcher(problem.robots, objective=args.objective, policy=args.policy, **budget)
+    if args.robots != problem.num_robots:
+        problem = _fleet_of(problem, args.robots)
     require_ros()
     options = ["--objective", args.objective, "--policy", args.policy]
     if args.replan_budget is not None:
         options += ["--replan-budget", str(args.replan_budget)]
+    if args.decentral:
+        options = ["--objective", args.objective]
+        if args.range is not None:
+            options += ["--range", str(args.range)]
     print(
         f"mrta ros demo: {problem.num_tasks} tasks for {problem.num_robots} fake robots, "
         f"one every {args.interval:g} s, time x{args.time_scale:g}"
@@ -248,6 +282,7 @@ def cmd_ros_demo(args: argparse.Namespace) -> int:
         timeout_s=args.timeout,
         domain_id=args.domain_id,
         verbose=args.verbose,
+        decentral=args.decentral,
     )
     for line in delivery_table(result):
         print(line)
@@ -259,11 +294,28 @@ def cmd_ros_demo(args: argparse.Namespace) -> int:
     if result.interrupted:
         print("mrta: demo interrupted", file=sys.stderr)
         return 130
+    if result.duplicates:
+        print(f"mrta: error: delivered twice: {', '.join(result.duplicates)}", file=sys.stderr)
+        return 1
     if missing:
         why = "" if result.stopped else f" within {args.timeout:g} s"
         print(f"mrta: error: not delivered{why}: {', '.join(missing)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _fleet_of(problem: Problem, num_robots: int) -> Problem:
+    """``problem`` with ``num_robots`` robots: the paper's first ones, then more along y = 0."""
+    from dataclasses import replace as _replace
+
+    from mrta.problem import Problem as _Problem
+
+    robots = list(problem.robots[:num_robots])
+    base = problem.robots[0]
+    while len(robots) < num_robots:
+        k = len(robots)
+        robots.append(_replace(base, id=f"r{k}", start=(2.5 * k, 0.0)))
+    return _Problem(tuple(robots), problem.tasks, problem.name)
 
 
 def _add_ros_common(q: argparse.ArgumentParser) -> None:
@@ -390,4 +442,39 @@ def register_ros(sub: Any) -> None:
         help="ROS domain of every process (default: ROS_DOMAIN_ID)",
     )
     q.add_argument("--verbose", action="store_true", help="show the nodes' info logs")
+    q.add_argument(
+        "--decentral",
+        action="store_true",
+        help="no dispatcher node: one 'mrta ros agent' per robot allocates by CBBA on /mrta/cbba",
+    )
+    q.add_argument("--robots", type=int_at_least(1), default=3, help="number of robots (default 3)")
+    q.add_argument(
+        "--range",
+        type=positive_float,
+        default=None,
+        metavar="M",
+        help="--decentral: agents drop messages from robots farther than M metres",
+    )
     q.set_defaults(func=cmd_ros_demo)
+
+    q = kinds.add_parser(
+        "agent",
+        help="one robot's decentralised allocation agent (CBBA over /mrta/cbba), until Ctrl-C",
+        description="Hears /mrta/task_requests, every /R/pose and its /R/status, talks to the "
+        "other agents on /mrta/cbba only, and publishes its robot's /R/plan.",
+    )
+    q.add_argument("--robot", required=True, help="this robot's id")
+    q.add_argument(
+        "--robots", type=_robots_arg, default=None, help="comma-separated ids of the whole fleet"
+    )
+    q.add_argument("--speed", type=positive_float, default=0.22, metavar="M/S")
+    q.add_argument("--objective", default="delivery", help="default delivery")
+    q.add_argument(
+        "--range",
+        type=positive_float,
+        default=None,
+        metavar="M",
+        help="drop messages from robots farther than M metres (default: hear everyone)",
+    )
+    _add_ros_common(q)
+    q.set_defaults(func=cmd_ros_agent)

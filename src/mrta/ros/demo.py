@@ -69,6 +69,13 @@ class DemoResult:
     sim_s: float = 0.0
     wall_s: float = 0.0
     startup_s: float | None = None  # wall seconds until the dispatcher had every robot's pose
+    #: Task id -> the robots that reported it delivered (more than one: a duplicate).
+    deliverers: dict[str, set[str]] = field(default_factory=dict)
+
+    @property
+    def duplicates(self) -> list[str]:
+        """Tasks reported delivered by more than one robot."""
+        return sorted(t for t, who in self.deliverers.items() if len(who) > 1)
 
     @property
     def delivered(self) -> list[str]:
@@ -106,11 +113,14 @@ def run_demo(
     domain_id: int | None = None,
     verbose: bool = False,
     report: Callable[[str], None] = print,
+    decentral: bool = False,
 ) -> DemoResult:
     """Run the loop for ``problem``'s robots and tasks; return what was delivered.
 
     ``node_options`` are extra ``mrta ros run`` options (objective, policy, ...);
     every process uses ``domain_id`` (default: ``ROS_DOMAIN_ID`` of the environment).
+    With ``decentral`` there is no dispatcher node: one ``mrta ros agent`` per
+    robot (``node_options`` go to each) allocates the tasks by CBBA.
 
     Raises
     ------
@@ -128,11 +138,21 @@ def run_demo(
         raise InputError(f"--fail: no robot {fail.robot!r} (robots: {', '.join(ids)})")
     log_level = [] if verbose else ["--ros-args", "--log-level", "warn"]
     cmd = [sys.executable, "-m", "mrta.ros"]
-    node_cmd = [*cmd, "run", "--robots", ",".join(ids), "--use-sim-time", *node_options]
-    if map_spec:
-        node_cmd += ["--map", map_spec]
-    commands = [node_cmd + log_level]
-    names = ["dispatcher"] + [f"fake-robot {r}" for r in ids]
+    if decentral:
+        commands = []
+        names = []
+        for r in problem.robots:
+            agent_cmd = [*cmd, "agent", "--robot", r.id, "--robots", ",".join(ids)]
+            agent_cmd += ["--speed", str(r.speed), "--use-sim-time", *node_options]
+            commands.append(agent_cmd + log_level)
+            names.append(f"agent {r.id}")
+    else:
+        node_cmd = [*cmd, "run", "--robots", ",".join(ids), "--use-sim-time", *node_options]
+        if map_spec:
+            node_cmd += ["--map", map_spec]
+        commands = [node_cmd + log_level]
+        names = ["dispatcher"]
+    names += [f"fake-robot {r}" for r in ids]
     for r in problem.robots:
         robot_cmd = [*cmd, "fake-robot", r.id, "--start", f"{r.start[0]},{r.start[1]}"]
         robot_cmd += ["--speed", str(r.speed), "--use-sim-time"]
@@ -159,6 +179,8 @@ def run_demo(
         ready[0] = True
         for t in data.get("tasks", []):
             result.tasks[str(t["id"])] = t
+            if t.get("status") == "delivered" and t.get("robot"):
+                result.deliverers.setdefault(str(t["id"]), set()).add(str(t["robot"]))
 
     def on_response(msg: Any) -> None:
         data = json.loads(msg.data)
