@@ -73,5 +73,6 @@ nav:
       - mrta.ros: api/ros.md
       - mrta.bench: api/bench.md
       - mrta.dispatch: api/dispatch.md
+      - mrta.agents: api/agents.md
       - mrta.serve: api/serve.md
   - Development: development.md

@@ -73,12 +73,13 @@ class HybridParams:
         Iterations of each robot's colony over its own route, and of the
         two-robot colony of an exchange between neighbours.
     exchange_timeout
-        Rounds a robot waits for the answer to an exchange offer.
+        Rounds a robot waits for the answer to an exchange offer (at least
+        the round trip, ``2 * delay + 3``, on a network with a delay).
     """
 
     max_rounds: int = 2000
     colony_iterations: int = 80
-    exchange_timeout: int = 6
+    exchange_timeout: int = 3
 
     def __post_init__(self) -> None:
         for name in ("max_rounds", "colony_iterations", "exchange_timeout"):
@@ -175,6 +176,7 @@ def run_decentral(
         raise InputError(f"the network has {network.num_robots} robots, the problem {n}")
     patience = network.spec.delay + 3  # agents know their link's latency bound
     agents = [make_agent(RobotModel.of(evaluator, i), n, patience) for i in range(n)]
+    # (cbba-aco derives its exchange timeout from the same bound: patience = delay + 3)
     report = run_agents(
         agents,
         network,
@@ -305,7 +307,7 @@ class CBBAACO:
                 patience=p,
                 seed=seed,
                 colony_iterations=params.colony_iterations,
-                exchange_timeout=params.exchange_timeout,
+                exchange_timeout=max(params.exchange_timeout, 2 * p - 3),
             ),
             costs,
             evaluator,
