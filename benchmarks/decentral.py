@@ -40,7 +40,7 @@ from mrta.result import solve
 
 SOLVERS = ("cbba", "auction", "cbba-aco", "aco")
 SIZES = (5, 10, 20)
-RANGES = (None, 12.0, 9.0, 7.0, 6.0, 5.5, 4.5)
+RANGES = (None, 6.5, 6.0, 5.0, 4.5, 3.5)
 LOSSES = (0.0, 0.1, 0.3)
 
 

@@ -86,6 +86,9 @@ class RobotAllocator:
         self._agent: CBBAAgent | None = None
         self._inbox: list[dict[str, Any]] = []
         self._published: list[str] | None = None
+        self._force = False
+        #: Pickups this robot reached after another robot had taken the item.
+        self.duplicate_trips: list[str] = []
 
     # -- inputs -----------------------------------------------------------------
 
@@ -101,15 +104,21 @@ class RobotAllocator:
     def on_status(self, event: str, task: str | None, time_s: float) -> None:
         """An event of this robot (``/<R>/status``)."""
         if event == "reached_pickup" and task is not None:
+            if task in self.route:
+                self.route.remove(task)
+            if task in self.taken or self.carrying is not None:
+                # another robot took it out of this one's hearing: a wasted trip
+                self.duplicate_trips.append(task)
+                self._force = True
+                return
             self.carrying = task
             self.taken.add(task)
             self.picked_at[task] = time_s
-            if task in self.route:
-                self.route.remove(task)
-        elif event == "delivered" and task is not None:
+            self._force = True
+        elif event == "delivered" and task is not None and task == self.carrying:
             self.carrying = None
-            self.taken.add(task)
             self.delivered[task] = (self.picked_at.get(task), time_s)
+            self._force = True
 
     def hears(self, other: str) -> bool:
         """True if ``other`` is within radio range (by the latest poses)."""
@@ -128,6 +137,11 @@ class RobotAllocator:
                 self.tasks[tid] = ((float(p[0]), float(p[1])), (float(d[0]), float(d[1])), float(t))
         self.taken |= set(msg.get("taken", []))
         self._inbox.append(dict(msg))
+
+    def warm_up(self) -> None:
+        """Price one tiny route, so that the compiled route search is loaded."""
+        ev = CostEvaluator(CostMatrices(np.array([[1.0, 2.0, 3.0]]), np.ones((3, 3)), np.ones(3)))
+        RobotModel.of(ev, 0).improve([2, 1, 0])
 
     # -- one round --------------------------------------------------------------
 
@@ -179,17 +193,15 @@ class RobotAllocator:
         return self._agent is None or self._agent.converged
 
     def new_route(self) -> list[str] | None:
-        """The route to publish, if it changed since the last publication and is settled."""
-        if not self.converged:
+        """The route to publish: a settled new one, or at once the old one less taken tasks."""
+        stale = self._published is not None and any(t in self.taken for t in self._published)
+        if stale or self._force:
+            self.route = [t for t in self.route if t not in self.taken]
+        elif not self.converged or self._published == self.route:
             return None
-        if self._published == self.route:
-            return None
+        self._force = False
         self._published = list(self.route)
         return list(self.route)
-
-    def mark_published(self) -> None:
-        """The current route has been published."""
-        self._published = list(self.route)
 
     def stops(self) -> list[tuple[Point, str, str]]:
         """``(point, kind, task)`` of the robot's path after its current position."""
@@ -246,6 +258,7 @@ def run_agent_node(
     from mrta.ros.app import spin_node
 
     allocator = RobotAllocator(robot, robots, speed=speed, objective=objective, range_m=range_m)
+    allocator.warm_up()  # load the route search before the node joins, not during its first round
     return spin_node(
         lambda ctx: _make_node(allocator, use_sim_time, rate_hz, ctx), ros_args, duration_s
     )
@@ -302,7 +315,7 @@ def _make_node(allocator: RobotAllocator, use_sim_time: bool, rate_hz: float, co
             node.get_logger().warning(str(exc))
             return
         allocator.on_status(ev.event, ev.task, now_s())
-        publish_assignment(force=True)
+        publish_assignment()
 
     def on_cbba(msg: Any) -> None:
         try:
@@ -322,12 +335,10 @@ def _make_node(allocator: RobotAllocator, use_sim_time: bool, rate_hz: float, co
     assign_pub = node.create_publisher(String, "/mrta/assignments", latched_qos(1))
     stamp = [0]
 
-    def publish_assignment(force: bool = False) -> None:
+    def publish_assignment() -> None:
         """The robot's path from where it is, and its stops, when its route changed."""
-        route = allocator.new_route()
-        if route is None and not force:
+        if allocator.new_route() is None:
             return
-        allocator.mark_published()
         here = allocator.poses.get(robot, (0.0, 0.0))
         stops = allocator.stops()
         stamp[0] = max(int(node.get_clock().now().nanoseconds), stamp[0] + 1)

@@ -174,9 +174,13 @@ def run_demo(
     requests = node.create_publisher(String, "/mrta/task_requests", latched_qos(100))
     ready = [False]
 
+    heard: set[str] = set()
+
     def on_assignments(msg: Any) -> None:
         data = json.loads(msg.data)
-        ready[0] = True
+        heard.update(str(e.get("id")) for e in data.get("robots", []) if isinstance(e, dict))
+        # without a dispatcher, time starts once every robot's agent is up
+        ready[0] = ready[0] or not decentral or set(ids) <= heard
         for t in data.get("tasks", []):
             result.tasks[str(t["id"])] = t
             if t.get("status") == "delivered" and t.get("robot"):
