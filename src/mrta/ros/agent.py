@@ -87,6 +87,8 @@ class RobotAllocator:
         self._inbox: list[dict[str, Any]] = []
         self._published: list[str] | None = None
         self._force = False
+        self._key: Any = None
+        self._peer_keys: dict[str, tuple[Any, int]] = {}  # robot -> (its open-set key, round)
         #: Pickups this robot reached after another robot had taken the item.
         self.duplicate_trips: list[str] = []
 
@@ -136,6 +138,7 @@ class RobotAllocator:
             if tid not in self.tasks:
                 self.tasks[tid] = ((float(p[0]), float(p[1])), (float(d[0]), float(d[1])), float(t))
         self.taken |= set(msg.get("taken", []))
+        self._peer_keys[str(sender)] = (msg.get("key"), self.round)
         self._inbox.append(dict(msg))
 
     def warm_up(self) -> None:
@@ -171,6 +174,7 @@ class RobotAllocator:
         if open_ids != self._open:
             self._rebuild(open_ids)
         key = digest(list(open_ids))
+        self._key = key
         inbox = [m["cbba"] for m in self._inbox if m.get("key") == key and m.get("cbba")]
         self._inbox = []
         out: dict[str, Any] | None = None
@@ -189,7 +193,14 @@ class RobotAllocator:
 
     @property
     def converged(self) -> bool:
-        """True when the current CBBA run has converged (or there is nothing to plan)."""
+        """The CBBA run has converged and every robot heard lately plans the same open tasks.
+
+        (An agent ignores the CBBA tables of robots that know other open tasks,
+        so without the second condition it could settle alone and claim their work.)
+        """
+        recent = [k for k, r in self._peer_keys.values() if self.round - r <= 10]
+        if any(k != self._key for k in recent):
+            return False
         return self._agent is None or self._agent.converged
 
     def new_route(self) -> list[str] | None:
