@@ -289,6 +289,7 @@ def test_ros_demo_runs_the_scenario_with_its_options(
         "timeout_s": 60.0,
         "domain_id": 7,
         "verbose": False,
+        "decentral": False,
     }
     assert "3 tasks for 3 fake robots, one every 4 s, time x8" in out
     assert "delivered 3/3 tasks" in out and "refused: tx: bad point" in out
