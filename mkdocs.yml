@@ -66,6 +66,7 @@ nav:
   - HTTP service and live page: serve.md
   - ROS 2 dispatcher node: ros.md
   - VDA 5050 master over MQTT: vda5050.md
+  - Durable state: store.md
   - Benchmarks and results: benchmarks.md
   - Ten thousand tasks: scale.md
   - Benchmark sweeps: sweeps.md

@@ -257,10 +257,9 @@ def _run_colony(
 ) -> list[list[int]]:
     """The library's ``aco`` on a small sub-problem, warm-started from ``initial``."""
     from mrta.solvers import Budget, get_solver
-    from mrta.solvers.aco import ACOParams
 
     solver = get_solver("aco")
-    params = ACOParams(iterations=iterations, patience=max(10, iterations // 3))
+    params = solver.Params(iterations=iterations, patience=max(10, iterations // 3))
     out = solver.solve(evaluator.costs, params, seed, Budget(None), evaluator, initial)
     return [list(map(int, r)) for r in out.routes]
 
