@@ -59,6 +59,7 @@ nav:
   - Pareto fronts: pareto.md
   - The MILP models: milp.md
   - Online dispatch: dispatch.md
+  - No central planner: decentral.md
   - Maps: maps.md
   - Simulation: simulation.md
   - ROS 2 export: export.md
@@ -78,6 +79,7 @@ nav:
       - mrta.ros: api/ros.md
       - mrta.bench: api/bench.md
       - mrta.dispatch: api/dispatch.md
+      - mrta.agents: api/agents.md
       - mrta.serve: api/serve.md
       - mrta.vda5050: api/vda5050.md
   - Development: development.md
