@@ -12,7 +12,7 @@ from mrta.limits import as_float, check_memory, check_nesting, coordinate, env_l
 
 def test_as_float_names_a_huge_integer() -> None:
     """An integer beyond the float range is an InputError naming the field, not OverflowError."""
-    with pytest.raises(InputError, match=r"speed: the integer .* too large for a float"):
+    with pytest.raises(InputError, match=r"speed: an integer of 401 digits is too large"):
         as_float(10**400, "speed")
     with pytest.raises(InputError, match="must be a number"):
         as_float(True, "speed")

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mrta.errors import InputError
-from mrta.limits import MAX_COORDINATE_M, check_memory
+from mrta.limits import MAX_COORDINATE_M, check_memory, short_repr
 from mrta.problem import DEFAULT_SPEED_MPS, Problem, Robot, Task
 
 if TYPE_CHECKING:
@@ -233,9 +233,9 @@ def check_seed(seed: object) -> int:
     (Solvers pass the seed to compiled code as a 64-bit integer.)
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+        raise InputError(f"seed must be an integer >= 0, got {short_repr(seed)}")
     if seed >= 2**63:
-        raise InputError(f"seed must be below 2**63, got {seed}")
+        raise InputError(f"seed must be below 2**63, got {short_repr(int(seed))}")
     return int(seed)
 
 

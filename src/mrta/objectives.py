@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mrta.errors import InputError
+from mrta.limits import as_float, short_repr
 
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
@@ -39,6 +40,8 @@ if TYPE_CHECKING:
 
 #: The objective components, in the order used everywhere.
 COMPONENTS = ("distance", "makespan", "delivery")
+#: Largest weight of an objective component (larger ones only risk overflowing sums).
+MAX_WEIGHT = 1e6
 
 #: Relative tolerance under which two objective values count as equal.
 REL_TOL = 1e-9
@@ -73,10 +76,16 @@ class Objective:
             if key in self.weights:
                 w = self.weights[key]
                 if isinstance(w, bool) or not isinstance(w, (int, float, np.number)):
-                    raise InputError(f"objective weight of {key!r} must be a number, got {w!r}")
-                w = float(w)
+                    raise InputError(
+                        f"objective weight of {key!r} must be a number, got {short_repr(w)}"
+                    )
+                w = as_float(w, f"objective weight of {key!r}")
                 if not math.isfinite(w) or w < 0:
                     raise InputError(f"objective weight of {key!r} must be >= 0, got {w}")
+                if w > MAX_WEIGHT:
+                    raise InputError(
+                        f"objective weight of {key!r} must be at most {MAX_WEIGHT:g}, got {w:g}"
+                    )
                 if w > 0:
                     clean[key] = w
         unknown = sorted(set(self.weights) - set(COMPONENTS))

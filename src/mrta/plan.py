@@ -16,6 +16,7 @@ from typing import Any
 from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError
 from mrta.io import read_json, write_json
+from mrta.limits import check_name, short_repr
 from mrta.objectives import DISTANCE, Objective, evaluator_for
 from mrta.problem import Problem
 
@@ -36,12 +37,16 @@ class Plan:
         routes: dict[str, tuple[str, ...]] = {}
         for rid, tasks in self.routes.items():
             if not isinstance(rid, str):
-                raise InputError(f"plan: robot id {rid!r} is not a string")
+                raise InputError(f"plan: robot id {short_repr(rid)} is not a string")
+            check_name(rid, "plan: robot id")
             if isinstance(tasks, str) or not isinstance(tasks, Sequence):
                 raise InputError(f"plan: route of robot {rid!r} must be a list of task ids")
             for t in tasks:
                 if not isinstance(t, str):
-                    raise InputError(f"plan: robot {rid!r} has task id {t!r}, not a string")
+                    raise InputError(
+                        f"plan: robot {rid!r} has task id {short_repr(t)}, not a string"
+                    )
+                check_name(t, f"plan: a task id of robot {rid!r}")
             routes[rid] = tuple(tasks)
         object.__setattr__(self, "routes", routes)
 

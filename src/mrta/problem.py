@@ -26,15 +26,19 @@ from mrta.io import read_text as read_text
 from mrta.io import write_json
 from mrta.limits import (
     MAX_COORDINATE_M,
-    MAX_DURATION_S,
     MAX_SPEED_MPS,
     MIN_SPEED_MPS,
     as_float,
+    check_name,
     coordinate,
+    seconds,
+    short_repr,
 )
 
 #: Maximum linear speed of a TurtleBot3 Burger, in metres per second.
 DEFAULT_SPEED_MPS = 0.22
+#: Longest instance name, in characters (ids: :data:`mrta.limits.MAX_NAME_CHARS`).
+MAX_INSTANCE_NAME_CHARS = 1000
 
 Point = tuple[float, float]
 
@@ -53,12 +57,12 @@ def _point(value: Any, where: str) -> Point:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-        raise InputError(f"{where}: expected a point [x, y], got {value!r}")
+        raise InputError(f"{where}: expected a point [x, y], got {short_repr(value)}")
     if len(value) != 2:
         raise InputError(f"{where}: expected 2 coordinates [x, y], got {len(value)}")
     for c in value:
         if isinstance(c, bool) or not isinstance(c, (int, float, np.integer, np.floating)):
-            raise InputError(f"{where}: coordinate {c!r} is not a number")
+            raise InputError(f"{where}: coordinate {short_repr(c)} is not a number")
     x, y = as_float(value[0], f"{where}: x"), as_float(value[1], f"{where}: y")
     if not (math.isfinite(x) and math.isfinite(y)):
         raise InputError(f"{where}: ({x}, {y}) is not a finite point")
@@ -69,19 +73,7 @@ def _point(value: Any, where: str) -> Point:
 
 def _seconds(value: Any, where: str) -> float:
     """Return ``value`` as a finite number of seconds >= 0 or raise naming ``where``."""
-    if type(value) in (float, int) and 0 <= value <= MAX_DURATION_S:  # the common case
-        return float(value)
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(f"{where} must be a number of seconds, got {value!r}")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise InputError(f"{where} is too large ({str(value)[:20]}...)") from None
-    if not math.isfinite(x) or x < 0:
-        raise InputError(f"{where} must be a finite number of seconds >= 0, got {x}")
-    if x > MAX_DURATION_S:
-        raise InputError(f"{where} must be at most {MAX_DURATION_S:g} s (about a year), got {x:g}")
-    return x
+    return seconds(value, where)
 
 
 def _skills(value: Any, where: str) -> tuple[str, ...]:
@@ -89,19 +81,25 @@ def _skills(value: Any, where: str) -> tuple[str, ...]:
     if type(value) in (list, tuple) and not value:  # the common case: no skills
         return ()
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, set, frozenset)):
-        raise InputError(f"{where}: skills must be a list of strings, got {value!r}")
+        raise InputError(f"{where}: skills must be a list of strings, got {short_repr(value)}")
     out = set()
     for s in value:
         if not isinstance(s, str) or not s:
-            raise InputError(f"{where}: skill {s!r} is not a non-empty string")
-        out.add(s)
+            raise InputError(f"{where}: skill {short_repr(s)} is not a non-empty string")
+        out.add(check_name(s, f"{where}: skill"))
     return tuple(sorted(out))
 
 
 def _check_id(value: Any, where: str) -> str:
-    if not isinstance(value, str) or not value:
-        raise InputError(f"{where}: 'id' must be a non-empty string, got {value!r}")
-    return value
+    return check_name(value, f"{where}: 'id'")
+
+
+def _check_instance_name(value: Any) -> str:
+    if not isinstance(value, str):
+        raise InputError(f"instance 'name' must be a string, got {short_repr(value)}")
+    if value == "":
+        return value
+    return check_name(value, "instance 'name'", max_chars=MAX_INSTANCE_NAME_CHARS)
 
 
 @dataclass(frozen=True)
@@ -132,8 +130,8 @@ class Robot:
     ready: float = 0.0
 
     def __post_init__(self) -> None:
+        _check_id(self.id, f"robot {short_repr(self.id)}")
         where = f"robot {self.id!r}"
-        _check_id(self.id, where)
         object.__setattr__(self, "start", _point(self.start, f"{where}: start"))
         speed = as_float(self.speed, f"{where}: speed")
         if not (math.isfinite(speed) and MIN_SPEED_MPS <= speed <= MAX_SPEED_MPS):
@@ -175,8 +173,8 @@ class Task:
     release: float = 0.0
 
     def __post_init__(self) -> None:
+        _check_id(self.id, f"task {short_repr(self.id)}")
         where = f"task {self.id!r}"
-        _check_id(self.id, where)
         object.__setattr__(self, "pickup", _point(self.pickup, f"{where}: pickup"))
         object.__setattr__(self, "dropoff", _point(self.dropoff, f"{where}: dropoff"))
         object.__setattr__(self, "skills", _skills(self.skills, where))
@@ -226,8 +224,7 @@ class Problem:
         for t in tasks:
             if not isinstance(t, Task):
                 raise InputError(f"tasks must be Task objects, got {t!r}")
-        if not isinstance(self.name, str):
-            raise InputError(f"instance 'name' must be a string, got {self.name!r}")
+        _check_instance_name(self.name)
         object.__setattr__(self, "robots", robots)
         object.__setattr__(self, "tasks", tasks)
         object.__setattr__(self, "_robot_index", _index(robots, "robot"))
@@ -319,9 +316,7 @@ def problem_from_dict(data: Any) -> Problem:
     if not isinstance(data, Mapping):
         raise InputError(f"instance must be a JSON object, got {type(data).__name__}")
     _check_keys(data, _TOP_LEVEL_KEYS, "instance")
-    name = data.get("name", "unnamed")
-    if not isinstance(name, str):
-        raise InputError(f"instance 'name' must be a string, got {name!r}")
+    name = _check_instance_name(data.get("name", "unnamed"))
     raw_robots = _require(data, "robots", "instance")
     raw_tasks = _require(data, "tasks", "instance")
     if not isinstance(raw_robots, list):

@@ -53,6 +53,7 @@ from mrta.dispatch.pointcosts import Metric, PointCosts, euclidean_metric
 from mrta.dispatch.policies import POLICIES
 from mrta.errors import InputError, MrtaError
 from mrta.generate import check_seed
+from mrta.limits import MAX_DURATION_S, as_float, bounded_float, short_repr
 from mrta.objectives import parse_objective
 from mrta.plan import Plan, TaskTimes
 from mrta.problem import Problem, Robot, Task, _point
@@ -210,10 +211,17 @@ class Dispatcher:
         fleet = Problem(tuple(robots), ())  # validates robots and unique ids
         if policy not in POLICIES:
             raise InputError(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
-        if not (isinstance(replan_budget, (int, float)) and math.isfinite(replan_budget)):
-            raise InputError(f"replan budget must be a number of seconds, got {replan_budget!r}")
-        if replan_budget <= 0:
+        if isinstance(replan_budget, bool) or not isinstance(replan_budget, (int, float)):
+            raise InputError(
+                f"replan budget must be a number of seconds, got {short_repr(replan_budget)}"
+            )
+        replan_budget = as_float(replan_budget, "replan budget")
+        if not math.isfinite(replan_budget) or replan_budget <= 0:
             raise InputError(f"replan budget must be > 0 seconds, got {replan_budget}")
+        if replan_budget > MAX_DURATION_S:
+            raise InputError(
+                f"replan budget must be at most {MAX_DURATION_S:g} s, got {replan_budget:g}"
+            )
         if replan_iterations is not None and (
             isinstance(replan_iterations, bool)
             or not isinstance(replan_iterations, int)
@@ -222,8 +230,11 @@ class Dispatcher:
             raise InputError(
                 f"replan iterations must be an integer >= 1, got {replan_iterations!r}"
             )
-        if not (isinstance(batch_window, (int, float)) and batch_window > 0):
-            raise InputError(f"batch window must be > 0 seconds, got {batch_window!r}")
+        if isinstance(batch_window, bool) or not isinstance(batch_window, (int, float)):
+            raise InputError(f"batch window must be > 0 seconds, got {short_repr(batch_window)}")
+        batch_window = bounded_float(
+            batch_window, "batch window (s)", low=0.0, high=MAX_DURATION_S, low_open=True
+        )
         from mrta.solvers import get_solver
 
         get_solver(solver)

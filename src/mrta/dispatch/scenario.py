@@ -26,6 +26,7 @@ import numpy as np
 
 from mrta.errors import InputError
 from mrta.generate import PAPER_SIZE, PAPER_STARTS, check_seed
+from mrta.limits import check_name, seconds, short_repr
 from mrta.problem import (
     DEFAULT_SPEED_MPS,
     Problem,
@@ -88,25 +89,26 @@ class DynamicInstance:
 
 
 def _check_time(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise InputError(f"{where} must be a number of seconds, got {value!r}")
-    t = float(value)
-    if not math.isfinite(t) or t < 0:
-        raise InputError(f"{where} must be a finite number of seconds >= 0, got {t}")
-    return t
+    """A time in seconds, checked as every time of an instance is (:func:`mrta.limits.seconds`)."""
+    return seconds(value, where)
 
 
 def _check_events(problem: Problem, events: Any) -> tuple[FleetEvent, ...]:
+    for k, ev in enumerate(events):  # times first: they are sorted on
+        _check_time(ev.time, f"events[{k}]: time")
     ordered = sorted(enumerate(events), key=lambda e: (e[1].time, e[0]))
     down: dict[str, bool] = {}
     for k, ev in ordered:
         where = f"events[{k}]"
+        check_name(ev.robot, f"{where}: robot")
         try:
             problem.robot_index(ev.robot)
         except KeyError:
             raise InputError(f"{where}: unknown robot {ev.robot!r}") from None
-        if ev.type not in EVENT_TYPES:
-            raise InputError(f"{where}: type must be 'fail' or 'recover', got {ev.type!r}")
+        if not isinstance(ev.type, str) or ev.type not in EVENT_TYPES:
+            raise InputError(
+                f"{where}: type must be 'fail' or 'recover', got {short_repr(ev.type)}"
+            )
         _check_time(ev.time, f"{where}: time")
         if ev.type == "fail" and down.get(ev.robot):
             raise InputError(
@@ -133,7 +135,7 @@ def dynamic_from_dict(data: Any) -> DynamicInstance:
     for k, ed in enumerate(raw_events):
         where = f"events[{k}]"
         if not isinstance(ed, Mapping):
-            raise InputError(f"{where}: expected an object, got {ed!r}")
+            raise InputError(f"{where}: expected an object, got {short_repr(ed)}")
         unknown = sorted(set(ed) - {"time", "robot", "type"})
         if unknown:
             raise InputError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}")

@@ -15,6 +15,7 @@ from nav_msgs.msg import Path
 from std_msgs.msg import String
 
 from mrta.errors import InputError
+from mrta.limits import coordinate
 from mrta.paths import Waypoint
 from mrta.problem import Point
 from mrta.ros.mission import yaw_to_quaternion
@@ -33,7 +34,7 @@ def pose_point(msg: Any, where: str) -> Point:
     x, y = float(pose.position.x), float(pose.position.y)
     if not (math.isfinite(x) and math.isfinite(y)):
         raise InputError(f"{where}: ({x}, {y}) is not a finite point")
-    return (x, y)
+    return (coordinate(x, f"{where}: x"), coordinate(y, f"{where}: y"))  # 1e308 is finite
 
 
 def stamp_of(seconds_ns: int) -> Any:

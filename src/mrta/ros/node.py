@@ -38,6 +38,7 @@ from std_msgs.msg import String
 
 from mrta.dispatch import Dispatcher, Update
 from mrta.errors import InputError, MrtaError
+from mrta.limits import loggable
 from mrta.maps import FreeSpace
 from mrta.problem import Point, Robot, Task
 from mrta.ros import protocol
@@ -131,42 +132,80 @@ class DispatcherNode(Node):
         self._assign_pub = self.create_publisher(String, ASSIGNMENTS_TOPIC, latched)
         self._resp_pub = self.create_publisher(String, RESPONSES_TOPIC, latched_qos(100))
         requests = (reliable_qos(100), latched_qos(100))
-        subscribe_any(self, String, REQUESTS_TOPIC, self._on_request, requests)
+        subscribe_any(self, String, REQUESTS_TOPIC, self._on_request_guarded, requests)
         for r in self.settings.robots:
             subscribe_any(
                 self,
                 PoseStamped,
                 f"/{r}/pose",
-                self._pose_handler(r),
+                self._guarded(f"pose of {r}", self._pose_handler(r)),
                 (best_effort_qos(10), latched_qos(1)),
             )
             subscribe_any(
                 self,
                 PoseWithCovarianceStamped,
                 f"/{r}/amcl_pose",
-                self._pose_handler(r),
+                self._guarded(f"amcl_pose of {r}", self._pose_handler(r)),
                 (best_effort_qos(10), latched_qos(1)),
             )
             subscribe_any(
                 self,
                 String,
                 f"/{r}/status",
-                self._status_handler(r),
+                self._guarded(f"status of {r}", self._status_handler(r)),
                 (reliable_qos(50),),  # volatile: an event from before the node started is stale
             )
         self._nav2 = self._setup_nav2()
         # requests that arrive together (one executor pass) are released together
-        self.create_timer(
-            RELEASE_PERIOD_S, self._release_waiting, clock=Clock(clock_type=ClockType.STEADY_TIME)
-        )
-        self._waiting_timer = self.create_timer(
-            POSE_WAIT_REPORT_S, self._report_missing, clock=Clock(clock_type=ClockType.STEADY_TIME)
-        )
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        release = self._guarded("release of task requests", lambda: self._release_waiting())
+        self.create_timer(RELEASE_PERIOD_S, release, clock=steady)
+        report = self._guarded("pose report", lambda: self._report_missing())
+        self._waiting_timer = self.create_timer(POSE_WAIT_REPORT_S, report, clock=steady)
         st = self.settings
-        self.get_logger().info(
+        self._log_info(
             f"dispatching for {', '.join(st.robots)} (objective {st.objective}, "
             f"policy {st.policy}, map {st.map or 'none'}); waiting for every robot's pose"
         )
+
+    # --- logs and callbacks that survive anything -----------------------------------------
+    def _log_info(self, text: str) -> None:
+        self.get_logger().info(loggable(text))
+
+    def _log_warning(self, text: str) -> None:
+        self.get_logger().warning(loggable(text))
+
+    def _log_error(self, text: str) -> None:
+        self.get_logger().error(loggable(text))
+
+    def _guarded(self, what: str, callback: Callable[..., None]) -> Callable[..., None]:
+        """``callback``, with any exception logged (safely) instead of stopping the node.
+
+        The library refuses bad input with an InputError that the callbacks
+        handle themselves; this is the net under them: one message, whatever
+        it holds, never ends the node's spin.
+        """
+
+        def run(*args: Any) -> None:
+            try:
+                callback(*args)
+            except Exception as exc:  # the node must outlive any one message
+                self._log_error(f"{what}: internal error, message dropped: {exc!r}")
+
+        return run
+
+    def _on_request_guarded(self, msg: Any) -> None:
+        """:meth:`_on_request`; an unexpected error is answered as an error to the requester."""
+        try:
+            self._on_request(msg)
+        except Exception as exc:  # the node must outlive any one message
+            text = loggable(f"internal error: {exc!r}")
+            self._log_error(f"task request refused: {text}")
+            try:
+                tid = protocol.request_task_id(str(getattr(msg, "data", "")))
+                self._respond(tid, text)
+            except Exception as again:  # the reply itself failed: log it, go on
+                self._log_error(f"could not answer a task request: {again!r}")
 
     # --- set-up -------------------------------------------------------------------------
     def _setup_planning(self) -> None:
@@ -186,7 +225,7 @@ class DispatcherNode(Node):
         from mrta.ros.navigate import Nav2Link
 
         links = {r: self._nav2_link(Nav2Link, r) for r in self.settings.robots}
-        self.get_logger().info("nav2_msgs found: robots are driven through NavigateThroughPoses")
+        self._log_info("nav2_msgs found: robots are driven through NavigateThroughPoses")
         return links
 
     def _nav2_link(self, link: Any, robot: str) -> Any:
@@ -201,7 +240,13 @@ class DispatcherNode(Node):
         def on_abort(why: str) -> None:
             self._event(robot, f"failed ({why})", lambda d, t: d.fail(robot, t))
 
-        return link(self, robot, on_stop=on_stop, on_pose=on_pose, on_abort=on_abort)
+        return link(
+            self,
+            robot,
+            on_stop=self._guarded(f"Nav2 stop of {robot}", on_stop),
+            on_pose=self._guarded(f"Nav2 pose of {robot}", on_pose),
+            on_abort=self._guarded(f"Nav2 abort of {robot}", on_abort),
+        )
 
     def _refuse_changes(self, params: list[Parameter[Any]]) -> SetParametersResult:
         names = ", ".join(p.name for p in params if p.name in PARAMETERS)
@@ -228,13 +273,13 @@ class DispatcherNode(Node):
                 raise InputError(f"task {task.id!r} was requested already")
         except MrtaError as exc:
             self._respond(tid, str(exc))
-            self.get_logger().warning(f"task request refused: {exc}")
+            self._log_warning(f"task request refused: {exc}")
             return
         task = replace(task, release=self.now_s())
         self._tasks[task.id] = task
         self._waiting.append(task)
         if self.dispatcher is None:
-            self.get_logger().info(f"task {task.id} waits until every robot has a pose")
+            self._log_info(f"task {task.id} waits until every robot has a pose")
 
     def _release_waiting(self) -> None:
         """Hand the requests received since the last call to the dispatcher, all at once."""
@@ -248,15 +293,15 @@ class DispatcherNode(Node):
             for task in batch:
                 del self._tasks[task.id]
                 self._respond(task.id, error)
-            self.get_logger().error(f"release of {len(batch)} task(s) failed: {error}")
+            self._log_error(f"release of {len(batch)} task(s) failed: {error}")
             return
         rejected = dict(update.rejected)
         for task in batch:
             why = rejected.get(task.id)
             self._respond(task.id, None if why is None else f"task {task.id!r} rejected: {why}")
             if why is not None:
-                self.get_logger().warning(f"task {task.id} rejected: {why}")
-        self.get_logger().info(f"released {', '.join(t.id for t in batch)}")
+                self._log_warning(f"task {task.id} rejected: {why}")
+        self._log_info(f"released {', '.join(t.id for t in batch)}")
         self._publish(update)
 
     def _pose_handler(self, robot: str) -> Callable[[Any], None]:
@@ -264,7 +309,7 @@ class DispatcherNode(Node):
             try:
                 xy = pose_point(msg, f"pose of robot {robot!r}")
             except InputError as exc:
-                self.get_logger().warning(str(exc))
+                self._log_warning(str(exc))
                 return
             self._on_position(robot, xy)
 
@@ -282,12 +327,12 @@ class DispatcherNode(Node):
             try:
                 ev = protocol.parse_status(str(msg.data), robot)
             except InputError as exc:
-                self.get_logger().warning(f"ignored: {exc}")
+                self._log_warning(f"ignored: {exc}")
                 return
             if ev.position is not None:
                 self._positions[robot] = ev.position
             if self.dispatcher is None:
-                self.get_logger().warning(
+                self._log_warning(
                     f"ignored {ev.event} of {robot}: not every robot has reported a pose yet"
                 )
                 return
@@ -324,10 +369,10 @@ class DispatcherNode(Node):
         try:
             update = call(self.dispatcher, self.now_s())
         except MrtaError as exc:
-            self.get_logger().warning(f"{robot}: {what} refused: {exc}")
+            self._log_warning(f"{robot}: {what} refused: {exc}")
             return
         if not quiet:
-            self.get_logger().info(f"{robot}: {what}")
+            self._log_info(f"{robot}: {what}")
         self._publish(update, changed=not quiet)
 
     def _report_missing(self) -> None:
@@ -336,7 +381,7 @@ class DispatcherNode(Node):
             self.destroy_timer(self._waiting_timer)
             return
         missing = [r for r in self.settings.robots if r not in self._positions]
-        self.get_logger().warning(
+        self._log_warning(
             f"no pose yet from {', '.join(missing)} (/R/pose or /R/amcl_pose); "
             f"{len(self._waiting)} task request(s) wait"
         )
@@ -347,7 +392,7 @@ class DispatcherNode(Node):
         if missing:
             return
         self.dispatcher = self._new_dispatcher(self._positions, self._space)
-        self.get_logger().info("every robot has a pose: dispatching")
+        self._log_info("every robot has a pose: dispatching")
         self._publish(None)
         self._release_waiting()
 
@@ -393,7 +438,7 @@ class DispatcherNode(Node):
             if old is not None and old.stops == route.stops:
                 continue  # the robot keeps its path
             if route.warning:
-                self.get_logger().warning(route.warning)
+                self._log_warning(route.warning)
             stamp = max(now_ns, self._stamps.get(r, -1) + 1)
             self._stamps[r] = stamp
             msg = path_message(
@@ -412,7 +457,7 @@ class DispatcherNode(Node):
         if not route.stops:
             link.cancel()
         elif not link.send(msg, route.stop_map()):
-            self.get_logger().warning(
+            self._log_warning(
                 f"{robot}: no Nav2 action server /{robot}/navigate_through_poses; "
                 f"/{robot}/plan is the hand-off"
             )

@@ -26,6 +26,7 @@ from typing import Any
 
 from mrta.errors import InputError
 from mrta.io import no_duplicate_keys
+from mrta.limits import MAX_NAME_CHARS, check_name, check_nesting, short_repr
 from mrta.problem import Point, Task, _point
 
 #: Keys of a task request; ``task_id``, ``pickup`` and ``dropoff`` are required.
@@ -52,6 +53,9 @@ def _json_object(text: str, what: str) -> dict[str, Any]:
         raise InputError(
             f"{what} is not valid JSON ({exc.msg} at column {exc.colno}): {shown!r}"
         ) from None
+    except ValueError as exc:  # an integer of more than 4300 digits
+        raise InputError(f"{what} is not valid JSON: {exc}") from None
+    check_nesting(data, what)  # as for files: depth, integers too large for a float
     if not isinstance(data, dict):
         raise InputError(f"{what} must be a JSON object, got {type(data).__name__}")
     return data
@@ -73,7 +77,7 @@ def request_task_id(text: str) -> str | None:
     except (ValueError, RecursionError):
         return None
     tid = data.get("task_id") if isinstance(data, dict) else None
-    return tid if isinstance(tid, str) else None
+    return tid if isinstance(tid, str) and len(tid) <= MAX_NAME_CHARS else None
 
 
 def parse_task_request(text: str) -> Task:
@@ -97,9 +101,7 @@ def parse_task_request(text: str) -> Task:
     task 't1': pickup: (nan, 2.0) is not a finite point
     """
     data = _json_object(text, "task request")
-    tid = data.get("task_id")
-    if not isinstance(tid, str) or not tid:
-        raise InputError(f"task request: 'task_id' must be a non-empty string, got {tid!r}")
+    tid = check_name(data.get("task_id"), "task request: 'task_id'")
     where = f"task {tid!r}"
     _check_keys(data, REQUEST_KEYS, where)
     for key in ("pickup", "dropoff"):
@@ -137,13 +139,14 @@ def parse_status(text: str, robot: str) -> StatusEvent:
     data = _json_object(text, where)
     _check_keys(data, _STATUS_KEYS, where)
     event = data.get("event")
-    if event not in STATUS_EVENTS:
+    if not isinstance(event, str) or event not in STATUS_EVENTS:
         known = ", ".join(STATUS_EVENTS)
-        raise InputError(f"{where}: 'event' must be one of {known}, got {event!r}")
+        raise InputError(f"{where}: 'event' must be one of {known}, got {short_repr(event)}")
     task = data.get("task")
     if event in TASK_EVENTS:
         if not isinstance(task, str) or not task:
             raise InputError(f"{where}: event {event!r} needs the 'task' it is about")
+        check_name(task, f"{where}: 'task'")
     elif task is not None:
         raise InputError(f"{where}: event {event!r} takes no 'task'")
     position = _point(data["position"], f"{where}: position") if "position" in data else None

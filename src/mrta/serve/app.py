@@ -28,6 +28,7 @@ from swagger_ui_bundle import swagger_ui_path
 import mrta
 from mrta.dispatch import POLICIES
 from mrta.generate import paper_scenario
+from mrta.limits import loggable
 from mrta.objectives import COMPONENTS
 from mrta.paths import plan_waypoints
 from mrta.plan import plan_from_dict
@@ -42,6 +43,7 @@ from mrta.serve.requests import (
     parse_map_name,
     parse_problem,
     parse_solve_request,
+    query_int,
 )
 from mrta.serve.schemas import (
     FleetBody,
@@ -51,7 +53,14 @@ from mrta.serve.schemas import (
     WaypointsBody,
     request_body,
 )
-from mrta.serve.service import JobStore, ServerMap, SolvePool, load_maps, run_solve
+from mrta.serve.service import (
+    JobStore,
+    ServerMap,
+    SolvePool,
+    load_maps,
+    process_memory,
+    run_solve,
+)
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS
 
 STATIC = Path(__file__).parent / "static"
@@ -116,8 +125,16 @@ def _token_of(scope: Scope) -> tuple[str | None, bool]:
     return None, False
 
 
+class ErrorResponse(JSONResponse):
+    """A JSON error, written in ASCII: whatever a detail quotes, the answer can be encoded."""
+
+    def render(self, content: Any) -> bytes:
+        """``content`` as compact ASCII JSON."""
+        return json.dumps(content, ensure_ascii=True, separators=(",", ":")).encode("ascii")
+
+
 def _error_response(err: RequestError) -> JSONResponse:
-    return JSONResponse(err.body(), status_code=err.status, headers=err.headers)
+    return ErrorResponse(err.body(), status_code=err.status, headers=err.headers)
 
 
 _STATUS_CODES = {
@@ -250,8 +267,8 @@ def create_app(
             detail = f"no such endpoint: {request.method} {request.url.path}"
         elif exc.status_code == 405:
             detail = f"{request.method} is not allowed on {request.url.path}"
-        return JSONResponse(
-            {"error": code, "detail": str(detail)},
+        return ErrorResponse(
+            {"error": code, "detail": loggable(detail)},
             status_code=exc.status_code,
             headers=getattr(exc, "headers", None),
         )
@@ -264,8 +281,8 @@ def create_app(
 
     @app.exception_handler(Exception)
     async def on_unexpected(request: Request, exc: Exception) -> Response:
-        return JSONResponse(
-            {"error": "internal_error", "detail": f"{type(exc).__name__}: {exc}"},
+        return ErrorResponse(
+            {"error": "internal_error", "detail": loggable(f"{type(exc).__name__}: {exc}")},
             status_code=500,
         )
 
@@ -283,6 +300,7 @@ def create_app(
             **pool.load(),
             "jobs": jobs.counts(),
             "fleets": len(fleets),
+            "memory": process_memory(),
         }
 
     @app.get("/info", tags=["service"], summary="Solvers, maps and limits of this server")
@@ -334,12 +352,7 @@ def create_app(
         """
         q = request.query_params
         check_fields(q, ("tasks", "seed", "map", "token"), "query")
-        counts = {}
-        for key, default in (("tasks", 10), ("seed", 0)):
-            text = q.get(key, str(default))
-            if not text.isdigit():
-                raise invalid(f"{key} must be an integer >= 0, got {text!r}")
-            counts[key] = int(text)
+        counts = {key: query_int(q, key, default) for key, default in (("tasks", 10), ("seed", 0))}
         if counts["tasks"] > config.max_tasks:
             raise too_large(f"tasks {counts['tasks']} exceeds this server's {config.max_tasks}")
         name = parse_map_name(q.get("map"), map_names)
@@ -534,12 +547,10 @@ def create_app(
         the shift runs. ``?limit=N`` ends the stream after N events.
         """
         fleet = fleet_of(fleet_id)
-        text = request.query_params.get("limit")
-        if text is not None and not text.isdigit():
-            raise invalid(f"limit must be an integer >= 0, got {text!r}")
-        limit = None if text is None else int(text)
+        check_fields(request.query_params, ("limit", "token"), "query")
+        limit = query_int(request.query_params, "limit", -1)
         return StreamingResponse(
-            _event_stream(fleet, request, limit),
+            _event_stream(fleet, request, None if limit < 0 else limit),
             media_type="text/event-stream",
             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
         )

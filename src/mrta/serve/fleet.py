@@ -21,11 +21,12 @@ from typing import Any
 
 from mrta.dispatch import POLICIES, Dispatcher, KinematicFleet
 from mrta.generate import PAPER_STARTS
+from mrta.limits import bounded_float, short_repr
 from mrta.objectives import parse_objective
 from mrta.problem import DEFAULT_SPEED_MPS, Robot, Task, problem_from_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import invalid, not_found, queue_full, too_large
-from mrta.serve.requests import check_fields, library_errors, parse_map_name
+from mrta.serve.requests import check_fields, library_errors, parse_map_name, seconds_option
 from mrta.serve.service import ServerMap
 
 Point = tuple[float, float]
@@ -48,11 +49,12 @@ def _paper_robots() -> list[dict[str, Any]]:
 
 
 def _speed(value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise invalid(f"speed must be a number of simulated seconds per second, got {value!r}")
-    if not 0 < value <= MAX_SPEED:
-        raise invalid(f"speed must lie in (0, {MAX_SPEED:g}], got {value}")
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise invalid(
+            f"speed must be a number of simulated seconds per second, got {short_repr(value)}"
+        )
+    with library_errors():
+        return bounded_float(value, "speed", low=0.0, high=MAX_SPEED, low_open=True)
 
 
 def parse_task(data: Any, default_id: str) -> Task:
@@ -154,8 +156,9 @@ class LiveFleet:
             taken = {t["id"] for t in self.dispatcher.state()["tasks"]}
             if len(taken) + len(tasks) > self.max_tasks:
                 raise too_large(
-                    f"the fleet has {len(taken)} tasks; this server keeps at most "
-                    f"{self.max_tasks} per fleet (--max-tasks)"
+                    f"releasing {len(tasks)} tasks would give the fleet "
+                    f"{len(taken) + len(tasks)} tasks (it has {len(taken)}); this server "
+                    f"keeps at most {self.max_tasks} per fleet (--max-tasks)"
                 )
             for data in tasks:
                 while f"c{self._num_added + 1}" in taken:
@@ -389,6 +392,11 @@ class FleetStore:
         raw_tasks = body.get("tasks", [])
         if not isinstance(raw_tasks, list):
             raise invalid("fleet 'tasks' must be a list of tasks")
+        if len(raw_tasks) > config.max_tasks:
+            raise too_large(
+                f"the fleet has {len(raw_tasks)} tasks; this server keeps at most "
+                f"{config.max_tasks} per fleet (--max-tasks)"
+            )
 
         with library_errors():
             robots = list(problem_from_dict({"robots": raw_robots, "tasks": []}).robots)
@@ -398,11 +406,8 @@ class FleetStore:
         with library_errors():
             objective = parse_objective(body.get("objective", "delivery")).name
         budget = body.get("replan_budget", 0.2)
-        if isinstance(budget, (int, float)) and budget > config.max_time_limit:
-            raise invalid(
-                f"replan_budget {budget:g} s exceeds this server's limit of "
-                f"{config.max_time_limit:g} s (--max-time-limit)"
-            )
+        if isinstance(budget, (int, float)) and not isinstance(budget, bool):
+            budget = seconds_option(budget, "replan_budget", config)
         policy = body.get("policy", "replan")
         if not isinstance(policy, str) or policy not in POLICIES:
             raise invalid(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")

@@ -22,7 +22,7 @@ from mrta.costs import CostMatrices
 from mrta.errors import MrtaError, MrtaWarning
 from mrta.generate import check_seed
 from mrta.io import no_duplicate_keys
-from mrta.limits import check_nesting
+from mrta.limits import as_float, check_nesting, int_text, short_repr
 from mrta.objectives import CostEvaluator, Objective, parse_objective
 from mrta.problem import Problem, problem_from_dict
 from mrta.serve.config import ServeConfig
@@ -174,20 +174,47 @@ def parse_problem(data: Any, config: ServeConfig) -> tuple[Problem, list[str]]:
         return collect_warnings(lambda: problem_from_dict(data))
 
 
+def seconds_option(value: Any, name: str, config: ServeConfig) -> float:
+    """A positive number of seconds within ``--max-time-limit`` (``time_limit``,
+    ``replan_budget``), else a 422 naming ``name``.
+
+    Range and finiteness are checked before the number is used, with the
+    library's own conversion (:func:`mrta.limits.as_float`): an integer of
+    400 digits is refused naming ``name``, never an ``OverflowError``.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise invalid(f"{name} must be a number of seconds, got {short_repr(value)}")
+    with library_errors():
+        x = as_float(value, name)
+    if not math.isfinite(x) or x <= 0:
+        raise invalid(f"{name} must be a positive number of seconds, got {x}")
+    if x > config.max_time_limit:
+        raise invalid(
+            f"{name} {x:g} s exceeds this server's limit of "
+            f"{config.max_time_limit:g} s (--max-time-limit)"
+        )
+    return x
+
+
 def parse_time_limit(value: Any, config: ServeConfig) -> float:
     """The time limit of a solve: the request's, within the server's cap (the cap if none)."""
     if value is None:
         return config.max_time_limit
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise invalid(f"time_limit must be a number of seconds, got {value!r}")
-    if not math.isfinite(value) or value <= 0:
-        raise invalid(f"time_limit must be a positive number of seconds, got {value}")
-    if value > config.max_time_limit:
-        raise invalid(
-            f"time_limit {value:g} s exceeds this server's limit of "
-            f"{config.max_time_limit:g} s (--max-time-limit)"
-        )
-    return float(value)
+    return seconds_option(value, "time_limit", config)
+
+
+def query_int(params: Mapping[str, str], key: str, default: int) -> int:
+    """Query parameter ``key`` as an integer >= 0 in ASCII digits (``default`` if absent).
+
+    ``?tasks=²`` and ``?tasks=١٢`` are refused (``str.isdigit`` takes both),
+    and so are more than :data:`mrta.limits.MAX_INT_DIGITS` digits: a 422
+    naming the parameter.
+    """
+    text = params.get(key)
+    if text is None:
+        return default
+    with library_errors():
+        return int_text(text, key)
 
 
 def parse_map_name(value: Any, names: tuple[str, ...]) -> str | None:

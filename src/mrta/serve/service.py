@@ -142,6 +142,36 @@ def run_solve(
     return plan
 
 
+def process_memory() -> dict[str, float | None]:
+    """Resident memory of this process now and at its peak, in MiB (``None`` where unknown).
+
+    Read from ``/proc/self/status`` (Linux); elsewhere only the peak is known
+    (``resource.getrusage``).
+    """
+    now: float | None = None
+    peak: float | None = None
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    now = int(line.split()[1]) / 1024
+                elif line.startswith("VmHWM:"):
+                    peak = int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    if peak is None:
+        try:
+            import resource
+
+            peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
+        except (ImportError, OSError):
+            pass
+    return {
+        "rss_mib": None if now is None else round(now, 1),
+        "peak_rss_mib": None if peak is None else round(peak, 1),
+    }
+
+
 def warm_up() -> None:
     """Load every solver's compiled code, so that no request's time limit pays for it."""
     for name in SOLVERS:

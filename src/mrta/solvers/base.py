@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import time
 import types
 import typing
@@ -22,6 +23,7 @@ from typing import Any, ClassVar, Protocol
 
 from mrta.costs import CostMatrices
 from mrta.errors import InputError
+from mrta.limits import MAX_INT64, as_float, bounded_int
 from mrta.objectives import CostEvaluator
 
 
@@ -201,6 +203,36 @@ def _field_type(params_cls: type[Any], f: dataclasses.Field[Any]) -> Any:
     return hints[f.name]
 
 
+def _number_type(typ: Any) -> Any:
+    """``int`` or ``float`` for a field of that type (or ``X | None``), else None."""
+    if typing.get_origin(typ) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(typ) if a is not type(None)]
+        typ = args[0] if len(args) == 1 else None
+    return typ if typ in (int, float) else None
+
+
+def _check_number(value: Any, typ: Any, name: str) -> Any:
+    """``value`` unchanged once it is known to fit a numeric field: finite, within range.
+
+    An integer too large for a float (400 digits in a JSON body) or for
+    64-bit code is refused here, naming the parameter, before any solver
+    does arithmetic on it; the range each parameter allows is its ``Params``'s
+    own check.
+    """
+    kind = _number_type(typ)
+    if kind is None or isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return value  # the Params class names what is wrong with other values
+    where = f"parameter {name!r}"
+    if kind is int and isinstance(value, numbers.Integral):
+        return bounded_int(value, where, low=-MAX_INT64, high=MAX_INT64)
+    x = as_float(value, where)
+    if not math.isfinite(x):
+        raise InputError(f"{where} must be finite, got {x}")
+    if kind is int and x == int(x):
+        bounded_int(x, where, low=-MAX_INT64, high=MAX_INT64)
+    return value
+
+
 def _convert(text: str, typ: Any, name: str) -> Any:
     origin = typing.get_origin(typ)
     if origin in (typing.Union, types.UnionType):
@@ -264,6 +296,7 @@ def make_params(params_cls: type[Any], overrides: Mapping[str, Any] | None = Non
         try:
             if isinstance(value, str):
                 value = _convert(value, typ, key)
+            value = _check_number(value, typ, key)
         except InputError as exc:
             raise InputError(f"{exc}; valid parameters: {describe_params(params_cls)}") from None
         kwargs[key] = value
