@@ -249,11 +249,11 @@ def _has_surrogate(text: str) -> bool:
 
 
 def check_name(value: Any, where: str, *, max_chars: int = MAX_NAME_CHARS) -> str:
-    """``value`` if it can be an id or a name: a non-empty string of valid Unicode.
+    r"""``value`` if it can be an id or a name: a non-empty string of valid Unicode.
 
-    A lone surrogate (JSON ``"\\ud800"``) is refused rather than cleaned: no
+    A lone surrogate (JSON ``"\ud800"``) is refused rather than cleaned: no
     UTF-8 text can hold it, so it could be neither logged, answered nor
-    written. The message shows the value escaped (``'\\ud800'``) and is itself
+    written. The message shows the value escaped (``'\ud800'``) and is itself
     safe to log.
 
     Raises
@@ -270,7 +270,7 @@ def check_name(value: Any, where: str, *, max_chars: int = MAX_NAME_CHARS) -> st
     ...     check_name("a\ud800", "robots[0]: 'id'")
     ... except InputError as exc:
     ...     print(exc)
-    robots[0]: 'id' must be valid Unicode text, got 'a\\ud800' (a lone surrogate at character 1)
+    robots[0]: 'id' must be valid Unicode text, got 'a\ud800' (a lone surrogate at character 1)
     """
     if type(value) is str and value and len(value) <= max_chars and value.isascii():
         return value  # the common case, checked fast

@@ -127,7 +127,7 @@ def test_patch_speed_and_objective(
         ({"robots": [{"id": "r0", "start": [-0.45, 5.0]}]}, 422, ["obstacle"]),
         ({"tasks": [{"id": "t", "pickup": [1, 1]}]}, 422, ["task 't': missing field 'dropoff'"]),
         ({"tasks": {}}, 422, ["must be a list"]),
-        ({"replan_budget": 0}, 422, ["replan budget"]),
+        ({"replan_budget": 0}, 422, ["replan_budget must be a positive number"]),
         ({"replan_budget": 11}, 422, ["exceeds this server's limit of 10 s"]),
         ({"robots": [{"id": f"r{i}", "start": [0.0, 0.0]} for i in range(101)]}, 413, ["101"]),
         ({"tasks": [{"pickup": [1, 1], "dropoff": [2, 2]}] * 51}, 413, ["at most 50"]),
