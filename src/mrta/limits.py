@@ -45,7 +45,7 @@ MAX_SPEED_MPS = 1e3
 MAX_DURATION_S = 3.2e7
 #: Deepest nesting of lists and objects in instance, plan and map files.
 MAX_NESTING = 32
-#: Longest id or name (robot, task, skill, instance, event robot) in characters.
+#: Longest id or name (robot, task, skill, instance name, event robot) in characters.
 MAX_NAME_CHARS = 256
 #: Most digits of an integer written as text (a query parameter, a count): below 2**63.
 MAX_INT_DIGITS = 18

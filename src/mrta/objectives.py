@@ -91,7 +91,7 @@ class Objective:
         unknown = sorted(set(self.weights) - set(COMPONENTS))
         if unknown:
             raise InputError(
-                f"unknown objective {unknown[0]!r}; choose from {', '.join(COMPONENTS)} "
+                f"unknown objective {short_repr(unknown[0])}; choose from {', '.join(COMPONENTS)} "
                 "or weights such as distance=1,makespan=0.5"
             )
         if not clean:
@@ -158,7 +158,7 @@ def parse_objective(spec: str | Objective | Mapping[str, float] | None) -> Objec
     if isinstance(spec, Mapping):
         return Objective(dict(spec))
     if not isinstance(spec, str):
-        raise InputError(f"objective must be a name or weights, got {spec!r}")
+        raise InputError(f"objective must be a name or weights, got {short_repr(spec)}")
     text = spec.strip()
     if not text:
         raise InputError("objective is empty; choose from " + ", ".join(COMPONENTS))
@@ -169,14 +169,17 @@ def parse_objective(spec: str | Objective | Mapping[str, float] | None) -> Objec
         name, sep, value = part.partition("=")
         name = name.strip()
         if not sep:
-            raise InputError(f"objective {spec!r}: write weights as name=number, got {part!r}")
+            raise InputError(
+                f"objective {short_repr(spec)}: write weights as name=number, "
+                f"got {short_repr(part)}"
+            )
         if name in weights:
-            raise InputError(f"objective {spec!r}: {name!r} is given twice")
+            raise InputError(f"objective {short_repr(spec)}: {short_repr(name)} is given twice")
         try:
             weights[name] = float(value)
         except ValueError:
             raise InputError(
-                f"objective {spec!r}: weight {value.strip()!r} is not a number"
+                f"objective {short_repr(spec)}: weight {short_repr(value.strip())} is not a number"
             ) from None
     return Objective(weights)
 

@@ -37,8 +37,6 @@ from mrta.limits import (
 
 #: Maximum linear speed of a TurtleBot3 Burger, in metres per second.
 DEFAULT_SPEED_MPS = 0.22
-#: Longest instance name, in characters (ids: :data:`mrta.limits.MAX_NAME_CHARS`).
-MAX_INSTANCE_NAME_CHARS = 1000
 
 Point = tuple[float, float]
 
@@ -99,7 +97,7 @@ def _check_instance_name(value: Any) -> str:
         raise InputError(f"instance 'name' must be a string, got {short_repr(value)}")
     if value == "":
         return value
-    return check_name(value, "instance 'name'", max_chars=MAX_INSTANCE_NAME_CHARS)
+    return check_name(value, "instance 'name'")
 
 
 @dataclass(frozen=True)

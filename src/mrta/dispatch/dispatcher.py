@@ -210,7 +210,9 @@ class Dispatcher:
     ) -> None:
         fleet = Problem(tuple(robots), ())  # validates robots and unique ids
         if policy not in POLICIES:
-            raise InputError(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
+            raise InputError(
+                f"unknown policy {short_repr(policy)}; choose from {', '.join(POLICIES)}"
+            )
         if isinstance(replan_budget, bool) or not isinstance(replan_budget, (int, float)):
             raise InputError(
                 f"replan budget must be a number of seconds, got {short_repr(replan_budget)}"

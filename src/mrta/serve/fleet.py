@@ -60,7 +60,7 @@ def _speed(value: Any) -> float:
 def parse_task(data: Any, default_id: str) -> Task:
     """A task from JSON (``id`` optional), checked by :func:`mrta.problem_from_dict`."""
     if not isinstance(data, Mapping):
-        raise invalid(f"a task must be a JSON object, got {data!r}")
+        raise invalid(f"a task must be a JSON object, got {short_repr(data)}")
     check_fields(data, TASK_FIELDS, "task")
     entry = {**data, "id": default_id if data.get("id") is None else data["id"]}
     placeholder = {"id": "_", "start": [0.0, 0.0]}  # problem_from_dict needs a robot
@@ -203,7 +203,7 @@ class LiveFleet:
             speed = _speed(changes["speed"]) if "speed" in changes else self.speed
             running = changes.get("running", self.running)
             if not isinstance(running, bool):
-                raise invalid(f"running must be true or false, got {running!r}")
+                raise invalid(f"running must be true or false, got {short_repr(running)}")
             if "objective" in changes:
                 self._set_objective(changes["objective"])
             self.speed = speed
@@ -358,7 +358,7 @@ class LiveFleet:
 
     def _check_robot(self, rid: str) -> None:
         if rid not in self.executor.positions():
-            raise not_found(f"fleet {self.id!r} has no robot {rid!r}")
+            raise not_found(f"fleet {self.id!r} has no robot {short_repr(rid)}")
 
     def _changed(self) -> None:
         self.version += 1
@@ -405,12 +405,10 @@ class FleetStore:
                     self._maps[name].space.check_point(r.start, f"robot {r.id!r}: start")
         with library_errors():
             objective = parse_objective(body.get("objective", "delivery")).name
-        budget = body.get("replan_budget", 0.2)
-        if isinstance(budget, (int, float)) and not isinstance(budget, bool):
-            budget = seconds_option(budget, "replan_budget", config)
+        budget = seconds_option(body.get("replan_budget", 0.2), "replan_budget", config)
         policy = body.get("policy", "replan")
         if not isinstance(policy, str) or policy not in POLICIES:
-            raise invalid(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
+            raise invalid(f"unknown policy {short_repr(policy)}; choose from {', '.join(POLICIES)}")
         fleet = LiveFleet(
             uuid.uuid4().hex[:12],
             robots,
@@ -444,7 +442,7 @@ class FleetStore:
         with self._lock:
             fleet = self._fleets.get(fleet_id)
         if fleet is None:
-            raise not_found(f"unknown fleet {fleet_id!r}")
+            raise not_found(f"unknown fleet {short_repr(fleet_id)}")
         return fleet
 
     def delete(self, fleet_id: str) -> None:

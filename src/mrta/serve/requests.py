@@ -121,7 +121,7 @@ def check_fields(data: Mapping[str, Any], allowed: tuple[str, ...], what: str) -
     unknown = [k for k in data if k not in allowed]
     if unknown:
         raise invalid(
-            f"{what}: unknown field {unknown[0]!r}; expected some of {', '.join(allowed)}"
+            f"{what}: unknown field {short_repr(unknown[0])}; expected some of {', '.join(allowed)}"
         )
 
 
@@ -222,7 +222,7 @@ def parse_map_name(value: Any, names: tuple[str, ...]) -> str | None:
     if value is None:
         return None
     if not isinstance(value, str) or value not in names:
-        raise invalid(f"unknown map {value!r}; this server offers: {', '.join(names)}")
+        raise invalid(f"unknown map {short_repr(value)}; this server offers: {', '.join(names)}")
     return value
 
 

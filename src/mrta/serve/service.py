@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 
 from mrta.errors import InputError, MrtaError
+from mrta.limits import short_repr
 from mrta.maps import FreeSpace, OccupancyGrid, as_free_space, load_map
 from mrta.result import solve
 from mrta.serve.errors import RequestError, invalid, not_found, queue_full
@@ -327,7 +328,7 @@ class JobStore:
         with self._lock:
             job = self._jobs.get(job_id)
         if job is None:
-            raise not_found(f"unknown job {job_id!r}")
+            raise not_found(f"unknown job {short_repr(job_id)}")
         return job
 
     def cancel(self, job_id: str) -> Job:

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 from mrta._lazy import attach
 from mrta.errors import InputError
+from mrta.limits import short_repr
 
 if TYPE_CHECKING:
     from mrta.solvers.base import Budget, Solver, SolverOutput, make_params
@@ -94,7 +95,7 @@ def get_solver(name: str) -> Solver:
         If no solver has that name (the message lists those that do).
     """
     if name not in SOLVERS:
-        raise InputError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}")
+        raise InputError(f"unknown solver {short_repr(name)}; choose from {', '.join(SOLVERS)}")
     return SOLVERS[name]()  # type: ignore[no-any-return]
 
 

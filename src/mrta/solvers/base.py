@@ -23,7 +23,7 @@ from typing import Any, ClassVar, Protocol
 
 from mrta.costs import CostMatrices
 from mrta.errors import InputError
-from mrta.limits import MAX_INT64, as_float, bounded_int
+from mrta.limits import MAX_INT64, as_float, bounded_int, int_text, short_repr
 from mrta.objectives import CostEvaluator
 
 
@@ -248,9 +248,11 @@ def _convert(text: str, typ: Any, name: str) -> Any:
             if low in ("0", "false", "no", "off"):
                 return False
             raise ValueError
-        if typ is int:
-            return int(text)
+        if typ is int:  # ASCII digits only: int() also reads '١٢' as 12
+            return int_text(text.strip(), f"parameter {name!r}", low=-MAX_INT64)
         if typ is float:
+            if not text.isascii():  # float() also reads '١٫٢' and '١٢'
+                raise ValueError(text)
             return float(text)
         if typ is str:
             return text
@@ -259,7 +261,7 @@ def _convert(text: str, typ: Any, name: str) -> Any:
     else:
         raise InputError(f"parameter {name!r} has unsupported type {typ}")
     tname = getattr(typ, "__name__", str(typ))
-    raise InputError(f"parameter {name!r}: {text!r} is not a valid {tname}")
+    raise InputError(f"parameter {name!r}: {short_repr(text)} is not a valid {tname}")
 
 
 def param_names(params_cls: type[Any]) -> list[str]:
@@ -290,7 +292,8 @@ def make_params(params_cls: type[Any], overrides: Mapping[str, Any] | None = Non
     for key, value in overrides.items():
         if key not in fields:
             raise InputError(
-                f"unknown parameter {key!r}; valid parameters: {describe_params(params_cls)}"
+                f"unknown parameter {short_repr(key)}; "
+                f"valid parameters: {describe_params(params_cls)}"
             )
         typ = _field_type(params_cls, fields[key])
         try:
