@@ -18,10 +18,13 @@ from mrta.problem import problem_from_dict, read_instance
 
 
 def test_health(client: TestClient) -> None:
-    """/health answers ok with the pool's load."""
+    """/health answers ok with the pool's load and the server's resident memory."""
     body = client.get("/health").json()
     assert body["status"] == "ok" and body["workers"] == 2
     assert body["running"] == 0 and body["queued"] == 0
+    memory = body["memory"]
+    assert set(memory) == {"rss_mib", "peak_rss_mib"}
+    assert 10 < memory["rss_mib"] <= memory["peak_rss_mib"]
 
 
 def test_info_and_docs(client: TestClient) -> None:

@@ -180,3 +180,24 @@ def test_fleet_cap(make_client: Any, assert_error: Any) -> None:
         client.post(f"/fleets/{second}/start")
         assert_error(client.post("/fleets", json={}), 503, "at most 1 fleets")
         assert client.get("/health").json()["fleets"] == 1
+
+
+def test_fleet_memory_is_bounded(make_client: Any, assert_error: Any) -> None:
+    """Distance fields of fleets on maps stay within max_fleet_mb: idle fleets make room, else 413.
+
+    On the default map (320 x 220 cells) 16 task slots of fields take 9.1 MB.
+    """
+    with make_client(max_fleet_mb=20) as client:
+        running = client.post("/fleets", json={}).json()["id"]
+        client.post(f"/fleets/{running}/start")
+        idle = client.post("/fleets", json={}).json()["id"]
+        third = client.post("/fleets", json={}).json()["id"]  # 3 x 9.1 MB: the idle one goes
+        assert_error(client.get(f"/fleets/{idle}"), 404, "unknown fleet")
+        assert client.get(f"/fleets/{running}").status_code == 200
+        tasks = [{"pickup": [1.0, 1.0 + 0.1 * k], "dropoff": [2.0, 2.0]} for k in range(17)]
+        r = client.post(f"/fleets/{third}/tasks", json=tasks)  # 32 slots: 18.3 MB, no room
+        assert_error(r, 413, "18.3 MB", "--max-fleet-mb")
+        assert client.get(f"/fleets/{third}").json()["tasks"] == []  # nothing was released
+        assert client.get("/health").json()["fleets"] == 2
+        r = client.post("/fleets", json={"map": None, "tasks": tasks})  # no map: no fields
+        assert r.status_code == 201, r.text

@@ -463,3 +463,33 @@ def test_a_full_store_or_pool_keeps_no_trace(
     gate.set()
     finish(first)
     assert store.counts() == counts(cancelled=2)
+
+
+def test_finished_jobs_drop_their_instance_and_old_plans_go(
+    pool: SolvePool, fake: FakeSolve
+) -> None:
+    """A finished job keeps its view but not its instance; plans beyond max_kept_tasks go."""
+    store = JobStore(pool, {}, max_jobs=10, max_kept_tasks=4)  # two plans of 2 tasks
+    fake.until_stopped = False
+    fake.gate.set()
+    jobs = [finish(store.submit(request())) for _ in range(3)]
+    assert all(j.request is None for j in jobs)
+    view = jobs[-1].to_dict()
+    assert (view["instance"], view["num_tasks"], view["result"]) == ("unnamed", 2, PLAN)
+    with pytest.raises(RequestError) as info:
+        store.get(jobs[0].id)
+    assert info.value.status == 404
+    assert store.get(jobs[1].id) is jobs[1] and store.counts() == counts(done=2)
+
+
+def test_memory_is_reported_and_released(monkeypatch: pytest.MonkeyPatch) -> None:
+    """process_memory reads this process's RSS; big work hands freed memory back after."""
+    mem = service.process_memory()
+    assert mem["rss_mib"] is not None and 0 < mem["rss_mib"] <= mem["peak_rss_mib"]
+    service.release_memory()  # glibc's malloc_trim: must not fail
+    calls: list[int] = []
+    monkeypatch.setattr(service, "release_memory", lambda: calls.append(1))
+    assert service.releasing(False, lambda: 3) == 3 and calls == []
+    with pytest.raises(ZeroDivisionError):
+        service.releasing(True, lambda: 1 // 0)
+    assert calls == [1]

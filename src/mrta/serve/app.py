@@ -54,11 +54,13 @@ from mrta.serve.schemas import (
     request_body,
 )
 from mrta.serve.service import (
+    BIG_TASKS,
     JobStore,
     ServerMap,
     SolvePool,
     load_maps,
     process_memory,
+    releasing,
     run_solve,
 )
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS
@@ -379,7 +381,8 @@ def create_app(
         req = parse_solve_request(
             await read_body(request, config.max_body_bytes), config, map_names
         )
-        plan = await in_pool(lambda: run_solve(req, maps))
+        big = req.problem.num_tasks >= BIG_TASKS
+        plan = await in_pool(lambda: releasing(big, lambda: run_solve(req, maps)))
         return JSONResponse(plan, headers=_warnings_header(req.warnings))
 
     @app.post(
@@ -411,7 +414,8 @@ def create_app(
                 }
             }
 
-        result: dict[str, Any] = await in_pool(compute)
+        big = problem.num_tasks >= BIG_TASKS
+        result: dict[str, Any] = await in_pool(lambda: releasing(big, compute))
         return result
 
     # --- jobs -----------------------------------------------------------------------

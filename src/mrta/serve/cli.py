@@ -34,6 +34,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         max_time_limit=args.max_time_limit,
         workers=args.workers,
         max_queue=args.max_queue,
+        max_fleet_mb=args.max_fleet_mb,
     )
     app = create_app(config)
     from mrta.serve.service import warm_up
@@ -83,5 +84,12 @@ def register(sub: Any) -> None:
         default=64,
         metavar="N",
         help="solves waiting for a worker before the server answers 503 (default 64)",
+    )
+    p.add_argument(
+        "--max-fleet-mb",
+        type=int_at_least(1),
+        default=2048,
+        metavar="MB",
+        help="memory all live fleets on maps may hold in distance fields (default 2048)",
     )
     p.set_defaults(func=cmd_serve)

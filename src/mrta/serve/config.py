@@ -42,6 +42,10 @@ class ServeConfig:
         Jobs kept (finished ones are forgotten oldest first beyond this).
     max_fleets
         Live fleets kept at once.
+    max_fleet_mb
+        Memory all live fleets on maps may hold in distance fields, in MB
+        (one field per task, the size of the map's grid); idle fleets are
+        forgotten to make room, and a fleet that cannot get it is refused (413).
     """
 
     host: str = "127.0.0.1"
@@ -56,9 +60,17 @@ class ServeConfig:
     max_queue: int = 64
     max_jobs: int = 1000
     max_fleets: int = 16
+    max_fleet_mb: int = 2048
 
     def __post_init__(self) -> None:
-        for name in ("max_tasks", "max_robots", "max_body_bytes", "workers", "max_jobs"):
+        for name in (
+            "max_tasks",
+            "max_robots",
+            "max_body_bytes",
+            "workers",
+            "max_jobs",
+            "max_fleet_mb",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InputError(f"{name} must be an integer >= 1, got {value!r}")

@@ -16,12 +16,12 @@ import threading
 import time
 import uuid
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from mrta.dispatch import POLICIES, Dispatcher, KinematicFleet
 from mrta.generate import PAPER_STARTS
-from mrta.limits import bounded_float, short_repr
+from mrta.limits import bounded_float, format_bytes, short_repr
 from mrta.objectives import parse_objective
 from mrta.problem import DEFAULT_SPEED_MPS, Robot, Task, problem_from_dict
 from mrta.serve.config import ServeConfig
@@ -55,6 +55,19 @@ def _speed(value: Any) -> float:
         )
     with library_errors():
         return bounded_float(value, "speed", low=0.0, high=MAX_SPEED, low_open=True)
+
+
+def field_bytes(server_map: ServerMap, num_tasks: int) -> int:
+    """Bytes of the distance fields a dispatcher on ``server_map`` keeps for ``num_tasks``.
+
+    One float64 field per task slot over the map's padded grid; slots grow by
+    doubling from 16 (:class:`mrta.dispatch.pointcosts.GeodesicCosts`).
+    """
+    rows, cols = server_map.grid.occupied.shape
+    slots = 16
+    while slots < num_tasks:
+        slots *= 2
+    return int(8 * slots * (rows + 2) * (cols + 2))
 
 
 def parse_task(data: Any, default_id: str) -> Task:
@@ -111,9 +124,11 @@ class LiveFleet:
         replan_budget: float = 0.2,
         speed: float = 10.0,
         max_tasks: int = 1000,
+        reserve: Callable[[LiveFleet, int], None] | None = None,
     ) -> None:
         self.id = fleet_id
         self.map = server_map
+        self._reserve = reserve
         space = None if server_map is None else server_map.space
         with library_errors():
             self.dispatcher = Dispatcher(
@@ -144,9 +159,17 @@ class LiveFleet:
         self._wall: float | None = None
         self._lock = threading.RLock()
         self._num_added = 0
+        self.num_tasks = 0  # released so far
         self._events: list[dict[str, Any]] = []
         self._legs: OrderedDict[tuple[Point, Point], list[list[float]]] = OrderedDict()
         self._snapshot: tuple[int, dict[str, Any]] | None = None
+
+    # --- memory -----------------------------------------------------------------------
+    def field_bytes(self, num_tasks: int | None = None) -> int:
+        """Bytes of the distance fields the dispatcher holds for ``num_tasks`` tasks
+        (default: those released so far); 0 without a map."""
+        n = self.num_tasks if num_tasks is None else num_tasks
+        return 0 if self.map is None else field_bytes(self.map, n)
 
     # --- events -----------------------------------------------------------------------
     def release(self, tasks: list[Any]) -> dict[str, Any]:
@@ -160,6 +183,8 @@ class LiveFleet:
                     f"{len(taken) + len(tasks)} tasks (it has {len(taken)}); this server "
                     f"keeps at most {self.max_tasks} per fleet (--max-tasks)"
                 )
+            if self._reserve is not None:
+                self._reserve(self, len(taken) + len(tasks))
             for data in tasks:
                 while f"c{self._num_added + 1}" in taken:
                     self._num_added += 1
@@ -168,6 +193,7 @@ class LiveFleet:
                 parsed.append(task)
             with library_errors():
                 update = self.dispatcher.release_many(parsed, self.time)
+            self.num_tasks = len(taken)
             self._changed()
             return {
                 "released": [t.id for t in parsed],
@@ -409,16 +435,20 @@ class FleetStore:
         policy = body.get("policy", "replan")
         if not isinstance(policy, str) or policy not in POLICIES:
             raise invalid(f"unknown policy {short_repr(policy)}; choose from {', '.join(POLICIES)}")
+        server_map = None if name is None else self._maps[name]
+        if server_map is not None:
+            self._reserve(None, field_bytes(server_map, len(raw_tasks)))
         fleet = LiveFleet(
             uuid.uuid4().hex[:12],
             robots,
-            None if name is None else self._maps[name],
+            server_map,
             objective=objective,
             policy=policy,
             seed=body.get("seed", 0),
             replan_budget=budget,
             speed=_speed(body.get("speed", 10.0)),
             max_tasks=config.max_tasks,
+            reserve=lambda f, n: self._reserve(f, f.field_bytes(n)),
         )
         if raw_tasks:
             fleet.release(raw_tasks)
@@ -426,6 +456,32 @@ class FleetStore:
             self._make_room()
             self._fleets[fleet.id] = fleet
         return fleet
+
+    def _reserve(self, fleet: LiveFleet | None, needed: int) -> None:
+        """Make room for ``fleet`` (``None``: a new one) to hold ``needed`` bytes of fields.
+
+        Idle fleets (paused, nobody watching), least recently used first, are
+        forgotten until the fields of all fleets fit in ``max_fleet_mb``;
+        413 if they cannot.
+        """
+        budget = self._config.max_fleet_mb * 1_000_000
+        with self._lock:
+            while True:
+                others = [f for f in self._fleets.values() if f is not fleet]
+                held = sum(f.field_bytes() for f in others)
+                if held + needed <= budget:
+                    return
+                idle = [f for f in others if not f.running and f.subscribers == 0]
+                idle = [f for f in idle if f.field_bytes() > 0]
+                if not idle:
+                    break
+                del self._fleets[min(idle, key=lambda f: f.touched).id]
+        raise too_large(
+            f"the fleet's distance fields would need {format_bytes(needed)} of memory and "
+            f"the other fleets hold {format_bytes(held)}; this server's fleets may hold "
+            f"{format_bytes(budget)} (--max-fleet-mb): delete a fleet "
+            "(DELETE /fleets/{id}) or release fewer tasks"
+        )
 
     def _make_room(self) -> None:
         while len(self._fleets) >= self._max:

@@ -173,6 +173,48 @@ def process_memory() -> dict[str, float | None]:
     }
 
 
+#: Work on this many tasks or more hands freed memory back to the system when it ends.
+BIG_TASKS = 200
+
+
+def release_memory() -> None:
+    """Hand freed heap memory back to the system (glibc's ``malloc_trim``; elsewhere nothing).
+
+    A solve or a path search at the caps allocates hundreds of megabytes in
+    many pieces; once freed, glibc keeps most of them mapped for reuse, so
+    the server's resident memory would stay at its peak. Called after such
+    work, in the thread that did it.
+    """
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
+
+
+def releasing(big: bool, fn: Callable[[], T]) -> T:
+    """``fn()``, then :func:`release_memory` if the work was ``big`` (also when it failed)."""
+    try:
+        return fn()
+    finally:
+        if big:
+            release_memory()
+
+
+_TRIM: list[Any] = []
+
+
+def _malloc_trim() -> Any:
+    if not _TRIM:
+        try:
+            import ctypes
+            import ctypes.util
+
+            name = ctypes.util.find_library("c")
+            _TRIM.append(getattr(ctypes.CDLL(name), "malloc_trim", None) if name else None)
+        except (OSError, AttributeError):
+            _TRIM.append(None)
+    return _TRIM[0]
+
+
 def warm_up() -> None:
     """Load every solver's compiled code, so that no request's time limit pays for it."""
     for name in SOLVERS:
@@ -244,10 +286,15 @@ JOB_STATES = ("queued", "running", "done", "failed", "cancelled")
 
 @dataclass
 class Job:
-    """One asynchronous solve and what is known of it."""
+    """One asynchronous solve and what is known of it.
+
+    Once the job is finished its ``request`` (the instance) is dropped: a
+    finished job keeps only what :meth:`to_dict` shows, so that the jobs a
+    server keeps hold their plans, not their instances as well.
+    """
 
     id: str
-    request: SolveRequest
+    request: SolveRequest | None
     status: str = "queued"
     created: float = field(default_factory=time.time)
     started: float | None = None
@@ -259,6 +306,20 @@ class Job:
     budget: Budget | None = None
     cancel_requested: bool = False
     future: Future[None] | None = None
+    summary: dict[str, Any] = field(default_factory=dict)
+    kept_tasks: int = 0  # tasks of the plan kept in ``result``, for the store's bound
+
+    def __post_init__(self) -> None:
+        req = self.request
+        if req is not None and not self.summary:
+            self.summary = {
+                "instance": req.problem.name,
+                "solver": req.solver,
+                "objective": req.objective.name,
+                "num_tasks": req.problem.num_tasks,
+                "time_limit": req.time_limit,
+                "warnings": list(req.warnings),
+            }
 
     @property
     def is_finished(self) -> bool:
@@ -270,14 +331,15 @@ class Job:
         elapsed = None
         if self.started is not None:
             elapsed = (self.finished or time.time()) - self.started
-        limit = self.request.time_limit
+        info = self.summary
+        limit = info["time_limit"]
         return {
             "id": self.id,
             "status": self.status,
-            "instance": self.request.problem.name,
-            "solver": self.request.solver,
-            "objective": self.request.objective.name,
-            "num_tasks": self.request.problem.num_tasks,
+            "instance": info["instance"],
+            "solver": info["solver"],
+            "objective": info["objective"],
+            "num_tasks": info["num_tasks"],
             "created": self.created,
             "progress": {
                 "iteration": self.iteration,
@@ -286,7 +348,7 @@ class Job:
                 "time_limit_s": limit,
                 "fraction": None if elapsed is None else min(1.0, elapsed / limit),
             },
-            "warnings": list(self.request.warnings),
+            "warnings": list(info["warnings"]),
             "result": self.result,
             "error": self.error,
         }
@@ -295,12 +357,33 @@ class Job:
 class JobStore:
     """Jobs by id: started on a :class:`SolvePool`, cancelled on request, kept up to a cap."""
 
-    def __init__(self, pool: SolvePool, maps: dict[str, ServerMap], max_jobs: int) -> None:
+    def __init__(
+        self,
+        pool: SolvePool,
+        maps: dict[str, ServerMap],
+        max_jobs: int,
+        max_kept_tasks: int = 20_000,
+    ) -> None:
         self._pool = pool
         self._maps = maps
         self._max_jobs = max_jobs
+        self._max_kept_tasks = max_kept_tasks
+        self._kept_tasks = 0  # tasks in the plans of the finished jobs kept
         self._jobs: OrderedDict[str, Job] = OrderedDict()
         self._lock = threading.Lock()
+
+    def _forget_old_results(self) -> None:
+        """Forget finished jobs, oldest first, while their plans hold too many tasks.
+
+        A plan of 1000 tasks is about a megabyte of JSON-like objects; the
+        count cap alone (``max_jobs``) would let 1000 of them stay resident.
+        The job just finished is kept whatever its size.
+        """
+        while self._kept_tasks > self._max_kept_tasks:
+            finished = [k for k, j in self._jobs.items() if j.is_finished]
+            if len(finished) <= 1:
+                return
+            self._kept_tasks -= self._jobs.pop(finished[0]).kept_tasks
 
     def submit(self, request: SolveRequest) -> Job:
         """Queue a job (503 if the pool's queue or this store is full)."""
@@ -321,7 +404,7 @@ class JobStore:
             oldest = next((k for k, j in self._jobs.items() if j.is_finished), None)
             if oldest is None:
                 raise queue_full(f"{len(self._jobs)} jobs are unfinished; retry later")
-            del self._jobs[oldest]
+            self._kept_tasks -= self._jobs.pop(oldest).kept_tasks
 
     def get(self, job_id: str) -> Job:
         """The job ``job_id`` (404 if unknown or forgotten)."""
@@ -343,6 +426,7 @@ class JobStore:
             if job.status == "queued" and job.future is not None and job.future.cancel():
                 job.status = "cancelled"
                 job.finished = time.time()
+                job.request = None
         return job
 
     def cancel_all(self) -> None:
@@ -356,6 +440,7 @@ class JobStore:
         with self._lock:
             if job.cancel_requested:
                 job.status, job.finished = "cancelled", time.time()
+                job.request = None
                 return
             job.status, job.started = "running", time.time()
 
@@ -370,8 +455,11 @@ class JobStore:
                     budget.request_stop()
             return budget
 
+        request = job.request
+        if request is None:  # cannot happen: a job is run once, before it is finished
+            raise RuntimeError(f"job {job.id} has no request")
         try:
-            plan = run_solve(job.request, self._maps, budget_for)
+            plan = run_solve(request, self._maps, budget_for)
         except RequestError as exc:
             outcome: tuple[str, dict[str, Any] | None, dict[str, str] | None] = (
                 "failed",
@@ -387,6 +475,13 @@ class JobStore:
             job.status, job.result, job.error = outcome
             job.finished = time.time()
             job.budget = None
+            job.request = None  # the instance is not needed any more: free it
+            job.kept_tasks = job.summary["num_tasks"] if job.result is not None else 0
+            self._kept_tasks += job.kept_tasks
+            self._forget_old_results()
+        del request
+        if job.summary["num_tasks"] >= BIG_TASKS:
+            release_memory()
 
     def counts(self) -> dict[str, int]:
         """Number of jobs in each state."""
