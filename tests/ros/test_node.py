@@ -5,8 +5,10 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from typing import Any
 
 import pytest
+from hostile import raw_json
 from ros_helpers import ROBOTS, TASKS, Fleet, Ros, ros_or_skip, visits
 
 ros_or_skip()
@@ -192,3 +194,66 @@ def test_on_a_map_paths_go_around_obstacles(ros: Ros) -> None:
             space.is_free(x0 + (x1 - x0) * i / k, y0 + (y1 - y0) * i / k) for i in range(k + 1)
         )
     assert n.settings.map == "default"
+
+
+#: Hostile values for every field of a task request (issue 25): huge and edge numbers,
+#: NaN, lone surrogates, digits of other scripts, long strings.
+HOSTILE = [10**400, 1e308, math.nan, "\ud800", "a\udfffb", "١٢", "x" * 300, [10**400]]
+
+
+def test_hostile_messages_on_every_topic_leave_the_node_planning(
+    ros: Ros, node: DispatcherNode
+) -> None:
+    """Hostile requests, statuses and poses are refused one by one; a valid request is planned.
+
+    Every task request with a hostile field is answered with an error (a valid
+    Unicode id such as '١٢' is accepted), statuses and poses are ignored with a
+    log line, the node never stops spinning, and a valid request sent after
+    them all is planned.
+    """
+    from geometry_msgs.msg import PoseStamped
+
+    from mrta.ros.convert import pose_stamped
+
+    fleet = Fleet(ros)
+    assert fleet.located()
+    sent: list[str] = []
+    fields = ["task_id", "pickup", "dropoff", "skills", "pickup_service", "dropoff_service"]
+    for field in fields:
+        for k, value in enumerate(HOSTILE):
+            tid = f"h{len(sent)}"
+            data: dict[str, Any] = {"task_id": tid, "pickup": [1, 1], "dropoff": [2, 2]}
+            data[field] = value
+            if field in ("pickup", "dropoff") and k % 2:
+                data[field] = [value, 1]  # inside the point as well as instead of it
+            fleet.requests.publish(String(data=raw_json(data).decode()))
+            sent.append(tid)
+    for text in ('{"task_id": "n", "pickup": [1' + "0" * 5000 + ', 1], "dropoff": [2, 2]}',
+                 '{"task_id": "\\ud800\\udc00x", "pickup": [1, 1], "dropoff": [2, 2]}',
+                 "[" * 5000, '"\\ud800"', "\x00"):  # fmt: skip
+        fleet.requests.publish(String(data=text))
+    for robot in ROBOTS:
+        for value in HOSTILE:
+            for status in ({"event": value}, {"event": "delivered", "task": value},
+                           {"event": "recovered", "position": [value, 1.0]}):  # fmt: skip
+                fleet.status[robot].publish(String(data=raw_json(status).decode()))
+    pose_pub = ros.publisher(PoseStamped, "/r1/pose")
+    amcl_pub = ros.publisher(PoseWithCovarianceStamped, "/r2/amcl_pose")
+    for value in (math.inf, -math.inf, math.nan, 1e308, -1e308, 1e20):
+        pose_pub.publish(pose_stamped(value, 1.0, 0.0, "map", ros.probe.get_clock().now().to_msg()))
+        msg = PoseWithCovarianceStamped()
+        msg.header.frame_id = "map"
+        msg.pose.pose.position.x, msg.pose.pose.position.y = 1.0, value
+        amcl_pub.publish(msg)
+    fleet.request("ok1", *TASKS["t1"])
+    assert ros.wait(lambda: "ok1" in fleet.answers() and fleet.covered({"ok1"}))
+    answers = fleet.answers()
+    assert answers["ok1"]["accepted"] and answers["ok1"]["error"] is None
+    refused = [t for t in sent if t in answers]
+    assert len(refused) >= len(sent) - len(HOSTILE)  # task_id probes answer under that id
+    assert not any(answers[t]["accepted"] for t in refused)
+    errors = [answers[t]["error"] for t in refused]
+    assert all(e and "\n" not in e and len(e) < 600 for e in errors)
+    assert answers.get("١٢", {}).get("accepted") is True  # valid Unicode is not refused
+    positions = {r["id"]: r["position"] for r in node.dispatcher.state()["robots"]}
+    assert all(abs(c) <= 1e7 for xy in positions.values() for c in xy)
