@@ -55,6 +55,11 @@ BAD_FILES = {
     "speed_denormal.json": ["robot 'r0'", "speed", "positive"],
     "ready_too_large.json": ["robot 'r0'", "ready", "at most"],
     "nested_deep.json": ["nested more than 32 levels"],
+    "task_id_surrogate.json": ["tasks[0]: 'id'", "valid Unicode", "'t\\ud800'"],
+    "robot_id_surrogate.json": ["robots[0]: 'id'", "valid Unicode", "'\\udfff'"],
+    "name_surrogate.json": ["instance 'name'", "lone surrogate at character 5"],
+    "skill_surrogate.json": ["robot 'r0': skill", "valid Unicode"],
+    "robot_id_too_long.json": ["robots[0]: 'id'", "300 characters long, more than 256"],
 }
 
 

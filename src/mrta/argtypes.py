@@ -11,11 +11,15 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from mrta.limits import MAX_INT_DIGITS, short_repr
+
 if TYPE_CHECKING:
     from mrta.objectives import Objective
 
 
 def _number(text: str) -> float:
+    if not text.isascii():  # float() also reads '١٫٥'
+        raise argparse.ArgumentTypeError(f"{short_repr(text)} is not a number")
     try:
         value = float(text)
     except ValueError:
@@ -45,10 +49,15 @@ def int_at_least(low: int) -> Callable[[str], int]:
     """A parser of integers >= ``low``."""
 
     def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        digits = text.strip().removeprefix("-").removeprefix("+")
+        # ASCII digits only: int() also reads '١٢' as 12; at most 18: below 2**63
+        if not (digits.isascii() and digits.isdigit()):
+            raise argparse.ArgumentTypeError(f"{short_repr(text)} is not an integer")
+        if len(digits) > MAX_INT_DIGITS:
+            raise argparse.ArgumentTypeError(
+                f"{short_repr(text)} has more than {MAX_INT_DIGITS} digits"
+            )
+        value = int(text)
         if value < low:
             raise argparse.ArgumentTypeError(f"must be >= {low}, got {text!r}")
         return value
