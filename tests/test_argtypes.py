@@ -29,6 +29,10 @@ def test_numbers_in_range_are_accepted() -> None:
         (non_negative_int, "-1"),
         (non_negative_int, "1.5"),
         (int_at_least(1), "0"),
+        (non_negative_int, "١٢"),  # int() reads it as 12
+        (non_negative_int, "²"),
+        (non_negative_int, "9" * 19),
+        (positive_float, "١٫٥"),
     ],
 )
 def test_out_of_range_or_malformed_values_are_argument_errors(parse, text: str) -> None:  # type: ignore[no-untyped-def]

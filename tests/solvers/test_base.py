@@ -86,6 +86,12 @@ def test_make_params_converts_strings_by_field_type() -> None:
         ({"count": "1.5"}, r"'count': '1.5' is not a valid int"),
         ({"flag": "maybe"}, r"'flag': 'maybe' is not a valid bool"),
         ({"rate": "2"}, r"'rate' must lie in \(0, 1\), got 2.0; valid parameters"),
+        ({"count": "١٢"}, r"'count': '١٢' is not a valid int"),
+        ({"count": 10**400}, r"'count' must be an integer .* got an integer of 401 digits"),
+        ({"count": 2**63}, r"'count' must be an integer from -\(2\*\*63 - 1\) to 2\*\*63 - 1"),
+        ({"count": 1e308}, r"'count' must be an integer from"),
+        ({"rate": 10**400}, r"'rate': an integer of 401 digits is too large for a float"),
+        ({"c" * 5000: 1}, r"unknown parameter 'cccccccccccccccccccc'\.\.\."),
     ],
 )
 def test_bad_parameters_name_the_valid_ones(overrides: dict[str, str], message: str) -> None:
