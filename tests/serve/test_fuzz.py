@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from typing import Any
+from urllib.parse import quote
 
 import pytest
 from fastapi.testclient import TestClient
@@ -288,7 +289,8 @@ def test_fleets_take_any_hostile_value(client: TestClient, field: str, value: An
     _check(client.patch(f"/fleets/{fleet}", content=raw_json({field: value}), headers=headers))
     task = {"pickup": [1.0, 1.0], "dropoff": [2.0, 2.0], "id": value}
     _check(client.post(f"/fleets/{fleet}/tasks", content=raw_json(task), headers=headers))
-    _check(client.post(f"/fleets/{fleet}/robots/{value!s:.50}/fail"))
+    robot = quote(str(value)[:50].encode("utf-8", "surrogatepass"), safe="")  # raw bytes
+    _check(client.post(f"/fleets/{fleet}/robots/{robot}/fail"))
 
 
 @HOSTILE_FUZZ
