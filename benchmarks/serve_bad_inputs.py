@@ -50,7 +50,8 @@ def _task(**extra: Any) -> list[dict[str, Any]]:
 
 Make = Callable[[Any], tuple[str, str, Any]]
 BODY_PROBES: list[tuple[str, Make, str, list[Any]]] = [
-    ("/solve time_limit", lambda v: ("POST", "/solve", _solve(time_limit=v)), "time_limit", NUMBERS),
+    ("/solve time_limit", lambda v: ("POST", "/solve", _solve(time_limit=v)), "time_limit",
+     NUMBERS),
     ("/jobs time_limit", lambda v: ("POST", "/jobs", _solve(time_limit=v)), "time_limit", NUMBERS),
     ("/solve seed", lambda v: ("POST", "/solve", _solve(seed=v)), "seed", NUMBERS),
     ("/solve params.ants", lambda v: ("POST", "/solve", _solve(solver="aco", params={"ants": v})),
