@@ -292,7 +292,8 @@ def _check_keys(data: Mapping[str, Any], allowed: set[str], where: str) -> None:
     unknown = sorted(set(data) - allowed)
     if unknown:
         warnings.warn(
-            f"{where}: ignoring unknown key(s) {', '.join(map(repr, unknown))}",
+            f"{where}: ignoring unknown key(s) {', '.join(map(short_repr, unknown[:10]))}"
+            + (f" and {len(unknown) - 10} more" if len(unknown) > 10 else ""),
             MrtaWarning,
             stacklevel=3,
         )
