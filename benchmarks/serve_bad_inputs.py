@@ -7,7 +7,8 @@ lone surrogates (``"\\ud800"``, sent as JSON escapes), digits of other
 scripts (``²``, ``١٢``), 5000-digit and 300-character strings. After each
 answer it asks ``GET /health``. The floors (issue 25): every probe is a
 4xx JSON error whose detail names the field; no answer is a 500; ``/health``
-is 200 after each. Prints one row per field and a summary.
+is 200 after each. Prints one row per field and a summary (status 599: the
+server closed the connection without an answer).
 
 Usage::
 
@@ -111,6 +112,19 @@ def main() -> None:
                 statuses = sorted({s for s, _ in answers})
                 rows.append((name, len(answers), statuses, ok_named, answers[0][1][:70]))
 
+            def ask(method: str, path: str, **options: Any) -> tuple[int, str]:
+                """Status and detail; 599 where the server closed the connection instead."""
+                try:
+                    r = http.request(method, path, **options)
+                except httpx.TransportError as exc:
+                    return 599, f"no answer: {exc}"
+                if r.status_code < 400:
+                    return r.status_code, ""
+                try:
+                    return r.status_code, str(r.json().get("detail", ""))
+                except ValueError:
+                    return r.status_code, r.text[:70]
+
             def health() -> None:
                 nonlocal health_bad
                 health_bad += http.get("/health").status_code != 200
@@ -119,22 +133,20 @@ def main() -> None:
                 answers = []
                 for v in values:
                     method, path, body = make(v)
-                    r = http.request(
-                        method,
-                        path.format(fleet=fleet),
-                        content=json.dumps(body).encode(),  # surrogates as \\ud800 escapes
-                        headers={"Content-Type": "application/json"},
+                    answers.append(
+                        ask(
+                            method,
+                            path.format(fleet=fleet),
+                            content=json.dumps(body).encode(),  # surrogates as \\ud800 escapes
+                            headers={"Content-Type": "application/json"},
+                        )
                     )
-                    detail = r.json().get("detail", "") if r.status_code >= 400 else ""
-                    answers.append((r.status_code, detail))
                     health()
                 record(name, answers, word)
             for name, path, key in QUERY_PROBES:
                 answers = []
                 for v in QUERIES:
-                    r = http.get(path.format(fleet=fleet), params={key: v})
-                    detail = r.json().get("detail", "") if r.status_code >= 400 else ""
-                    answers.append((r.status_code, detail))
+                    answers.append(ask("GET", path.format(fleet=fleet), params={key: v}))
                     health()
                 record(name, answers, key)
     finally:
