@@ -127,7 +127,13 @@ def main() -> None:
 
             def health() -> None:
                 nonlocal health_bad
-                health_bad += http.get("/health").status_code != 200
+                for _ in range(2):  # a connection the server closed is opened again once
+                    try:
+                        health_bad += http.get("/health").status_code != 200
+                        return
+                    except httpx.TransportError:
+                        continue
+                health_bad += 1
 
             for name, make, word, values in BODY_PROBES:
                 answers = []
