@@ -8,7 +8,8 @@ scripts (``²``, ``١٢``), 5000-digit and 300-character strings. After each
 answer it asks ``GET /health``. The floors (issue 25): every probe is a
 4xx JSON error whose detail names the field; no answer is a 500; ``/health``
 is 200 after each. Prints one row per field and a summary (status 599: the
-server closed the connection without an answer).
+server closed the connection without an answer, or an accepted event stream
+sent nothing for 10 s).
 
 Usage::
 
@@ -152,7 +153,10 @@ def main() -> None:
             for name, path, key in QUERY_PROBES:
                 answers = []
                 for v in QUERIES:
-                    answers.append(ask("GET", path.format(fleet=fleet), params={key: v}))
+                    # 10 s: an event stream that was accepted sends a keep-alive only every 15 s
+                    answers.append(
+                        ask("GET", path.format(fleet=fleet), params={key: v}, timeout=10)
+                    )
                     health()
                 record(name, answers, key)
     finally:
