@@ -42,6 +42,7 @@ from mrta.dispatch import Dispatcher, Update
 from mrta.dispatch.run import RunResult
 from mrta.dispatch.scenario import DynamicInstance
 from mrta.errors import InputError, MrtaError, UnreachableError
+from mrta.limits import coordinate
 from mrta.problem import Point, Task
 from mrta.vda5050.fake_agv import DEFAULT_MAP_ID
 from mrta.vda5050.messages import (
@@ -454,8 +455,14 @@ class Master:
         pos = msg.get("agvPosition")
         point = None
         if pos is not None and pos.get("positionInitialized", False):
-            point = (float(pos["x"]), float(pos["y"]))
-            if v.position is not None and self.started:
+            try:  # the library's bounds: finite, at most 1e7 m (1e308 is finite)
+                x = coordinate(pos["x"], f"state of {v.serial}: agvPosition.x")
+                point = (x, coordinate(pos["y"], f"state of {v.serial}: agvPosition.y"))
+            except InputError as exc:
+                self.counts["refused"] += 1
+                self.log(f"ignored: {exc}")
+                point = None
+            if point is not None and v.position is not None and self.started:
                 v.distance_m += math.dist(v.position, point)
         if v.last_state_s is not None and v.state is not None and is_busy(v.state):
             v.busy_s += now - v.last_state_s

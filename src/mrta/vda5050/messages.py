@@ -25,6 +25,7 @@ from typing import Any
 
 from mrta.errors import InputError
 from mrta.io import no_duplicate_keys
+from mrta.limits import check_nesting
 
 #: The protocol version spoken here, and the major version in topics.
 VERSION = "2.1.0"
@@ -210,8 +211,11 @@ def parse_message(payload: bytes | str, kind: str, where: str) -> dict[str, Any]
         raise InputError(
             f"{where} is not valid JSON ({exc.msg} at column {exc.colno}): {shown!r}"
         ) from None
+    except ValueError as exc:  # an integer of more than 4300 digits
+        raise InputError(f"{where} is not valid JSON: {exc}") from None
     if not isinstance(data, dict):
         raise InputError(f"{where} must be a JSON object, got {type(data).__name__}")
+    check_nesting(data, where)  # as for files: depth, integers too large for a float
     version = data.get("version")
     if not (isinstance(version, str) and version.split(".")[0] == VERSION.split(".")[0]):
         raise InputError(
