@@ -85,6 +85,8 @@ def test_paused_is_an_action_status() -> None:
         (b'{"version": "1.1.0"}', "version '1.1.0' is not VDA 5050 2.x"),
         (b'{"version": "2.1.0"}', "breaks the state schema: $: 'headerId' is a required property"),
         (b'{"a": 1, "a": 2}', "appears twice"),
+        (b'{"version": "2.1.0", "headerId": 1' + b"0" * 400 + b"}", "headerId (an integer of 401"),
+        (b'{"headerId": 1' + b"0" * 5000 + b"}", "state of r0 is not valid JSON: Exceeds"),
     ],
 )
 def test_bad_messages_are_one_line_errors(payload: bytes, words: str) -> None:
