@@ -31,7 +31,6 @@ def test_numbers_in_range_are_accepted() -> None:
         (int_at_least(1), "0"),
         (non_negative_int, "١٢"),  # int() reads it as 12
         (non_negative_int, "²"),
-        (non_negative_int, "9" * 19),
         (positive_float, "١٫٥"),
     ],
 )
@@ -41,3 +40,10 @@ def test_out_of_range_or_malformed_values_are_argument_errors(parse, text: str) 
         parse(text)
     assert repr(text) in str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_an_integer_of_1001_digits_is_refused_in_one_short_line() -> None:
+    """More digits than any count or seed: refused before int() reads them, quoted short."""
+    with pytest.raises(argparse.ArgumentTypeError, match="has more than 1000 digits") as info:
+        non_negative_int("9" * 1001)
+    assert len(str(info.value)) < 100

@@ -11,7 +11,10 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from mrta.limits import MAX_INT_DIGITS, short_repr
+from mrta.limits import short_repr
+
+#: Most digits of an integer option (more is no count or seed; int() stops at 4300).
+_MAX_TEXT_DIGITS = 1000
 
 if TYPE_CHECKING:
     from mrta.objectives import Objective
@@ -50,12 +53,13 @@ def int_at_least(low: int) -> Callable[[str], int]:
 
     def parse(text: str) -> int:
         digits = text.strip().removeprefix("-").removeprefix("+")
-        # ASCII digits only: int() also reads '١٢' as 12; at most 18: below 2**63
+        # ASCII digits only: int() also reads '١٢' as 12; the command checks the range
+        # (a seed below 2**63), within a length int() can read
         if not (digits.isascii() and digits.isdigit()):
             raise argparse.ArgumentTypeError(f"{short_repr(text)} is not an integer")
-        if len(digits) > MAX_INT_DIGITS:
+        if len(digits) > _MAX_TEXT_DIGITS:
             raise argparse.ArgumentTypeError(
-                f"{short_repr(text)} has more than {MAX_INT_DIGITS} digits"
+                f"{short_repr(text)} has more than {_MAX_TEXT_DIGITS} digits"
             )
         value = int(text)
         if value < low:
