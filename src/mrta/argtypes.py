@@ -11,12 +11,19 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from mrta.limits import short_repr
+
+#: Most digits of an integer option (more is no count or seed; int() stops at 4300).
+_MAX_TEXT_DIGITS = 1000
+
 if TYPE_CHECKING:
     from mrta.comm import CommSpec
     from mrta.objectives import Objective
 
 
 def _number(text: str) -> float:
+    if not text.isascii():  # float() also reads '١٫٥'
+        raise argparse.ArgumentTypeError(f"{short_repr(text)} is not a number")
     try:
         value = float(text)
     except ValueError:
@@ -46,10 +53,16 @@ def int_at_least(low: int) -> Callable[[str], int]:
     """A parser of integers >= ``low``."""
 
     def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        digits = text.strip().removeprefix("-").removeprefix("+")
+        # ASCII digits only: int() also reads '١٢' as 12; the command checks the range
+        # (a seed below 2**63), within a length int() can read
+        if not (digits.isascii() and digits.isdigit()):
+            raise argparse.ArgumentTypeError(f"{short_repr(text)} is not an integer")
+        if len(digits) > _MAX_TEXT_DIGITS:
+            raise argparse.ArgumentTypeError(
+                f"{short_repr(text)} has more than {_MAX_TEXT_DIGITS} digits"
+            )
+        value = int(text)
         if value < low:
             raise argparse.ArgumentTypeError(f"must be >= {low}, got {text!r}")
         return value

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mrta.errors import InputError
+from mrta.limits import as_float, short_repr
 
 if TYPE_CHECKING:
     from mrta.costs import CostMatrices
@@ -39,6 +40,8 @@ if TYPE_CHECKING:
 
 #: The objective components, in the order used everywhere.
 COMPONENTS = ("distance", "makespan", "delivery")
+#: Largest weight of an objective component (larger ones only risk overflowing sums).
+MAX_WEIGHT = 1e6
 
 #: Relative tolerance under which two objective values count as equal.
 REL_TOL = 1e-9
@@ -73,16 +76,22 @@ class Objective:
             if key in self.weights:
                 w = self.weights[key]
                 if isinstance(w, bool) or not isinstance(w, (int, float, np.number)):
-                    raise InputError(f"objective weight of {key!r} must be a number, got {w!r}")
-                w = float(w)
+                    raise InputError(
+                        f"objective weight of {key!r} must be a number, got {short_repr(w)}"
+                    )
+                w = as_float(w, f"objective weight of {key!r}")
                 if not math.isfinite(w) or w < 0:
                     raise InputError(f"objective weight of {key!r} must be >= 0, got {w}")
+                if w > MAX_WEIGHT:
+                    raise InputError(
+                        f"objective weight of {key!r} must be at most {MAX_WEIGHT:g}, got {w:g}"
+                    )
                 if w > 0:
                     clean[key] = w
         unknown = sorted(set(self.weights) - set(COMPONENTS))
         if unknown:
             raise InputError(
-                f"unknown objective {unknown[0]!r}; choose from {', '.join(COMPONENTS)} "
+                f"unknown objective {short_repr(unknown[0])}; choose from {', '.join(COMPONENTS)} "
                 "or weights such as distance=1,makespan=0.5"
             )
         if not clean:
@@ -149,7 +158,7 @@ def parse_objective(spec: str | Objective | Mapping[str, float] | None) -> Objec
     if isinstance(spec, Mapping):
         return Objective(dict(spec))
     if not isinstance(spec, str):
-        raise InputError(f"objective must be a name or weights, got {spec!r}")
+        raise InputError(f"objective must be a name or weights, got {short_repr(spec)}")
     text = spec.strip()
     if not text:
         raise InputError("objective is empty; choose from " + ", ".join(COMPONENTS))
@@ -160,14 +169,17 @@ def parse_objective(spec: str | Objective | Mapping[str, float] | None) -> Objec
         name, sep, value = part.partition("=")
         name = name.strip()
         if not sep:
-            raise InputError(f"objective {spec!r}: write weights as name=number, got {part!r}")
+            raise InputError(
+                f"objective {short_repr(spec)}: write weights as name=number, "
+                f"got {short_repr(part)}"
+            )
         if name in weights:
-            raise InputError(f"objective {spec!r}: {name!r} is given twice")
+            raise InputError(f"objective {short_repr(spec)}: {short_repr(name)} is given twice")
         try:
             weights[name] = float(value)
         except ValueError:
             raise InputError(
-                f"objective {spec!r}: weight {value.strip()!r} is not a number"
+                f"objective {short_repr(spec)}: weight {short_repr(value.strip())} is not a number"
             ) from None
     return Objective(weights)
 

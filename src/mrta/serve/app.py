@@ -28,6 +28,7 @@ from swagger_ui_bundle import swagger_ui_path
 from mrta import __version__
 from mrta.dispatch import POLICIES
 from mrta.generate import paper_scenario
+from mrta.limits import loggable
 from mrta.objectives import COMPONENTS
 from mrta.paths import plan_waypoints
 from mrta.plan import plan_from_dict
@@ -43,6 +44,7 @@ from mrta.serve.requests import (
     parse_map_name,
     parse_problem,
     parse_solve_request,
+    query_int,
 )
 from mrta.serve.schemas import (
     FleetBody,
@@ -52,7 +54,16 @@ from mrta.serve.schemas import (
     WaypointsBody,
     request_body,
 )
-from mrta.serve.service import JobStore, ServerMap, SolvePool, load_maps, run_solve
+from mrta.serve.service import (
+    BIG_TASKS,
+    JobStore,
+    ServerMap,
+    SolvePool,
+    load_maps,
+    process_memory,
+    releasing,
+    run_solve,
+)
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS
 from mrta.store import Store
 
@@ -118,8 +129,16 @@ def _token_of(scope: Scope) -> tuple[str | None, bool]:
     return None, False
 
 
+class ErrorResponse(JSONResponse):
+    """A JSON error, written in ASCII: whatever a detail quotes, the answer can be encoded."""
+
+    def render(self, content: Any) -> bytes:
+        """``content`` as compact ASCII JSON."""
+        return json.dumps(content, ensure_ascii=True, separators=(",", ":")).encode("ascii")
+
+
 def _error_response(err: RequestError) -> JSONResponse:
-    return JSONResponse(err.body(), status_code=err.status, headers=err.headers)
+    return ErrorResponse(err.body(), status_code=err.status, headers=err.headers)
 
 
 _STATUS_CODES = {
@@ -262,8 +281,8 @@ def create_app(
             detail = f"no such endpoint: {request.method} {request.url.path}"
         elif exc.status_code == 405:
             detail = f"{request.method} is not allowed on {request.url.path}"
-        return JSONResponse(
-            {"error": code, "detail": str(detail)},
+        return ErrorResponse(
+            {"error": code, "detail": loggable(detail)},
             status_code=exc.status_code,
             headers=getattr(exc, "headers", None),
         )
@@ -276,8 +295,8 @@ def create_app(
 
     @app.exception_handler(Exception)
     async def on_unexpected(request: Request, exc: Exception) -> Response:
-        return JSONResponse(
-            {"error": "internal_error", "detail": f"{type(exc).__name__}: {exc}"},
+        return ErrorResponse(
+            {"error": "internal_error", "detail": loggable(f"{type(exc).__name__}: {exc}")},
             status_code=500,
         )
 
@@ -297,6 +316,7 @@ def create_app(
             "fleets": len(fleets),
             "store": None if store is None else str(store.path),
             "restored": {**fleets.restored, **jobs.restored},
+            "memory": process_memory(),
         }
 
     @app.get("/info", tags=["service"], summary="Solvers, maps and limits of this server")
@@ -348,12 +368,7 @@ def create_app(
         """
         q = request.query_params
         check_fields(q, ("tasks", "seed", "map", "token"), "query")
-        counts = {}
-        for key, default in (("tasks", 10), ("seed", 0)):
-            text = q.get(key, str(default))
-            if not text.isdigit():
-                raise invalid(f"{key} must be an integer >= 0, got {text!r}")
-            counts[key] = int(text)
+        counts = {key: query_int(q, key, default) for key, default in (("tasks", 10), ("seed", 0))}
         if counts["tasks"] > config.max_tasks:
             raise too_large(f"tasks {counts['tasks']} exceeds this server's {config.max_tasks}")
         name = parse_map_name(q.get("map"), map_names)
@@ -380,7 +395,8 @@ def create_app(
         req = parse_solve_request(
             await read_body(request, config.max_body_bytes), config, map_names
         )
-        plan = await in_pool(lambda: run_solve(req, maps))
+        big = req.problem.num_tasks >= BIG_TASKS
+        plan = await in_pool(lambda: releasing(big, lambda: run_solve(req, maps)))
         return JSONResponse(plan, headers=_warnings_header(req.warnings))
 
     @app.post(
@@ -412,7 +428,8 @@ def create_app(
                 }
             }
 
-        result: dict[str, Any] = await in_pool(compute)
+        big = problem.num_tasks >= BIG_TASKS
+        result: dict[str, Any] = await in_pool(lambda: releasing(big, compute))
         return result
 
     # --- jobs -----------------------------------------------------------------------
@@ -559,12 +576,10 @@ def create_app(
         the shift runs. ``?limit=N`` ends the stream after N events.
         """
         fleet = fleet_of(fleet_id)
-        text = request.query_params.get("limit")
-        if text is not None and not text.isdigit():
-            raise invalid(f"limit must be an integer >= 0, got {text!r}")
-        limit = None if text is None else int(text)
+        check_fields(request.query_params, ("limit", "token"), "query")
+        limit = query_int(request.query_params, "limit", -1)
         return StreamingResponse(
-            _event_stream(fleet, request, limit),
+            _event_stream(fleet, request, None if limit < 0 else limit),
             media_type="text/event-stream",
             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
         )

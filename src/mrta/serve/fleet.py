@@ -16,17 +16,18 @@ import threading
 import time
 import uuid
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from mrta.dispatch import POLICIES, Dispatcher, KinematicFleet
 from mrta.errors import InputError
 from mrta.generate import PAPER_STARTS
+from mrta.limits import bounded_float, format_bytes, short_repr
 from mrta.objectives import parse_objective
 from mrta.problem import DEFAULT_SPEED_MPS, Problem, Robot, Task, problem_from_dict, problem_to_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import invalid, not_found, queue_full, too_large
-from mrta.serve.requests import check_fields, library_errors, parse_map_name
+from mrta.serve.requests import check_fields, library_errors, parse_map_name, seconds_option
 from mrta.serve.service import ServerMap
 from mrta.store import Store, StoredFleet, StoreError
 
@@ -54,17 +55,31 @@ def _paper_robots() -> list[dict[str, Any]]:
 
 
 def _speed(value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise invalid(f"speed must be a number of simulated seconds per second, got {value!r}")
-    if not 0 < value <= MAX_SPEED:
-        raise invalid(f"speed must lie in (0, {MAX_SPEED:g}], got {value}")
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise invalid(
+            f"speed must be a number of simulated seconds per second, got {short_repr(value)}"
+        )
+    with library_errors():
+        return bounded_float(value, "speed", low=0.0, high=MAX_SPEED, low_open=True)
+
+
+def field_bytes(server_map: ServerMap, num_tasks: int) -> int:
+    """Bytes of the distance fields a dispatcher on ``server_map`` keeps for ``num_tasks``.
+
+    One float64 field per task slot over the map's padded grid; slots grow by
+    doubling from 16 (:class:`mrta.dispatch.pointcosts.GeodesicCosts`).
+    """
+    rows, cols = server_map.grid.occupied.shape
+    slots = 16
+    while slots < num_tasks:
+        slots *= 2
+    return int(8 * slots * (rows + 2) * (cols + 2))
 
 
 def parse_task(data: Any, default_id: str) -> Task:
     """A task from JSON (``id`` optional), checked by :func:`mrta.problem_from_dict`."""
     if not isinstance(data, Mapping):
-        raise invalid(f"a task must be a JSON object, got {data!r}")
+        raise invalid(f"a task must be a JSON object, got {short_repr(data)}")
     check_fields(data, TASK_FIELDS, "task")
     entry = {**data, "id": default_id if data.get("id") is None else data["id"]}
     placeholder = {"id": "_", "start": [0.0, 0.0]}  # problem_from_dict needs a robot
@@ -119,10 +134,12 @@ class LiveFleet:
         speed: float = 10.0,
         max_tasks: int = 1000,
         store: Store | None = None,
+        reserve: Callable[[LiveFleet, int], None] | None = None,
     ) -> None:
         self.id = fleet_id
         self.map = server_map
         self.store = store
+        self._reserve = reserve
         self._spec = {
             "robots": problem_to_dict(Problem(tuple(robots), ()))["robots"],
             "map": None if server_map is None else server_map.name,
@@ -161,6 +178,7 @@ class LiveFleet:
         self._wall: float | None = None
         self._lock = threading.RLock()
         self._num_added = 0
+        self.num_tasks = 0  # released so far
         self._events: list[dict[str, Any]] = []
         self._legs: OrderedDict[tuple[Point, Point], list[list[float]]] = OrderedDict()
         self._snapshot: tuple[int, dict[str, Any]] | None = None
@@ -245,6 +263,17 @@ class LiveFleet:
             self.store.save_fleet(self.id, STORE_KIND, self._spec, self.stored_state())
             self._saved_at = time.monotonic()
 
+    # --- memory -----------------------------------------------------------------------
+    def set_reserve(self, reserve: Callable[[LiveFleet, int], None]) -> None:
+        """Ask ``reserve(self, num_tasks)`` for room before tasks are released."""
+        self._reserve = reserve
+
+    def field_bytes(self, num_tasks: int | None = None) -> int:
+        """Bytes of the distance fields the dispatcher holds for ``num_tasks`` tasks
+        (default: those released so far); 0 without a map."""
+        n = self.num_tasks if num_tasks is None else num_tasks
+        return 0 if self.map is None else field_bytes(self.map, n)
+
     # --- events -----------------------------------------------------------------------
     def release(self, tasks: list[Any]) -> dict[str, Any]:
         """Release tasks (JSON) now; the dispatcher plans them (or rejects each with why)."""
@@ -253,9 +282,12 @@ class LiveFleet:
             taken = {t["id"] for t in self.dispatcher.state()["tasks"]}
             if len(taken) + len(tasks) > self.max_tasks:
                 raise too_large(
-                    f"the fleet has {len(taken)} tasks; this server keeps at most "
-                    f"{self.max_tasks} per fleet (--max-tasks)"
+                    f"releasing {len(tasks)} tasks would give the fleet "
+                    f"{len(taken) + len(tasks)} tasks (it has {len(taken)}); this server "
+                    f"keeps at most {self.max_tasks} per fleet (--max-tasks)"
                 )
+            if self._reserve is not None:
+                self._reserve(self, len(taken) + len(tasks))
             for data in tasks:
                 while f"c{self._num_added + 1}" in taken:
                     self._num_added += 1
@@ -264,6 +296,7 @@ class LiveFleet:
                 parsed.append(task)
             with library_errors():
                 update = self.dispatcher.release_many(parsed, self.time)
+            self.num_tasks = len(taken)
             self._changed()
             self.save()
             return {
@@ -302,7 +335,7 @@ class LiveFleet:
             speed = _speed(changes["speed"]) if "speed" in changes else self.speed
             running = changes.get("running", self.running)
             if not isinstance(running, bool):
-                raise invalid(f"running must be true or false, got {running!r}")
+                raise invalid(f"running must be true or false, got {short_repr(running)}")
             if "objective" in changes:
                 self._set_objective(changes["objective"])
             self.speed = speed
@@ -467,7 +500,7 @@ class LiveFleet:
 
     def _check_robot(self, rid: str) -> None:
         if rid not in self.executor.positions():
-            raise not_found(f"fleet {self.id!r} has no robot {rid!r}")
+            raise not_found(f"fleet {self.id!r} has no robot {short_repr(rid)}")
 
     def _changed(self) -> None:
         self.version += 1
@@ -503,6 +536,8 @@ class FleetStore:
             fleet = LiveFleet.restore(
                 stored, self._maps, max_tasks=self._config.max_tasks, store=self._store
             )
+            fleet.num_tasks = stored.num_tasks  # its fields count against --max-fleet-mb
+            fleet.set_reserve(lambda f, n: self._reserve(f, f.field_bytes(n)))
             self._fleets[fleet.id] = fleet
             self.restored["fleets"] += 1
             self.restored["tasks"] += stored.num_tasks
@@ -524,6 +559,11 @@ class FleetStore:
         raw_tasks = body.get("tasks", [])
         if not isinstance(raw_tasks, list):
             raise invalid("fleet 'tasks' must be a list of tasks")
+        if len(raw_tasks) > config.max_tasks:
+            raise too_large(
+                f"the fleet has {len(raw_tasks)} tasks; this server keeps at most "
+                f"{config.max_tasks} per fleet (--max-tasks)"
+            )
 
         with library_errors():
             robots = list(problem_from_dict({"robots": raw_robots, "tasks": []}).robots)
@@ -532,25 +572,24 @@ class FleetStore:
                     self._maps[name].space.check_point(r.start, f"robot {r.id!r}: start")
         with library_errors():
             objective = parse_objective(body.get("objective", "delivery")).name
-        budget = body.get("replan_budget", 0.2)
-        if isinstance(budget, (int, float)) and budget > config.max_time_limit:
-            raise invalid(
-                f"replan_budget {budget:g} s exceeds this server's limit of "
-                f"{config.max_time_limit:g} s (--max-time-limit)"
-            )
+        budget = seconds_option(body.get("replan_budget", 0.2), "replan_budget", config)
         policy = body.get("policy", "replan")
         if not isinstance(policy, str) or policy not in POLICIES:
-            raise invalid(f"unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
+            raise invalid(f"unknown policy {short_repr(policy)}; choose from {', '.join(POLICIES)}")
+        server_map = None if name is None else self._maps[name]
+        if server_map is not None:
+            self._reserve(None, field_bytes(server_map, len(raw_tasks)))
         fleet = LiveFleet(
             uuid.uuid4().hex[:12],
             robots,
-            None if name is None else self._maps[name],
+            server_map,
             objective=objective,
             policy=policy,
             seed=body.get("seed", 0),
             replan_budget=budget,
             speed=_speed(body.get("speed", 10.0)),
             max_tasks=config.max_tasks,
+            reserve=lambda f, n: self._reserve(f, f.field_bytes(n)),
         )
         if raw_tasks:
             fleet.release(raw_tasks)
@@ -565,6 +604,35 @@ class FleetStore:
                 self._fleets.pop(fleet.id, None)
             raise
         return fleet
+
+    def _reserve(self, fleet: LiveFleet | None, needed: int) -> None:
+        """Make room for ``fleet`` (``None``: a new one) to hold ``needed`` bytes of fields.
+
+        Idle fleets (paused, nobody watching), least recently used first, are
+        forgotten until the fields of all fleets fit in ``max_fleet_mb``;
+        413 if they cannot.
+        """
+        budget = self._config.max_fleet_mb * 1_000_000
+        with self._lock:
+            while True:
+                others = [f for f in self._fleets.values() if f is not fleet]
+                held = sum(f.field_bytes() for f in others)
+                if held + needed <= budget:
+                    return
+                idle = [f for f in others if not f.running and f.subscribers == 0]
+                idle = [f for f in idle if f.field_bytes() > 0]
+                if not idle:
+                    break
+                gone = min(idle, key=lambda f: f.touched).id
+                if self._store is not None:
+                    self._store.delete_fleet(gone)
+                del self._fleets[gone]
+        raise too_large(
+            f"the fleet's distance fields would need {format_bytes(needed)} of memory and "
+            f"the other fleets hold {format_bytes(held)}; this server's fleets may hold "
+            f"{format_bytes(budget)} (--max-fleet-mb): delete a fleet "
+            "(DELETE /fleets/{id}) or release fewer tasks"
+        )
 
     def _make_room(self) -> None:
         while len(self._fleets) >= self._max:
@@ -584,7 +652,7 @@ class FleetStore:
         with self._lock:
             fleet = self._fleets.get(fleet_id)
         if fleet is None:
-            raise not_found(f"unknown fleet {fleet_id!r}")
+            raise not_found(f"unknown fleet {short_repr(fleet_id)}")
         return fleet
 
     def delete(self, fleet_id: str) -> None:

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 
 from mrta.errors import InputError, MrtaError
+from mrta.limits import short_repr
 from mrta.maps import FreeSpace, OccupancyGrid, as_free_space, load_map
 from mrta.problem import problem_to_dict
 from mrta.result import solve
@@ -147,6 +148,78 @@ def run_solve(
     return plan
 
 
+def process_memory() -> dict[str, float | None]:
+    """Resident memory of this process now and at its peak, in MiB (``None`` where unknown).
+
+    Read from ``/proc/self/status`` (Linux); elsewhere only the peak is known
+    (``resource.getrusage``).
+    """
+    now: float | None = None
+    peak: float | None = None
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    now = int(line.split()[1]) / 1024
+                elif line.startswith("VmHWM:"):
+                    peak = int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    if peak is None:
+        try:
+            import resource
+
+            peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
+        except (ImportError, OSError):
+            pass
+    return {
+        "rss_mib": None if now is None else round(now, 1),
+        "peak_rss_mib": None if peak is None else round(peak, 1),
+    }
+
+
+#: Work on this many tasks or more hands freed memory back to the system when it ends.
+BIG_TASKS = 200
+
+
+def release_memory() -> None:
+    """Hand freed heap memory back to the system (glibc's ``malloc_trim``; elsewhere nothing).
+
+    A solve or a path search at the caps allocates hundreds of megabytes in
+    many pieces; once freed, glibc keeps most of them mapped for reuse, so
+    the server's resident memory would stay at its peak. Called after such
+    work, in the thread that did it.
+    """
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
+
+
+def releasing(big: bool, fn: Callable[[], T]) -> T:
+    """``fn()``, then :func:`release_memory` if the work was ``big`` (also when it failed)."""
+    try:
+        return fn()
+    finally:
+        if big:
+            release_memory()
+
+
+_TRIM: list[Any] = []
+
+
+def _malloc_trim() -> Any:
+    if not _TRIM:
+        try:
+            import ctypes
+            import ctypes.util
+
+            name = ctypes.util.find_library("c")
+            _TRIM.append(getattr(ctypes.CDLL(name), "malloc_trim", None) if name else None)
+        except (OSError, AttributeError):
+            _TRIM.append(None)
+    return _TRIM[0]
+
+
 def warm_up() -> None:
     """Load every solver's compiled code, so that no request's time limit pays for it."""
     for name in SOLVERS:
@@ -234,10 +307,15 @@ def request_to_dict(request: SolveRequest) -> dict[str, Any]:
 
 @dataclass
 class Job:
-    """One asynchronous solve and what is known of it."""
+    """One asynchronous solve and what is known of it.
+
+    Once the job is finished its ``request`` (the instance) is dropped: a
+    finished job keeps only what :meth:`to_dict` shows, so that the jobs a
+    server keeps hold their plans, not their instances as well.
+    """
 
     id: str
-    request: SolveRequest
+    request: SolveRequest | None
     status: str = "queued"
     created: float = field(default_factory=time.time)
     started: float | None = None
@@ -250,6 +328,20 @@ class Job:
     cancel_requested: bool = False
     interrupt_requested: bool = False
     future: Future[None] | None = None
+    summary: dict[str, Any] = field(default_factory=dict)
+    kept_tasks: int = 0  # tasks of the plan kept in ``result``, for the store's bound
+
+    def __post_init__(self) -> None:
+        req = self.request
+        if req is not None and not self.summary:
+            self.summary = {
+                "instance": req.problem.name,
+                "solver": req.solver,
+                "objective": req.objective.name,
+                "num_tasks": req.problem.num_tasks,
+                "time_limit": req.time_limit,
+                "warnings": list(req.warnings),
+            }
 
     @property
     def is_finished(self) -> bool:
@@ -261,14 +353,15 @@ class Job:
         elapsed = None
         if self.started is not None:
             elapsed = (self.finished or time.time()) - self.started
-        limit = self.request.time_limit
+        info = self.summary
+        limit = info["time_limit"]
         return {
             "id": self.id,
             "status": self.status,
-            "instance": self.request.problem.name,
-            "solver": self.request.solver,
-            "objective": self.request.objective.name,
-            "num_tasks": self.request.problem.num_tasks,
+            "instance": info["instance"],
+            "solver": info["solver"],
+            "objective": info["objective"],
+            "num_tasks": info["num_tasks"],
             "created": self.created,
             "progress": {
                 "iteration": self.iteration,
@@ -277,10 +370,16 @@ class Job:
                 "time_limit_s": limit,
                 "fraction": None if elapsed is None else min(1.0, elapsed / limit),
             },
-            "warnings": list(self.request.warnings),
+            "warnings": list(info["warnings"]),
             "result": self.result,
             "error": self.error,
         }
+
+
+def _drop_request(job: Job) -> None:
+    """Free a job's instance once it ended for good (an interrupted job may run again)."""
+    if job.status in ("done", "failed", "cancelled"):
+        job.request = None
 
 
 class JobStore:
@@ -288,7 +387,9 @@ class JobStore:
 
     With a ``store``, every change of a job's status is committed before it
     can be seen (before ``submit``/``cancel`` return, before a finished job
-    reads as finished).
+    reads as finished). Finished jobs are kept while their plans hold at most
+    ``max_kept_tasks`` tasks (oldest forgotten first, in the store too), and
+    a job that ended for good (done, failed, cancelled) drops its instance.
     """
 
     def __init__(
@@ -297,10 +398,13 @@ class JobStore:
         maps: dict[str, ServerMap],
         max_jobs: int,
         store: Store | None = None,
+        max_kept_tasks: int = 20_000,
     ) -> None:
         self._pool = pool
         self._maps = maps
         self._max_jobs = max_jobs
+        self._max_kept_tasks = max_kept_tasks
+        self._kept_tasks = 0  # tasks in the plans of the finished jobs kept
         self._jobs: OrderedDict[str, Job] = OrderedDict()
         self._lock = threading.Lock()
         self._store = store
@@ -311,6 +415,8 @@ class JobStore:
 
     def _save(self, job: Job, status: str | None = None) -> None:
         if self._store is not None:
+            if job.request is None:  # only a job that ended for good drops it, after its save
+                raise RuntimeError(f"job {job.id} ended already and cannot change")
             self._store.save_job(
                 job.id,
                 request_to_dict(job.request),
@@ -342,8 +448,13 @@ class JobStore:
                 job.status = "interrupted"
                 self._save(job)
                 self.restored["interrupted"] += 1
+            _drop_request(job)
+            job.kept_tasks = job.summary["num_tasks"] if job.result is not None else 0
+            self._kept_tasks += job.kept_tasks
             self._jobs[job.id] = job
             self.restored["jobs"] += 1
+        with self._lock:
+            self._forget_old_results()
 
     @staticmethod
     def _from_stored(stored: StoredJob, request: SolveRequest) -> Job:
@@ -354,6 +465,23 @@ class JobStore:
         if job.result is not None:
             job.best = job.result["objective"]["value"]
         return job
+
+    def _forget_old_results(self) -> None:
+        """Forget finished jobs, oldest first, while their plans hold too many tasks.
+
+        A plan of 1000 tasks is about a megabyte of JSON-like objects; the
+        count cap alone (``max_jobs``) would let 1000 of them stay resident.
+        The job just finished is kept whatever its size.
+        """
+        gone = []
+        while self._kept_tasks > self._max_kept_tasks:
+            finished = [k for k, j in self._jobs.items() if j.is_finished]
+            if len(finished) <= 1:
+                break
+            self._kept_tasks -= self._jobs.pop(finished[0]).kept_tasks
+            gone.append(finished[0])
+        if gone and self._store is not None:
+            self._store.delete_jobs(gone)
 
     def submit(self, request: SolveRequest) -> Job:
         """Queue a job (503 if the pool's queue or this store is full)."""
@@ -397,7 +525,7 @@ class JobStore:
             oldest = next((k for k, j in self._jobs.items() if j.is_finished), None)
             if oldest is None:
                 raise queue_full(f"{len(self._jobs)} jobs are unfinished; retry later")
-            del self._jobs[oldest]
+            self._kept_tasks -= self._jobs.pop(oldest).kept_tasks
             gone.append(oldest)
         if gone and self._store is not None:
             self._store.delete_jobs(gone)
@@ -407,7 +535,7 @@ class JobStore:
         with self._lock:
             job = self._jobs.get(job_id)
         if job is None:
-            raise not_found(f"unknown job {job_id!r}")
+            raise not_found(f"unknown job {short_repr(job_id)}")
         return job
 
     def cancel(self, job_id: str, *, interrupt: bool = False) -> Job:
@@ -428,6 +556,7 @@ class JobStore:
                 job.finished = time.time()
                 self._save(job, "interrupted" if interrupt else "cancelled")
                 job.status = "interrupted" if interrupt else "cancelled"
+                _drop_request(job)
         return job
 
     def cancel_all(self) -> None:
@@ -444,6 +573,7 @@ class JobStore:
                 ended = "interrupted" if job.interrupt_requested else "cancelled"
                 self._save(job, ended)
                 job.status = ended
+                _drop_request(job)
                 return
             job.started = time.time()
             self._save(job, "running")
@@ -460,8 +590,11 @@ class JobStore:
                     budget.request_stop()
             return budget
 
+        request = job.request
+        if request is None:  # cannot happen: a job is run once, before it is finished
+            raise RuntimeError(f"job {job.id} has no request")
         try:
-            plan = run_solve(job.request, self._maps, budget_for)
+            plan = run_solve(request, self._maps, budget_for)
         except RequestError as exc:
             outcome: tuple[str, dict[str, Any] | None, dict[str, str] | None] = (
                 "failed",
@@ -484,6 +617,14 @@ class JobStore:
                 outcome = ("failed", None, {"error": "internal_error", "detail": str(exc)})
                 job.result, job.error = None, outcome[2]
             job.status = outcome[0]
+            _drop_request(job)  # an interrupted job keeps it, to run again
+            kept = job.summary["num_tasks"] if job.result is not None else 0
+            self._kept_tasks += kept - job.kept_tasks  # a re-run replaces its old plan
+            job.kept_tasks = kept
+            self._forget_old_results()
+        del request
+        if job.summary["num_tasks"] >= BIG_TASKS:
+            release_memory()
 
     def counts(self) -> dict[str, int]:
         """Number of jobs in each state."""
