@@ -163,7 +163,8 @@ class SimulatedFleet:
                 d.delivered(a.rid, task, t)
                 events.append({"time": t, "robot": a.rid, "task": task, "type": "dropoff"})
             if a.mode == MOVING and t - a.last_progress > cfg.stuck_time:
-                self.stuck.append({"robot": a.rid, "time": t, "task": stop.task})
+                block = self._fleet.block_report(a.k, xy)
+                self.stuck.append({"robot": a.rid, "time": t, "task": stop.task, **block})
                 a.mode = "stuck"
                 d.fail(a.rid, t, (float(xy[a.k, 0]), float(xy[a.k, 1])))
             self._sync()

@@ -36,7 +36,7 @@ from mrta.problem import Problem
 from mrta.sim.config import SimConfig
 from mrta.sim.follower import Leg, drive_command
 from mrta.sim.result import RobotSimStats, SimEvent, SimResult
-from mrta.sim.traffic import MOVING, Agent, Fleet, passed
+from mrta.sim.traffic import MOVING, Agent, Fleet, describe_block, passed
 from mrta.sim.world import IrsimWorld, SimObstacles
 
 #: A path corner counts as passed within this distance (m): less than one step
@@ -258,6 +258,7 @@ def simulate(
             collisions=a.collisions,
             stuck=a.mode == "stuck",
             stuck_reason=a.stuck_reason,
+            stuck_block=a.stuck_block,
         )
         for a in agents
     }
@@ -422,14 +423,11 @@ def _drive(
         if t >= max_time - 1e-9:
             for a in agents:
                 if a.active:
-                    a.mode, a.stuck_reason = "stuck", f"time limit {max_time:.0f} s reached"
-                    a.completion = t
+                    _give_up(fleet, a, t, xy, f"time limit {max_time:.0f} s reached")
             break
         for a in agents:
             if a.mode == MOVING and t - a.last_progress > cfg.stuck_time + max_dwell:
-                a.mode = "stuck"
-                a.stuck_reason = f"no progress for {cfg.stuck_time + max_dwell:.0f} s"
-                a.completion = t
+                _give_up(fleet, a, t, xy, f"no progress for {cfg.stuck_time + max_dwell:.0f} s")
         commands, waiting = _traffic_commands(fleet, t, xy, yaw, cfg)
         for a in agents:
             if a.mode == "hold" and a.k not in waiting:
@@ -441,6 +439,13 @@ def _drive(
         contacts, run.collisions = _count_contacts(world, agents, contacts, run.collisions)
     run.t = step * dt
     return run
+
+
+def _give_up(fleet: Fleet, a: Agent, t: float, xy: np.ndarray, why: str) -> None:
+    """Report robot ``a`` stuck at time ``t``: why, and who kept it waiting where since when."""
+    block = fleet.block_report(a.k, xy)
+    a.mode, a.completion, a.stuck_block = "stuck", t, block
+    a.stuck_reason = f"{why}; {describe_block(block)}"
 
 
 def _count_contacts(

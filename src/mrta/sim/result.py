@@ -48,7 +48,13 @@ class RobotSimStats:
     collisions
         Contacts it started with other robots or obstacles (must be 0).
     stuck, stuck_reason
-        Whether it failed to finish, and why.
+        Whether it failed to finish, and why (with who kept it waiting).
+    stuck_block
+        For a stuck robot, who kept it waiting when it gave up
+        (:meth:`mrta.sim.traffic.Fleet.block_report`): ``at`` (its position),
+        ``since`` (when it started waiting, ``None`` if it was not waiting) and
+        ``blocked_by``, each blocker's ``robot``, ``mode``, ``at`` and the
+        robots it ``waits_for`` itself.
     """
 
     robot: str
@@ -65,6 +71,7 @@ class RobotSimStats:
     collisions: int = 0
     stuck: bool = False
     stuck_reason: str | None = None
+    stuck_block: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready fields."""
@@ -82,6 +89,7 @@ class RobotSimStats:
             "collisions": self.collisions,
             "stuck": self.stuck,
             "stuck_reason": self.stuck_reason,
+            "stuck_block": self.stuck_block,
         }
 
 
@@ -172,7 +180,7 @@ class SimResult:
 
     def summary(self) -> str:
         """One line: makespan, sum of completion times, distance, waits, collisions."""
-        stuck = f", STUCK: {' '.join(self.stuck)}" if self.stuck else ""
+        stuck = f", STUCK: {'; '.join(self._stuck_notes())}" if self.stuck else ""
         return (
             f"simulated: makespan {self.makespan:.1f} s (planned {self.planned_makespan:.1f}), "
             f"sum of completion times {self.sum_completion_times:.1f} s "
@@ -180,6 +188,23 @@ class SimResult:
             f"(planned {self.planned_distance:.2f}), waiting {self.waiting_time:.1f} s, "
             f"collisions {self.collisions}{stuck}; {self.wall_time_s:.2f} s wall time"
         )
+
+    def _stuck_notes(self) -> list[str]:
+        """Per stuck robot: its id, and who blocks it where since when, if anyone does."""
+        notes = []
+        for rid in self.stuck:
+            block = self.robots[rid].stuck_block
+            if block and block["blocked_by"]:
+                by = ", ".join(
+                    f"{b['robot']} ({b['mode']}) at ({b['at'][0]:.2f}, {b['at'][1]:.2f})"
+                    for b in block["blocked_by"]
+                )
+                x, y = block["at"]
+                since = f" since {block['since']:.1f} s" if block["since"] is not None else ""
+                notes.append(f"{rid} at ({x:.2f}, {y:.2f}) blocked by {by}{since}")
+            else:
+                notes.append(rid)
+        return notes
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: per-robot figures, fleet figures, settings and events."""

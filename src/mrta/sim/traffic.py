@@ -7,20 +7,38 @@ Each step, :meth:`Fleet.resolve` looks at the robots about to move:
   still this step.
 - **Break deadlocks.** When robots block each other in a ring (two head-on,
   or more at a crossing), the one of lowest priority (later in the
-  instance; a finished robot before any busy one) *yields*: it steps out of
-  the other's lane and holds there until the other has passed. Where there
-  is no room to step aside (a long, narrow aisle), it *backs off* along the
-  way it came, up to :data:`MAX_BACKOFF_M`, to the first place that has room,
-  and steps aside there; if it cannot, the other robot of the pair tries.
+  instance; a finished robot before any busy one) *yields*: it steps aside
+  and holds there until the other has passed; if it cannot, the next one
+  of the ring tries. Where there is no room to step aside (a long, narrow
+  aisle), it *backs off* along the way it came, up to
+  :data:`MAX_BACKOFF_M`, to the first place that has room, and steps aside
+  there.
+- **A refuge off the other's path.** The place a robot steps or backs off to
+  keeps ``lane_half_width`` (plus 5 cm) from the *path* the other robot
+  will drive next (:meth:`Fleet.path_ahead`: its next
+  :data:`PATH_HORIZON_M` metres beyond the yielding robot, across its
+  stops), not only from its lane as it points now: a robot waiting beside a
+  stop, or where the other turns next, would block it again. Only where no
+  such place is in reach does the robot fall back to leaving the other's
+  lane as it points now.
 - **Drive around.** A robot that has waited ``patience`` seconds for a robot
   that stands still (dwelling, finished, stuck) drives around it, if the map
-  leaves room; a finished robot in the way moves aside instead.
+  leaves room, and comes back onto its path at a point it can reach on a
+  straight line clear of the walls; a finished robot in the way moves aside
+  instead (off the waiting robot's path, up to :data:`MAX_REFUGE_M` away).
+
+Every move off the planned path is a straight segment checked against the
+walls and the other robots, and ends back on the path (a yield's ``rejoin``,
+a detour's last point): that is what keeps robots off the walls, since the
+planned path is the only line known to keep the robot radius from them.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +51,13 @@ MOVING = "drive"
 #: How far a robot backs off along its path to make way (m), and in which steps.
 MAX_BACKOFF_M = 8.0
 BACKOFF_STEP_M = 0.25
+#: How far ahead along the other robot's path a refuge must stay clear of it (m),
+#: beyond the yielding robot: as far as that robot may back off, and then some, so
+#: that a robot backing off along the other's path does not stop on it further on.
+PATH_HORIZON_M = MAX_BACKOFF_M + 2.0
+#: Farthest a robot steps aside in one straight move (m).
+MAX_REFUGE_M = 1.0
+_STEP_LENGTHS = (0.35, 0.5, 0.75, MAX_REFUGE_M)
 _STANDING = ("dwell", "hold", "done", "stuck")
 
 
@@ -65,8 +90,13 @@ class Agent:
     best_remaining: float = math.inf
     last_progress: float = 0.0
     stuck_reason: str | None = None
+    #: Who kept it waiting when it was reported stuck (:meth:`Fleet.block_report`).
+    stuck_block: dict[str, Any] | None = None
     #: Where a robot that stepped aside returns to its path before it goes on.
     rejoin: tuple[float, float] | None = None
+    #: Robots in its lane when it last had to wait (nearest first), and since when it waits.
+    blocked_by: list[int] = field(default_factory=list)
+    blocked_since: float | None = None
 
     @property
     def active(self) -> bool:
@@ -87,6 +117,24 @@ class Agent:
         return max(self.legs[self.leg].length - self.s, 0.0) + self.rest[self.leg]
 
 
+Point = tuple[float, float]
+#: A test of a refuge: True where a robot at that point no longer blocks the other.
+Clear = Callable[[Point], bool]
+
+
+def _dist_to_polyline(q: Point, pts: np.ndarray) -> float:
+    """Distance from ``q`` to the polyline through ``pts`` (``(k, 2)``, ``k >= 1``)."""
+    if len(pts) == 1:
+        return math.dist(q, (float(pts[0, 0]), float(pts[0, 1])))
+    a, b = pts[:-1], pts[1:]
+    d = b - a
+    seg2 = np.einsum("ij,ij->i", d, d)
+    qa = np.array(q) - a
+    f = np.clip(np.einsum("ij,ij->i", qa, d) / np.where(seg2 > 0, seg2, 1.0), 0.0, 1.0)
+    near = a + f[:, None] * d
+    return float(np.min(np.hypot(near[:, 0] - q[0], near[:, 1] - q[1])))
+
+
 class Fleet:
     """The traffic rules: who waits, who yields, who drives around whom."""
 
@@ -96,17 +144,27 @@ class Fleet:
         self.obstacles = obstacles
 
     # -- geometry helpers ------------------------------------------------------
-    def _free(
-        self, a: tuple[float, float], b: tuple[float, float], xy: np.ndarray, skip: int
-    ) -> bool:
-        """Whether the move ``a -> b`` is clear of obstacles and ``b`` of the other robots."""
+    def _free(self, a: Point, b: Point, xy: np.ndarray, skip: int) -> bool:
+        """Whether the straight move ``a -> b`` is clear of obstacles and of the other robots.
+
+        No other robot's centre may be within ``2 * radius + lane_margin`` of
+        the segment (of its end point, when the robot already stands that
+        close to the start: it may drive away from a robot beside it).
+        """
         cfg = self.cfg
         if self.obstacles is not None and not self.obstacles.segment_is_free(
             a, b, cfg.radius + 0.02
         ):
             return False
+        gap = 2 * cfg.radius + cfg.lane_margin
+        seg = np.array([a, b])
         for j in range(len(self.agents)):
-            if j != skip and math.dist(b, xy[j]) < 2 * cfg.radius + cfg.lane_margin:
+            if j == skip:
+                continue
+            pj = (float(xy[j, 0]), float(xy[j, 1]))
+            if math.dist(b, pj) < gap:
+                return False
+            if math.dist(a, pj) >= gap and _dist_to_polyline(pj, seg) < gap:
                 return False
         return True
 
@@ -133,9 +191,60 @@ class Fleet:
                 found.append((dist, j))
         return [j for _, j in sorted(found)]
 
+    def path_ahead(self, j: int, xy: np.ndarray, horizon: float) -> np.ndarray:
+        """The next ``horizon`` metres robot ``j`` will drive, as a ``(k, 2)`` polyline.
+
+        From where it stands: through its detour or rejoin point if it has
+        one, then along its current leg and the legs after it (past its stops:
+        a stop is where a robot stands, not where its way ends). A robot that
+        has finished, or is stuck, drives nowhere: just its position.
+        """
+        a = self.agents[j]
+        pts: list[Point] = [(float(xy[j, 0]), float(xy[j, 1]))]
+        if not a.active or not a.legs:
+            return np.array(pts)
+        left = horizon
+
+        def add(q: Point) -> bool:  # False once the horizon is used up
+            nonlocal left
+            d = math.dist(pts[-1], q)
+            if d < 1e-12:
+                return True  # the point it stands on, or a leg's end and the next leg's start
+            if d >= left:
+                f = left / d if d > 0 else 0.0
+                p = pts[-1]
+                pts.append((p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])))
+                left = 0.0
+                return False
+            pts.append(q)
+            left -= d
+            return True
+
+        for q in [*a.detour, *([a.rejoin] if a.rejoin is not None else [])]:
+            if not add(q):
+                return np.array(pts)
+        leg_k, s = a.leg, a.s
+        if a.detour_kind == "detour":
+            s = max(s, a.resume_s)
+        if a.mode == "dwell":  # at the stop that ends this leg
+            leg_k, s = leg_k + 1, 0.0
+        while leg_k < len(a.legs):
+            leg = a.legs[leg_k]
+            if not add(leg.point_at(s)):
+                break
+            stop = False
+            for k in range(len(leg.points)):
+                if leg.cum[k] > s and not add((float(leg.points[k, 0]), float(leg.points[k, 1]))):
+                    stop = True
+                    break
+            if stop:
+                break
+            leg_k, s = leg_k + 1, 0.0
+        return np.array(pts)
+
     # -- deadlock breaking -----------------------------------------------------
     def _heading(
-        self, j: int, yaw: np.ndarray, targets: dict[int, tuple[float, float]], xy: np.ndarray
+        self, j: int, yaw: np.ndarray, targets: dict[int, Point], xy: np.ndarray
     ) -> tuple[float, float]:
         """Unit direction robot ``j`` wants to go: towards its target, else its heading."""
         if j in targets:
@@ -145,6 +254,24 @@ class Fleet:
                 return dx / norm, dy / norm
         return math.cos(yaw[j]), math.sin(yaw[j])
 
+    def _off_path(self, k: int, other: int, xy: np.ndarray) -> Clear:
+        """Test of a refuge for ``k``: clear of the path ``other`` drives next.
+
+        The path is taken :data:`PATH_HORIZON_M` beyond ``k``'s distance from
+        ``other``, so the refuge stays clear until ``other`` has passed.
+        """
+        horizon = math.dist(xy[k], xy[other]) + PATH_HORIZON_M
+        path = self.path_ahead(other, xy, horizon)
+        need = self.cfg.lane_half_width + 0.05
+        return lambda q: _dist_to_polyline(q, path) >= need
+
+    def _off_lane(
+        self, other: int, xy: np.ndarray, yaw: np.ndarray, targets: dict[int, Point]
+    ) -> Clear:
+        """Test of a refuge: out of ``other``'s lane as it points now (or behind it)."""
+        heading = self._heading(other, yaw, targets, xy)
+        return lambda q: self._out_of_lane(q, other, xy, heading)
+
     def start_yield(
         self,
         t: float,
@@ -152,28 +279,37 @@ class Fleet:
         other: int,
         xy: np.ndarray,
         yaw: np.ndarray,
-        targets: dict[int, tuple[float, float]],
+        targets: dict[int, Point],
     ) -> bool:
         """Robot ``k`` makes way for robot ``other``; False if it cannot.
 
         It steps aside where it stands (:meth:`_sidestep`); where there is no
         room (a narrow aisle), it backs off along its own path to the first
-        place with room and steps aside there (:meth:`_backoff`).
+        place with room and steps aside there (:meth:`_backoff`). The place
+        must be off the path ``other`` drives next (:meth:`_off_path`); only
+        where none is in reach is it enough to leave ``other``'s lane as it
+        points now.
         """
         a = self.agents[k]
         here = (float(xy[k, 0]), float(xy[k, 1]))
-        step = self._sidestep(k, other, here, xy, yaw, targets)
-        if step is not None:
-            route, a.rejoin = [step], here
+        for clear, lengths in (
+            (self._off_path(k, other, xy), _STEP_LENGTHS),
+            (self._off_lane(other, xy, yaw, targets), _STEP_LENGTHS[:2]),
+        ):
+            step = self._sidestep(k, other, here, xy, yaw, targets, clear, lengths)
+            if step is not None:
+                route, a.rejoin = [step], here
+                break
+            back = self._backoff(k, other, xy, yaw, targets, clear, lengths)
+            if back is not None:
+                route, s_back = back
+                a.rejoin = route[-2] if len(route) > 1 else route[-1]
+                if a.completion is None:
+                    a.s = s_back  # it resumes its leg from where it backed off to
+                a.best_remaining = math.inf
+                break
         else:
-            back = self._backoff(k, other, xy, yaw, targets)
-            if back is None:
-                return False
-            route, s_back = back
-            a.rejoin = route[-2] if len(route) > 1 else route[-1]
-            if a.completion is None:
-                a.s = s_back  # it resumes its leg from where it backed off to
-            a.best_remaining = math.inf
+            return False
         a.detour, a.detour_kind, a.hold_for = route, "yield", other
         a.num_yields += 1
         a.last_progress = t
@@ -181,7 +317,7 @@ class Fleet:
         return True
 
     def _out_of_lane(
-        self, q: tuple[float, float], other: int, xy: np.ndarray, heading: tuple[float, float]
+        self, q: Point, other: int, xy: np.ndarray, heading: tuple[float, float]
     ) -> bool:
         """Whether a robot at ``q`` is out of robot ``other``'s lane (or behind it)."""
         hx, hy = heading
@@ -193,31 +329,33 @@ class Fleet:
         self,
         k: int,
         other: int,
-        p: tuple[float, float],
+        p: Point,
         xy: np.ndarray,
         yaw: np.ndarray,
-        targets: dict[int, tuple[float, float]],
-    ) -> tuple[float, float] | None:
-        """A short move from ``p`` that takes robot ``k`` out of robot ``other``'s lane.
+        targets: dict[int, Point],
+        clear: Clear,
+        lengths: tuple[float, ...],
+    ) -> Point | None:
+        """A straight move from ``p`` to a place where robot ``k`` is ``clear`` of ``other``.
 
-        Of 32 moves (16 directions, two lengths) the one that is free of
-        obstacles and robots and keeps the most room to every other robot and
-        their lanes; ``None`` if none is.
+        Of the moves in 16 directions and the given ``lengths``, the one that
+        is free of obstacles and robots and keeps the most room to every
+        other robot and their lanes, shorter moves first among equals;
+        ``None`` if none is.
         """
         cfg = self.cfg
         px, py = p
-        heading = self._heading(other, yaw, targets, xy)
         lanes = [
             (j, float(xy[j, 0]), float(xy[j, 1]), *self._heading(j, yaw, targets, xy))
             for j in targets
             if j not in (k, other)
         ]
-        best: tuple[float, tuple[float, float]] | None = None
-        for d in (0.35, 0.5):
+        best: tuple[float, Point] | None = None
+        for d in lengths:
             for m in range(16):
                 phi = 2 * math.pi * m / 16
                 q = (px + d * math.cos(phi), py + d * math.sin(phi))
-                if not self._out_of_lane(q, other, xy, heading):
+                if not clear(q):
                     continue  # still in its way
                 if not self._free((px, py), q, xy, k):
                     continue
@@ -240,24 +378,28 @@ class Fleet:
         other: int,
         xy: np.ndarray,
         yaw: np.ndarray,
-        targets: dict[int, tuple[float, float]],
-    ) -> tuple[list[tuple[float, float]], float] | None:
+        targets: dict[int, Point],
+        clear: Clear,
+        lengths: tuple[float, ...],
+    ) -> tuple[list[Point], float] | None:
         """A way back along robot ``k``'s leg out of ``other``'s way, and where on the leg it ends.
 
         The robot walks back in steps of :data:`BACKOFF_STEP_M` (the path it
         came by is clear of walls) while no robot is in the way, up to
-        :data:`MAX_BACKOFF_M`; it stops at the first point that is out of the
-        other robot's lane or from which it can step aside. ``None`` if there
-        is none (another robot behind it, or the leg too short).
+        :data:`MAX_BACKOFF_M`; it stops at the first point that is ``clear``
+        of the other robot or from which it can step aside. ``None`` if there
+        is none (another robot behind it, the leg too short, or the robot no
+        longer on its leg).
         """
         a = self.agents[k]
         if a.mode not in (MOVING, "done") or a.detour or not a.legs:
             return None
         leg = a.legs[a.leg]
         s_now = leg.length if a.completion is not None else a.s
-        heading = self._heading(other, yaw, targets, xy)
         prev = (float(xy[k, 0]), float(xy[k, 1]))
-        route: list[tuple[float, float]] = []
+        if math.dist(prev, leg.point_at(s_now)) > 0.5:
+            return None  # it stands off its leg (a finished robot that made way before)
+        route: list[Point] = []
         d = BACKOFF_STEP_M
         while d <= min(MAX_BACKOFF_M, s_now) + 1e-9:
             s_back = s_now - d
@@ -265,17 +407,23 @@ class Fleet:
             if not self._free(prev, p, xy, k):
                 return None  # a robot (or a wall, off the path) behind it
             route.append(p)
-            if self._out_of_lane(p, other, xy, heading):
+            if clear(p):
                 return route, s_back
-            step = self._sidestep(k, other, p, xy, yaw, targets)
+            step = self._sidestep(k, other, p, xy, yaw, targets, clear, lengths)
             if step is not None:
                 return [*route, step], s_back
             prev = p
             d += BACKOFF_STEP_M
         return None
 
-    def start_detour(self, i: int, b: int, xy: np.ndarray, target: tuple[float, float]) -> bool:
-        """Robot ``i`` drives around the standing robot ``b``; False if there is no room."""
+    def start_detour(self, i: int, b: int, xy: np.ndarray, target: Point) -> bool:
+        """Robot ``i`` drives around the standing robot ``b``; False if there is no room.
+
+        The detour passes ``b`` on one side (two points) and comes back onto
+        ``i``'s leg at the first point past ``b`` that it reaches on a
+        straight line clear of the walls: cutting back to the path by pure
+        pursuit could clip a corner the path goes around.
+        """
         cfg = self.cfg
         a = self.agents[i]
         if a.detour:
@@ -295,17 +443,66 @@ class Fleet:
         first = -1.0 if lat > 0 else 1.0  # pass on the side away from it
         off = cfg.lane_half_width + 0.1
         back = cfg.radius * 2 + 0.15
+        past = (pb[0] + hx * back, pb[1] + hy * back)
+        s_past = leg.project(past[0], past[1], a.s, leg.length)
         for side in (first, -first):
             nx, ny = -hy * side, hx * side
             q1 = (pb[0] - hx * back + nx * off, pb[1] - hy * back + ny * off)
             q2 = (pb[0] + hx * back + nx * off, pb[1] + hy * back + ny * off)
-            if self._free(p, q1, xy, i) and self._free(q1, q2, xy, i):
-                a.detour, a.detour_kind = [q1, q2], "detour"
-                past = (pb[0] + hx * back, pb[1] + hy * back)
-                a.resume_s = leg.project(past[0], past[1], a.s, leg.length)
-                a.num_detours += 1
-                return True
+            if not (self._free(p, q1, xy, i) and self._free(q1, q2, xy, i)):
+                continue
+            back_on = self._rejoin_point(leg, s_past, q2, pb, xy, i)
+            if back_on is None:
+                continue
+            a.detour, a.detour_kind = [q1, q2, back_on[1]], "detour"
+            a.resume_s = back_on[0]
+            a.num_detours += 1
+            return True
         return False
+
+    def _rejoin_point(
+        self, leg: Leg, s_from: float, q: Point, pb: Point, xy: np.ndarray, i: int
+    ) -> tuple[float, Point] | None:
+        """Where on ``leg`` (at or after ``s_from``) a robot at ``q`` gets back on a free line.
+
+        The point must keep clear of the passed robot at ``pb``; ``None`` if
+        no point within 1 m along the leg will do.
+        """
+        cfg = self.cfg
+        s = s_from
+        while s <= min(s_from + 1.0, leg.length) + 1e-9:
+            r = leg.point_at(s)
+            if math.dist(r, pb) >= 2 * cfg.radius + cfg.lane_margin and self._free(q, r, xy, i):
+                return s, r
+            s += BACKOFF_STEP_M / 2
+        return None
+
+    def block_report(self, i: int, xy: np.ndarray) -> dict[str, Any]:
+        """Who keeps robot ``i`` waiting: where it is, since when, and its blockers.
+
+        ``blocked_by`` lists the robots last seen in its lane (nearest first),
+        each with its mode, position and, if it waits itself, the robots it
+        waits for, so that a chain (``r2`` waits for ``r1``, which waits for
+        ``r0``) reads off directly.
+        """
+        a = self.agents[i]
+
+        def at(j: int) -> list[float]:
+            return [round(float(xy[j, 0]), 3), round(float(xy[j, 1]), 3)]
+
+        return {
+            "at": at(i),
+            "since": None if a.blocked_since is None else round(a.blocked_since, 6),
+            "blocked_by": [
+                {
+                    "robot": self.agents[j].rid,
+                    "mode": self.agents[j].mode,
+                    "at": at(j),
+                    "waits_for": [self.agents[m].rid for m in self.agents[j].blocked_by],
+                }
+                for j in a.blocked_by
+            ],
+        }
 
     def resolve(
         self,
@@ -313,7 +510,7 @@ class Fleet:
         moving: list[int],
         xy: np.ndarray,
         yaw: np.ndarray,
-        targets: dict[int, tuple[float, float]],
+        targets: dict[int, Point],
         to_stop: dict[int, float],
     ) -> set[int]:
         """Robots (among those about to move) that must stand still this step."""
@@ -321,6 +518,14 @@ class Fleet:
         agents = self.agents
         blocked = {i: self.blockers(i, xy, yaw, to_stop[i]) for i in moving}
         blocked = {i: b for i, b in blocked.items() if b}
+        for i in moving:
+            a = agents[i]
+            if i in blocked:
+                if not a.blocked_by:
+                    a.blocked_since = t
+                a.blocked_by = blocked[i]
+            else:
+                a.blocked_by, a.blocked_since = [], None
 
         def rank(j: int) -> tuple[bool, int]:  # larger = gives way first
             return (agents[j].completion is not None, j)
@@ -360,6 +565,30 @@ class Fleet:
         return set(blocked)
 
 
+def describe_block(report: dict[str, Any]) -> str:
+    """One line for :meth:`Fleet.block_report`: who waits where, since when, for whom.
+
+    Examples
+    --------
+    >>> describe_block({"at": [7.89, 2.96], "since": 5592.8, "blocked_by": [
+    ...     {"robot": "r0", "mode": "done", "at": [7.66, 2.53], "waits_for": []}]})
+    'waiting since 5592.8 s at (7.89, 2.96) for r0 (done at (7.66, 2.53))'
+    >>> describe_block({"at": [1.0, 2.0], "since": None, "blocked_by": []})
+    'at (1.00, 2.00), no robot in its lane'
+    """
+    x, y = report["at"]
+    if not report["blocked_by"]:
+        return f"at ({x:.2f}, {y:.2f}), no robot in its lane"
+    parts = []
+    for b in report["blocked_by"]:
+        bx, by = b["at"]
+        waits = f", itself waiting for {' '.join(b['waits_for'])}" if b["waits_for"] else ""
+        parts.append(f"{b['robot']} ({b['mode']} at ({bx:.2f}, {by:.2f}){waits})")
+    since = report["since"]
+    when = f"since {since:.1f} s " if since is not None else ""
+    return f"waiting {when}at ({x:.2f}, {y:.2f}) for {', '.join(parts)}"
+
+
 def passed(a: Agent, other: int, xy: np.ndarray, yaw: np.ndarray, cfg: SimConfig) -> bool:
     """Whether robot ``other``, which ``a`` made way for, is past ``a`` or far enough."""
     dx, dy = xy[a.k, 0] - xy[other, 0], xy[a.k, 1] - xy[other, 1]
@@ -370,4 +599,4 @@ def passed(a: Agent, other: int, xy: np.ndarray, yaw: np.ndarray, cfg: SimConfig
     return behind and dist > cfg.safety_distance
 
 
-__all__ = ["MOVING", "Agent", "Fleet", "passed"]
+__all__ = ["MOVING", "Agent", "Fleet", "describe_block", "passed"]
