@@ -25,12 +25,13 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from swagger_ui_bundle import swagger_ui_path
 
-import mrta
+from mrta import __version__
 from mrta.dispatch import POLICIES
 from mrta.generate import paper_scenario
 from mrta.objectives import COMPONENTS
 from mrta.paths import plan_waypoints
 from mrta.plan import plan_from_dict
+from mrta.problem import problem_to_dict
 from mrta.serve.config import ServeConfig
 from mrta.serve.errors import RequestError, invalid, not_found, too_large, unauthorized
 from mrta.serve.fleet import FleetStore, LiveFleet
@@ -53,6 +54,7 @@ from mrta.serve.schemas import (
 )
 from mrta.serve.service import JobStore, ServerMap, SolvePool, load_maps, run_solve
 from mrta.solvers import DEFAULT_SOLVER, SOLVERS
+from mrta.store import Store
 
 STATIC = Path(__file__).parent / "static"
 TOKEN_COOKIE = "mrta_token"
@@ -185,7 +187,9 @@ async def _event_stream(
 
 
 def create_app(
-    config: ServeConfig | None = None, maps: dict[str, ServerMap] | None = None
+    config: ServeConfig | None = None,
+    maps: dict[str, ServerMap] | None = None,
+    store: Store | None = None,
 ) -> FastAPI:
     """Build the application for ``config``.
 
@@ -195,19 +199,26 @@ def create_app(
         Server settings (defaults: :class:`~mrta.serve.config.ServeConfig`).
     maps
         Maps already loaded for ``config.maps`` (loaded here if not given).
+    store
+        Where fleets and jobs are committed before each answer, and from
+        which they are restored here (``None``: kept in memory only). The
+        caller closes it.
 
     Raises
     ------
     InputError
         If a map of ``config`` cannot be read.
+    StoreError
+        If a fleet of ``store`` cannot be restored.
     """
     config = config or ServeConfig()
     maps = maps if maps is not None else load_maps(config.maps)
     map_names = tuple(maps)
     pool = SolvePool(config.workers, config.max_queue)
-    jobs = JobStore(pool, maps, config.max_jobs)
-
-    fleets = FleetStore(maps, config)
+    jobs = JobStore(pool, maps, config.max_jobs, store)
+    fleets = FleetStore(maps, config, store)
+    fleets.restore()
+    jobs.restore(config, map_names)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -221,7 +232,7 @@ def create_app(
 
     app = FastAPI(
         title="mrta",
-        version=mrta.__version__,
+        version=__version__,
         summary="Plan fleets of pickup-and-delivery robots over HTTP.",
         description=(
             "Send an instance, get a plan (`POST /solve`, or asynchronously `POST /jobs`). "
@@ -237,6 +248,7 @@ def create_app(
     app.state.jobs = jobs
     app.state.maps = maps
     app.state.fleets = fleets
+    app.state.store = store
 
     @app.exception_handler(RequestError)
     async def on_request_error(request: Request, exc: RequestError) -> Response:
@@ -276,20 +288,22 @@ def create_app(
 
     @app.get("/health", tags=["service"], summary="Liveness and load")
     async def health() -> dict[str, Any]:
-        """``ok`` while the server answers, with its solver load and job counts."""
+        """``ok`` while the server answers, with its solver load, job counts and store."""
         return {
             "status": "ok",
-            "version": mrta.__version__,
+            "version": __version__,
             **pool.load(),
             "jobs": jobs.counts(),
             "fleets": len(fleets),
+            "store": None if store is None else str(store.path),
+            "restored": {**fleets.restored, **jobs.restored},
         }
 
     @app.get("/info", tags=["service"], summary="Solvers, maps and limits of this server")
     async def info() -> dict[str, Any]:
         """What a client may ask for."""
         return {
-            "version": mrta.__version__,
+            "version": __version__,
             "solvers": list(SOLVERS),
             "default_solver": DEFAULT_SOLVER,
             "objectives": list(COMPONENTS),
@@ -346,7 +360,7 @@ def create_app(
         space = None if name is None else maps[name].space
         with library_errors():
             problem = paper_scenario(counts["tasks"], counts["seed"], space)
-        return mrta.problem_to_dict(problem)
+        return problem_to_dict(problem)
 
     # --- planning -------------------------------------------------------------------
 
@@ -415,7 +429,7 @@ def create_app(
         req = parse_solve_request(
             await read_body(request, config.max_body_bytes), config, map_names
         )
-        job = jobs.submit(req)
+        job = await asyncio.to_thread(jobs.submit, req)
         return JSONResponse(
             job.to_dict(),
             status_code=202,
@@ -427,10 +441,21 @@ def create_app(
         """``status`` is queued, running, done, failed or cancelled; ``result`` the plan JSON."""
         return jobs.get(job_id).to_dict()
 
+    @app.post(
+        "/jobs/{job_id}/rerun",
+        tags=["jobs"],
+        status_code=202,
+        summary="Run an interrupted job again",
+    )
+    async def rerun_job(job_id: str) -> Response:
+        """A job the server's stop interrupted is queued again under its id (409 otherwise)."""
+        job = await asyncio.to_thread(jobs.rerun, job_id)
+        return JSONResponse(job.to_dict(), status_code=202, headers={"Location": f"/jobs/{job_id}"})
+
     @app.delete("/jobs/{job_id}", tags=["jobs"], summary="Cancel a job")
     async def delete_job(job_id: str) -> dict[str, Any]:
         """A queued job never runs; a running one stops and keeps its best plan so far."""
-        return jobs.cancel(job_id).to_dict()
+        return (await asyncio.to_thread(jobs.cancel, job_id)).to_dict()
 
     # --- live fleets -----------------------------------------------------------------
 
@@ -472,7 +497,7 @@ def create_app(
     @app.delete("/fleets/{fleet_id}", tags=["fleets"], summary="Forget a fleet")
     async def delete_fleet(fleet_id: str) -> dict[str, Any]:
         """The fleet stops and is forgotten."""
-        fleets.delete(fleet_id)
+        await asyncio.to_thread(fleets.delete, fleet_id)
         return {"deleted": fleet_id}
 
     @app.post("/fleets/{fleet_id}/start", tags=["fleets"], summary="Start the shift clock")
