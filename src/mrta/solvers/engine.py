@@ -1,0 +1,2175 @@
+"""The route-search engine over stops: pickup-and-delivery pairs with loads and time windows.
+
+A plan is one sequence of *stops* per robot: the pickup ``s+`` and the
+drop-off ``s-`` of each task, a robot's start before them and its end after
+them. Nodes are numbered
+
+- ``0 .. m-1``: the pickups of tasks ``0 .. m-1``;
+- ``m .. 2m-1``: their drop-offs (task ``j``'s drop-off is ``m + j``);
+- ``2m .. 2m+n-1``: the robots' starts, ``2m+n .. 2m+2n-1``: their ends (an
+  open route's end is a node at distance 0 from every other node).
+
+Every move is priced by **segment concatenation** (Vidal et al. 2013, PyVRP's
+``DurationSegment``): for every route the engine keeps the segment of each
+prefix and each suffix, seven numbers each,
+
+``(D, TW, E, L, dist, net, peak)``: duration, time warp, earliest and latest
+start of service at the segment's first stop, distance, net load change and
+the largest load on board (from an empty start). Joining ``A`` then ``B``
+with travel time ``t`` between them::
+
+    x = A.D - A.TW + t
+    wait = max(B.E - x - A.L, 0)          warp = max(A.E + x - B.L, 0)
+    D = A.D + B.D + t + wait              TW = A.TW + B.TW + warp
+    E = max(B.E - x, A.E) - wait          L = min(B.L - x, A.L) + warp
+    dist = A.dist + B.dist + c            net = A.net + B.net
+    peak = max(A.peak, A.net + B.peak)
+
+A route is feasible when its whole segment has ``TW = 0`` (every stop served
+inside its window, the end reached by the shift end) and ``peak <= capacity``.
+Inserting a pair into a route then costs O(1) per position pair: the prefix
+before the pickup, the pickup, the stops between, the drop-off and the
+suffix, where the middle part grows by one stop per drop-off position (and
+the scan stops as soon as it is late or overloaded, since it only gets worse).
+
+On top of that pricing the engine runs the adaptive large neighbourhood
+search of Ropke & Pisinger (2006) on pairs: remove ``q`` requests (random,
+related (Shaw), worst, or a whole route), reinsert them by greedy or regret-k
+insertion (optionally with noise), accept by simulated annealing, adapt the
+operators' weights by their success; requests that fit nowhere wait in a
+*request bank* that costs a large penalty each. Fleet minimisation (the
+``robots`` term) removes a route, bans new ones and runs the same search
+until the bank is empty (a plan with one robot fewer) or the fleet stage's
+time is up, keeping the last plan without banked requests; then the
+distance stage improves that plan. New best plans are polished by a local
+search of pair relocation (best reinsertion of each pair anywhere), pair
+exchange between routes and relocation of single stops inside a route
+(keeping each pickup before its drop-off).
+
+Results are always feasible: the engine only ever applies feasible
+insertions, so every plan it holds is feasible apart from banked requests.
+
+Randomness comes from a 64-bit xorshift generator whose state is an array
+passed in (seeded from the solver's ``seed``), so the kernels never touch a
+global generator.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from mrta.errors import InputError, NoSolutionError
+from mrta.objectives import CostEvaluator
+from mrta.solvers.base import Budget, SolverOutput
+
+#: Tolerance on time warp and load (in seconds and load units).
+EPS = 1e-7
+
+# segment fields
+_D, _TW, _E, _L, _DIST, _NET, _PEAK = range(7)
+
+#: ALNS removal operators: random, related (Shaw), worst, route.
+NUM_REMOVALS = 4
+#: ALNS insertion operators: greedy, regret-2, regret-3, regret-4, colony (regret-2 on pheromone).
+NUM_INSERTIONS = 5
+
+
+@dataclass(frozen=True)
+class StopData:
+    """Everything the engine knows of a pickup-and-delivery problem, as arrays.
+
+    Parameters
+    ----------
+    dist
+        ``(N, N)`` distances between nodes (numbered as in the module docstring),
+        ``N = 2m + 2n``. Infinite entries are impossible legs.
+    earliest, latest
+        ``(N,)`` window on the start of service at each node (seconds).
+    service
+        ``(N,)`` seconds spent at each node.
+    demand
+        ``(N,)`` load change at each node: ``+d_j`` at pickup ``j``, ``-d_j`` at
+        its drop-off, 0 at starts and ends.
+    capacity
+        ``(n,)`` load each robot can carry.
+    speed
+        ``(n,)`` travel speed of each robot (distance units per second).
+    allowed
+        ``(n, m)`` bool: robot ``i`` may do task ``j``.
+    """
+
+    dist: np.ndarray
+    earliest: np.ndarray
+    latest: np.ndarray
+    service: np.ndarray
+    demand: np.ndarray
+    capacity: np.ndarray
+    speed: np.ndarray
+    allowed: np.ndarray
+    robot_class: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        n = len(self.capacity)
+        big_n = len(self.earliest)
+        if (big_n - 2 * n) % 2 or big_n < 2 * n:
+            raise ValueError(f"{big_n} nodes do not fit 2m + 2n with n = {n} robots")
+        m = (big_n - 2 * n) // 2
+        for name, shape in (
+            ("dist", (big_n, big_n)),
+            ("latest", (big_n,)),
+            ("service", (big_n,)),
+            ("demand", (big_n,)),
+            ("speed", (n,)),
+            ("allowed", (n, m)),
+        ):
+            if np.shape(getattr(self, name)) != shape:
+                raise ValueError(f"stop data: {name} must have shape {shape}")
+        for name in ("dist", "earliest", "latest", "service", "demand", "capacity", "speed"):
+            a = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        allowed = np.ascontiguousarray(self.allowed, dtype=np.bool_)
+        allowed.setflags(write=False)
+        object.__setattr__(self, "allowed", allowed)
+        object.__setattr__(self, "robot_class", _robot_classes(self))
+
+    @property
+    def num_tasks(self) -> int:
+        """Number of tasks (pickup-delivery pairs) ``m``."""
+        return (len(self.earliest) - 2 * len(self.capacity)) // 2
+
+    @property
+    def num_robots(self) -> int:
+        """Number of robots ``n``."""
+        return len(self.capacity)
+
+    def start_node(self, robot: int) -> int:
+        """Node of robot ``robot``'s start."""
+        return 2 * self.num_tasks + robot
+
+    def end_node(self, robot: int) -> int:
+        """Node of robot ``robot``'s end."""
+        return 2 * self.num_tasks + self.num_robots + robot
+
+    @classmethod
+    def from_points(
+        cls,
+        starts: np.ndarray,
+        pickups: np.ndarray,
+        dropoffs: np.ndarray,
+        ends: Sequence[tuple[float, float] | None] | None = None,
+        *,
+        demand: np.ndarray | None = None,
+        capacity: np.ndarray | None = None,
+        pickup_window: np.ndarray | None = None,
+        dropoff_window: np.ndarray | None = None,
+        pickup_service: np.ndarray | None = None,
+        dropoff_service: np.ndarray | None = None,
+        shift: np.ndarray | None = None,
+        speed: np.ndarray | None = None,
+        allowed: np.ndarray | None = None,
+    ) -> StopData:
+        """Stop data of points in the plane, with straight-line distances.
+
+        ``ends[i]`` None (or no ``ends``) is an open route. Windows are
+        ``(k, 2)`` arrays of ``(earliest, latest)`` (``inf`` latest: none),
+        ``shift`` an ``(n, 2)`` array of ``(start, end)`` of each robot.
+        """
+        starts = np.asarray(starts, float).reshape(-1, 2)
+        pickups = np.asarray(pickups, float).reshape(-1, 2)
+        dropoffs = np.asarray(dropoffs, float).reshape(-1, 2)
+        n, m = len(starts), len(pickups)
+        ends = [None] * n if ends is None else list(ends)
+        pts = np.zeros((2 * m + 2 * n, 2))
+        pts[:m], pts[m : 2 * m], pts[2 * m : 2 * m + n] = pickups, dropoffs, starts
+        for i, e in enumerate(ends):
+            if e is not None:
+                pts[2 * m + n + i] = e
+        diff = pts[:, None, :] - pts[None, :, :]
+        dist = np.sqrt((diff**2).sum(-1))
+        for i, e in enumerate(ends):
+            if e is None:
+                dist[:, 2 * m + n + i] = 0.0
+                dist[2 * m + n + i, :] = 0.0
+        big_n = 2 * m + 2 * n
+        earliest = np.zeros(big_n)
+        latest = np.full(big_n, np.inf)
+        service = np.zeros(big_n)
+        dem = np.zeros(big_n)
+        d = np.ones(m) if demand is None else np.asarray(demand, float)
+        dem[:m], dem[m : 2 * m] = d, -d
+        for win, off in ((pickup_window, 0), (dropoff_window, m)):
+            if win is not None:
+                w = np.asarray(win, float).reshape(m, 2)
+                earliest[off : off + m], latest[off : off + m] = w[:, 0], w[:, 1]
+        if pickup_service is not None:
+            service[:m] = pickup_service
+        if dropoff_service is not None:
+            service[m : 2 * m] = dropoff_service
+        if shift is not None:
+            sh = np.asarray(shift, float).reshape(n, 2)
+            for off in (2 * m, 2 * m + n):
+                earliest[off : off + n], latest[off : off + n] = sh[:, 0], sh[:, 1]
+        return cls(
+            dist,
+            earliest,
+            latest,
+            service,
+            dem,
+            np.ones(n) if capacity is None else np.asarray(capacity, float),
+            np.ones(n) if speed is None else np.asarray(speed, float),
+            np.ones((n, m), bool) if allowed is None else np.asarray(allowed, bool),
+        )
+
+
+def _robot_classes(data: StopData) -> np.ndarray:
+    """Robots that are interchangeable (same start, end, shift, capacity, speed, skills) share a class."""
+    n, m = data.num_robots, data.num_tasks
+    classes = np.zeros(n, np.int64)
+    seen: dict[tuple[object, ...], int] = {}
+    for i in range(n):
+        s, e = 2 * m + i, 2 * m + n + i
+        key = (
+            data.dist[s].tobytes(),
+            data.dist[:, e].tobytes(),
+            data.earliest[s],
+            data.latest[s],
+            data.earliest[e],
+            data.latest[e],
+            data.capacity[i],
+            data.speed[i],
+            data.allowed[i].tobytes(),
+        )
+        classes[i] = seen.setdefault(key, len(seen))
+    return classes
+
+
+# -- random numbers (explicit state) -----------------------------------------
+
+
+@numba.njit(cache=True, inline="always")
+def _next(state: np.ndarray) -> np.uint64:
+    x = state[0]
+    x ^= x << np.uint64(13)
+    x ^= x >> np.uint64(7)
+    x ^= x << np.uint64(17)
+    state[0] = x
+    return x
+
+
+@numba.njit(cache=True, inline="always")
+def _rand(state: np.ndarray) -> float:
+    """Uniform in [0, 1)."""
+    return float(_next(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _randint(state: np.ndarray, k: int) -> int:
+    """Uniform in 0 .. k-1."""
+    return int(_rand(state) * k)
+
+
+def rng_state(seed: int) -> np.ndarray:
+    """A generator state for the kernels, from ``seed``."""
+    x = np.random.default_rng(seed).integers(1, 2**63, dtype=np.uint64)
+    return np.array([x], dtype=np.uint64)
+
+
+# -- segments ------------------------------------------------------------------
+
+
+@numba.njit(cache=True, inline="always")
+def _join(a: np.ndarray, b: np.ndarray, t: float, c: float, out: np.ndarray) -> None:
+    """``out = a + b`` with travel time ``t`` and distance ``c`` between them."""
+    x = a[0] - a[1] + t
+    wait = b[2] - x - a[3]
+    if wait < 0.0:
+        wait = 0.0
+    warp = a[2] + x - b[3]
+    if warp < 0.0:
+        warp = 0.0
+    out0 = a[0] + b[0] + t + wait
+    out1 = a[1] + b[1] + warp
+    e = b[2] - x
+    if a[2] > e:
+        e = a[2]
+    lt = b[3] - x
+    if a[3] < lt:
+        lt = a[3]
+    peak = a[5] + b[6]
+    if a[6] > peak:
+        peak = a[6]
+    out[0] = out0
+    out[1] = out1
+    out[2] = e - wait
+    out[3] = lt + warp
+    out[4] = a[4] + b[4] + c
+    out[5] = a[5] + b[5]
+    out[6] = peak
+
+
+@numba.njit(cache=True, inline="always")
+def _single(
+    node: int, e: np.ndarray, lt: np.ndarray, s: np.ndarray, q: np.ndarray, out: np.ndarray
+) -> None:
+    out[0] = s[node]
+    out[1] = 0.0
+    out[2] = e[node]
+    out[3] = lt[node]
+    out[4] = 0.0
+    out[5] = q[node]
+    out[6] = q[node] if q[node] > 0.0 else 0.0
+
+
+@numba.njit(cache=True)
+def route_segment(
+    nodes: np.ndarray,
+    inv_speed: float,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+) -> np.ndarray:
+    """The segment ``(D, TW, E, L, dist, net, peak)`` of the node sequence ``nodes``."""
+    acc = np.empty(7)
+    one = np.empty(7)
+    tmp = np.empty(7)
+    _single(nodes[0], e, lt, s, q, acc)
+    for k in range(1, len(nodes)):
+        a, b = nodes[k - 1], nodes[k]
+        _single(b, e, lt, s, q, one)
+        _join(acc, one, D[a, b] * inv_speed, D[a, b], tmp)
+        acc[:] = tmp
+    return acc
+
+
+# -- the solution state ----------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _update_route(
+    r: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+) -> None:
+    """Recompute route ``r``'s prefix and suffix segments and its stops' positions."""
+    n_stops = nlen[r]
+    v = inv_speed[r]
+    one = np.empty(7)
+    _single(seq[r, 0], e, lt, s, q, F[r, 0])
+    for k in range(1, n_stops + 2):
+        a, b = seq[r, k - 1], seq[r, k]
+        _single(b, e, lt, s, q, one)
+        _join(F[r, k - 1], one, D[a, b] * v, D[a, b], F[r, k])
+    last = n_stops + 1
+    _single(seq[r, last], e, lt, s, q, B[r, last])
+    for k in range(n_stops, -1, -1):
+        a, b = seq[r, k], seq[r, k + 1]
+        _single(a, e, lt, s, q, one)
+        _join(one, B[r, k + 1], D[a, b] * v, D[a, b], B[r, k])
+    for k in range(1, n_stops + 1):
+        route_of[seq[r, k]] = r
+        pos_of[seq[r, k]] = k
+
+
+@numba.njit(cache=True)
+def _best_insert(
+    p: int,
+    r: int,
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    bound: float,
+    work: np.ndarray,
+    W: np.ndarray,
+    fixed: float,
+) -> tuple[float, int, int]:
+    """Cheapest feasible insertion of task ``p`` into route ``r`` below ``bound``.
+
+    Returns ``(added cost, i, j)``: the pickup goes after position ``i``
+    and the drop-off after position ``j >= i`` of the current route (``inf,
+    -1, -1`` if none is feasible and cheaper than ``bound``). The cost is
+    priced on ``W`` (the distances ``D``, or distances the colony's
+    sequence pheromone shortened) plus ``fixed`` when the route is empty;
+    feasibility always on ``D``.
+    """
+    dn = m + p
+    n_stops = nlen[r]
+    v = inv_speed[r]
+    capr = cap[r] + EPS
+    qp = q[p]
+    sp = work[0]
+    sd = work[1]
+    cur = work[2]
+    tmp = work[3]
+    tmp2 = work[4]
+    one = work[5]
+    _single(p, e, lt, s, q, sp)
+    _single(dn, e, lt, s, q, sd)
+    extra = fixed if n_stops == 0 else 0.0
+    best = bound - extra
+    bi = -1
+    bj = -1
+    dpd = D[p, dn]
+    wpd = W[p, dn]
+    for i in range(n_stops + 1):
+        a = seq[r, i]
+        if F[r, i, 5] + qp > capr:
+            continue
+        dap = D[a, p]
+        if dap == np.inf:
+            continue
+        _join(F[r, i], sp, dap * v, dap, cur)
+        if cur[1] > EPS:
+            continue
+        b = seq[r, i + 1]
+        # drop-off right after the pickup
+        wap = W[a, p]
+        dd = wap + wpd + W[dn, b] - W[a, b]
+        if dd < best:
+            _join(cur, sd, dpd * v, dpd, tmp)
+            if tmp[1] <= EPS:
+                c = D[dn, b]
+                _join(tmp, B[r, i + 1], c * v, c, tmp2)
+                if tmp2[1] <= EPS and tmp2[6] <= capr:
+                    best = dd
+                    bi = i
+                    bj = i
+        base = wap + W[p, b] - W[a, b]
+        if not base < best:
+            continue
+        prev = p
+        for j in range(i + 1, n_stops + 1):
+            c_node = seq[r, j]
+            _single(c_node, e, lt, s, q, one)
+            c = D[prev, c_node]
+            _join(cur, one, c * v, c, tmp)
+            cur[:] = tmp
+            if cur[1] > EPS or cur[6] > capr:
+                break
+            nxt = seq[r, j + 1]
+            dd = base + W[c_node, dn] + W[dn, nxt] - W[c_node, nxt]
+            if dd < best:
+                c = D[c_node, dn]
+                _join(cur, sd, c * v, c, tmp)
+                if tmp[1] <= EPS:
+                    c = D[dn, nxt]
+                    _join(tmp, B[r, j + 1], c * v, c, tmp2)
+                    if tmp2[1] <= EPS and tmp2[6] <= capr:
+                        best = dd
+                        bi = i
+                        bj = j
+            prev = c_node
+    if bi < 0:
+        return np.inf, -1, -1
+    return best + extra, bi, bj
+
+
+@numba.njit(cache=True)
+def _insert_at(p: int, r: int, i: int, j: int, m: int, seq: np.ndarray, nlen: np.ndarray) -> None:
+    """Put task ``p``'s pickup after position ``i`` and its drop-off after ``j`` (old positions)."""
+    n_stops = nlen[r]
+    # shift the tail after j by two, the part i+1..j by one
+    for k in range(n_stops + 1, j, -1):
+        seq[r, k + 2] = seq[r, k]
+    seq[r, j + 2] = m + p
+    for k in range(j, i, -1):
+        seq[r, k + 1] = seq[r, k]
+    seq[r, i + 1] = p
+    nlen[r] = n_stops + 2
+
+
+@numba.njit(cache=True)
+def _remove_from(
+    p: int, r: int, m: int, seq: np.ndarray, nlen: np.ndarray, pos_of: np.ndarray
+) -> None:
+    """Take task ``p``'s two stops out of route ``r`` (positions from ``pos_of``)."""
+    i = pos_of[p]
+    j = pos_of[m + p]
+    n_stops = nlen[r]
+    w = i
+    for k in range(i + 1, n_stops + 2):
+        if k == j:
+            continue
+        seq[r, w] = seq[r, k]
+        w += 1
+    nlen[r] = n_stops - 2
+
+
+@numba.njit(cache=True)
+def _removal_gain(
+    p: int, m: int, seq: np.ndarray, route_of: np.ndarray, pos_of: np.ndarray, D: np.ndarray
+) -> float:
+    """Distance saved by taking task ``p`` out of its route."""
+    r = route_of[p]
+    i = pos_of[p]
+    j = pos_of[m + p]
+    a = seq[r, i - 1]
+    b = seq[r, i + 1]
+    c = seq[r, j - 1]
+    d = seq[r, j + 1]
+    if j == i + 1:
+        return D[a, p] + D[p, m + p] + D[m + p, d] - D[a, d]
+    return D[a, p] + D[p, b] - D[a, b] + D[c, m + p] + D[m + p, d] - D[c, d]
+
+
+# -- the ALNS kernel -----------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _visible_routes(nlen: np.ndarray, rclass: np.ndarray, max_routes: int, ok: np.ndarray) -> None:
+    """``ok[r]``: route ``r`` may take a request (used, or the first empty one of its class)."""
+    n = len(nlen)
+    used = 0
+    for r in range(n):
+        if nlen[r] > 0:
+            used += 1
+    open_new = used < max_routes
+    seen = np.zeros(n, np.bool_)
+    for r in range(n):
+        if nlen[r] > 0:
+            ok[r] = True
+        elif open_new and not seen[rclass[r]]:
+            ok[r] = True
+            seen[rclass[r]] = True
+        else:
+            ok[r] = False
+
+
+@numba.njit(cache=True)
+def _recreate(
+    bank: np.ndarray,
+    nbank: int,
+    k_regret: int,
+    noise: float,
+    rng: np.ndarray,
+    max_routes: int,
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    allowed: np.ndarray,
+    rclass: np.ndarray,
+    changed: np.ndarray,
+    W: np.ndarray,
+    fixed: float,
+    tau_a: np.ndarray,
+    lam_a: float,
+) -> int:
+    """Insert the banked requests ``bank[:nbank]`` by regret-``k`` (1 = greedy); the rest stay.
+
+    Insertions are priced on ``W`` plus ``fixed`` for opening a route, the
+    price of task ``p`` on route ``r`` raised by ``lam_a * (1 - tau_a[r, p])``
+    (the colony's assignment pheromone, in [0, 1]; ``lam_a = 0``: none).
+    Returns the number of requests left in the bank (moved to its front).
+    """
+    n = len(nlen)
+    work = np.empty((6, 7))
+    cost = np.full((nbank, n), np.inf)
+    ci = np.zeros((nbank, n), np.int64)
+    cj = np.zeros((nbank, n), np.int64)
+    ok = np.zeros(n, np.bool_)
+    alive = np.ones(nbank, np.bool_)
+    for b in range(nbank):
+        p = bank[b]
+        for r in range(n):
+            if allowed[r, p]:
+                c, i, j = _best_insert(
+                    p, r, m, seq, nlen, F, B, D, e, lt, s, q, inv_speed, cap, np.inf, work, W, fixed
+                )
+                if c < np.inf and lam_a > 0.0:
+                    c *= 1.0 + lam_a * (1.0 - tau_a[r, p])
+                if c < np.inf and noise > 0.0:
+                    c = max(0.0, c + noise * (2.0 * _rand(rng) - 1.0))
+                cost[b, r] = c
+                ci[b, r] = i
+                cj[b, r] = j
+    left = nbank
+    while left > 0:
+        _visible_routes(nlen, rclass, max_routes, ok)
+        best_b = -1
+        best_val = -np.inf
+        best_c1 = np.inf
+        best_r = -1
+        for b in range(nbank):
+            if not alive[b]:
+                continue
+            c1 = np.inf
+            r1 = -1
+            # the k cheapest visible routes
+            c2 = np.inf
+            c3 = np.inf
+            c4 = np.inf
+            for r in range(n):
+                if not ok[r]:
+                    continue
+                c = cost[b, r]
+                if c < c1:
+                    c4 = c3
+                    c3 = c2
+                    c2 = c1
+                    c1 = c
+                    r1 = r
+                elif c < c2:
+                    c4 = c3
+                    c3 = c2
+                    c2 = c
+                elif c < c3:
+                    c4 = c3
+                    c3 = c
+                elif c < c4:
+                    c4 = c
+            if r1 < 0:
+                continue
+            if k_regret <= 1:
+                val = -c1
+            else:
+                val = 0.0
+                big = 1e12
+                val += (c2 if c2 < np.inf else big) - c1
+                if k_regret >= 3:
+                    val += (c3 if c3 < np.inf else big) - c1
+                if k_regret >= 4:
+                    val += (c4 if c4 < np.inf else big) - c1
+            if val > best_val or (val == best_val and c1 < best_c1):
+                best_val = val
+                best_c1 = c1
+                best_b = b
+                best_r = r1
+        if best_b < 0:
+            break
+        p = bank[best_b]
+        _insert_at(p, best_r, ci[best_b, best_r], cj[best_b, best_r], m, seq, nlen)
+        _update_route(best_r, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+        changed[best_r] = True
+        alive[best_b] = False
+        left -= 1
+        for b in range(nbank):
+            if alive[b]:
+                pb = bank[b]
+                if allowed[best_r, pb]:
+                    c, i, j = _best_insert(
+                        pb,
+                        best_r,
+                        m,
+                        seq,
+                        nlen,
+                        F,
+                        B,
+                        D,
+                        e,
+                        lt,
+                        s,
+                        q,
+                        inv_speed,
+                        cap,
+                        np.inf,
+                        work,
+                        W,
+                        fixed,
+                    )
+                    if c < np.inf and lam_a > 0.0:
+                        c *= 1.0 + lam_a * (1.0 - tau_a[best_r, pb])
+                    if c < np.inf and noise > 0.0:
+                        c = max(0.0, c + noise * (2.0 * _rand(rng) - 1.0))
+                    cost[b, best_r] = c
+                    ci[b, best_r] = i
+                    cj[b, best_r] = j
+    w = 0
+    for b in range(nbank):
+        if alive[b]:
+            p = bank[b]
+            bank[w] = p
+            route_of[p] = -1
+            route_of[m + p] = -1
+            w += 1
+    return w
+
+
+@numba.njit(cache=True)
+def _ruin(
+    op: int,
+    k: int,
+    rng: np.ndarray,
+    bank: np.ndarray,
+    nbank: int,
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    near: np.ndarray,
+    changed: np.ndarray,
+) -> int:
+    """Remove about ``k`` assigned requests by operator ``op``; returns the new bank size."""
+    n = len(nlen)
+    assigned = np.empty(m, np.int64)
+    na = 0
+    for p in range(m):
+        if route_of[p] >= 0:
+            assigned[na] = p
+            na += 1
+    if na == 0:
+        return nbank
+    if k > na:
+        k = na
+    chosen = np.zeros(m, np.bool_)
+    picked = np.empty(m, np.int64)
+    npk = 0
+    if op == 0:  # random
+        for t in range(k):
+            x = t + _randint(rng, na - t)
+            assigned[t], assigned[x] = assigned[x], assigned[t]
+            picked[npk] = assigned[t]
+            npk += 1
+    elif op == 1:  # related (Shaw): near the requests already removed
+        first = assigned[_randint(rng, na)]
+        picked[0] = first
+        chosen[first] = True
+        npk = 1
+        while npk < k:
+            ref = picked[_randint(rng, npk)]
+            y = _rand(rng)
+            want = int(y**6 * (na - npk))
+            cnt = 0
+            got = -1
+            for t in range(near.shape[1]):
+                c = near[ref, t]
+                if c < 0:
+                    break
+                if route_of[c] >= 0 and not chosen[c]:
+                    if cnt == want:
+                        got = c
+                        break
+                    cnt += 1
+                    got = c
+            if got < 0 or chosen[got]:
+                # near list exhausted: any assigned request
+                for t in range(na):
+                    c = assigned[(t + _randint(rng, na)) % na]
+                    if not chosen[c]:
+                        got = c
+                        break
+            if got < 0 or chosen[got]:
+                break
+            chosen[got] = True
+            picked[npk] = got
+            npk += 1
+    elif op == 2:  # worst: the costliest requests, randomised
+        gain = np.empty(na)
+        for t in range(na):
+            gain[t] = -_removal_gain(assigned[t], m, seq, route_of, pos_of, D)
+        order = np.argsort(gain)
+        taken = np.zeros(na, np.bool_)
+        for t in range(k):
+            y = _rand(rng)
+            want = int(y**3 * (na - t))
+            cnt = 0
+            for u in range(na):
+                if taken[u]:
+                    continue
+                if cnt == want:
+                    taken[u] = True
+                    picked[npk] = assigned[order[u]]
+                    npk += 1
+                    break
+                cnt += 1
+    else:  # a whole route (the smaller ones more likely), topped up with related requests
+        best_r = -1
+        best_score = np.inf
+        for r in range(n):
+            if nlen[r] > 0:
+                score = nlen[r] * (0.5 + _rand(rng))
+                if score < best_score:
+                    best_score = score
+                    best_r = r
+        for t in range(1, nlen[best_r] + 1):
+            x = seq[best_r, t]
+            if x < m:
+                picked[npk] = x
+                npk += 1
+    for t in range(npk):
+        p = picked[t]
+        r = route_of[p]
+        _remove_from(p, r, m, seq, nlen, pos_of)
+        _update_route(r, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+        changed[r] = True
+        route_of[p] = -1
+        route_of[m + p] = -1
+        bank[nbank] = p
+        nbank += 1
+    return nbank
+
+
+@numba.njit(cache=True)
+def _total_distance(nlen: np.ndarray, F: np.ndarray) -> float:
+    total = 0.0
+    for r in range(len(nlen)):
+        if nlen[r] > 0:
+            total += F[r, nlen[r] + 1, 4]
+    return total
+
+
+@numba.njit(cache=True)
+def _value(nlen: np.ndarray, F: np.ndarray, fixed: float) -> float:
+    """Distance plus ``fixed`` per robot used."""
+    total = 0.0
+    for r in range(len(nlen)):
+        if nlen[r] > 0:
+            total += F[r, nlen[r] + 1, 4] + fixed
+    return total
+
+
+@numba.njit(cache=True)
+def _num_used(nlen: np.ndarray) -> int:
+    used = 0
+    for r in range(len(nlen)):
+        if nlen[r] > 0:
+            used += 1
+    return used
+
+
+@numba.njit(cache=True)
+def _copy_routes(
+    src_seq: np.ndarray,
+    src_nlen: np.ndarray,
+    src_F: np.ndarray,
+    src_B: np.ndarray,
+    dst_seq: np.ndarray,
+    dst_nlen: np.ndarray,
+    dst_F: np.ndarray,
+    dst_B: np.ndarray,
+    which: np.ndarray,
+) -> None:
+    """Copy the routes flagged in ``which`` from ``src`` to ``dst``."""
+    for r in range(len(src_nlen)):
+        if which[r]:
+            k = src_nlen[r] + 2
+            k_old = dst_nlen[r] + 2
+            if k_old > k:
+                k = k_old
+            dst_seq[r, :k] = src_seq[r, :k]
+            dst_F[r, :k] = src_F[r, :k]
+            dst_B[r, :k] = src_B[r, :k]
+            dst_nlen[r] = src_nlen[r]
+
+
+@numba.njit(cache=True)
+def _reindex(
+    m: int, seq: np.ndarray, nlen: np.ndarray, route_of: np.ndarray, pos_of: np.ndarray
+) -> None:
+    route_of[:] = -1
+    for r in range(len(nlen)):
+        for k in range(1, nlen[r] + 1):
+            route_of[seq[r, k]] = r
+            pos_of[seq[r, k]] = k
+
+
+@numba.njit(cache=True)
+def _relocate_pass(
+    order: np.ndarray,
+    max_routes: int,
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    allowed: np.ndarray,
+    rclass: np.ndarray,
+    changed: np.ndarray,
+    fixed: float,
+) -> float:
+    """Pair relocation: move each pair to its best place anywhere if that saves distance.
+
+    Returns the distance saved.
+    """
+    n = len(nlen)
+    work = np.empty((6, 7))
+    ok = np.zeros(n, np.bool_)
+    saved = 0.0
+    for t in range(len(order)):
+        p = order[t]
+        r0 = route_of[p]
+        if r0 < 0:
+            continue
+        gain = _removal_gain(p, m, seq, route_of, pos_of, D)
+        if nlen[r0] == 2:
+            gain += fixed
+        if gain <= 1e-9:
+            continue
+        # price the pair's insertion on the route without it: take it out, reinsert if no better
+        i0 = pos_of[p] - 1
+        j0 = pos_of[m + p] - 2
+        _remove_from(p, r0, m, seq, nlen, pos_of)
+        _update_route(r0, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+        _visible_routes(nlen, rclass, max_routes, ok)
+        bound = gain - 1e-9
+        best_r = -1
+        bi = -1
+        bj = -1
+        for r in range(n):
+            if not ok[r] or not allowed[r, p]:
+                continue
+            c, i, j = _best_insert(
+                p, r, m, seq, nlen, F, B, D, e, lt, s, q, inv_speed, cap, bound, work, D, fixed
+            )
+            if c < bound:
+                bound = c
+                best_r = r
+                bi = i
+                bj = j
+        if best_r < 0:
+            _insert_at(p, r0, i0, j0, m, seq, nlen)
+            _update_route(r0, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+            continue
+        saved += gain - bound
+        _insert_at(p, best_r, bi, bj, m, seq, nlen)
+        _update_route(best_r, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+        changed[r0] = True
+        changed[best_r] = True
+    return saved
+
+
+@numba.njit(cache=True)
+def _exchange_pass(
+    order: np.ndarray,
+    near: np.ndarray,
+    num_near: int,
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    allowed: np.ndarray,
+    changed: np.ndarray,
+) -> float:
+    """Pair exchange: swap a pair with a near pair of another route, each at its best place.
+
+    Returns the distance saved.
+    """
+    work = np.empty((6, 7))
+    saved = 0.0
+    for t in range(len(order)):
+        a = order[t]
+        for u in range(min(num_near, near.shape[1])):
+            b = near[a, u]
+            if b < 0:
+                break
+            ra = route_of[a]
+            rb = route_of[b]
+            if ra < 0 or rb < 0 or ra == rb or not allowed[rb, a] or not allowed[ra, b]:
+                continue
+            ga = _removal_gain(a, m, seq, route_of, pos_of, D)
+            gb = _removal_gain(b, m, seq, route_of, pos_of, D)
+            total_gain = ga + gb
+            if total_gain <= 1e-9:
+                continue
+            ia, ja = pos_of[a] - 1, pos_of[m + a] - 2
+            ib, jb = pos_of[b] - 1, pos_of[m + b] - 2
+            _remove_from(a, ra, m, seq, nlen, pos_of)
+            _update_route(ra, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+            _remove_from(b, rb, m, seq, nlen, pos_of)
+            _update_route(rb, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+            ca, ia2, ja2 = _best_insert(
+                a, rb, m, seq, nlen, F, B, D, e, lt, s, q, inv_speed, cap, total_gain, work, D, 0.0
+            )
+            ok = False
+            if ca < total_gain:
+                cb, ib2, jb2 = _best_insert(
+                    b,
+                    ra,
+                    m,
+                    seq,
+                    nlen,
+                    F,
+                    B,
+                    D,
+                    e,
+                    lt,
+                    s,
+                    q,
+                    inv_speed,
+                    cap,
+                    total_gain - ca - 1e-9,
+                    work,
+                    D,
+                    0.0,
+                )
+                if cb < total_gain - ca - 1e-9:
+                    ok = True
+                    saved += total_gain - ca - cb
+                    _insert_at(a, rb, ia2, ja2, m, seq, nlen)
+                    _insert_at(b, ra, ib2, jb2, m, seq, nlen)
+                    changed[ra] = True
+                    changed[rb] = True
+            if not ok:
+                _insert_at(a, ra, ia, ja, m, seq, nlen)
+                _insert_at(b, rb, ib, jb, m, seq, nlen)
+            _update_route(ra, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+            _update_route(rb, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+    return saved
+
+
+@numba.njit(cache=True)
+def _stop_relocate_pass(
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    changed: np.ndarray,
+) -> float:
+    """Move single stops inside their route (a pickup stays before its drop-off).
+
+    Returns the distance saved.
+    """
+    n = len(nlen)
+    one = np.empty(7)
+    tmp = np.empty(7)
+    tmp2 = np.empty(7)
+    saved = 0.0
+    for r in range(n):
+        k = 1
+        while k <= nlen[r]:
+            x = seq[r, k]
+            a = seq[r, k - 1]
+            b = seq[r, k + 1]
+            gain = D[a, x] + D[x, b] - D[a, b]
+            if gain <= 1e-9:
+                k += 1
+                continue
+            v = inv_speed[r]
+            capr = cap[r] + EPS
+            # route without x
+            n_stops = nlen[r]
+            for t in range(k, n_stops + 1):
+                seq[r, t] = seq[r, t + 1]
+            nlen[r] = n_stops - 1
+            _update_route(r, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+            # the partner bounds where x may go: a pickup before its drop-off, and back
+            if x < m:
+                lo = 0
+                hi = pos_of[m + x] - 1
+            else:
+                lo = pos_of[x - m]
+                hi = nlen[r]
+            best = gain - 1e-9
+            best_i = -1
+            _single(x, e, lt, s, q, one)
+            for i in range(lo, hi + 1):
+                if i == k - 1:
+                    continue
+                u = seq[r, i]
+                w = seq[r, i + 1]
+                dd = D[u, x] + D[x, w] - D[u, w]
+                if dd < best:
+                    c = D[u, x]
+                    _join(F[r, i], one, c * v, c, tmp)
+                    if tmp[1] > EPS:
+                        continue
+                    c = D[x, w]
+                    _join(tmp, B[r, i + 1], c * v, c, tmp2)
+                    if tmp2[1] <= EPS and tmp2[6] <= capr:
+                        best = dd
+                        best_i = i
+            ins = k - 1 if best_i < 0 else best_i
+            n_stops = nlen[r]
+            for t in range(n_stops + 1, ins, -1):
+                seq[r, t + 1] = seq[r, t]
+            seq[r, ins + 1] = x
+            nlen[r] = n_stops + 1
+            _update_route(r, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+            if best_i >= 0:
+                saved += gain - best
+                changed[r] = True
+            else:
+                k += 1
+    return saved
+
+
+@numba.njit(cache=True)
+def _local_search(
+    rng: np.ndarray,
+    max_routes: int,
+    near: np.ndarray,
+    num_near: int,
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    allowed: np.ndarray,
+    rclass: np.ndarray,
+    changed: np.ndarray,
+    fixed: float,
+) -> float:
+    """Pair relocation, pair exchange and stop relocation until none improves."""
+    order = np.arange(m)
+    total = 0.0
+    for _ in range(50):
+        for t in range(m - 1, 0, -1):
+            x = _randint(rng, t + 1)
+            order[t], order[x] = order[x], order[t]
+        g = _relocate_pass(
+            order,
+            max_routes,
+            m,
+            seq,
+            nlen,
+            F,
+            B,
+            route_of,
+            pos_of,
+            D,
+            e,
+            lt,
+            s,
+            q,
+            inv_speed,
+            cap,
+            allowed,
+            rclass,
+            changed,
+            fixed,
+        )
+        g += _exchange_pass(
+            order,
+            near,
+            num_near,
+            m,
+            seq,
+            nlen,
+            F,
+            B,
+            route_of,
+            pos_of,
+            D,
+            e,
+            lt,
+            s,
+            q,
+            inv_speed,
+            cap,
+            allowed,
+            changed,
+        )
+        g += _stop_relocate_pass(
+            m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, cap, changed
+        )
+        total += g
+        if g <= 1e-9:
+            break
+    return total
+
+
+@numba.njit(cache=True)
+def _alns(
+    num_iter: int,
+    temperature: float,
+    temp_factor: float,
+    bank_penalty: float,
+    q_min: int,
+    q_max: int,
+    noise: float,
+    max_routes: int,
+    weights: np.ndarray,
+    scores: np.ndarray,
+    uses: np.ndarray,
+    rng: np.ndarray,
+    m: int,
+    cur: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    cur_bank: np.ndarray,
+    cur_nbank: np.ndarray,
+    best: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    best_bank: np.ndarray,
+    best_nbank: np.ndarray,
+    best_value: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    allowed: np.ndarray,
+    rclass: np.ndarray,
+    near: np.ndarray,
+    num_near: int,
+    polish: bool,
+    fixed: float,
+    W: np.ndarray,
+    tau_a: np.ndarray,
+    lam_a: float,
+) -> float:
+    """``num_iter`` ALNS iterations from ``cur``; improves ``best`` in place.
+
+    Solutions are ``(seq, nlen, F, B)``; the value of one is its distance plus
+    ``fixed`` per robot used and ``bank_penalty`` per banked request.
+    ``weights`` (removal then insertion operators) are updated every 100
+    iterations from ``scores`` and ``uses``; the last insertion operator is
+    the colony's (regret-2 priced on ``W`` and ``tau_a``, see :func:`_recreate`).
+    The temperature is multiplied by ``temp_factor`` per iteration; the last
+    temperature is returned.
+    """
+    seq, nlen, F, B = cur
+    n = len(nlen)
+    # the working copy
+    wseq = seq.copy()
+    wnlen = nlen.copy()
+    wF = F.copy()
+    wB = B.copy()
+    route_of = np.full(2 * m, -1, np.int64)
+    pos_of = np.zeros(2 * m, np.int64)
+    _reindex(m, wseq, wnlen, route_of, pos_of)
+    wbank = np.empty(m, np.int64)
+    changed = np.zeros(n, np.bool_)
+    all_routes = np.ones(n, np.bool_)
+    nb_cur = cur_nbank[0]
+    cur_value = _value(nlen, F, fixed) + bank_penalty * nb_cur
+    T = temperature
+    for it in range(num_iter):
+        # choose operators by roulette
+        tot = 0.0
+        for k in range(NUM_REMOVALS):
+            tot += weights[k]
+        x = _rand(rng) * tot
+        op_r = NUM_REMOVALS - 1
+        for k in range(NUM_REMOVALS):
+            x -= weights[k]
+            if x <= 0.0:
+                op_r = k
+                break
+        tot = 0.0
+        for k in range(NUM_INSERTIONS):
+            tot += weights[NUM_REMOVALS + k]
+        x = _rand(rng) * tot
+        op_i = NUM_INSERTIONS - 1
+        for k in range(NUM_INSERTIONS):
+            x -= weights[NUM_REMOVALS + k]
+            if x <= 0.0:
+                op_i = k
+                break
+        use_noise = _rand(rng) < 0.5
+        k_rm = q_min + _randint(rng, q_max - q_min + 1)
+        changed[:] = False
+        nb = nb_cur
+        wbank[:nb] = cur_bank[:nb]
+        nb = _ruin(
+            op_r,
+            k_rm,
+            rng,
+            wbank,
+            nb,
+            m,
+            wseq,
+            wnlen,
+            wF,
+            wB,
+            route_of,
+            pos_of,
+            D,
+            e,
+            lt,
+            s,
+            q,
+            inv_speed,
+            near,
+            changed,
+        )
+        if op_i == NUM_INSERTIONS - 1:
+            nb = _recreate(
+                wbank,
+                nb,
+                2,
+                noise if use_noise else 0.0,
+                rng,
+                max_routes,
+                m,
+                wseq,
+                wnlen,
+                wF,
+                wB,
+                route_of,
+                pos_of,
+                D,
+                e,
+                lt,
+                s,
+                q,
+                inv_speed,
+                cap,
+                allowed,
+                rclass,
+                changed,
+                W,
+                fixed,
+                tau_a,
+                lam_a,
+            )
+        else:
+            nb = _recreate(
+                wbank,
+                nb,
+                op_i + 1,
+                noise if use_noise else 0.0,
+                rng,
+                max_routes,
+                m,
+                wseq,
+                wnlen,
+                wF,
+                wB,
+                route_of,
+                pos_of,
+                D,
+                e,
+                lt,
+                s,
+                q,
+                inv_speed,
+                cap,
+                allowed,
+                rclass,
+                changed,
+                D,
+                fixed,
+                tau_a,
+                0.0,
+            )
+        value = _value(wnlen, wF, fixed) + bank_penalty * nb
+        score = 0.0
+        accept = False
+        if value < best_value[0] - 1e-9:
+            if polish and nb == 0:
+                _local_search(
+                    rng,
+                    max_routes,
+                    near,
+                    num_near,
+                    m,
+                    wseq,
+                    wnlen,
+                    wF,
+                    wB,
+                    route_of,
+                    pos_of,
+                    D,
+                    e,
+                    lt,
+                    s,
+                    q,
+                    inv_speed,
+                    cap,
+                    allowed,
+                    rclass,
+                    changed,
+                    fixed,
+                )
+                value = _value(wnlen, wF, fixed) + bank_penalty * nb
+            score = 33.0
+            accept = True
+            best_value[0] = value
+            _copy_routes(wseq, wnlen, wF, wB, best[0], best[1], best[2], best[3], all_routes)
+            best_bank[:nb] = wbank[:nb]
+            best_nbank[0] = nb
+        elif value < cur_value - 1e-9:
+            score = 9.0
+            accept = True
+        elif (
+            value > cur_value + 1e-9 and T > 0.0 and _rand(rng) < math.exp(-(value - cur_value) / T)
+        ):
+            score = 13.0
+            accept = True
+        if accept:
+            _copy_routes(wseq, wnlen, wF, wB, seq, nlen, F, B, changed)
+            cur_bank[:nb] = wbank[:nb]
+            nb_cur = nb
+            cur_value = value
+        else:
+            _copy_routes(seq, nlen, F, B, wseq, wnlen, wF, wB, changed)
+            _reindex(m, wseq, wnlen, route_of, pos_of)
+        scores[op_r] += score
+        scores[NUM_REMOVALS + op_i] += score
+        uses[op_r] += 1
+        uses[NUM_REMOVALS + op_i] += 1
+        if (it + 1) % 100 == 0:
+            for k in range(NUM_REMOVALS + NUM_INSERTIONS):
+                if uses[k] > 0 and weights[k] > 0.0:
+                    weights[k] = 0.9 * weights[k] + 0.1 * scores[k] / uses[k]
+                    if weights[k] < 0.5:
+                        weights[k] = 0.5
+                scores[k] = 0.0
+                uses[k] = 0
+        T *= temp_factor
+    cur_nbank[0] = nb_cur
+    return T
+
+
+# -- the Python driver ------------------------------------------------------------
+# -- the Python driver ------------------------------------------------------------
+
+State = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass
+class EngineResult:
+    """What :func:`search` returns.
+
+    Attributes
+    ----------
+    routes
+        Per robot, its stops (node numbers of the engine: task ``j``'s pickup
+        is ``j``, its drop-off ``m + j``).
+    distance
+        Total distance.
+    num_robots
+        Robots used.
+    unassigned
+        Tasks the search could not place (empty for a complete plan).
+    num_iterations
+        ALNS iterations run.
+    history
+        ``(seconds, robots, distance)`` each time the best plan improved.
+    """
+
+    routes: list[list[int]]
+    distance: float
+    num_robots: int
+    unassigned: list[int]
+    num_iterations: int
+    history: list[tuple[float, int, float]] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class EngineParams:
+    """Knobs of the ALNS (defaults after Ropke & Pisinger 2006, tuned on Li & Lim).
+
+    Attributes
+    ----------
+    q_max_fraction
+        Most requests removed per iteration, as a share of the tasks (at least 4).
+    q_max
+        Most requests removed per iteration, absolute.
+    noise
+        Insertion noise, as a share of the largest distance.
+    start_worse
+        A plan this much worse (relative) than the start is accepted with
+        probability 1/2 at the start temperature.
+    end_temperature_fraction
+        Final temperature as a share of the start temperature.
+    fleet_fraction
+        Share of the time spent removing robots (``robots`` objective).
+    chunk
+        ALNS iterations between two looks at the clock.
+    num_near
+        Near pairs tried by the pair exchange.
+    colony
+        Run the colony's insertion operator (pheromone on task -> robot and
+        stop -> stop, learnt from the best plans).
+    evaporation
+        Share of the pheromone that evaporates per chunk (and the weight of
+        the best plan's deposit).
+    pheromone_weight
+        How much pheromone discounts a price: an arc with full sequence
+        pheromone costs ``1 - pheromone_weight`` of its distance, a task on a
+        robot without assignment pheromone ``1 + pheromone_weight`` times its price.
+    """
+
+    q_max_fraction: float = 0.3
+    q_max: int = 40
+    noise: float = 0.025
+    start_worse: float = 0.05
+    end_temperature_fraction: float = 0.002
+    fleet_fraction: float = 0.5
+    chunk: int = 50
+    num_near: int = 12
+    colony: bool = False
+    evaporation: float = 0.1
+    pheromone_weight: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("q_max_fraction", "fleet_fraction", "evaporation"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0 <= v <= 1):
+                raise ValueError(f"{name} must lie in [0, 1], got {v}")
+        for name in ("noise", "start_worse", "end_temperature_fraction", "pheromone_weight"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be >= 0, got {v}")
+        if self.pheromone_weight >= 1:
+            raise ValueError(f"pheromone_weight must be < 1, got {self.pheromone_weight}")
+        for name in ("q_max", "chunk", "num_near"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+
+
+def related(data: StopData, max_near: int = 200) -> np.ndarray:
+    """``near[a]``: the other tasks by relatedness to task ``a`` (Shaw), most related first.
+
+    Relatedness mixes the distance between the pickups and between the
+    drop-offs, the gap between their windows and between their demands, each
+    normalised (weights 9, 3, 2 as in Ropke & Pisinger 2006).
+    """
+    m = data.num_tasks
+    if m <= 1:
+        return np.full((max(m, 1), 1), -1, np.int64)
+    D = data.dist
+    P = np.arange(m)
+    dd = D[np.ix_(P, P)] + D[np.ix_(P + m, P + m)]
+    finite = np.isfinite(dd)
+    dd = np.where(finite, dd, dd[finite].max() if finite.any() else 1.0)
+    dd = dd / max(float(dd.max()), 1e-12)
+    mid_p = _window_mid(data.earliest[:m], data.latest[:m])
+    mid_d = _window_mid(data.earliest[m : 2 * m], data.latest[m : 2 * m])
+    tt = np.abs(mid_p[:, None] - mid_p[None, :]) + np.abs(mid_d[:, None] - mid_d[None, :])
+    tt = tt / max(float(tt.max()), 1e-12)
+    dem = data.demand[:m]
+    qq = np.abs(dem[:, None] - dem[None, :])
+    qq = qq / max(float(qq.max()), 1e-12)
+    rel = 9 * dd + 3 * tt + 2 * qq
+    np.fill_diagonal(rel, np.inf)
+    k = min(m - 1, max_near)
+    near = np.argsort(rel, axis=1, kind="stable")[:, :k]
+    return np.ascontiguousarray(near, dtype=np.int64)
+
+
+def _window_mid(e: np.ndarray, lt: np.ndarray) -> np.ndarray:
+    finite_l = np.where(np.isfinite(lt), lt, e)
+    return np.asarray(0.5 * (e + finite_l))
+
+
+class Engine:
+    """The ALNS engine on one :class:`StopData`, with its generator and pheromone.
+
+    Parameters
+    ----------
+    data
+        The problem.
+    seed
+        Seed of the engine's generator.
+    params
+        ALNS knobs.
+    fixed_cost
+        Cost of each robot used, in distance units (a weighted ``robots`` term).
+    """
+
+    def __init__(
+        self, data: StopData, seed: int, params: EngineParams | None = None, fixed_cost: float = 0.0
+    ) -> None:
+        self.data = data
+        self.params = EngineParams() if params is None else params
+        self.fixed = float(fixed_cost)
+        self.rng = rng_state(seed)
+        n, m = data.num_robots, data.num_tasks
+        self.m, self.n = m, n
+        self.width = 2 * m + 2
+        self.inv_speed = np.ascontiguousarray(1.0 / data.speed)
+        D = data.dist
+        finite = D[np.isfinite(D)]
+        self.max_dist = float(finite.max()) if finite.size else 1.0
+        self.near = related(data)
+        self.arrays = (
+            data.dist,
+            data.earliest,
+            data.latest,
+            data.service,
+            data.demand,
+            self.inv_speed,
+        )
+        self.rest = (data.capacity, data.allowed, data.robot_class)
+        # the colony's memory: stop -> stop and task -> robot, in [0, 1]
+        self.tau_s = np.zeros((len(D), len(D)))
+        self.tau_a = np.zeros((n, max(m, 1)))
+        self.W = np.array(D, dtype=np.float64)
+
+    # -- states
+    def empty_state(self) -> State:
+        """``(seq, nlen, F, B)`` of the plan with every route empty."""
+        return self.state_from_routes([[] for _ in range(self.n)])
+
+    def state_from_routes(self, routes: Sequence[Sequence[int]]) -> State:
+        """The state of ``routes`` (stops per robot)."""
+        n, m = self.n, self.m
+        seq = np.zeros((n, self.width), np.int64)
+        nlen = np.zeros(n, np.int64)
+        F = np.zeros((n, self.width, 7))
+        B = np.zeros((n, self.width, 7))
+        route_of = np.full(2 * m, -1, np.int64)
+        pos_of = np.zeros(2 * m, np.int64)
+        for r in range(n):
+            stops = routes[r] if r < len(routes) else []
+            k = len(stops)
+            seq[r, 0] = 2 * m + r
+            seq[r, 1 : k + 1] = stops
+            seq[r, k + 1] = 2 * m + n + r
+            nlen[r] = k
+            _update_route(r, seq, nlen, F, B, route_of, pos_of, *self.arrays)
+        return seq, nlen, F, B
+
+    def routes_of(self, state: State) -> list[list[int]]:
+        """Stops per robot of ``state``."""
+        seq, nlen, _, _ = state
+        return [[int(x) for x in seq[r, 1 : nlen[r] + 1]] for r in range(self.n)]
+
+    def is_feasible(self, state: State) -> bool:
+        """True if every route keeps its windows, its shift and its capacity."""
+        _, nlen, F, _ = state
+        for r in range(self.n):
+            seg = F[r, nlen[r] + 1]
+            if seg[_TW] > EPS or seg[_PEAK] > self.data.capacity[r] + EPS:
+                return False
+        return True
+
+    def distance(self, state: State) -> float:
+        """Total distance of ``state``."""
+        return float(_total_distance(state[1], state[2]))
+
+    def num_used(self, state: State) -> int:
+        """Robots used by ``state``."""
+        return int(_num_used(state[1]))
+
+    def _index(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        route_of = np.full(2 * self.m, -1, np.int64)
+        pos_of = np.zeros(2 * self.m, np.int64)
+        _reindex(self.m, state[0], state[1], route_of, pos_of)
+        return route_of, pos_of
+
+    def insert_all(
+        self, state: State, tasks: Sequence[int], k_regret: int = 1, max_routes: int | None = None
+    ) -> list[int]:
+        """Insert ``tasks`` into ``state`` by regret-k insertion (1: cheapest); returns those left."""
+        seq, nlen, F, B = state
+        route_of, pos_of = self._index(state)
+        bank = np.zeros(max(self.m, 1), np.int64)
+        bank[: len(tasks)] = tasks
+        changed = np.zeros(self.n, np.bool_)
+        left = _recreate(
+            bank, len(tasks), k_regret, 0.0, self.rng, self.n if max_routes is None else max_routes,
+            self.m, seq, nlen, F, B, route_of, pos_of, *self.arrays, *self.rest, changed,
+            self.data.dist, self.fixed, self.tau_a, 0.0,
+        )  # fmt: skip
+        return [int(x) for x in bank[:left]]
+
+    def local_search(self, state: State, max_routes: int | None = None) -> float:
+        """Polish ``state`` in place (pair relocation, exchange, stop relocation); cost saved."""
+        seq, nlen, F, B = state
+        route_of, pos_of = self._index(state)
+        changed = np.zeros(self.n, np.bool_)
+        return float(
+            _local_search(
+                self.rng, self.n if max_routes is None else max_routes, self.near,
+                self.params.num_near, self.m, seq, nlen, F, B, route_of, pos_of, *self.arrays,
+                *self.rest, changed, self.fixed,
+            )
+        )  # fmt: skip
+
+    def deposit(self, state: State) -> None:
+        """Evaporate the pheromone and lay the plan ``state``'s share on its arcs and assignments."""
+        rho = self.params.evaporation
+        self.tau_s *= 1.0 - rho
+        self.tau_a *= 1.0 - rho
+        seq, nlen, _, _ = state
+        for r in range(self.n):
+            k = int(nlen[r])
+            if k == 0:
+                continue
+            row = seq[r, : k + 2]
+            self.tau_s[row[:-1], row[1:]] += rho
+            tasks = row[1:-1][row[1:-1] < self.m]
+            self.tau_a[r, tasks] += rho
+        np.multiply(self.data.dist, 1.0 - self.params.pheromone_weight * self.tau_s, out=self.W)
+
+    def alns(
+        self,
+        state: State,
+        bank: Sequence[int],
+        seconds: float,
+        max_routes: int,
+        *,
+        stop_when_empty: bool = False,
+        max_iterations: int | None = None,
+        should_stop: Callable[[], bool] | None = None,
+        on_best: Callable[[State, list[int]], None] | None = None,
+    ) -> tuple[State, list[int], int]:
+        """ALNS from ``state`` (with ``bank`` unplaced) for ``seconds``; ``(best, its bank, iterations)``.
+
+        With ``stop_when_empty`` it returns as soon as a plan with an empty
+        bank is found (the fleet stage).
+        """
+        p = self.params
+        m = self.m
+        cur: State = tuple(a.copy() for a in state)  # type: ignore[assignment]
+        best: State = tuple(a.copy() for a in state)  # type: ignore[assignment]
+        cur_bank = np.zeros(max(m, 1), np.int64)
+        cur_bank[: len(bank)] = bank
+        best_bank = cur_bank.copy()
+        cur_nbank = np.array([len(bank)], np.int64)
+        best_nbank = cur_nbank.copy()
+        penalty = 20.0 * self.max_dist + self.fixed + 1.0
+        dist0 = float(_value(state[1], state[2], self.fixed))
+        best_value = np.array([dist0 + penalty * len(bank)])
+        scale = dist0 if dist0 > 0 else self.max_dist * max(1, len(bank))
+        temperature = -p.start_worse * scale / math.log(0.5)
+        end_t = temperature * p.end_temperature_fraction
+        weights = np.ones(NUM_REMOVALS + NUM_INSERTIONS)
+        if not p.colony:
+            weights[-1] = 0.0
+        scores = np.zeros_like(weights)
+        uses = np.zeros(NUM_REMOVALS + NUM_INSERTIONS, np.int64)
+        q_max = max(1, min(p.q_max, max(4, int(p.q_max_fraction * m)), m))
+        q_min = min(4, q_max)
+        start = time.perf_counter()
+        iterations = 0
+        rate = 0.0  # iterations per second, learnt from the chunks; cooling follows the clock
+        while True:
+            elapsed = time.perf_counter() - start
+            if elapsed >= seconds or (max_iterations is not None and iterations >= max_iterations):
+                break
+            if (should_stop is not None and should_stop()) or (
+                stop_when_empty and best_nbank[0] == 0
+            ):
+                break
+            n_it = p.chunk if max_iterations is None else min(p.chunk, max_iterations - iterations)
+            if max_iterations is not None:
+                left_its = float(max_iterations - iterations)
+            else:
+                left_its = max(1.0, rate * (seconds - elapsed)) if rate > 0 else 0.0
+            factor = 1.0
+            if left_its > 0 and temperature > end_t:
+                factor = (end_t / temperature) ** (1.0 / left_its)
+            before = float(best_value[0])
+            t_chunk = time.perf_counter()
+            temperature = _alns(
+                n_it, temperature, factor, penalty, q_min, q_max, p.noise * self.max_dist,
+                max_routes, weights, scores, uses, self.rng, m, cur, cur_bank, cur_nbank, best,
+                best_bank, best_nbank, best_value, *self.arrays, *self.rest, self.near,
+                p.num_near, True, self.fixed, self.W, self.tau_a,
+                p.pheromone_weight if p.colony else 0.0,
+            )  # fmt: skip
+            iterations += n_it
+            spent = time.perf_counter() - t_chunk
+            if spent > 0:
+                rate = n_it / spent
+            improved = best_value[0] < before - 1e-9
+            if p.colony and best_nbank[0] == 0:
+                self.deposit(best)
+            if improved and on_best is not None:
+                on_best(best, [int(x) for x in best_bank[: best_nbank[0]]])
+        return best, [int(x) for x in best_bank[: best_nbank[0]]], iterations
+
+
+def search(
+    data: StopData,
+    seconds: float,
+    seed: int = 0,
+    *,
+    minimise_robots: bool = True,
+    fixed_cost: float = 0.0,
+    params: EngineParams | None = None,
+    initial: Sequence[Sequence[int]] | None = None,
+    max_iterations: int | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    on_best: Callable[[int, float], None] | None = None,
+) -> EngineResult:
+    """Solve ``data``: fewest robots first (if asked), then least cost, for ``seconds``.
+
+    Parameters
+    ----------
+    data
+        The problem.
+    seconds
+        Wall-clock seconds for the whole search.
+    seed
+        Seed of the search.
+    minimise_robots
+        Spend a share of the time removing robots (the lexicographic
+        ``robots`` objective): each success is a plan with one robot fewer.
+    fixed_cost
+        Cost of each robot used, added to the distance (a weighted ``robots`` term).
+    params
+        ALNS knobs.
+    initial
+        Stops per robot of a plan to start from (its tasks kept if feasible).
+    max_iterations
+        Cap on ALNS iterations per stage (for tests; ``None``: the clock decides).
+    should_stop
+        Polled between chunks; True ends the search with its best plan.
+    on_best
+        Called as ``on_best(robots, distance)`` when the best complete plan improves.
+
+    Examples
+    --------
+    >>> data = StopData.from_points([[0, 0]], [[1, 0], [2, 0]], [[1, 1], [2, 1]],
+    ...                             capacity=[2.0])
+    >>> res = search(data, 1.0, seed=0, max_iterations=20)
+    >>> res.num_robots, res.unassigned, round(res.distance, 3)
+    (1, [], 3.414)
+    """
+    start = time.perf_counter()
+    eng = Engine(data, seed, params, fixed_cost)
+    p = eng.params
+    m, n = data.num_tasks, data.num_robots
+    history: list[tuple[float, int, float]] = []
+
+    def left() -> float:
+        return max(0.0, seconds - (time.perf_counter() - start))
+
+    def note(state: State, bank: list[int]) -> None:
+        if bank:
+            return
+        used, dist = eng.num_used(state), eng.distance(state)
+        if history and history[-1][1:] == (used, dist):
+            return
+        history.append((time.perf_counter() - start, used, dist))
+        if on_best is not None:
+            on_best(used, dist)
+
+    if initial is not None:
+        state = eng.state_from_routes(initial)
+        if not eng.is_feasible(state):
+            state = eng.empty_state()
+        placed = {x for r in eng.routes_of(state) for x in r if x < m}
+        bank = eng.insert_all(state, [j for j in range(m) if j not in placed], k_regret=2)
+    else:
+        # open robots one at a time: a compact first plan for the fleet stage
+        state = eng.empty_state()
+        max_r = min(n, _fleet_lower_bound(data)) if minimise_robots else n
+        bank = eng.insert_all(state, list(range(m)), k_regret=2, max_routes=max_r)
+        while bank and max_r < n:
+            max_r += 1
+            bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r)
+    total_its = 0
+    if bank:  # the construction left requests over: let the search place them
+        state, bank, its = eng.alns(
+            state, bank, left() * 0.5, n, stop_when_empty=True,
+            max_iterations=max_iterations, should_stop=should_stop,
+        )  # fmt: skip
+        total_its += its
+    note(state, bank)
+    best_state, best_bank = state, bank
+    if minimise_robots and not bank:
+        fleet_end = start + p.fleet_fraction * seconds
+        lower = _fleet_lower_bound(data)
+        while True:
+            used = eng.num_used(best_state)
+            span = fleet_end - time.perf_counter()
+            if used <= lower or span <= 0 or (should_stop is not None and should_stop()):
+                break
+            routes = eng.routes_of(best_state)
+            # empty the route with the fewest stops; its requests go to the bank
+            r = min((k for k in range(n) if routes[k]), key=lambda k: len(routes[k]))
+            removed = [x for x in routes[r] if x < m]
+            routes[r] = []
+            found, fbank, its = eng.alns(
+                eng.state_from_routes(routes), removed, span, used - 1, stop_when_empty=True,
+                max_iterations=max_iterations, should_stop=should_stop,
+            )  # fmt: skip
+            total_its += its
+            if fbank:
+                break
+            best_state, best_bank = found, fbank
+            note(best_state, best_bank)
+    if not best_bank and left() > 0 and not (should_stop is not None and should_stop()):
+        cap_routes = eng.num_used(best_state) if minimise_robots else n
+        eng.local_search(best_state, cap_routes)
+        final, fbank, its = eng.alns(
+            best_state, [], left(), cap_routes, max_iterations=max_iterations,
+            should_stop=should_stop, on_best=note,
+        )  # fmt: skip
+        total_its += its
+        if not fbank and _value(final[1], final[2], eng.fixed) <= _value(
+            best_state[1], best_state[2], eng.fixed
+        ):
+            best_state = final
+        note(best_state, best_bank)
+    return EngineResult(
+        routes=eng.routes_of(best_state),
+        distance=eng.distance(best_state),
+        num_robots=eng.num_used(best_state),
+        unassigned=sorted(best_bank),
+        num_iterations=total_its,
+        history=history,
+    )
+
+
+def _fleet_lower_bound(data: StopData) -> int:
+    """Robots needed at least: by load (the largest capacity), and 1 if there is any task."""
+    m = data.num_tasks
+    if m == 0:
+        return 0
+    total = float(data.demand[:m].sum())
+    cap = float(data.capacity.max())
+    return max(1, math.ceil(total / cap - 1e-9)) if cap > 0 else 1
+
+
+# -- the solvers' entry: cost matrices and the evaluator -> the engine -------------
+
+#: Objective terms the engine optimises on the full model.
+FULL_OBJECTIVES = frozenset({"distance", "robots"})
+
+
+def stop_data(evaluator: CostEvaluator) -> StopData:
+    """The engine's arrays of the full model held by ``evaluator`` (and its ``costs.D``).
+
+    Windows of the robots' starts and ends are ``[depart, shift end]`` (the
+    robot leaves at the later of its ``ready`` and its shift's start and must
+    be at its end by the shift's end); an open route's end is 0 away from
+    every stop, so it only bounds the last service.
+
+    Raises
+    ------
+    InputError
+        If ``costs`` has no stop matrix ``D``.
+    """
+    c = evaluator.costs
+    D = getattr(c, "D", None)
+    if D is None:
+        raise InputError("the route-search engine needs the stop matrix D (the full model)")
+    n, m = c.num_robots, c.num_tasks
+    big_n = 2 * m + 2 * n
+    earliest = np.zeros(big_n)
+    latest = np.full(big_n, np.inf)
+    service = np.zeros(big_n)
+    demand = np.zeros(big_n)
+    pw, dw = np.asarray(evaluator.pickup_window), np.asarray(evaluator.dropoff_window)
+    earliest[:m], latest[:m] = pw[:, 0], pw[:, 1]
+    earliest[m : 2 * m], latest[m : 2 * m] = dw[:, 0], dw[:, 1]
+    service[:m], service[m : 2 * m] = evaluator.pickup_service, evaluator.dropoff_service
+    demand[:m], demand[m : 2 * m] = evaluator.demand, -np.asarray(evaluator.demand)
+    shift = np.asarray(evaluator.shift)
+    for off in (2 * m, 2 * m + n):
+        earliest[off : off + n] = evaluator.depart
+        latest[off : off + n] = shift[:, 1]
+    return StopData(
+        np.asarray(D, np.float64),
+        earliest,
+        latest,
+        service,
+        demand,
+        np.asarray(evaluator.capacity, np.float64),
+        np.asarray(evaluator.speed, np.float64),
+        np.asarray(evaluator.allowed, np.bool_),
+    )
+
+
+def check_full_objective(solver_name: str, evaluator: CostEvaluator) -> None:
+    """Raise ``InputError`` if the full model is asked to optimise a term the engine lacks."""
+    extra = sorted(evaluator.objective.components - FULL_OBJECTIVES)
+    if extra:
+        raise InputError(
+            f"solver {solver_name!r} optimises distance and robots on the full model "
+            f"(loads, windows, ends), not {', '.join(extra)}"
+        )
+
+
+def solve_full(
+    solver_name: str,
+    evaluator: CostEvaluator,
+    seed: int,
+    budget: Budget,
+    *,
+    params: EngineParams | None = None,
+    max_iterations: int | None = None,
+    initial: list[list[int]] | None = None,
+) -> SolverOutput:
+    """Run :func:`search` on the full model of ``evaluator`` within ``budget``.
+
+    A lexicographic objective that puts ``robots`` first removes robots
+    before it shortens routes; a weighted ``robots`` term becomes a fixed
+    cost per robot used (in metres per unit weight of distance).
+
+    Raises
+    ------
+    InputError
+        For an objective term the engine does not optimise.
+    NoSolutionError
+        If some task fits no robot (windows, capacity, shift or skills).
+    """
+    check_full_objective(solver_name, evaluator)
+    obj = evaluator.objective
+    levels = tuple(getattr(obj, "levels", ()))
+    w_robots = obj.weight("robots")
+    w_dist = obj.weight("distance")
+    if levels:
+        minimise_robots = levels[0] == "robots"
+        fixed = 0.0
+    elif w_dist > 0:
+        minimise_robots = False
+        fixed = w_robots / w_dist
+    else:  # robots alone
+        minimise_robots = True
+        fixed = 0.0
+    data = stop_data(evaluator)
+    history: list[float] = []
+
+    def on_best(robots: int, distance: float) -> None:
+        value = float(robots) if minimise_robots and levels else fixed * robots + distance
+        history.append(value)
+        budget.report(len(history), value)
+
+    seconds = budget.remaining()
+    res = search(
+        data,
+        seconds,
+        seed,
+        minimise_robots=minimise_robots,
+        fixed_cost=fixed,
+        params=params,
+        initial=initial,
+        max_iterations=max_iterations if not math.isfinite(seconds) else None,
+        should_stop=budget.exhausted,
+        on_best=on_best,
+    )
+    if res.unassigned:
+        ids = ", ".join(str(j) for j in res.unassigned[:5])
+        more = f" and {len(res.unassigned) - 5} more" if len(res.unassigned) > 5 else ""
+        raise NoSolutionError(
+            f"{solver_name}: no feasible plan found; task index(es) {ids}{more} fit no robot "
+            "(time windows, capacity, shift end or skills)"
+        )
+    m = data.num_tasks
+    stops = res.routes
+    routes = [[x for x in r if x < m] for r in stops]
+    cost = float(evaluator.stop_value(stops))
+    status = "interrupted" if budget.stop_requested else "feasible"
+    return SolverOutput(
+        routes, cost, num_iterations=res.num_iterations, history=history, status=status,
+        stops=stops,
+    )  # fmt: skip
+
+
+def greedy_full(evaluator: CostEvaluator) -> SolverOutput:
+    """Cheapest feasible pair insertion on the full model (the ``greedy`` solver).
+
+    Each step inserts the task whose cheapest feasible insertion (pickup and
+    drop-off at their best positions in any route) adds the least distance.
+
+    Raises
+    ------
+    NoSolutionError
+        If some task fits no robot.
+    """
+    check_full_objective("greedy", evaluator)
+    data = stop_data(evaluator)
+    fixed = 0.0
+    obj = evaluator.objective
+    if not getattr(obj, "levels", ()) and obj.weight("distance") > 0:
+        fixed = obj.weight("robots") / obj.weight("distance")
+    eng = Engine(data, 0, fixed_cost=fixed)
+    state = eng.empty_state()
+    left = eng.insert_all(state, list(range(data.num_tasks)), k_regret=1)
+    if left:
+        raise NoSolutionError(
+            f"greedy: task index(es) {', '.join(map(str, left[:5]))} fit no robot after "
+            "cheapest insertion (time windows, capacity, shift end or skills)"
+        )
+    stops = eng.routes_of(state)
+    m = data.num_tasks
+    cost = float(evaluator.stop_value(stops))
+    return SolverOutput(
+        [[x for x in r if x < m] for r in stops], cost, num_iterations=1, history=[cost],
+        stops=stops,
+    )  # fmt: skip
+
+
+_warmed_up = False
+
+
+def warm_up() -> float:
+    """Load (or compile) every kernel of the engine once per process; seconds taken."""
+    global _warmed_up
+    if _warmed_up:
+        return 0.0
+    t0 = time.perf_counter()
+    data = StopData.from_points(
+        [[0.0, 0.0], [1.0, 1.0]],
+        [[1.0, 0.0], [2.0, 0.0], [0.0, 2.0]],
+        [[1.0, 1.0], [2.0, 1.0], [1.0, 2.0]],
+        [(0.0, 0.0), None],
+        capacity=[2.0, 2.0],
+        pickup_window=[[0, 100], [0, 100], [0, 100]],
+    )
+    for colony in (False, True):
+        search(data, 10.0, 0, params=EngineParams(colony=colony, chunk=5), max_iterations=10)
+    _warmed_up = True
+    return time.perf_counter() - t0
