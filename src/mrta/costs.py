@@ -9,6 +9,20 @@ For robots ``i`` and tasks ``j, k``:
 An infinite entry means the move is impossible (e.g. walled off on a map);
 every solver must respect it.
 
+The full pickup-and-delivery model (loads, windows, robot ends; see
+:attr:`mrta.problem.Problem.is_classic`) lets a robot carry several items, so
+a route is a sequence of *stops* and needs distances between any two of
+them. ``D`` is one ``(2m + 2n)``-square matrix over the nodes
+
+- ``j`` (``0 <= j < m``): pickup of task ``j`` (:func:`pickup_node`);
+- ``m + j``: drop-off of task ``j`` (:func:`dropoff_node`);
+- ``2m + i``: start of robot ``i`` (:func:`start_node`);
+- ``2m + n + i``: end of robot ``i`` (:func:`end_node`); for a robot without
+  an ``end`` (an open route) every entry of its column is 0.
+
+It is built only for problems that are not classic (at 10 000 tasks it
+would take 3.2 GB); ``S``, ``T`` and ``L`` are always there and agree with it.
+
 Memory: ``T`` is the only matrix that grows with ``m**2``. It is stored in
 float64 up to :data:`FLOAT32_ABOVE_TASKS` tasks and in float32 above (half
 the memory: 400 MB instead of 800 MB at 10 000 tasks). A float32 entry is
@@ -105,12 +119,16 @@ class CostMatrices:
         ``(m,)`` pickup-to-drop-off costs.
     metric
         Name of the metric that produced the matrices (``"euclidean"``, ...).
+    D
+        ``(2m + 2n, 2m + 2n)`` stop-to-stop costs (see the module docstring),
+        or ``None`` (the classic model needs only ``S``, ``T``, ``L``).
     """
 
     S: np.ndarray
     T: np.ndarray
     L: np.ndarray
     metric: str = "euclidean"
+    D: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         S = _readonly(np.asarray(self.S))
@@ -134,6 +152,14 @@ class CostMatrices:
         object.__setattr__(self, "S", S)
         object.__setattr__(self, "T", T)
         object.__setattr__(self, "L", L)
+        if self.D is not None:
+            D = _readonly(np.asarray(self.D))
+            size = 2 * m + 2 * S.shape[0]
+            if D.shape != (size, size):
+                raise InputError(f"D must have shape ({size}, {size}), got {D.shape}")
+            if D.size and _count_bad(D):
+                raise InputError("D must hold non-negative costs (inf allowed), not NaN")
+            object.__setattr__(self, "D", D)
 
     @property
     def num_robots(self) -> int:
@@ -158,11 +184,53 @@ class CostMatrices:
         return float(sum(self.route_cost(i, route) for i, route in enumerate(routes)))
 
 
-def euclidean_costs(problem: Problem, dtype: type | None = None) -> CostMatrices:
+def pickup_node(j: int) -> int:
+    """Node of task ``j``'s pickup in ``D``."""
+    return j
+
+
+def dropoff_node(j: int, num_tasks: int) -> int:
+    """Node of task ``j``'s drop-off in ``D``."""
+    return num_tasks + j
+
+
+def start_node(i: int, num_tasks: int) -> int:
+    """Node of robot ``i``'s start in ``D``."""
+    return 2 * num_tasks + i
+
+
+def end_node(i: int, num_tasks: int, num_robots: int) -> int:
+    """Node of robot ``i``'s end in ``D`` (a column of zeros on an open route)."""
+    return 2 * num_tasks + num_robots + i
+
+
+def stop_points(problem: Problem) -> np.ndarray:
+    """``(2m + 2n, 2)`` points of the nodes of ``D``; an open route's end repeats its start."""
+    ends = np.array(
+        [r.start if r.end is None else r.end for r in problem.robots], dtype=float
+    ).reshape(-1, 2)
+    return np.vstack([problem.pickups(), problem.dropoffs(), problem.starts(), ends])
+
+
+def open_ends(problem: Problem, D: np.ndarray) -> np.ndarray:
+    """``D`` with the end column (and row) of every robot without an ``end`` set to 0."""
+    m, n = problem.num_tasks, problem.num_robots
+    for i, r in enumerate(problem.robots):
+        if r.end is None:
+            k = end_node(i, m, n)
+            D[:, k] = 0.0
+            D[k, :] = 0.0
+    return D
+
+
+def euclidean_costs(
+    problem: Problem, dtype: type | None = None, *, stops: bool | None = None
+) -> CostMatrices:
     """Straight-line cost matrices of ``problem``.
 
     ``dtype`` of ``T``: float64 up to :data:`FLOAT32_ABOVE_TASKS` tasks,
-    float32 above, unless given.
+    float32 above, unless given. ``stops``: build ``D`` too (default: when
+    the problem is not classic).
 
     Examples
     --------
@@ -176,4 +244,8 @@ def euclidean_costs(problem: Problem, dtype: type | None = None) -> CostMatrices
     S = pairwise_distances(s, p)
     T = pairwise_distances(d, p, matrix_dtype(len(p)) if dtype is None else dtype)
     L = np.linalg.norm(p - d, axis=1)
-    return CostMatrices(S, T, L, metric="euclidean")
+    D = None
+    if (not problem.is_classic) if stops is None else stops:
+        pts = stop_points(problem)
+        D = open_ends(problem, pairwise_distances(pts, pts))
+    return CostMatrices(S, T, L, metric="euclidean", D=D)

@@ -45,7 +45,7 @@ import numba
 import numpy as np
 
 from mrta import _grid_kernels as kernels
-from mrta.costs import CostMatrices, matrix_dtype
+from mrta.costs import CostMatrices, matrix_dtype, open_ends, stop_points
 from mrta.errors import UnreachableError
 from mrta.maps import FreeSpace, OccupancyGrid, as_free_space
 from mrta.problem import Problem
@@ -184,6 +184,8 @@ def geodesic_costs(
     """
     space = as_free_space(grid, robot_radius, safety_margin)
     check_points(problem, space)
+    if not problem.is_classic:
+        return _stop_costs(problem, space, exact_visible=exact_visible, progress=progress)
     starts, pickups, dropoffs = problem.starts(), problem.pickups(), problem.dropoffs()
     n, m = problem.num_robots, problem.num_tasks
     targets = np.vstack([starts, dropoffs])
@@ -197,6 +199,24 @@ def geodesic_costs(
     del cols
     _check_reachable(problem, S, L)
     return CostMatrices(S, T, L, metric="geodesic")
+
+
+def _stop_costs(
+    problem: Problem, space: FreeSpace, *, exact_visible: bool, progress: bool
+) -> CostMatrices:
+    """Geodesic costs with the stop matrix ``D`` (the full model), S, T, L taken from it."""
+    for robot in problem.robots:
+        if robot.end is not None:
+            space.check_point(robot.end, f"robot {robot.id!r}: end")
+    n, m = problem.num_robots, problem.num_tasks
+    pts = stop_points(problem)
+    D = _distances(space, pts, pts, exact_visible=exact_visible, progress=progress)
+    D = open_ends(problem, np.minimum(D, D.T))  # the map is symmetric; one value per pair
+    S = np.ascontiguousarray(D[2 * m : 2 * m + n, :m])
+    T: np.ndarray = np.ascontiguousarray(D[m : 2 * m, :m], dtype=matrix_dtype(m))
+    L = np.ascontiguousarray(np.diag(D[:m, m : 2 * m]))
+    _check_reachable(problem, S, L)
+    return CostMatrices(S, T, L, metric="geodesic", D=D)
 
 
 def _check_reachable(problem: Problem, S: np.ndarray, L: np.ndarray) -> None:

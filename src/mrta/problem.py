@@ -6,6 +6,11 @@ An instance file looks like::
      "robots": [{"id": "r0", "start": [0.0, 0.0], "speed": 0.22}],
      "tasks":  [{"id": "t0", "pickup": [3.1, 4.9], "dropoff": [0.5, 1.2]}]}
 
+The full pickup-and-delivery model adds loads (task ``demand``, robot
+``capacity``), time windows (``pickup_window``, ``dropoff_window``), a robot
+``end`` point and a ``shift``. With all of them at their defaults the problem
+is today's (:attr:`Problem.is_classic`): one item at a time, open routes.
+
 Parsing (``dict -> Problem``) is kept apart from file I/O, as in vrplib.
 """
 
@@ -39,8 +44,24 @@ DEFAULT_SPEED_MPS = 0.22
 Point = tuple[float, float]
 
 _TOP_LEVEL_KEYS = {"name", "robots", "tasks"}
-_ROBOT_KEYS = {"id", "start", "speed", "skills", "ready"}
-_TASK_KEYS = {"id", "pickup", "dropoff", "skills", "pickup_service", "dropoff_service", "release"}
+_ROBOT_KEYS = {"id", "start", "speed", "skills", "ready", "capacity", "end", "shift"}
+_TASK_KEYS = {
+    "id",
+    "pickup",
+    "dropoff",
+    "skills",
+    "pickup_service",
+    "dropoff_service",
+    "release",
+    "demand",
+    "pickup_window",
+    "dropoff_window",
+}
+
+#: Largest demand or capacity accepted (a load of any unit: items, kg, litres).
+MAX_LOAD = 1e12
+
+Window = tuple[float, float]
 
 
 def _point(value: Any, where: str) -> Point:
@@ -98,6 +119,38 @@ def _skills(value: Any, where: str) -> tuple[str, ...]:
     return tuple(sorted(out))
 
 
+def _load(value: Any, where: str, *, positive: bool) -> float:
+    """A demand (>= 0) or a capacity (> 0), finite and at most :data:`MAX_LOAD`."""
+    if (
+        type(value) in (float, int)
+        and (value > 0 if positive else value >= 0)
+        and value <= MAX_LOAD
+    ):
+        return float(value)  # the common case (NaN fails every comparison)
+    x = as_float(value, where)
+    if not math.isfinite(x) or (x <= 0 if positive else x < 0) or x > MAX_LOAD:
+        bound = "> 0" if positive else ">= 0"
+        raise InputError(
+            f"{where} must be a finite number {bound} and at most {MAX_LOAD:g}, got {x}"
+        )
+    return x
+
+
+def _window(value: Any, where: str) -> Window | None:
+    """``None`` or ``[earliest, latest]`` seconds with ``earliest <= latest``."""
+    if value is None:
+        return None
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 2:
+        raise InputError(f"{where} must be [earliest, latest] in seconds, got {value!r}")
+    early = _seconds(value[0], f"{where}: earliest")
+    late = _seconds(value[1], f"{where}: latest")
+    if early > late:
+        raise InputError(f"{where}: earliest {early:g} s is after latest {late:g} s")
+    return early, late
+
+
 def _check_id(value: Any, where: str) -> str:
     if not isinstance(value, str) or not value:
         raise InputError(f"{where}: 'id' must be a non-empty string, got {value!r}")
@@ -123,6 +176,17 @@ class Robot:
     ready
         Seconds from the plan's start at which the robot is free at ``start``
         (default 0; the dispatcher uses it for a robot finishing a carried item).
+    capacity
+        Largest load it carries at once, in the unit of the tasks' ``demand``
+        (default 1: with every demand 1, one item at a time).
+    end
+        Point ``(x, y)`` where its route must end (a depot, a charger); ``None``
+        (default): the route ends at its last drop-off (an open route). A
+        robot that gets no task stays where it is.
+    shift
+        ``(start, end)`` seconds: the robot leaves no earlier than ``start``
+        (nor before ``ready``) and must be at ``end`` (or done, on an open
+        route) by the shift's end; ``None`` (default): no shift.
     """
 
     id: str
@@ -130,6 +194,9 @@ class Robot:
     speed: float = DEFAULT_SPEED_MPS
     skills: tuple[str, ...] = ()
     ready: float = 0.0
+    capacity: float = 1.0
+    end: Point | None = None
+    shift: Window | None = None
 
     def __post_init__(self) -> None:
         where = f"robot {self.id!r}"
@@ -144,6 +211,16 @@ class Robot:
         object.__setattr__(self, "speed", speed)
         object.__setattr__(self, "skills", _skills(self.skills, where))
         object.__setattr__(self, "ready", _seconds(self.ready, f"{where}: ready"))
+        cap = _load(self.capacity, f"{where}: capacity", positive=True)
+        object.__setattr__(self, "capacity", cap)
+        if self.end is not None:
+            object.__setattr__(self, "end", _point(self.end, f"{where}: end"))
+        object.__setattr__(self, "shift", _window(self.shift, f"{where}: shift"))
+
+    @property
+    def is_classic(self) -> bool:
+        """True when capacity, end and shift are at their defaults."""
+        return self.capacity == 1.0 and self.end is None and self.shift is None
 
 
 @dataclass(frozen=True)
@@ -164,6 +241,13 @@ class Task:
     release
         Seconds at which the task becomes known (online dispatch); static
         solvers plan every task from time 0.
+    demand
+        Load the item puts on the robot from pickup to drop-off (>= 0,
+        default 1), in the unit of the robots' ``capacity``.
+    pickup_window, dropoff_window
+        ``(earliest, latest)`` seconds from time 0 within which service at
+        the pickup (drop-off) must start; a robot that arrives early waits for
+        ``earliest``; ``latest`` is hard. ``None`` (default): any time.
     """
 
     id: str
@@ -173,6 +257,9 @@ class Task:
     pickup_service: float = 0.0
     dropoff_service: float = 0.0
     release: float = 0.0
+    demand: float = 1.0
+    pickup_window: Window | None = None
+    dropoff_window: Window | None = None
 
     def __post_init__(self) -> None:
         where = f"task {self.id!r}"
@@ -182,6 +269,14 @@ class Task:
         object.__setattr__(self, "skills", _skills(self.skills, where))
         for name in ("pickup_service", "dropoff_service", "release"):
             object.__setattr__(self, name, _seconds(getattr(self, name), f"{where}: {name}"))
+        object.__setattr__(self, "demand", _load(self.demand, f"{where}: demand", positive=False))
+        for name in ("pickup_window", "dropoff_window"):
+            object.__setattr__(self, name, _window(getattr(self, name), f"{where}: {name}"))
+
+    @property
+    def is_classic(self) -> bool:
+        """True when demand and both windows are at their defaults."""
+        return self.demand == 1.0 and self.pickup_window is None and self.dropoff_window is None
 
 
 @dataclass(frozen=True)
@@ -214,6 +309,7 @@ class Problem:
     name: str = "unnamed"
     _robot_index: dict[str, int] = field(init=False, repr=False, compare=False)
     _task_index: dict[str, int] = field(init=False, repr=False, compare=False)
+    _is_classic: bool = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         robots = tuple(self.robots)
@@ -239,6 +335,46 @@ class Problem:
                     raise InputError(
                         f"task {t.id!r} needs skills {list(t.skills)} that no robot has"
                     )
+        classic = all(r.is_classic for r in robots) and all(t.is_classic for t in tasks)
+        object.__setattr__(self, "_is_classic", classic)
+        if not classic:
+            _check_loads(robots, tasks)
+
+    @property
+    def is_classic(self) -> bool:
+        """True when every robot and task field of the full model is at its default.
+
+        That is today's model: each robot carries one item at a time (every
+        demand and capacity 1), no time windows, open routes, no shifts.
+        Solvers may then take their fast capacity-1 path.
+        """
+        return self._is_classic
+
+    def full_model_fields(self) -> list[str]:
+        """Fields of the full model set off their default, one example each.
+
+        E.g. ``["capacity (robot 'r0': 200)", "pickup_window (task 't1': [0, 50])"]``;
+        empty for a classic problem. Solvers that do not model a field name it
+        when they refuse.
+        """
+        found: dict[str, str] = {}
+        for r in self.robots:
+            for name, off in (
+                ("capacity", r.capacity != 1.0),
+                ("end", r.end is not None),
+                ("shift", r.shift is not None),
+            ):
+                if off and name not in found:
+                    found[name] = f"{name} (robot {r.id!r}: {_show(getattr(r, name))})"
+        for t in self.tasks:
+            for name, off in (
+                ("demand", t.demand != 1.0),
+                ("pickup_window", t.pickup_window is not None),
+                ("dropoff_window", t.dropoff_window is not None),
+            ):
+                if off and name not in found:
+                    found[name] = f"{name} (task {t.id!r}: {_show(getattr(t, name))})"
+        return list(found.values())
 
     @property
     def num_robots(self) -> int:
@@ -282,6 +418,23 @@ class Problem:
                 need = set(t.skills)
                 out[:, j] = [need <= set(r.skills) for r in self.robots]
         return out
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, tuple):
+        return "[" + ", ".join(f"{x:g}" for x in value) + "]"
+    return f"{value:g}"
+
+
+def _check_loads(robots: Sequence[Robot], tasks: Sequence[Task]) -> None:
+    """Every task fits on some robot that has its skills."""
+    for t in tasks:
+        fits = [r.capacity for r in robots if set(t.skills) <= set(r.skills)]
+        if t.demand > max(fits):
+            raise InputError(
+                f"task {t.id!r}: demand {t.demand:g} is more than any robot that may do it "
+                f"carries (largest capacity {max(fits):g})"
+            )
 
 
 def _index(items: Sequence[Robot | Task], kind: str) -> dict[str, int]:
@@ -344,6 +497,9 @@ def problem_from_dict(data: Any) -> Problem:
                 rd.get("speed", DEFAULT_SPEED_MPS),
                 rd.get("skills", ()),
                 rd.get("ready", 0.0),
+                rd.get("capacity", 1.0),
+                rd.get("end"),
+                rd.get("shift"),
             )
         )
     tasks = []
@@ -363,6 +519,9 @@ def problem_from_dict(data: Any) -> Problem:
                 td.get("pickup_service", 0.0),
                 td.get("dropoff_service", 0.0),
                 td.get("release", 0.0),
+                td.get("demand", 1.0),
+                td.get("pickup_window"),
+                td.get("dropoff_window"),
             )
         )
     return Problem(tuple(robots), tuple(tasks), name)
@@ -377,6 +536,12 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
             rd["skills"] = list(r.skills)
         if r.ready:
             rd["ready"] = r.ready
+        if r.capacity != 1.0:
+            rd["capacity"] = r.capacity
+        if r.end is not None:
+            rd["end"] = list(r.end)
+        if r.shift is not None:
+            rd["shift"] = list(r.shift)
         robots.append(rd)
     tasks = []
     for t in problem.tasks:
@@ -386,6 +551,11 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         for name in ("pickup_service", "dropoff_service", "release"):
             if getattr(t, name):
                 td[name] = getattr(t, name)
+        if t.demand != 1.0:
+            td["demand"] = t.demand
+        for name in ("pickup_window", "dropoff_window"):
+            if getattr(t, name) is not None:
+                td[name] = list(getattr(t, name))
         tasks.append(td)
     return {"name": problem.name, "robots": robots, "tasks": tasks}
 

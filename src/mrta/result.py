@@ -17,7 +17,7 @@ from mrta.objectives import Objective, evaluator_for, parse_objective
 from mrta.plan import Evaluation, Plan, evaluate, plan_to_dict
 from mrta.problem import Problem
 from mrta.solvers import DEFAULT_SOLVER, Budget, get_solver, make_params
-from mrta.solvers.base import check_objective
+from mrta.solvers.base import check_model, check_objective
 from mrta.solvers.memory import check_setup_memory, check_solver_memory
 
 
@@ -183,6 +183,7 @@ def solve(
     if budget is None:
         budget = Budget(time_limit)  # started now: the limit covers the set-up
     impl = get_solver(solver)
+    check_model(impl, problem)
     prm = make_params(impl.Params, params)
     seed = check_seed(seed)
     obj = parse_objective(objective)
@@ -206,7 +207,10 @@ def solve(
     t0 = time.perf_counter()
     out = impl.solve(costs, prm, seed, budget, evaluator, start)
     runtime = time.perf_counter() - t0
-    plan = Plan.from_indices(problem, out.routes)
+    if out.stops is not None:
+        plan = Plan.from_stop_indices(problem, out.stops)
+    else:
+        plan = Plan.from_indices(problem, out.routes)
     evaluation = evaluate(problem, plan, costs, obj)
     if not math.isclose(out.cost, evaluation.objective_value, rel_tol=1e-9, abs_tol=1e-6):
         raise MrtaError(

@@ -115,6 +115,11 @@ class SolverOutput:
         ``"interrupted"``.
     lower_bound
         A proven lower bound on the optimal objective value, if the solver has one.
+    stops
+        One list of stop nodes per robot (``j``: pickup of task ``j``,
+        ``m + j``: its drop-off, as in :attr:`mrta.costs.CostMatrices.D`), from
+        solvers of the full model; ``None``: each task's drop-off right after
+        its pickup, in the order of ``routes``.
     """
 
     routes: list[list[int]]
@@ -123,10 +128,18 @@ class SolverOutput:
     history: list[float] = field(default_factory=list)
     status: str = "feasible"
     lower_bound: float | None = None
+    stops: list[list[int]] | None = None
 
 
 class Solver(Protocol):
-    """Protocol every registered solver follows."""
+    """Protocol every registered solver follows.
+
+    A solver that sets ``full_model = True`` solves the full
+    pickup-and-delivery model (loads, windows, ends, shifts: the evaluator's
+    ``full`` flag, the stop matrix ``costs.D``) and returns
+    :attr:`SolverOutput.stops`; :func:`mrta.solve` refuses the full model to
+    every other solver, naming the field (:func:`check_model`).
+    """
 
     name: ClassVar[str]
     Params: ClassVar[type[Any]]
@@ -165,6 +178,19 @@ def check_objective(solver: Any, evaluator: CostEvaluator) -> None:
             f"solver {solver.name!r} cannot optimise {', '.join(missing)}; it supports "
             f"{', '.join(sorted(solver.objectives))} (try aco, greedy, pso or aco-paper)"
         )
+
+
+def check_model(solver: Any, problem: Any) -> None:
+    """Raise ``InputError`` if ``problem`` uses a field of the full model that ``solver`` lacks."""
+    if problem.is_classic or getattr(solver, "full_model", False):
+        return
+    from mrta.solvers import SOLVERS  # only on refusal: it imports every solver
+
+    able = [name for name in SOLVERS if getattr(SOLVERS[name], "full_model", False)]
+    fields = problem.full_model_fields()
+    more = f" (nor {len(fields) - 1} more field(s) of the full model)" if len(fields) > 1 else ""
+    use = f"; solvers of the full model: {', '.join(able)}" if able else ""
+    raise InputError(f"solver {solver.name!r} does not model {fields[0]}{more}{use}")
 
 
 def usable_initial(
