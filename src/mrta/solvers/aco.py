@@ -57,6 +57,7 @@ from mrta.costs import CostMatrices
 from mrta.errors import InputError, NoSolutionError
 from mrta.objectives import CostEvaluator
 from mrta.solvers import local_search as ls
+from mrta.solvers import engine
 from mrta.solvers.aco_timed import TimedColony
 from mrta.solvers.base import (
     ALL_OBJECTIVES,
@@ -441,7 +442,9 @@ class ACO:
     name: ClassVar[str] = "aco"
     Params: ClassVar[type[ACOParams]] = ACOParams
     is_stochastic: ClassVar[bool] = True
-    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES | {"robots"}
+    #: Solves the full model (loads, windows, ends) on the route-search engine.
+    full_model: ClassVar[bool] = True
 
     def __init__(self) -> None:
         warm_up()
@@ -463,6 +466,13 @@ class ACO:
         ``initial`` (task indices per robot) seeds the best plan.
         """
         evaluator = default_evaluator(costs, evaluator)
+        if engine.uses_engine(evaluator):
+            engine.warm_up()
+            stops = engine.usable_stops(initial, evaluator)
+            return engine.solve_full(
+                self.name, evaluator, seed, budget, params=engine.EngineParams(colony=True),
+                max_iterations=params.iterations * params.ants, initial=stops,
+            )  # fmt: skip
         if evaluator.is_distance:
             return _Colony(costs, params, seed, budget, usable_initial(initial, evaluator)).run()
         warm_up_timed()

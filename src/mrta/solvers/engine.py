@@ -2032,6 +2032,38 @@ def stop_data(evaluator: CostEvaluator) -> StopData:
     )
 
 
+def uses_engine(evaluator: CostEvaluator) -> bool:
+    """True when a plan must be searched over stops: the full model, or the ``robots`` term.
+
+    Raises
+    ------
+    InputError
+        For the ``robots`` term without the stop matrix ``D``.
+    """
+    if getattr(evaluator, "full", False):
+        return True
+    if "robots" in evaluator.objective.components:
+        if getattr(evaluator.costs, "D", None) is None:
+            raise InputError(
+                "objective term 'robots' needs the stop matrix D of the full model "
+                "(build the costs with euclidean_costs(problem, stops=True))"
+            )
+        return True
+    return False
+
+
+def usable_stops(
+    initial: list[list[int]] | None, evaluator: CostEvaluator
+) -> list[list[int]] | None:
+    """Stops of a warm start given as task routes (each drop-off after its pickup), or None."""
+    if initial is None:
+        return None
+    n, m = evaluator.costs.num_robots, evaluator.costs.num_tasks
+    if len(initial) != n or sorted(int(j) for r in initial for j in r) != list(range(m)):
+        return None
+    return [[x for j in r for x in (int(j), m + int(j))] for r in initial]
+
+
 def check_full_objective(solver_name: str, evaluator: CostEvaluator) -> None:
     """Raise ``InputError`` if the full model is asked to optimise a term the engine lacks."""
     extra = sorted(evaluator.objective.components - FULL_OBJECTIVES)

@@ -40,6 +40,7 @@ import numpy as np
 from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
 from mrta.objectives import CostEvaluator
+from mrta.solvers import engine
 from mrta.solvers import route_search as rs
 from mrta.solvers.base import ALL_OBJECTIVES, Budget, SolverOutput, default_evaluator
 
@@ -178,7 +179,9 @@ class Greedy:
     name: ClassVar[str] = "greedy"
     Params: ClassVar[type[GreedyParams]] = GreedyParams
     is_stochastic: ClassVar[bool] = False
-    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES | {"robots"}
+    #: Solves the full model (loads, windows, ends) by cheapest feasible pair insertion.
+    full_model: ClassVar[bool] = True
 
     def solve(
         self,
@@ -200,6 +203,8 @@ class Greedy:
             If some task cannot be inserted with finite-cost moves.
         """
         evaluator = default_evaluator(costs, evaluator)
+        if engine.uses_engine(evaluator):
+            return engine.greedy_full(evaluator)
         status = "feasible"
         if evaluator.is_distance:
             built = _insert(costs, budget)

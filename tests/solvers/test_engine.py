@@ -1,0 +1,359 @@
+"""Tests of the route-search engine over stops (segments, moves, the ALNS, the solvers' entry)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrta.errors import InputError, NoSolutionError
+from mrta.problem import Problem, Robot, Task
+from mrta.result import solve
+from mrta.solvers import engine as en
+from mrta.solvers.engine import Engine, EngineParams, StopData, route_segment, search
+
+LILIM = Path(__file__).parents[1] / "data" / "lilim"
+
+
+def _simulate(data: StopData, robot: int, stops: list[int]) -> tuple[float, float, float, float]:
+    """``(distance, lateness, peak load, finish)``: drive a route as early as the windows allow."""
+    m, n = data.num_tasks, data.num_robots
+    nodes = [2 * m + robot, *stops, 2 * m + n + robot]
+    t = data.earliest[nodes[0]]
+    late = dist = load = peak = 0.0
+    for a, b in itertools.pairwise(nodes):
+        d = data.dist[a, b]
+        dist += d
+        t = max(t + d / data.speed[robot], data.earliest[b])
+        late += max(0.0, t - data.latest[b])
+        t += data.service[b]
+        load += data.demand[b]
+        peak = max(peak, load)
+    return dist, late, peak, t
+
+
+def _random_data(seed: int, m: int = 8, n: int = 3, tight: bool = True) -> StopData:
+    rng = np.random.default_rng(seed)
+    starts = rng.uniform(0, 10, (n, 2))
+    pickups = rng.uniform(0, 10, (m, 2))
+    dropoffs = rng.uniform(0, 10, (m, 2))
+    e = rng.uniform(0, 40, m) if tight else np.zeros(m)
+    pw = np.c_[e, e + (rng.uniform(10, 40, m) if tight else np.inf)]
+    dw = np.c_[e + 5, e + (rng.uniform(30, 80, m) if tight else np.inf)]
+    ends = [tuple(starts[i]) if i % 2 == 0 else None for i in range(n)]
+    return StopData.from_points(
+        starts,
+        pickups,
+        dropoffs,
+        ends,
+        demand=rng.integers(1, 4, m).astype(float),
+        capacity=np.full(n, 4.0),
+        pickup_window=pw,
+        dropoff_window=dw,
+        pickup_service=rng.uniform(0, 2, m),
+        dropoff_service=rng.uniform(0, 2, m),
+        shift=np.tile([0.0, 150.0], (n, 1)),
+        speed=rng.uniform(0.8, 1.5, n),
+    )
+
+
+def _check_plan(data: StopData, routes: list[list[int]]) -> float:
+    """Assert ``routes`` is a complete feasible plan; return its distance."""
+    m = data.num_tasks
+    seen = sorted(x for r in routes for x in r)
+    assert seen == list(range(2 * m)), "every stop exactly once"
+    total = 0.0
+    for i, r in enumerate(routes):
+        for j in (x for x in r if x < m):
+            assert r.index(j) < r.index(m + j), "pickup before its drop-off"
+            assert data.allowed[i, j]
+        dist, late, peak, _ = _simulate(data, i, r)
+        assert late <= 1e-6, f"route {i} is late by {late}"
+        assert peak <= data.capacity[i] + 1e-9, f"route {i} is overloaded"
+        total += dist if r else 0.0
+    return total
+
+
+# -- segments ------------------------------------------------------------------
+
+
+def test_segment_time_warp_is_the_least_lateness_over_start_times() -> None:
+    """Concatenated segments give the time warp of the best start time (brute force)."""
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        k = int(rng.integers(1, 7))
+        D = rng.uniform(0, 10, (k, k))
+        e = rng.uniform(0, 30, k)
+        lt = e + rng.uniform(0, 15, k)
+        s = rng.uniform(0, 3, k)
+        q = rng.integers(-3, 4, k).astype(float)
+        seg = route_segment(np.arange(k), 1.0, D, e, lt, s, q)
+        best = math.inf
+        for t0 in [*np.linspace(e[0], lt[0], 200), seg[2], seg[3]]:
+            t = max(t0, e[0])
+            warp = 0.0
+            for a in range(k):
+                if a:
+                    t = max(t + D[a - 1, a], e[a])
+                    if t > lt[a]:
+                        warp += t - lt[a]
+                        t = lt[a]
+                t += s[a]
+            best = min(best, warp)
+        assert seg[1] == pytest.approx(best, abs=1e-6)
+        prefix = np.concatenate([[0.0], np.cumsum(q)])
+        assert seg[6] == pytest.approx(prefix.max())
+        assert seg[5] == pytest.approx(q.sum())
+        assert seg[4] == pytest.approx(sum(D[a, a + 1] for a in range(k - 1)))
+
+
+def test_segment_of_a_feasible_route_gives_its_earliest_finish() -> None:
+    """Without time warp, E + D is the finish of driving as early as possible."""
+    rng = np.random.default_rng(2)
+    checked = 0
+    for _ in range(400):
+        k = int(rng.integers(2, 7))
+        D = rng.uniform(0, 5, (k, k))
+        e = np.sort(rng.uniform(0, 40, k))
+        lt = e + rng.uniform(5, 30, k)
+        s = rng.uniform(0, 2, k)
+        q = np.zeros(k)
+        seg = route_segment(np.arange(k), 1.0, D, e, lt, s, q)
+        if seg[1] > 0:
+            continue
+        t = e[0]
+        for a in range(k):
+            if a:
+                t = max(t + D[a - 1, a], e[a])
+            t += s[a]
+        assert seg[2] + seg[0] == pytest.approx(t)
+        checked += 1
+    assert checked > 50
+
+
+def test_route_state_matches_simulation() -> None:
+    """The engine's whole-route segments agree with driving the route stop by stop."""
+    data = _random_data(3)
+    eng = Engine(data, 0)
+    state = eng.empty_state()
+    assert eng.insert_all(state, list(range(data.num_tasks))) == []
+    _, nlen, F, _ = state
+    for r, stops in enumerate(eng.routes_of(state)):
+        dist, late, peak, _ = _simulate(data, r, stops)
+        assert F[r, nlen[r] + 1, 4] == pytest.approx(dist)
+        assert late == 0 and F[r, nlen[r] + 1, 1] <= en.EPS
+        assert F[r, nlen[r] + 1, 6] == pytest.approx(peak)
+
+
+# -- moves ---------------------------------------------------------------------
+
+
+def _brute_best_insert(data: StopData, r: int, stops: list[int], p: int) -> float:
+    m = data.num_tasks
+    base = _simulate(data, r, stops)[0] if stops else 0.0
+    best = math.inf
+    for i in range(len(stops) + 1):
+        for j in range(i, len(stops) + 1):
+            new = stops[:i] + [p] + stops[i:j] + [m + p] + stops[j:]
+            dist, late, peak, _ = _simulate(data, r, new)
+            if late <= 1e-9 and peak <= data.capacity[r] + 1e-9:
+                best = min(best, dist - base)
+    return best
+
+
+def test_pair_insertion_delta_is_the_full_reevaluation() -> None:
+    """The cheapest pair insertion found by segments equals trying every position pair."""
+    compared = 0
+    for seed in range(6):
+        data = _random_data(seed, m=9, n=2)
+        eng = Engine(data, seed)
+        state = eng.empty_state()
+        left = eng.insert_all(state, list(range(6)))
+        routes = eng.routes_of(state)
+        route_of, pos_of = eng._index(state)
+        seq, nlen, F, B = state
+        work = np.empty((6, 7))
+        for p in [*range(6, 9), *left]:
+            for r in range(data.num_robots):
+                c, i, j = en._best_insert(
+                    p, r, data.num_tasks, seq, nlen, F, B, *eng.arrays, data.capacity,
+                    np.inf, work, data.dist, 0.0,
+                )  # fmt: skip
+                want = _brute_best_insert(data, r, routes[r], p)
+                if math.isinf(want):
+                    assert math.isinf(c)
+                else:
+                    assert c == pytest.approx(want, abs=1e-9)
+                    compared += 1
+    assert compared > 10
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_local_search_moves_keep_feasibility_and_save_what_they_claim(seed: int) -> None:
+    """Relocation, exchange and stop relocation lower the distance by exactly what they report."""
+    data = _random_data(seed + 10, m=10, n=3, tight=False)
+    eng = Engine(data, seed)
+    state = eng.empty_state()
+    assert eng.insert_all(state, list(range(data.num_tasks)), k_regret=3) == []
+    before = _check_plan(data, eng.routes_of(state))
+    saved = eng.local_search(state)
+    after = _check_plan(data, eng.routes_of(state))
+    assert saved >= 0
+    assert before - after == pytest.approx(saved, abs=1e-7)
+
+
+# -- the search ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_search_returns_feasible_complete_plans(seed: int) -> None:
+    """On random instances with windows, loads, ends and speeds, the plan is feasible and whole."""
+    data = _random_data(seed, m=10, n=4)
+    res = search(data, 30.0, seed, max_iterations=150)
+    if res.unassigned:  # windows too tight for some task: it fits no robot alone either
+        for p in res.unassigned:
+            assert all(
+                math.isinf(_brute_best_insert(data, r, [], p)) for r in range(data.num_robots)
+            ) or res.num_robots == data.num_robots
+        return
+    dist = _check_plan(data, res.routes)
+    assert dist == pytest.approx(res.distance)
+    assert res.num_robots == sum(1 for r in res.routes if r)
+
+
+def test_search_is_deterministic_for_a_seed() -> None:
+    """Same seed and iteration cap, same plan."""
+    data = _random_data(7, m=10, n=3, tight=False)
+    a = search(data, 30.0, 4, max_iterations=100)
+    b = search(data, 30.0, 4, max_iterations=100)
+    assert a.routes == b.routes
+
+
+def test_fleet_minimisation_empties_a_route() -> None:
+    """Four tasks that fit one robot's capacity end up on one robot under the robots objective."""
+    data = StopData.from_points(
+        [[0, 0]] * 3,
+        [[1, 0], [2, 0], [3, 0], [4, 0]],
+        [[1, 1], [2, 1], [3, 1], [4, 1]],
+        [(0.0, 0.0)] * 3,
+        capacity=[4.0, 4.0, 4.0],
+    )
+    spread = search(data, 30.0, 0, minimise_robots=False, fixed_cost=0.0, max_iterations=50)
+    one = search(data, 30.0, 0, minimise_robots=True, max_iterations=50)
+    assert one.num_robots == 1
+    assert spread.distance <= one.distance + 1e-9
+    _check_plan(data, one.routes)
+
+
+def test_fixed_cost_per_robot_prefers_fewer_robots() -> None:
+    """A large fixed cost per robot makes the search use one robot."""
+    data = StopData.from_points(
+        [[0, 0], [10, 0]],
+        [[1, 0], [9, 0]],
+        [[1, 1], [9, 1]],
+        [(0.0, 0.0), (10.0, 0.0)],
+        capacity=[2.0, 2.0],
+    )
+    cheap = search(data, 30.0, 0, minimise_robots=False, max_iterations=30)
+    dear = search(data, 30.0, 0, minimise_robots=False, fixed_cost=1000.0, max_iterations=30)
+    assert cheap.num_robots == 2
+    assert dear.num_robots == 1
+
+
+def test_colony_deposits_pheromone_on_the_best_plan() -> None:
+    """After a deposit, the best plan's arcs carry pheromone and price lower than other arcs."""
+    data = _random_data(5, m=6, n=2, tight=False)
+    eng = Engine(data, 0, EngineParams(colony=True))
+    state = eng.empty_state()
+    eng.insert_all(state, list(range(6)))
+    eng.deposit(state)
+    seq, nlen, _, _ = state
+    r = int(np.argmax(nlen))
+    a, b = seq[r, 0], seq[r, 1]
+    assert eng.tau_s[a, b] == pytest.approx(0.1)
+    assert eng.W[a, b] == pytest.approx(data.dist[a, b] * (1 - 0.3 * 0.1))
+    res = search(data, 30.0, 0, params=EngineParams(colony=True), max_iterations=60)
+    _check_plan(data, res.routes)
+
+
+def test_engine_params_are_checked() -> None:
+    """Out-of-range knobs raise ValueError naming the knob."""
+    with pytest.raises(ValueError, match="fleet_fraction"):
+        EngineParams(fleet_fraction=2.0)
+    with pytest.raises(ValueError, match="pheromone_weight"):
+        EngineParams(pheromone_weight=1.0)
+
+
+# -- the solvers on the full model ------------------------------------------------
+
+
+def _full_problem() -> Problem:
+    robots = tuple(
+        Robot(f"r{i}", (0.0, 0.0), speed=1.0, capacity=3.0, end=(0.0, 0.0), shift=(0.0, 200.0))
+        for i in range(3)
+    )
+    rng = np.random.default_rng(0)
+    tasks = []
+    for j in range(8):
+        p = tuple(rng.uniform(0, 20, 2))
+        d = tuple(rng.uniform(0, 20, 2))
+        e = float(rng.uniform(0, 60))
+        tasks.append(
+            Task(
+                f"t{j}", p, d, demand=1.0 + j % 2, pickup_window=(e, e + 40.0),
+                dropoff_window=(e, e + 100.0), pickup_service=2.0,
+            )
+        )  # fmt: skip
+    return Problem(robots, tuple(tasks), "full")
+
+
+@pytest.mark.parametrize("solver", ["greedy", "aco"])
+def test_solvers_plan_the_full_model(solver: str) -> None:
+    """greedy and aco return feasible plans of stops that evaluate without violations."""
+    prob = _full_problem()
+    res = solve(prob, solver, seed=1, objective="robots,distance", params=_small(solver))
+    assert res.evaluation.violations == ()
+    assert res.evaluation.num_robots_used >= 1
+    stops = [res.plan.stops(r.id) for r in prob.robots]
+    assert sorted(t for s in stops for t, is_p in s if is_p) == sorted(t.id for t in prob.tasks)
+
+
+def _small(solver: str) -> dict[str, int]:
+    return {"iterations": 20, "ants": 2} if solver == "aco" else {}
+
+
+def test_aco_uses_fewer_robots_than_greedy_when_it_can() -> None:
+    """The lexicographic robots objective: aco uses no more robots than greedy."""
+    prob = _full_problem()
+    g = solve(prob, "greedy", objective="robots,distance")
+    a = solve(prob, "aco", seed=0, objective="robots,distance", params=_small("aco"))
+    assert a.evaluation.num_robots_used <= g.evaluation.num_robots_used
+
+
+def test_full_model_refuses_time_objectives() -> None:
+    """Makespan on the full model is refused with one line naming it."""
+    with pytest.raises(InputError, match="not makespan"):
+        solve(_full_problem(), "aco", objective="makespan", params=_small("aco"))
+
+
+def test_impossible_task_raises_no_solution() -> None:
+    """A drop-off window that closes before it can be reached: NoSolutionError."""
+    robots = (Robot("r0", (0.0, 0.0), speed=1.0, capacity=2.0, end=(0.0, 0.0)),)
+    tasks = (Task("t0", (10.0, 0.0), (20.0, 0.0), dropoff_window=(0.0, 5.0)),)
+    with pytest.raises(NoSolutionError, match="fit no robot"):
+        solve(Problem(robots, tasks), "greedy")
+
+
+@pytest.mark.slow
+def test_lilim_lc101_reaches_the_best_known() -> None:
+    """Li & Lim lc101 (53 pairs, 25 vehicles): the best-known 10 vehicles and 828.94 in 10 s."""
+    from mrta.lilim import read_lilim
+
+    prob = read_lilim(LILIM / "lc101.txt")
+    res = solve(prob, "aco", seed=0, objective="robots,distance", time_limit=10.0)
+    assert res.evaluation.violations == ()
+    assert res.evaluation.num_robots_used == 10
+    assert res.evaluation.total_distance == pytest.approx(828.94, abs=0.01)
