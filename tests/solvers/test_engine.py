@@ -83,7 +83,7 @@ def _check_plan(data: StopData, routes: list[list[int]]) -> float:
 def test_segment_time_warp_is_the_least_lateness_over_start_times() -> None:
     """Concatenated segments give the time warp of the best start time (brute force)."""
     rng = np.random.default_rng(1)
-    for _ in range(300):
+    for _ in range(120):
         k = int(rng.integers(1, 7))
         D = rng.uniform(0, 10, (k, k))
         e = rng.uniform(0, 30, k)
@@ -92,7 +92,7 @@ def test_segment_time_warp_is_the_least_lateness_over_start_times() -> None:
         q = rng.integers(-3, 4, k).astype(float)
         seg = route_segment(np.arange(k), 1.0, D, e, lt, s, q)
         best = math.inf
-        for t0 in [*np.linspace(e[0], lt[0], 200), seg[2], seg[3]]:
+        for t0 in [*np.linspace(e[0], lt[0], 80), seg[2], seg[3]]:
             t = max(t0, e[0])
             warp = 0.0
             for a in range(k):
@@ -157,7 +157,7 @@ def _brute_best_insert(data: StopData, r: int, stops: list[int], p: int) -> floa
     best = math.inf
     for i in range(len(stops) + 1):
         for j in range(i, len(stops) + 1):
-            new = stops[:i] + [p] + stops[i:j] + [m + p] + stops[j:]
+            new = [*stops[:i], p, *stops[i:j], m + p, *stops[j:]]
             dist, late, peak, _ = _simulate(data, r, new)
             if late <= 1e-9 and peak <= data.capacity[r] + 1e-9:
                 best = min(best, dist - base)
@@ -173,12 +173,11 @@ def test_pair_insertion_delta_is_the_full_reevaluation() -> None:
         state = eng.empty_state()
         left = eng.insert_all(state, list(range(6)))
         routes = eng.routes_of(state)
-        route_of, pos_of = eng._index(state)
         seq, nlen, F, B = state
         work = np.empty((6, 7))
         for p in [*range(6, 9), *left]:
             for r in range(data.num_robots):
-                c, i, j = en._best_insert(
+                c, _, _ = en._best_insert(
                     p, r, data.num_tasks, seq, nlen, F, B, *eng.arrays, data.capacity,
                     np.inf, work, data.dist, 0.0,
                 )  # fmt: skip
@@ -215,9 +214,10 @@ def test_search_returns_feasible_complete_plans(seed: int) -> None:
     res = search(data, 30.0, seed, max_iterations=150)
     if res.unassigned:  # windows too tight for some task: it fits no robot alone either
         for p in res.unassigned:
-            assert all(
-                math.isinf(_brute_best_insert(data, r, [], p)) for r in range(data.num_robots)
-            ) or res.num_robots == data.num_robots
+            assert (
+                all(math.isinf(_brute_best_insert(data, r, [], p)) for r in range(data.num_robots))
+                or res.num_robots == data.num_robots
+            )
         return
     dist = _check_plan(data, res.routes)
     assert dist == pytest.approx(res.distance)

@@ -56,8 +56,8 @@ import numpy as np
 from mrta.costs import CostMatrices
 from mrta.errors import InputError, NoSolutionError
 from mrta.objectives import CostEvaluator
-from mrta.solvers import local_search as ls
 from mrta.solvers import engine
+from mrta.solvers import local_search as ls
 from mrta.solvers.aco_timed import TimedColony
 from mrta.solvers.base import (
     ALL_OBJECTIVES,

@@ -63,6 +63,7 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mrta.errors import InputError, NoSolutionError
 from mrta.objectives import CostEvaluator
@@ -160,20 +161,20 @@ class StopData:
     @classmethod
     def from_points(
         cls,
-        starts: np.ndarray,
-        pickups: np.ndarray,
-        dropoffs: np.ndarray,
+        starts: ArrayLike,
+        pickups: ArrayLike,
+        dropoffs: ArrayLike,
         ends: Sequence[tuple[float, float] | None] | None = None,
         *,
-        demand: np.ndarray | None = None,
-        capacity: np.ndarray | None = None,
-        pickup_window: np.ndarray | None = None,
-        dropoff_window: np.ndarray | None = None,
-        pickup_service: np.ndarray | None = None,
-        dropoff_service: np.ndarray | None = None,
-        shift: np.ndarray | None = None,
-        speed: np.ndarray | None = None,
-        allowed: np.ndarray | None = None,
+        demand: ArrayLike | None = None,
+        capacity: ArrayLike | None = None,
+        pickup_window: ArrayLike | None = None,
+        dropoff_window: ArrayLike | None = None,
+        pickup_service: ArrayLike | None = None,
+        dropoff_service: ArrayLike | None = None,
+        shift: ArrayLike | None = None,
+        speed: ArrayLike | None = None,
+        allowed: ArrayLike | None = None,
     ) -> StopData:
         """Stop data of points in the plane, with straight-line distances.
 
@@ -229,7 +230,7 @@ class StopData:
 
 
 def _robot_classes(data: StopData) -> np.ndarray:
-    """Robots that are interchangeable (same start, end, shift, capacity, speed, skills) share a class."""
+    """Interchangeable robots (same start, end, shift, capacity, speed, skills) share a class."""
     n, m = data.num_robots, data.num_tasks
     classes = np.zeros(n, np.int64)
     seen: dict[tuple[object, ...], int] = {}
@@ -260,7 +261,7 @@ def _next(state: np.ndarray) -> np.uint64:
     x ^= x >> np.uint64(7)
     x ^= x << np.uint64(17)
     state[0] = x
-    return x
+    return np.uint64(x)
 
 
 @numba.njit(cache=True, inline="always")
@@ -447,7 +448,8 @@ def _best_insert(
             continue
         _join(F[r, i], sp, dap * v, dap, cur)
         if cur[1] > EPS:
-            continue
+            # late at the pickup: later positions arrive later still (triangle inequality)
+            break
         b = seq[r, i + 1]
         # drop-off right after the pickup
         wap = W[a, p]
@@ -535,8 +537,8 @@ def _removal_gain(
     c = seq[r, j - 1]
     d = seq[r, j + 1]
     if j == i + 1:
-        return D[a, p] + D[p, m + p] + D[m + p, d] - D[a, d]
-    return D[a, p] + D[p, b] - D[a, b] + D[c, m + p] + D[m + p, d] - D[c, d]
+        return float(D[a, p] + D[p, m + p] + D[m + p, d] - D[a, d])
+    return float(D[a, p] + D[p, b] - D[a, b] + D[c, m + p] + D[m + p, d] - D[c, d])
 
 
 # -- the ALNS kernel -----------------------------------------------------------
@@ -1538,11 +1540,17 @@ class EngineParams:
     end_temperature_fraction
         Final temperature as a share of the start temperature.
     fleet_fraction
-        Share of the time spent removing robots (``robots`` objective).
+        Most of the time spent removing robots (``robots`` objective).
+    fleet_patience
+        An attempt to remove a robot gives up when its bank of unplaced
+        requests has not shrunk for this share of the time.
     chunk
         ALNS iterations between two looks at the clock.
     num_near
         Near pairs tried by the pair exchange.
+    polish
+        Run the local search (pair relocation, exchange, stop relocation) on
+        each new best plan.
     colony
         Run the colony's insertion operator (pheromone on task -> robot and
         stop -> stop, learnt from the best plans).
@@ -1561,14 +1569,16 @@ class EngineParams:
     start_worse: float = 0.05
     end_temperature_fraction: float = 0.002
     fleet_fraction: float = 0.5
+    fleet_patience: float = 0.1
     chunk: int = 50
     num_near: int = 12
+    polish: bool = True
     colony: bool = False
     evaporation: float = 0.1
     pheromone_weight: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ("q_max_fraction", "fleet_fraction", "evaporation"):
+        for name in ("q_max_fraction", "fleet_fraction", "fleet_patience", "evaporation"):
             v = getattr(self, name)
             if not (math.isfinite(v) and 0 <= v <= 1):
                 raise ValueError(f"{name} must lie in [0, 1], got {v}")
@@ -1717,7 +1727,7 @@ class Engine:
     def insert_all(
         self, state: State, tasks: Sequence[int], k_regret: int = 1, max_routes: int | None = None
     ) -> list[int]:
-        """Insert ``tasks`` into ``state`` by regret-k insertion (1: cheapest); returns those left."""
+        """Insert ``tasks`` into ``state`` by regret-k insertion (1: cheapest); those left over."""
         seq, nlen, F, B = state
         route_of, pos_of = self._index(state)
         bank = np.zeros(max(self.m, 1), np.int64)
@@ -1744,7 +1754,7 @@ class Engine:
         )  # fmt: skip
 
     def deposit(self, state: State) -> None:
-        """Evaporate the pheromone and lay the plan ``state``'s share on its arcs and assignments."""
+        """Evaporate the pheromone, then lay some on the arcs and assignments of ``state``."""
         rho = self.params.evaporation
         self.tau_s *= 1.0 - rho
         self.tau_a *= 1.0 - rho
@@ -1767,14 +1777,16 @@ class Engine:
         max_routes: int,
         *,
         stop_when_empty: bool = False,
+        patience: float = math.inf,
         max_iterations: int | None = None,
         should_stop: Callable[[], bool] | None = None,
         on_best: Callable[[State, list[int]], None] | None = None,
     ) -> tuple[State, list[int], int]:
-        """ALNS from ``state`` (with ``bank`` unplaced) for ``seconds``; ``(best, its bank, iterations)``.
+        """ALNS from ``state`` (``bank`` unplaced) for ``seconds``: ``(best, bank, iterations)``.
 
         With ``stop_when_empty`` it returns as soon as a plan with an empty
-        bank is found (the fleet stage).
+        bank is found (the fleet stage), or when the bank has not shrunk for
+        ``patience`` seconds.
         """
         p = self.params
         m = self.m
@@ -1801,9 +1813,15 @@ class Engine:
         start = time.perf_counter()
         iterations = 0
         rate = 0.0  # iterations per second, learnt from the chunks; cooling follows the clock
+        fewest, since = int(best_nbank[0]), start
         while True:
-            elapsed = time.perf_counter() - start
+            now = time.perf_counter()
+            elapsed = now - start
             if elapsed >= seconds or (max_iterations is not None and iterations >= max_iterations):
+                break
+            if best_nbank[0] < fewest:
+                fewest, since = int(best_nbank[0]), now
+            elif stop_when_empty and now - since > patience:
                 break
             if (should_stop is not None and should_stop()) or (
                 stop_when_empty and best_nbank[0] == 0
@@ -1823,7 +1841,7 @@ class Engine:
                 n_it, temperature, factor, penalty, q_min, q_max, p.noise * self.max_dist,
                 max_routes, weights, scores, uses, self.rng, m, cur, cur_bank, cur_nbank, best,
                 best_bank, best_nbank, best_value, *self.arrays, *self.rest, self.near,
-                p.num_near, True, self.fixed, self.W, self.tau_a,
+                p.num_near, p.polish, self.fixed, self.W, self.tau_a,
                 p.pheromone_weight if p.colony else 0.0,
             )  # fmt: skip
             iterations += n_it
@@ -1942,7 +1960,8 @@ def search(
             routes[r] = []
             found, fbank, its = eng.alns(
                 eng.state_from_routes(routes), removed, span, used - 1, stop_when_empty=True,
-                max_iterations=max_iterations, should_stop=should_stop,
+                patience=p.fleet_patience * seconds, max_iterations=max_iterations,
+                should_stop=should_stop,
             )  # fmt: skip
             total_its += its
             if fbank:
