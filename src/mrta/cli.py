@@ -5,7 +5,8 @@ written, memory, overflow, nesting) is printed as one line ``mrta: error: ...``
 on stderr with exit code 2 and no traceback; Ctrl-C exits with 130. ``--debug``
 (anywhere on the command line, or ``MRTA_DEBUG=1``) shows the traceback too.
 Exit codes: 0 done, 1 ``simulate`` finished with a stuck robot or a
-collision, 2 error, 130 interrupted.
+collision, or ``evaluate`` found the plan infeasible (a window, capacity or
+shift end broken), 2 error, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ if TYPE_CHECKING:
     from mrta.solvers.base import Budget
 
 EXIT_USAGE = 2
+#: ``mrta evaluate``: the plan breaks a window, a capacity or a shift's end.
+EXIT_INFEASIBLE = 1
 
 
 class _Parser(argparse.ArgumentParser):
@@ -74,13 +77,18 @@ def _format_route(tasks: Sequence[str], limit: int = 12) -> str:
 
 def format_plan_table(problem: Problem, plan: Plan, evaluation: Evaluation) -> str:
     """The table ``mrta solve`` prints: robot, tasks in order, distance, driving and finish time."""
-    rows = [("robot", "tasks (in order)", "distance (m)", "driving (s)", "finish (s)")]
+    from mrta.plan import stop_text
+
+    stops = not problem.is_classic or plan.is_interleaved
+    head = "stops (+ pickup, - drop-off)" if stops else "tasks (in order)"
+    rows = [("robot", head, "distance (m)", "driving (s)", "finish (s)")]
     for robot in problem.robots:
         s = evaluation.robots[robot.id]
+        seq = [stop_text(x) for x in plan.stops(robot.id)] if stops else plan.route(robot.id)
         rows.append(
             (
                 robot.id,
-                _format_route(plan.route(robot.id)),
+                _format_route(seq),
                 f"{s.distance:.2f}",
                 f"{s.time:.1f}",
                 f"{s.finish:.1f}" if s.num_tasks else "-",
@@ -431,13 +439,27 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             obj = parse_objective(name) if isinstance(name, dict) else None
         except MrtaError:
             obj = None
+        if obj is None and isinstance(stored, dict) and isinstance(stored.get("name"), str):
+            try:  # a lexicographic objective is named, not weighted
+                obj = parse_objective(stored["name"])
+            except MrtaError:
+                obj = None
     evaluation = evaluate(problem, plan, _map_costs(problem, space), obj)
     _warn_on_mismatch(problem, data, evaluation)
     print(format_plan_table(problem, plan, evaluation))
+    value = _objective_text(evaluation)
+    if not evaluation.is_feasible:
+        for v in evaluation.violations:
+            print(f"  {v.message}")
+        print(
+            f"plan is INFEASIBLE: {len(evaluation.violations)} violation(s) of windows, "
+            f"capacities or shift ends; total distance {evaluation.total_distance:.2f} m "
+            f"({evaluation.metric}), {value}"
+        )
+        return EXIT_INFEASIBLE
     print(
         f"plan is valid: total distance {evaluation.total_distance:.2f} m "
-        f"({evaluation.metric}), makespan {evaluation.makespan:.1f} s, "
-        f"{evaluation.objective.name} {evaluation.objective_value:.2f}"
+        f"({evaluation.metric}), makespan {evaluation.makespan:.1f} s, {value}"
     )
     if space is not None:
         straight = evaluate(problem, plan).total_distance
@@ -448,6 +470,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             f"obstacles adds {extra:.2f} m{pct}"
         )
     return 0
+
+
+def _objective_text(evaluation: Evaluation) -> str:
+    """``distance 12.34`` or ``robots,distance (3, 1234.56)``."""
+    obj = evaluation.objective
+    if obj.is_lexicographic:
+        levels = ", ".join(f"{x:.2f}".rstrip("0").rstrip(".") for x in evaluation.objective_levels)
+        return f"{obj.name} ({levels})"
+    return f"{obj.name} {evaluation.objective_value:.2f}"
 
 
 def _warn_on_mismatch(problem: Problem, data: dict[str, Any], evaluation: Evaluation) -> None:
@@ -550,8 +581,9 @@ def _add_objective_option(
         default=default,  # argparse converts a string default when it is used
         metavar="NAME|WEIGHTS",
         help="what to minimise: distance (total metres), makespan (last drop-off done), "
-        "delivery (sum of drop-off times), or weights such as distance=1,makespan=0.5"
-        + (extra or f" (default {default})"),
+        "delivery (sum of drop-off times), robots (robots used), weights such as "
+        "distance=1,makespan=0.5, or names in order such as robots,distance (fewest robots, "
+        "then least distance)" + (extra or f" (default {default})"),
     )
 
 
@@ -561,7 +593,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("solve", help="plan an instance file")
-    p.add_argument("instance", help="instance JSON file")
+    p.add_argument("instance", help="instance JSON file, or a Li & Lim benchmark file (.txt)")
     p.add_argument(
         "--solver",
         default=DEFAULT_SOLVER,
@@ -698,6 +730,9 @@ def build_parser() -> argparse.ArgumentParser:
     register_export(sub)
     register_dispatch(sub)
     register_serve(sub)
+    from mrta.lilim_cli import register_import
+
+    register_import(sub)
     return parser
 
 

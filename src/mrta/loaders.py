@@ -32,13 +32,19 @@ if TYPE_CHECKING:
 def load_instance(path: str | Path, *, matrices: bool = False) -> Problem:
     """The instance file ``path`` (see :func:`mrta.problem.read_instance`).
 
+    A Li & Lim benchmark file (``.txt``, or a first line of three numbers) is
+    read by :func:`mrta.lilim.read_lilim`.
+
     With ``matrices`` (for commands that build cost matrices: ``solve``,
     ``evaluate``), an instance whose matrices would not fit in memory is
     refused as soon as its robots and tasks are counted, before they are
     validated one by one (which takes tens of seconds for 400 000 tasks).
     """
+    from mrta.lilim import is_lilim_file, read_lilim
     from mrta.problem import problem_from_dict
 
+    if is_lilim_file(path):  # a Li & Lim benchmark file (.txt): read directly
+        return read_lilim(path)
     data = read_json(path, "instance")
     robots, tasks = (data.get(k) if isinstance(data, dict) else None for k in ("robots", "tasks"))
     if matrices and isinstance(robots, list) and isinstance(tasks, list):

@@ -43,7 +43,8 @@ DEFAULT_SPEED_MPS = 0.22
 
 Point = tuple[float, float]
 
-_TOP_LEVEL_KEYS = {"name", "robots", "tasks"}
+#: ``source``: free-form provenance (e.g. the Li & Lim node ids kept by ``mrta import lilim``).
+_TOP_LEVEL_KEYS = {"name", "robots", "tasks", "source"}
 _ROBOT_KEYS = {"id", "start", "speed", "skills", "ready", "capacity", "end", "shift"}
 _TASK_KEYS = {
     "id",

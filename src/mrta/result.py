@@ -90,13 +90,20 @@ class Result:
         setup = f" after {self.setup_s:.1f} s of set-up" if self.setup_s >= 0.1 else ""
         note = f"; {self.note}" if self.note else ""
         ev = self.evaluation
-        if self.objective.is_distance:
+        if self.objective.is_lexicographic:
+            levels = ", ".join(f"{x:.2f}".rstrip("0").rstrip(".") for x in ev.objective_levels)
+            head = f"{self.objective.name} ({levels}) (distance {self.cost:.2f} m)"
+        elif self.objective.is_distance:
             head = f"total distance {self.cost:.2f} m"
         else:
             head = (
                 f"{self.objective.name} {self.value:.2f} (distance {self.cost:.2f} m, "
                 f"makespan {ev.makespan:.1f} s, mean delivery {ev.mean_delivery_time:.1f} s)"
             )
+        if not ev.is_feasible:
+            note += f"; INFEASIBLE: {ev.violations[0].message}"
+            if len(ev.violations) > 1:
+                note += f" (and {len(ev.violations) - 1} more)"
         return (
             f"{self.solver}: {head} ({self.status}{gap}), "
             f"{self.num_iterations} iterations in {self.runtime_s:.3f} s{setup}{note}"

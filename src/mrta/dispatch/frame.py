@@ -76,7 +76,7 @@ class Frame:
         """Open tasks in the frame."""
         return self.problem.num_tasks
 
-    def key(self, routes: Sequence[Sequence[int]]) -> tuple[float, float]:
+    def key(self, routes: Sequence[Sequence[int]]) -> tuple[float, ...]:
         """``(objective value, total distance)`` of a plan given as index routes."""
         return self.evaluator.key(routes)
 

@@ -83,8 +83,13 @@ def cmd_export_rosbag(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     """Add ``mrta export`` (``nav2``, ``rosbag``) and ``mrta ros`` to the ``mrta`` subcommands."""
     register_ros(sub)
-    p = sub.add_parser("export", help="hand a plan to ROS 2 (Nav2 waypoints, rosbag2)")
+    p = sub.add_parser(
+        "export", help="hand a plan to ROS 2 (Nav2 waypoints, rosbag2) or write Li & Lim routes"
+    )
     kinds = p.add_subparsers(dest="export_kind", required=True, parser_class=type(p))
+    from mrta.lilim_cli import register_export as register_lilim
+
+    register_lilim(kinds)
 
     for name, func, help_text, out_help in (
         (

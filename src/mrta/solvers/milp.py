@@ -36,6 +36,10 @@ sums) and fleets with skills use the models of :mod:`mrta.solvers.milp_fleet`:
 set partitioning over enumerated routes for up to ``enumerate_max_tasks``
 tasks, an arc-flow model above; both report a proven bound and the same
 statuses.
+
+The full pickup-and-delivery model (loads, windows, robot ends and shifts,
+or the ``robots`` term) uses the arc model over stops of
+:mod:`mrta.solvers.milp_pdptw`, on small instances (about ten tasks).
 """
 
 from __future__ import annotations
@@ -71,6 +75,7 @@ from mrta.solvers.milp_fleet import (
     solve_labels,
     solve_partition,
 )
+from mrta.solvers.milp_pdptw import solve_full
 
 
 @dataclass(frozen=True)
@@ -414,7 +419,9 @@ class MILP:
     name: ClassVar[str] = "milp"
     Params: ClassVar[type[MILPParams]] = MILPParams
     is_stochastic: ClassVar[bool] = False
-    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES | {"robots"}
+    #: Solves the full model (loads, windows, ends) on small instances: :mod:`.milp_pdptw`.
+    full_model: ClassVar[bool] = True
 
     def solve(
         self,
@@ -444,6 +451,14 @@ class MILP:
         """
         evaluator = default_evaluator(costs, evaluator)
         n, m = costs.num_robots, costs.num_tasks
+        if evaluator.full or "robots" in evaluator.objective.components:
+            return solve_full(
+                evaluator,
+                budget,
+                threads=params.threads,
+                verbose=params.verbose,
+                mip_rel_gap=params.mip_rel_gap,
+            )
         if m == 0:
             return SolverOutput([[] for _ in range(n)], 0.0, status="optimal", lower_bound=0.0)
         _check_reachable(costs)

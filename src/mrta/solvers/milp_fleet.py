@@ -580,7 +580,7 @@ class _Search:
         self.ev, self.budget = ev, budget
         self.caps = dict(caps or {})
         self.best: list[list[int]] | None = None
-        self.key = (math.inf, math.inf)
+        self.key: tuple[float, ...] = (math.inf, math.inf)
         self.runs = 0
         for s in starts:
             if s is not None:
