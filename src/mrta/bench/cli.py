@@ -395,3 +395,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=int_at_least(0), default=0, help="base seed, >= 0 (default 0)")
     _add_sweep_options(p, DEFAULT_OUT_DIR)
     p.set_defaults(func=cmd_bench_paper, parser=p)
+
+    from mrta.bench.lilim import register as register_lilim
+
+    register_lilim(sub)
