@@ -78,7 +78,7 @@ class Row:
 def instance_class(name: str) -> str:
     """``lc101`` -> ``lc1``; ``LRC2_4_3`` -> ``lrc2``; other names: the name's letters."""
     low = name.lower()
-    m = re.match(r"^([a-z]+)(\d)(?:\d\d$|_)", low)
+    m = re.match(r"^([a-z]+)(\d)(?:\d\d(?:_.*)?$|_)", low)
     return f"{m.group(1)}{m.group(2)}" if m else re.sub(r"[^a-z]", "", low) or low
 
 
