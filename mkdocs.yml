@@ -61,6 +61,7 @@ nav:
   - HTTP service and live page: serve.md
   - ROS 2 dispatcher node: ros.md
   - Benchmarks and results: benchmarks.md
+  - Li & Lim benchmark: lilim.md
   - Ten thousand tasks: scale.md
   - Benchmark sweeps: sweeps.md
   - Command line: cli.md

@@ -263,3 +263,23 @@ def test_solvers_without_the_full_model_refuse_naming_the_field(solver: str) -> 
     msg = str(info.value)
     assert f"solver {solver!r} does not model capacity (robot 'r0': 3)" in msg
     assert "\n" not in msg and "milp" in msg
+
+
+def test_geodesic_stop_matrix() -> None:
+    """On a map, D goes around a wall, and S, T, L are read from it."""
+    from mrta.geodesic import geodesic_costs
+    from mrta.maps import OccupancyGrid
+
+    blocked = np.zeros((100, 100), bool)
+    blocked[:80, 48:52] = True  # a wall at x 2.4..2.6 m from y 0 to 4 m
+    grid = OccupancyGrid.from_blocked(blocked, 0.05)
+    p = Problem(
+        (Robot("r0", (1.0, 1.0), capacity=2, end=(1.0, 4.5)),),
+        (Task("a", (4.0, 1.0), (1.0, 4.5)), Task("b", (1.5, 2.0), (4.0, 2.0))),
+    )
+    c = geodesic_costs(p, grid, robot_radius=0.0)
+    e = euclidean_costs(p)
+    assert c.D is not None and e.D is not None and c.metric == "geodesic"
+    assert c.S[0, 0] > 6.0 > e.S[0, 0] == 3.0  # around the wall
+    assert np.array_equal(c.D[4:5, :2], c.S) and np.array_equal(np.diag(c.D[:2, 2:4]), c.L)
+    assert (c.D >= e.D - 1e-9).all()
