@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from mrta.errors import InputError, MrtaError, MrtaWarning, NoSolutionError, UnreachableError
     from mrta.generate import paper_scenario, random_scenario
     from mrta.geodesic import geodesic_costs
+    from mrta.lilim import check_solution, read_lilim
     from mrta.maps import OccupancyGrid, default_map, read_map, write_map
     from mrta.plan import Evaluation, Plan, RobotStats, check_plan, evaluate, read_plan
     from mrta.problem import (
@@ -52,6 +53,7 @@ __getattr__, __dir__ = attach(
         ],
         "mrta.generate": ["paper_scenario", "random_scenario"],
         "mrta.geodesic": ["geodesic_costs"],
+        "mrta.lilim": ["check_solution", "read_lilim"],
         "mrta.maps": ["OccupancyGrid", "default_map", "read_map", "write_map"],
         "mrta.plan": ["Evaluation", "Plan", "RobotStats", "check_plan", "evaluate", "read_plan"],
         "mrta.problem": [
@@ -87,6 +89,7 @@ __all__ = [
     "Task",
     "UnreachableError",
     "check_plan",
+    "check_solution",
     "default_map",
     "euclidean_costs",
     "evaluate",
@@ -96,6 +99,7 @@ __all__ = [
     "problem_to_dict",
     "random_scenario",
     "read_instance",
+    "read_lilim",
     "read_map",
     "read_plan",
     "solve",

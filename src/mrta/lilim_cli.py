@@ -6,8 +6,12 @@ Thin: parsing, checking and writing live in :mod:`mrta.lilim`.
 from __future__ import annotations
 
 import argparse
+import math
+import os
+from pathlib import Path
 from typing import Any
 
+from mrta.argtypes import non_negative_int, positive_float
 from mrta.errors import InputError
 from mrta.io import check_output_file
 
@@ -128,3 +132,87 @@ def register_export(kinds: Any) -> None:
         help="Li & Lim file to check the routes against (when the instance is JSON)",
     )
     q.set_defaults(func=cmd_export_lilim)
+
+
+def cmd_bench_lilim(args: argparse.Namespace) -> int:
+    """``mrta bench lilim DIR``: see the module docstring."""
+    from mrta.bench.lilim import (
+        OBJECTIVE,
+        SolveFn,
+        find_instances,
+        mrta_solver,
+        read_bks,
+        run_bench,
+        summary_table,
+        write_outputs,
+    )
+    from mrta.bench.peers_pdptw import PEERS
+    from mrta.io import check_writable_folder
+    from mrta.solvers import SOLVERS
+
+    out = check_writable_folder(args.out, "--out")
+    files = find_instances(args.folder, args.instances)
+    bks_path = Path(args.bks) if args.bks else Path(args.folder) / "bks.csv"
+    bks = read_bks(bks_path) if bks_path.is_file() else {}
+    if args.bks and not bks_path.is_file():
+        raise InputError(f"--bks {args.bks!r} is not a file")
+    solvers: dict[str, SolveFn] = {}
+    for name in args.solvers:
+        if name not in SOLVERS:
+            raise InputError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}")
+        solvers[name] = mrta_solver(name)
+    if args.peers:
+        solvers.update(PEERS)
+    if not solvers:
+        raise InputError("no solver to run: give --solvers or --peers")
+    rows = run_bench(files, solvers, args.time_limit, bks, seed=args.seed, out=Path(out))
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+    header = (
+        f"{len(files)} instances from {args.folder}, time limit {args.time_limit:g} s per solve, "
+        f"objective {OBJECTIVE}, seed {args.seed}; load average {load:.2f} at the end"
+        + (" (loaded machine)" if load > 2 else "")
+        + f"; best known from {bks_path if bks else '(none)'}."
+    )
+    write_outputs(Path(out), rows, list(solvers), header)
+    print(summary_table(rows, list(solvers)))
+    print(f"results.csv, summary.md, gap_by_class.png and solutions/ written to {out}")
+    return 0
+
+
+def register_bench(sub: Any) -> None:
+    """Add ``mrta bench lilim`` to the ``mrta bench`` subcommands."""
+    p = sub.add_parser(
+        "lilim",
+        help="the Li & Lim PDPTW benchmark: vehicles, distance and gap to the best known",
+        description=(
+            "Solve every Li & Lim file (*.txt) of DIR with each solver (objective "
+            "robots,distance) and, with --peers, with PyVRP and OR-Tools at the same time "
+            "limit; check every plan with the independent checker and score it against "
+            "DIR/bks.csv. Writes results.csv, summary.md, gap_by_class.png and the .sol files."
+        ),
+    )
+    p.add_argument("folder", metavar="DIR", help="folder of Li & Lim instance files")
+    p.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=30.0,
+        metavar="S",
+        help="seconds per solve, the same for every solver (default 30)",
+    )
+    p.add_argument(
+        "--solvers",
+        type=lambda text: [s.strip() for s in text.split(",") if s.strip()],
+        default=["aco"],
+        metavar="A,B",
+        help="mrta solvers (default aco; an empty string for peers only)",
+    )
+    p.add_argument("--peers", action="store_true", help="also run PyVRP 0.14 and OR-Tools")
+    p.add_argument(
+        "--instances", metavar="GLOB", default=None, help="only files matching, e.g. 'lc1*'"
+    )
+    p.add_argument(
+        "--bks", metavar="CSV", default=None, help="best-known file (default DIR/bks.csv)"
+    )
+    p.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", metavar="DIR", default="bench-lilim", help="output folder")
+    p.set_defaults(func=cmd_bench_lilim)

@@ -396,6 +396,6 @@ def register(subparsers: Any) -> None:
     _add_sweep_options(p, DEFAULT_OUT_DIR)
     p.set_defaults(func=cmd_bench_paper, parser=p)
 
-    from mrta.bench.lilim import register as register_lilim
+    from mrta.lilim_cli import register_bench as register_lilim
 
     register_lilim(sub)
