@@ -1563,7 +1563,7 @@ class EngineParams:
         robot without assignment pheromone ``1 + pheromone_weight`` times its price.
     """
 
-    q_max_fraction: float = 0.3
+    q_max_fraction: float = 0.6
     q_max: int = 40
     noise: float = 0.025
     start_worse: float = 0.05
