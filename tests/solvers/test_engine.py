@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError, NoSolutionError
+from mrta.generate import paper_scenario
+from mrta.objectives import evaluator_for
 from mrta.problem import Problem, Robot, Task
 from mrta.result import solve
 from mrta.solvers import engine as en
@@ -357,3 +361,18 @@ def test_lilim_lc101_reaches_the_best_known() -> None:
     assert res.evaluation.violations == ()
     assert res.evaluation.num_robots_used == 10
     assert res.evaluation.total_distance == pytest.approx(828.94, abs=0.01)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_engine_on_todays_model_reaches_the_brute_force_optimum(
+    seed: int, brute_force: Callable[[CostMatrices], float]
+) -> None:
+    """Capacity 1 and open routes (today's model) on the engine: the exact optimum of 7 tasks."""
+    prob = paper_scenario(7, seed=seed)
+    costs = euclidean_costs(prob, stops=True)
+    ev = evaluator_for(prob, costs)
+    res = search(en.stop_data(ev), 30.0, seed, minimise_robots=False, max_iterations=300)
+    assert res.unassigned == []
+    for stops in res.routes:  # one item at a time: each drop-off right after its pickup
+        assert all(stops[k + 1] == stops[k] + prob.num_tasks for k in range(0, len(stops), 2))
+    assert res.distance == pytest.approx(brute_force(costs), rel=1e-9)

@@ -43,8 +43,9 @@ until the bank is empty (a plan with one robot fewer) or the fleet stage's
 time is up, keeping the last plan without banked requests; then the
 distance stage improves that plan. New best plans are polished by a local
 search of pair relocation (best reinsertion of each pair anywhere), pair
-exchange between routes and relocation of single stops inside a route
-(keeping each pickup before its drop-off).
+exchange between routes, relocation of single stops inside a route
+(keeping each pickup before its drop-off) and swaps of whole routes between
+robots that differ (start, end, speed, capacity or skills).
 
 Results are always feasible: the engine only ever applies feasible
 insertions, so every plan it holds is feasible apart from banked requests.
@@ -1161,6 +1162,104 @@ def _stop_relocate_pass(
 
 
 @numba.njit(cache=True)
+def _cost_on(
+    r_from: int,
+    to: int,
+    m: int,
+    n: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    allowed: np.ndarray,
+) -> float:
+    """Distance of route ``r_from``'s stops driven by robot ``to`` (``inf`` if infeasible)."""
+    k = nlen[r_from]
+    if k == 0:
+        return 0.0
+    v = inv_speed[to]
+    acc = np.empty(7)
+    one = np.empty(7)
+    tmp = np.empty(7)
+    prev = 2 * m + to
+    _single(prev, e, lt, s, q, acc)
+    for t in range(1, k + 2):
+        x = seq[r_from, t] if t <= k else 2 * m + n + to
+        if x < m and not allowed[to, x]:
+            return np.inf
+        _single(x, e, lt, s, q, one)
+        c = D[prev, x]
+        _join(acc, one, c * v, c, tmp)
+        acc[:] = tmp
+        if acc[1] > EPS or acc[6] > cap[to] + EPS:
+            return np.inf
+        prev = x
+    return acc[4]
+
+
+@numba.njit(cache=True)
+def _route_swap_pass(
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    allowed: np.ndarray,
+    rclass: np.ndarray,
+    changed: np.ndarray,
+) -> float:
+    """Swap whole routes between two robots that differ (start, end, speed...); distance saved.
+
+    Interchangeable robots (one class) are skipped: swapping them changes nothing.
+    """
+    n = len(nlen)
+    saved = 0.0
+    buf = np.empty(seq.shape[1], np.int64)
+    for a in range(n):
+        for b in range(a + 1, n):
+            if rclass[a] == rclass[b] or (nlen[a] == 0 and nlen[b] == 0):
+                continue
+            old = 0.0
+            if nlen[a] > 0:
+                old += F[a, nlen[a] + 1, 4]
+            if nlen[b] > 0:
+                old += F[b, nlen[b] + 1, 4]
+            new = _cost_on(a, b, m, n, seq, nlen, D, e, lt, s, q, inv_speed, cap, allowed)
+            if not new < old - 1e-9:
+                continue
+            new += _cost_on(b, a, m, n, seq, nlen, D, e, lt, s, q, inv_speed, cap, allowed)
+            if not new < old - 1e-9:
+                continue
+            ka, kb = nlen[a], nlen[b]
+            buf[:ka] = seq[a, 1 : ka + 1]
+            seq[a, 1 : kb + 1] = seq[b, 1 : kb + 1]
+            seq[a, kb + 1] = 2 * m + n + a
+            seq[b, 1 : ka + 1] = buf[:ka]
+            seq[b, ka + 1] = 2 * m + n + b
+            nlen[a], nlen[b] = kb, ka
+            _update_route(a, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+            _update_route(b, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
+            changed[a] = True
+            changed[b] = True
+            saved += old - new
+    return saved
+
+
+@numba.njit(cache=True)
 def _local_search(
     rng: np.ndarray,
     max_routes: int,
@@ -1185,7 +1284,7 @@ def _local_search(
     changed: np.ndarray,
     fixed: float,
 ) -> float:
-    """Pair relocation, pair exchange and stop relocation until none improves."""
+    """Pair relocation, pair exchange, stop relocation and route swaps until none improves."""
     order = np.arange(m)
     total = 0.0
     for _ in range(50):
@@ -1237,6 +1336,25 @@ def _local_search(
         )
         g += _stop_relocate_pass(
             m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, cap, changed
+        )
+        g += _route_swap_pass(
+            m,
+            seq,
+            nlen,
+            F,
+            B,
+            route_of,
+            pos_of,
+            D,
+            e,
+            lt,
+            s,
+            q,
+            inv_speed,
+            cap,
+            allowed,
+            rclass,
+            changed,
         )
         total += g
         if g <= 1e-9:
