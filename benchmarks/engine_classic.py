@@ -14,12 +14,22 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Callable
 
 from mrta.costs import euclidean_costs
 from mrta.generate import paper_scenario, random_scenario
 from mrta.objectives import evaluator_for
+from mrta.problem import Problem
 from mrta.result import solve
 from mrta.solvers import engine
+
+
+def _paper(seed: int) -> Problem:
+    return paper_scenario(20, seed=seed)
+
+
+def _random(seed: int) -> Problem:
+    return random_scenario(10, 100, 100, 100, seed=seed)
 
 
 def main() -> None:
@@ -29,9 +39,9 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=2.0)
     args = ap.parse_args()
     engine.warm_up()
-    cases = [
-        ("paper_scenario(20, s)", lambda s: paper_scenario(20, seed=s)),
-        ("random_scenario(10,100,100,100,s)", lambda s: random_scenario(10, 100, 100, 100, seed=s)),
+    cases: list[tuple[str, Callable[[int], Problem]]] = [
+        ("paper_scenario(20, s)", _paper),
+        ("random_scenario(10,100,100,100,s)", _random),
     ]
     print(f"load average {os.getloadavg()[0]:.2f}, {args.time_limit:g} s per solve")
     print("| instance | seed | optimum | classic aco gap | engine gap | engine iterations |")

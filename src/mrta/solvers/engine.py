@@ -1199,7 +1199,7 @@ def _cost_on(
         if acc[1] > EPS or acc[6] > cap[to] + EPS:
             return np.inf
         prev = x
-    return acc[4]
+    return float(acc[4])
 
 
 @numba.njit(cache=True)
