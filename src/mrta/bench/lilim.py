@@ -264,30 +264,40 @@ def instance_table(rows: Sequence[Row], solvers: Sequence[str]) -> str:
 
 
 def plot_gaps(rows: Sequence[Row], solvers: Sequence[str], path: str | Path) -> None:
-    """Gap to the best-known distance per class (instances at BKS vehicles), one dot each."""
+    """Per class: the distance gap where the vehicles are the best known, and vehicles above it."""
     from matplotlib.figure import Figure
 
     classes = [c for c in CLASSES if any(r.cls == c for r in rows)]
     classes += sorted({r.cls for r in rows} - set(classes))
-    fig = Figure(figsize=(max(5.0, 1.3 * len(classes) + 2.0), 4.0), layout="constrained")
-    ax = fig.add_subplot()
+    fig = Figure(figsize=(max(6.0, 1.4 * len(classes) + 2.0), 6.0), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
     width = 0.8 / max(1, len(solvers))
     for k, s in enumerate(solvers):
-        xs, ys = [], []
+        gx, gy, vx, vy = [], [], [], []
         for ci, c in enumerate(classes):
+            x = ci + (k - (len(solvers) - 1) / 2) * width
             for r in rows:
-                if r.solver == s and r.cls == c and r.gap_pct is not None:
-                    xs.append(ci + (k - (len(solvers) - 1) / 2) * width)
-                    ys.append(r.gap_pct)
+                if r.solver != s or r.cls != c:
+                    continue
+                if r.gap_pct is not None:
+                    gx.append(x)
+                    gy.append(r.gap_pct)
+                if r.feasible and r.vehicles is not None and r.bks_vehicles is not None:
+                    vx.append(x)
+                    vy.append(r.vehicles - r.bks_vehicles)
         n_at = sum(1 for r in rows if r.solver == s and r.at_bks_vehicles)
         n_all = sum(1 for r in rows if r.solver == s)
-        ax.scatter(xs, ys, s=18, label=f"{s} (BKS vehicles on {n_at}/{n_all})")
-    ax.axhline(0.0, color="grey", lw=0.8)
-    ax.set_xticks(range(len(classes)), classes)
-    ax.set_ylabel("distance gap to best known (%)")
-    ax.set_title("Li & Lim: gap where the vehicle count is the best known")
-    ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
+        colour = f"C{k}"
+        top.scatter(gx, gy, s=18, color=colour, label=f"{s} (BKS vehicles on {n_at}/{n_all})")
+        bottom.scatter(vx, vy, s=18, color=colour)
+    top.axhline(0.0, color="grey", lw=0.8)
+    top.set_ylabel("distance gap to best known (%)")
+    top.set_title("Li & Lim: gap where the vehicle count is the best known")
+    top.grid(axis="y", alpha=0.3)
+    top.legend(fontsize=8)
+    bottom.set_ylabel("vehicles above best known")
+    bottom.set_xticks(range(len(classes)), classes)
+    bottom.grid(axis="y", alpha=0.3)
     write_with(path, "gap plot", lambda tmp: fig.savefig(tmp, dpi=120))
 
 
