@@ -283,3 +283,18 @@ def test_geodesic_stop_matrix() -> None:
     assert c.S[0, 0] > 6.0 > e.S[0, 0] == 3.0  # around the wall
     assert np.array_equal(c.D[4:5, :2], c.S) and np.array_equal(np.diag(c.D[:2, 2:4]), c.L)
     assert (c.D >= e.D - 1e-9).all()
+
+
+def test_waypoints_and_picture_follow_the_stops(tmp_path: Any) -> None:
+    """Consumers of a plan drive (and draw) its stops in order, not task by task."""
+    from mrta.paths import plan_waypoints
+    from mrta.plotting import plot_routes
+
+    p = _cart()
+    plan = Plan.from_stops({"r0": ["a+", "b+", "a-", "b-"]})
+    kinds = [(w.kind, w.task) for w in plan_waypoints(p, plan)["r0"]]
+    assert kinds == [("start", None), ("pickup", "a"), ("pickup", "b"), ("dropoff", "a"),
+                     ("dropoff", "b")]  # fmt: skip
+    out = tmp_path / "r.png"
+    plot_routes(p, plan, out, finish={"r0": 60.0})
+    assert out.stat().st_size > 10_000

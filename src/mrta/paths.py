@@ -87,10 +87,12 @@ def plan_waypoints(
     out: dict[str, list[Waypoint]] = {}
     for robot in problem.robots:
         pts = [Waypoint(*robot.start, "start")]
-        for tid in plan.route(robot.id):
+        for tid, is_pickup in plan.stops(robot.id):  # a task's pickup, later its drop-off
             task = problem.tasks[problem.task_index(tid)]
-            pts.append(Waypoint(*task.pickup, "pickup", tid))
-            pts.append(Waypoint(*task.dropoff, "dropoff", tid))
+            if is_pickup:
+                pts.append(Waypoint(*task.pickup, "pickup", tid))
+            else:
+                pts.append(Waypoint(*task.dropoff, "dropoff", tid))
         out[robot.id] = pts
     if grid is None:
         if robot_radius is not None or safety_margin is not None:

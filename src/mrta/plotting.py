@@ -109,7 +109,7 @@ def draw_routes(
             + (f", done {finish[robot.id]:.0f} s" if finish and route else ""),
         )
         if finish and route:
-            last = problem.tasks[problem.task_index(route[-1])].dropoff
+            last = problem.tasks[problem.task_index(plan.stops(robot.id)[-1][0])].dropoff
             ax.annotate(
                 f"{robot.id} done {finish[robot.id]:.0f} s",
                 last,
@@ -133,11 +133,18 @@ def draw_routes(
         if waypoints is not None and robot.id in waypoints:
             _draw_path(ax, waypoints[robot.id], color)
             continue
-        for tid in route:
+        load = 0  # items on board: a leg is drawn loaded (solid) when it carries one
+        for tid, is_pickup in plan.stops(robot.id):
             task = problem.tasks[problem.task_index(tid)]
-            _arrow(ax, pos, task.pickup, color, linestyle="--", alpha=0.75)
-            _arrow(ax, task.pickup, task.dropoff, color)
-            pos = task.dropoff
+            point = task.pickup if is_pickup else task.dropoff
+            if load:
+                _arrow(ax, pos, point, color)
+            else:
+                _arrow(ax, pos, point, color, linestyle="--", alpha=0.75)
+            load += 1 if is_pickup else -1
+            pos = point
+        if route and robot.end is not None:  # the full model: back to its end
+            _arrow(ax, pos, robot.end, color, linestyle=":", alpha=0.75)
     for task in problem.tasks:
         ax.plot(*task.pickup, marker="o", ms=7, color="white", mec="black", zorder=6)
         ax.plot(*task.dropoff, marker="v", ms=7, color="black", zorder=6)

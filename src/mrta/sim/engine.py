@@ -116,7 +116,7 @@ def _check_waypoints(
                 f"waypoints of robot {robot.id!r} must begin with its start {robot.start}"
             )
         stops = [(w.kind, w.task) for w in pts[1:] if w.kind != "via"]
-        expected = [(kind, t) for t in route for kind in ("pickup", "dropoff")]
+        expected = [(("pickup" if up else "dropoff"), t) for t, up in plan.stops(robot.id)]
         if stops != expected:
             raise InputError(
                 f"waypoints of robot {robot.id!r} do not match the plan: stops "
@@ -331,9 +331,11 @@ def _straight_trips(
     trips = []
     for k, robot in enumerate(problem.robots):
         route = plan.route(robot.id)
-        idx = np.array([problem.task_index(t) for t in route], dtype=np.int64)
-        stops = np.empty((2 * len(idx) + 1, 2))
-        stops[0], stops[1::2], stops[2::2] = starts[k], pickups[idx], dropoffs[idx]
+        seq = plan.stops(robot.id)
+        stops = np.empty((len(seq) + 1, 2))
+        stops[0] = starts[k]
+        for j, (t, up) in enumerate(seq, 1):
+            stops[j] = (pickups if up else dropoffs)[problem.task_index(t)]
         trips.append((polyline_length(stops), speeds[robot.id], 2 * len(route)))
     return trips
 
