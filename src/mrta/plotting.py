@@ -93,6 +93,8 @@ def draw_routes(
     if grid is not None:
         draw_map(ax, grid)
     cmap = plt.get_cmap("tab10")
+    many = problem.num_robots > 10
+    idle = sum(1 for r in problem.robots if not plan.route(r.id))
     for i, robot in enumerate(problem.robots):
         color = cmap(i % 10)
         route = plan.route(robot.id)
@@ -105,8 +107,12 @@ def draw_routes(
             mec="black",
             zorder=5,
             ls="none",
-            label=f"{robot.id}: {len(route)} task{'s' if len(route) != 1 else ''}"
-            + (f", done {finish[robot.id]:.0f} s" if finish and route else ""),
+            label=(
+                "_nolegend_"  # a large fleet's idle robots are counted in one entry below
+                if many and not route
+                else f"{robot.id}: {len(route)} task{'s' if len(route) != 1 else ''}"
+                + (f", done {finish[robot.id]:.0f} s" if finish and route else "")
+            ),
         )
         if finish and route:
             last = problem.tasks[problem.task_index(plan.stops(robot.id)[-1][0])].dropoff
@@ -156,6 +162,10 @@ def draw_routes(
     ax.plot([], [], "v", color="black", label="drop-off (t')")
     ax.plot([], [], "--", color="grey", label="empty leg")
     ax.plot([], [], "-", color="grey", label="loaded leg")
+    if any(r.end is not None for r in problem.robots):
+        ax.plot([], [], ":", color="grey", label="to the robot's end")
+    if many and idle:
+        ax.plot([], [], "s", color="white", mec="black", label=f"{idle} robots without tasks")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=4, fontsize=8, frameon=False)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
