@@ -298,3 +298,10 @@ def test_waypoints_and_picture_follow_the_stops(tmp_path: Any) -> None:
     out = tmp_path / "r.png"
     plot_routes(p, plan, out, finish={"r0": 60.0})
     assert out.stat().st_size > 10_000
+
+
+def test_stop_matrix_memory_is_checked(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A stop matrix beyond the memory budget is refused before it is built."""
+    monkeypatch.setenv("MRTA_MAX_MEMORY_GB", "1e-7")  # 100 bytes: D here needs 576
+    with pytest.raises(InputError, match="the stop matrix of 2 tasks x 1 robots"):
+        euclidean_costs(_cart())

@@ -184,6 +184,19 @@ class CostMatrices:
         return float(sum(self.route_cost(i, route) for i, route in enumerate(routes)))
 
 
+def check_stop_memory(num_robots: int, num_tasks: int) -> None:
+    """Refuse a stop matrix ``D`` (and a copy of it) that would not fit in memory."""
+    from mrta.limits import check_memory
+
+    size = 2 * (num_tasks + num_robots)
+    check_memory(
+        2 * 8.0 * size * size,
+        f"the stop matrix of {num_tasks} tasks x {num_robots} robots (the full model: every "
+        "pickup, drop-off, start and end to every other)",
+        "split the instance into smaller ones",
+    )
+
+
 def pickup_node(j: int) -> int:
     """Node of task ``j``'s pickup in ``D``."""
     return j
@@ -246,6 +259,7 @@ def euclidean_costs(
     L = np.linalg.norm(p - d, axis=1)
     D = None
     if (not problem.is_classic) if stops is None else stops:
+        check_stop_memory(problem.num_robots, problem.num_tasks)
         pts = stop_points(problem)
         D = open_ends(problem, pairwise_distances(pts, pts))
     return CostMatrices(S, T, L, metric="euclidean", D=D)

@@ -45,7 +45,13 @@ import numba
 import numpy as np
 
 from mrta import _grid_kernels as kernels
-from mrta.costs import CostMatrices, matrix_dtype, open_ends, stop_points
+from mrta.costs import (
+    CostMatrices,
+    check_stop_memory,
+    matrix_dtype,
+    open_ends,
+    stop_points,
+)
 from mrta.errors import UnreachableError
 from mrta.maps import FreeSpace, OccupancyGrid, as_free_space
 from mrta.problem import Problem
@@ -209,6 +215,7 @@ def _stop_costs(
         if robot.end is not None:
             space.check_point(robot.end, f"robot {robot.id!r}: end")
     n, m = problem.num_robots, problem.num_tasks
+    check_stop_memory(n, m)
     pts = stop_points(problem)
     D = _distances(space, pts, pts, exact_visible=exact_visible, progress=progress)
     D = open_ends(problem, np.minimum(D, D.T))  # the map is symmetric; one value per pair
