@@ -26,8 +26,8 @@ from mrta.plan import Plan, evaluate
 from mrta.problem import problem_from_dict
 
 DATA = Path(__file__).parent / "data"
-LC101 = DATA / "good" / "lilim" / "lc101.txt"
-SMALL = DATA / "good" / "lilim" / "lr101_5.txt"
+LC101 = DATA / "lilim" / "lc101.txt"
+SMALL = DATA / "lilim" / "lr101_5.txt"
 
 BAD = {
     "header_two_fields.txt": ["line 1", "vehicles capacity speed"],

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from helpers import run_mrta as run
 
-DATA = Path(__file__).parent / "data" / "good" / "lilim"
+DATA = Path(__file__).parent / "data" / "lilim"
 SMALL = DATA / "lr101_5.txt"
 
 

@@ -19,7 +19,7 @@ from mrta.bench.lilim import (
 from mrta.errors import InputError
 from mrta.lilim import LiLimData
 
-DATA = Path(__file__).parent.parent / "data" / "good" / "lilim"
+DATA = Path(__file__).parent.parent / "data" / "lilim"
 
 
 @pytest.mark.parametrize(

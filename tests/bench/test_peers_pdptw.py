@@ -9,7 +9,7 @@ import pytest
 from mrta.bench.peers_pdptw import PEERS, vehicle_cost
 from mrta.lilim import check_solution, read_lilim_data
 
-SMALL = Path(__file__).parent.parent / "data" / "good" / "lilim" / "lr101_5.txt"
+SMALL = Path(__file__).parent.parent / "data" / "lilim" / "lr101_5.txt"
 
 
 @pytest.mark.slow
