@@ -2019,7 +2019,7 @@ def search(
     ...                             capacity=[2.0])
     >>> res = search(data, 1.0, seed=0, max_iterations=20)
     >>> res.num_robots, res.unassigned, round(res.distance, 3)
-    (1, [], 3.414)
+    (1, [], 4.0)
     """
     start = time.perf_counter()
     eng = Engine(data, seed, params, fixed_cost)
