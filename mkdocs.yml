@@ -68,6 +68,7 @@ nav:
   - VDA 5050 master over MQTT: vda5050.md
   - Durable state: store.md
   - Benchmarks and results: benchmarks.md
+  - Li & Lim benchmark: lilim.md
   - Ten thousand tasks: scale.md
   - Benchmark sweeps: sweeps.md
   - Command line: cli.md

@@ -82,6 +82,7 @@ def add_objective_option(
         default=default,  # argparse converts a string default when it is used
         metavar="NAME|WEIGHTS",
         help="what to minimise: distance (total metres), makespan (last drop-off done), "
-        "delivery (sum of drop-off times), or weights such as distance=1,makespan=0.5"
-        + (extra or f" (default {default})"),
+        "delivery (sum of drop-off times), robots (robots used), weights such as "
+        "distance=1,makespan=0.5, or names in order such as robots,distance (fewest robots, "
+        "then least distance)" + (extra or f" (default {default})"),
     )

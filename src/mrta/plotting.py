@@ -93,6 +93,8 @@ def draw_routes(
     if grid is not None:
         draw_map(ax, grid)
     cmap = plt.get_cmap("tab10")
+    many = problem.num_robots > 10
+    idle = sum(1 for r in problem.robots if not plan.route(r.id))
     for i, robot in enumerate(problem.robots):
         color = cmap(i % 10)
         route = plan.route(robot.id)
@@ -105,11 +107,15 @@ def draw_routes(
             mec="black",
             zorder=5,
             ls="none",
-            label=f"{robot.id}: {len(route)} task{'s' if len(route) != 1 else ''}"
-            + (f", done {finish[robot.id]:.0f} s" if finish and route else ""),
+            label=(
+                "_nolegend_"  # a large fleet's idle robots are counted in one entry below
+                if many and not route
+                else f"{robot.id}: {len(route)} task{'s' if len(route) != 1 else ''}"
+                + (f", done {finish[robot.id]:.0f} s" if finish and route else "")
+            ),
         )
         if finish and route:
-            last = problem.tasks[problem.task_index(route[-1])].dropoff
+            last = problem.tasks[problem.task_index(plan.stops(robot.id)[-1][0])].dropoff
             ax.annotate(
                 f"{robot.id} done {finish[robot.id]:.0f} s",
                 last,
@@ -133,11 +139,18 @@ def draw_routes(
         if waypoints is not None and robot.id in waypoints:
             _draw_path(ax, waypoints[robot.id], color)
             continue
-        for tid in route:
+        load = 0  # items on board: a leg is drawn loaded (solid) when it carries one
+        for tid, is_pickup in plan.stops(robot.id):
             task = problem.tasks[problem.task_index(tid)]
-            _arrow(ax, pos, task.pickup, color, linestyle="--", alpha=0.75)
-            _arrow(ax, task.pickup, task.dropoff, color)
-            pos = task.dropoff
+            point = task.pickup if is_pickup else task.dropoff
+            if load:
+                _arrow(ax, pos, point, color)
+            else:
+                _arrow(ax, pos, point, color, linestyle="--", alpha=0.75)
+            load += 1 if is_pickup else -1
+            pos = point
+        if route and robot.end is not None:  # the full model: back to its end
+            _arrow(ax, pos, robot.end, color, linestyle=":", alpha=0.75)
     for task in problem.tasks:
         ax.plot(*task.pickup, marker="o", ms=7, color="white", mec="black", zorder=6)
         ax.plot(*task.dropoff, marker="v", ms=7, color="black", zorder=6)
@@ -149,6 +162,10 @@ def draw_routes(
     ax.plot([], [], "v", color="black", label="drop-off (t')")
     ax.plot([], [], "--", color="grey", label="empty leg")
     ax.plot([], [], "-", color="grey", label="loaded leg")
+    if any(r.end is not None for r in problem.robots):
+        ax.plot([], [], ":", color="grey", label="to the robot's end")
+    if many and idle:
+        ax.plot([], [], "s", color="white", mec="black", label=f"{idle} robots without tasks")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=4, fontsize=8, frameon=False)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")

@@ -18,7 +18,7 @@ from mrta.objectives import Objective, evaluator_for, parse_objective
 from mrta.plan import Evaluation, Plan, evaluate, plan_to_dict
 from mrta.problem import Problem
 from mrta.solvers import DEFAULT_SOLVER, Budget, get_solver, make_params
-from mrta.solvers.base import check_objective
+from mrta.solvers.base import check_model, check_objective
 from mrta.solvers.memory import check_setup_memory, check_solver_memory
 
 
@@ -102,13 +102,20 @@ class Result:
                 f"{d['conflicts']} conflict(s), diameter {d['diameter']}"
             )
         ev = self.evaluation
-        if self.objective.is_distance:
+        if self.objective.is_lexicographic:
+            levels = ", ".join(f"{x:.2f}".rstrip("0").rstrip(".") for x in ev.objective_levels)
+            head = f"{self.objective.name} ({levels}) (distance {self.cost:.2f} m)"
+        elif self.objective.is_distance:
             head = f"total distance {self.cost:.2f} m"
         else:
             head = (
                 f"{self.objective.name} {self.value:.2f} (distance {self.cost:.2f} m, "
                 f"makespan {ev.makespan:.1f} s, mean delivery {ev.mean_delivery_time:.1f} s)"
             )
+        if not ev.is_feasible:
+            note += f"; INFEASIBLE: {ev.violations[0].message}"
+            if len(ev.violations) > 1:
+                note += f" (and {len(ev.violations) - 1} more)"
         return (
             f"{self.solver}: {head} ({self.status}{gap}), "
             f"{self.num_iterations} iterations in {self.runtime_s:.3f} s{setup}{note}"
@@ -203,6 +210,7 @@ def solve(
     if budget is None:
         budget = Budget(time_limit)  # started now: the limit covers the set-up
     impl = get_solver(solver)
+    check_model(impl, problem)
     prm = make_params(impl.Params, params)
     seed = check_seed(seed)
     obj = parse_objective(objective)
@@ -230,7 +238,10 @@ def solve(
     else:
         out = impl.solve(costs, prm, seed, budget, evaluator, start)
     runtime = time.perf_counter() - t0
-    plan = Plan.from_indices(problem, out.routes)
+    if out.stops is not None:
+        plan = Plan.from_stop_indices(problem, out.stops)
+    else:
+        plan = Plan.from_indices(problem, out.routes)
     evaluation = evaluate(problem, plan, costs, obj)
     if not math.isclose(out.cost, evaluation.objective_value, rel_tol=1e-9, abs_tol=1e-6):
         raise MrtaError(
