@@ -18,7 +18,13 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: The command-line layer: parsers, entry points and their shared options.
-INTERFACE_MODULES = {"mrta.argtypes", "mrta.cli", "mrta.cli_options", "mrta.console"}
+INTERFACE_MODULES = {
+    "mrta.argtypes",
+    "mrta.cli",
+    "mrta.cli_options",
+    "mrta.console",
+    "mrta.lilim_cli",
+}
 
 Edge = tuple[str, int]  # imported module, line of the import
 
