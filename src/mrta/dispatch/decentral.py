@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mrta.comm import CommSpec, Network, components, parse_comm
+from mrta.errors import InputError
 
 if TYPE_CHECKING:
     from mrta.dispatch.frame import Frame, Routes
@@ -114,6 +115,38 @@ class DecentralPlanner:
         self.stats = DecentralStats()
         self._round = 0
         self._network = Network(self.spec, self.robot_ids, np.zeros((len(self.robot_ids), 2)))
+
+    def snapshot(self) -> dict[str, Any]:
+        """What the robots know and the protocol's counters, as JSON-able data."""
+        stats = self.stats
+        return {
+            "news": {r: {t: list(v) for t, v in n.items()} for r, n in self.news.items()},
+            "round": self._round,
+            "rng": self._network._rng.bit_generator.state,
+            "stats": {
+                "events": stats.events,
+                "rounds": list(stats.rounds),
+                "messages": stats.messages,
+                "bytes": stats.bytes,
+                "lost": stats.lost,
+                "not_converged": stats.not_converged,
+                "duplicate_trips": stats.duplicate_trips,
+                "wasted_m": stats.wasted_m,
+                "duplicates": list(stats.duplicates),
+            },
+        }
+
+    def restore(self, snap: Mapping[str, Any]) -> None:
+        """Take up the state of :meth:`snapshot` (of a planner of the same robots)."""
+        news = snap["news"]
+        if sorted(news) != sorted(self.robot_ids):
+            raise InputError(f"the decentral state is of robots {sorted(news)}")
+        self.news = {
+            r: {t: (float(v[0]), bool(v[1])) for t, v in news[r].items()} for r in self.robot_ids
+        }
+        self._round = int(snap["round"])
+        self._network._rng.bit_generator.state = snap["rng"]
+        self.stats = DecentralStats(**snap["stats"])
 
     # -- knowledge --------------------------------------------------------------
 

@@ -687,6 +687,7 @@ class Dispatcher:
             "latencies": list(self.latencies),
             "num_reassignments": self.num_reassignments,
             "rng": self._rng.bit_generator.state,
+            **({} if self._planner is None else {"decentral": self._planner.snapshot()}),
         }
 
     def restore(self, snapshot: Any) -> None:
@@ -764,6 +765,8 @@ class Dispatcher:
         self.latencies = [float(v) for v in snap["latencies"]]
         self.num_reassignments = int(snap["num_reassignments"])
         self._rng.bit_generator.state = snap["rng"]
+        if self._planner is not None and "decentral" in snap:
+            self._planner.restore(snap["decentral"])
 
     # ---------------------------------------------------------------- internals
     def _check_time(self, time: float) -> float:
