@@ -34,13 +34,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mrta.comm import CommSpec, Network, components, parse_comm
+from mrta.dispatch.policies import DECENTRAL_POLICIES as DECENTRAL_POLICIES
 from mrta.errors import InputError
 
 if TYPE_CHECKING:
     from mrta.dispatch.frame import Frame, Routes
 
-#: Dispatch policies served by this module.
-DECENTRAL_POLICIES = ("cbba", "auction", "cbba-aco")
 
 Point = tuple[float, float]
 
