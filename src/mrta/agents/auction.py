@@ -18,11 +18,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from mrta.agents.cbba import outbids
-from mrta.agents.protocol import Message, Quiescence, as_bid, check_message, digest
+from mrta.agents.protocol import Message, PathOutcome, Quiescence, as_bid, check_message, digest
 from mrta.agents.routing import RobotModel
 
 
-class AuctionAgent:
+class AuctionAgent(PathOutcome):
     """One robot's auction agent.
 
     Parameters
@@ -182,24 +182,6 @@ class AuctionAgent:
             "bids": [None if b is None else [b[0], b[1], b[2], list(b[3])] for b in self.bids],
             "acks": self.quiet.to_message(),
         }
-
-    @property
-    def converged(self) -> bool:
-        """True once every agent heard of has the same winners and nothing is left to bid on."""
-        return self.quiet.converged
-
-    @property
-    def route(self) -> list[int]:
-        """The robot's tasks in driving order."""
-        if not self.reorder:
-            return list(self.path)
-        if self._final is None:
-            self._final = self.model.improve(self.path)
-        return list(self._final)
-
-    def current_route(self) -> list[int]:
-        """The path as it stands (no final re-ordering)."""
-        return list(self.path)
 
     def summary(self) -> dict[str, Any]:
         """A few numbers about the agent's state, for reports."""

@@ -30,7 +30,15 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from mrta.agents.protocol import Message, Quiescence, as_bid, check_message, digest, stamps_merge
+from mrta.agents.protocol import (
+    Message,
+    PathOutcome,
+    Quiescence,
+    as_bid,
+    check_message,
+    digest,
+    stamps_merge,
+)
 from mrta.agents.routing import TOL, RobotModel
 
 UPDATE, RESET, LEAVE = "update", "reset", "leave"
@@ -125,7 +133,7 @@ def decide(
     return UPDATE if _newer(s_k, s_i, z_i) else LEAVE
 
 
-class CBBAAgent:
+class CBBAAgent(PathOutcome):
     """One robot's CBBA agent: its own model, tables and route, and nothing else.
 
     Parameters
@@ -278,24 +286,6 @@ class CBBAAgent:
             self.z[j] = self.me
 
     # -- outcome ----------------------------------------------------------------
-
-    @property
-    def converged(self) -> bool:
-        """True once everyone heard of agrees and is settled (see :mod:`~mrta.agents.protocol`)."""
-        return self.quiet.converged
-
-    @property
-    def route(self) -> list[int]:
-        """The robot's tasks in driving order (re-ordered by its route search if asked)."""
-        if not self.reorder:
-            return list(self.path)
-        if self._final is None:
-            self._final = self.model.improve(self.path)
-        return list(self._final)
-
-    def current_route(self) -> list[int]:
-        """The path as it stands (no final re-ordering)."""
-        return list(self.path)
 
     def claims(self) -> list[int]:
         """Tasks this agent holds now."""

@@ -122,3 +122,35 @@ def check_message(msg: Mapping[str, Any], kind: str) -> bool:
 
 
 __all__ = ["Message", "Quiescence", "as_bid", "check_message", "digest", "stamps_merge"]
+
+
+class PathOutcome:
+    """What an agent's path turns into: the route it drives, and whether it has converged.
+
+    Agents that use it set ``path``, ``reorder``, ``model`` (with ``improve``), ``quiet``
+    and ``_final`` (``None`` until the final re-ordering is made).
+    """
+
+    path: list[int]
+    reorder: bool
+    model: Any
+    quiet: Quiescence
+    _final: list[int] | None
+
+    @property
+    def converged(self) -> bool:
+        """True once everyone heard of agrees and is settled (see :class:`Quiescence`)."""
+        return self.quiet.converged
+
+    @property
+    def route(self) -> list[int]:
+        """The robot's tasks in driving order (re-ordered by its route search if asked)."""
+        if not self.reorder:
+            return list(self.path)
+        if self._final is None:
+            self._final = list(self.model.improve(self.path))
+        return list(self._final)
+
+    def current_route(self) -> list[int]:
+        """The path as it stands (no final re-ordering)."""
+        return list(self.path)
