@@ -39,9 +39,10 @@ insertion (optionally with noise), accept by simulated annealing, adapt the
 operators' weights by their success; requests that fit nowhere wait in a
 *request bank* that costs a large penalty each. Fleet minimisation (the
 ``robots`` term) removes a route, bans new ones and runs the same search
-until the bank is empty (a plan with one robot fewer) or the fleet stage's
-time is up, keeping the last plan without banked requests; then the
-distance stage improves that plan. New best plans are polished by a local
+until the bank is empty (a plan with one robot fewer); an attempt whose
+bank stops shrinking gives up and the next one empties another short route,
+until the fleet stage's time is up, keeping the last plan without banked
+requests; then the distance stage improves that plan. New best plans are polished by a local
 search of pair relocation (best reinsertion of each pair anywhere), pair
 exchange between routes, relocation of single stops inside a route
 (keeping each pickup before its drop-off) and swaps of whole routes between
@@ -748,7 +749,12 @@ def _ruin(
     near: np.ndarray,
     changed: np.ndarray,
 ) -> int:
-    """Remove about ``k`` assigned requests by operator ``op``; returns the new bank size."""
+    """Remove about ``k`` assigned requests by operator ``op``; returns the new bank size.
+
+    With requests in the bank, related removal starts half of the time next
+    to a banked request (its nearest assigned one), so that the removal makes
+    room where the bank has to go.
+    """
     n = len(nlen)
     assigned = np.empty(m, np.int64)
     na = 0
@@ -771,6 +777,16 @@ def _ruin(
             npk += 1
     elif op == 1:  # related (Shaw): near the requests already removed
         first = assigned[_randint(rng, na)]
+        if nbank > 0 and _rand(rng) < 0.5:
+            # make room where a banked request would go: start next to it (fleet stage)
+            ref = bank[_randint(rng, nbank)]
+            for t in range(near.shape[1]):
+                c = near[ref, t]
+                if c < 0:
+                    break
+                if route_of[c] >= 0:
+                    first = c
+                    break
         picked[0] = first
         chosen[first] = True
         npk = 1
@@ -1916,6 +1932,9 @@ class Engine:
             ):
                 break
             n_it = p.chunk if max_iterations is None else min(p.chunk, max_iterations - iterations)
+            if rate > 0 and max_iterations is None:
+                # no chunk runs far past the clock: at most what fits in the time left
+                n_it = max(1, min(n_it, int(rate * (seconds - elapsed))))
             if max_iterations is not None:
                 left_its = float(max_iterations - iterations)
             else:
@@ -2022,7 +2041,11 @@ def search(
         max_r = min(n, _fleet_lower_bound(data)) if minimise_robots else n
         bank = eng.insert_all(state, list(range(m)), k_regret=2, max_routes=max_r)
         while bank and max_r < n:
-            max_r += 1
+            # open about half the routes that the requests left over would fill at the
+            # current tasks per route (one at a time near the end)
+            placed = m - len(bank)
+            est = math.ceil(len(bank) * max_r / placed) if placed > 0 else len(bank)
+            max_r = min(n, max_r + max(1, est // 2))
             bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r)
     total_its = 0
     if bank:  # the construction left requests over: let the search place them
@@ -2036,14 +2059,19 @@ def search(
     if minimise_robots and not bank:
         fleet_end = start + p.fleet_fraction * seconds
         lower = _fleet_lower_bound(data)
+        failures = 0  # attempts at the current fleet size that gave up
         while True:
             used = eng.num_used(best_state)
             span = fleet_end - time.perf_counter()
             if used <= lower or span <= 0 or (should_stop is not None and should_stop()):
                 break
+            if max_iterations is not None and failures >= 1:
+                break  # an iteration-capped run (tests) tries each fleet size once
             routes = eng.routes_of(best_state)
-            # empty the route with the fewest stops; its requests go to the bank
-            r = min((k for k in range(n) if routes[k]), key=lambda k: len(routes[k]))
+            # empty a short route (the shortest first, after a failure the next one up);
+            # its requests go to the bank
+            by_size = sorted((k for k in range(n) if routes[k]), key=lambda k: len(routes[k]))
+            r = by_size[failures % min(len(by_size), 3)]
             removed = [x for x in routes[r] if x < m]
             routes[r] = []
             found, fbank, its = eng.alns(
@@ -2053,7 +2081,9 @@ def search(
             )  # fmt: skip
             total_its += its
             if fbank:
-                break
+                failures += 1
+                continue
+            failures = 0
             best_state, best_bank = found, fbank
             note(best_state, best_bank)
     if not best_bank and left() > 0 and not (should_stop is not None and should_stop()):
@@ -2080,13 +2110,13 @@ def search(
 
 
 def _fleet_lower_bound(data: StopData) -> int:
-    """Robots needed at least: by load (the largest capacity), and 1 if there is any task."""
-    m = data.num_tasks
-    if m == 0:
-        return 0
-    total = float(data.demand[:m].sum())
-    cap = float(data.capacity.max())
-    return max(1, math.ceil(total / cap - 1e-9)) if cap > 0 else 1
+    """Robots needed at least: 1 if there is any task.
+
+    The total demand over the capacity is no bound here: a drop-off frees its
+    load, so one robot may carry far more than its capacity over its route
+    (a bound from it stopped the fleet stage above the fewest robots).
+    """
+    return 1 if data.num_tasks > 0 else 0
 
 
 # -- the solvers' entry: cost matrices and the evaluator -> the engine -------------
