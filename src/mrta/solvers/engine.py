@@ -595,12 +595,15 @@ def _recreate(
     fixed: float,
     tau_a: np.ndarray,
     lam_a: float,
+    prio: np.ndarray,
 ) -> int:
     """Insert the banked requests ``bank[:nbank]`` by regret-``k`` (1 = greedy); the rest stay.
 
     Insertions are priced on ``W`` plus ``fixed`` for opening a route, the
     price of task ``p`` on route ``r`` raised by ``lam_a * (1 - tau_a[r, p])``
     (the colony's assignment pheromone, in [0, 1]; ``lam_a = 0``: none).
+    A request of higher ``prio[p]`` goes first (the fleet stage's ejection
+    counts; all zero: regret alone decides).
     Returns the number of requests left in the bank (moved to its front).
     """
     n = len(nlen)
@@ -631,8 +634,12 @@ def _recreate(
         best_val = -np.inf
         best_c1 = np.inf
         best_r = -1
+        best_pr = -np.inf
         for b in range(nbank):
             if not alive[b]:
+                continue
+            pr = prio[bank[b]]
+            if pr < best_pr:
                 continue
             c1 = np.inf
             r1 = -1
@@ -671,7 +678,8 @@ def _recreate(
                     val += (c3 if c3 < np.inf else big) - c1
                 if k_regret >= 4:
                     val += (c4 if c4 < np.inf else big) - c1
-            if val > best_val or (val == best_val and c1 < best_c1):
+            if pr > best_pr or val > best_val or (val == best_val and c1 < best_c1):
+                best_pr = pr
                 best_val = val
                 best_c1 = c1
                 best_b = b
@@ -1416,8 +1424,17 @@ def _alns(
     W: np.ndarray,
     tau_a: np.ndarray,
     lam_a: float,
+    bank_w: np.ndarray,
 ) -> float:
     """``num_iter`` ALNS iterations from ``cur``; improves ``best`` in place.
+
+    ``bank_w[p]`` (the fleet stage's ejection counts, Nagata & Braysy 2009)
+    grows by one for each iteration that request ``p`` spends in the current
+    bank; the acceptance prices a banked request at ``bank_penalty * (1 +
+    bank_w[p])`` and the insertion puts the most ejected requests first, so
+    that the search trades a request it cannot place for others instead of
+    idling on the same one. ``best`` is kept by the plain penalty (fewest
+    banked, then distance).
 
     Solutions are ``(seq, nlen, F, B)``; the value of one is its distance plus
     ``fixed`` per robot used and ``bank_penalty`` per banked request.
@@ -1442,6 +1459,8 @@ def _alns(
     all_routes = np.ones(n, np.bool_)
     nb_cur = cur_nbank[0]
     cur_value = _value(nlen, F, fixed) + bank_penalty * nb_cur
+    for t in range(nb_cur):
+        cur_value += bank_penalty * bank_w[cur_bank[t]]
     T = temperature
     for it in range(num_iter):
         # choose operators by roulette
@@ -1521,8 +1540,13 @@ def _alns(
             fixed,
             tau_a,
             lam_a if colony else 0.0,
+            bank_w,
         )
-        value = _value(wnlen, wF, fixed) + bank_penalty * nb
+        dist_w = _value(wnlen, wF, fixed)
+        value = dist_w + bank_penalty * nb
+        w_value = dist_w
+        for t in range(nb):
+            w_value += bank_penalty * (1.0 + bank_w[wbank[t]])
         score = 0.0
         accept = False
         if value < best_value[0] - 1e-9:
@@ -1554,15 +1578,20 @@ def _alns(
                 value = _value(wnlen, wF, fixed) + bank_penalty * nb
             score = 33.0
             accept = True
+            w_value = value
+            for t in range(nb):
+                w_value += bank_penalty * bank_w[wbank[t]]
             best_value[0] = value
             _copy_routes(wseq, wnlen, wF, wB, best[0], best[1], best[2], best[3], all_routes)
             best_bank[:nb] = wbank[:nb]
             best_nbank[0] = nb
-        elif value < cur_value - 1e-9:
+        elif w_value < cur_value - 1e-9:
             score = 9.0
             accept = True
         elif (
-            value > cur_value + 1e-9 and T > 0.0 and _rand(rng) < math.exp(-(value - cur_value) / T)
+            w_value > cur_value + 1e-9
+            and T > 0.0
+            and _rand(rng) < math.exp(-(w_value - cur_value) / T)
         ):
             score = 13.0
             accept = True
@@ -1570,10 +1599,14 @@ def _alns(
             _copy_routes(wseq, wnlen, wF, wB, seq, nlen, F, B, changed)
             cur_bank[:nb] = wbank[:nb]
             nb_cur = nb
-            cur_value = value
+            cur_value = w_value
         else:
             _copy_routes(seq, nlen, F, B, wseq, wnlen, wF, wB, changed)
             _reindex(m, wseq, wnlen, route_of, pos_of)
+        if nb_cur > 0:  # the ejection counts of what stays banked grow; so does its price
+            for t in range(nb_cur):
+                bank_w[cur_bank[t]] += 1.0
+            cur_value += bank_penalty * nb_cur
         scores[op_r] += score
         scores[NUM_REMOVALS + op_i] += score
         uses[op_r] += 1
@@ -1840,7 +1873,7 @@ class Engine:
         left = _recreate(
             bank, len(tasks), k_regret, 0.0, self.rng, self.n if max_routes is None else max_routes,
             self.m, seq, nlen, F, B, route_of, pos_of, *self.arrays, *self.rest, changed,
-            self.data.dist, self.fixed, self.tau_a, 0.0,
+            self.data.dist, self.fixed, self.tau_a, 0.0, np.zeros(max(self.m, 1)),
         )  # fmt: skip
         return [int(x) for x in bank[:left]]
 
@@ -1912,6 +1945,7 @@ class Engine:
             weights[-1] = 0.0
         scores = np.zeros_like(weights)
         uses = np.zeros(NUM_REMOVALS + NUM_INSERTIONS, np.int64)
+        bank_w = np.zeros(max(m, 1))  # ejection counts, per call
         q_max = max(1, min(p.q_max, max(4, int(p.q_max_fraction * m)), m))
         q_min = min(4, q_max)
         start = time.perf_counter()
@@ -1949,7 +1983,7 @@ class Engine:
                 max_routes, weights, scores, uses, self.rng, m, cur, cur_bank, cur_nbank, best,
                 best_bank, best_nbank, best_value, *self.arrays, *self.rest, self.near,
                 p.num_near, p.polish, self.fixed, self.W, self.tau_a,
-                p.pheromone_weight if p.colony else 0.0,
+                p.pheromone_weight if p.colony else 0.0, bank_w,
             )  # fmt: skip
             iterations += n_it
             spent = time.perf_counter() - t_chunk
