@@ -19,6 +19,7 @@ from mrta.lilim import (
     read_instance_with_nodes,
     read_lilim,
     read_lilim_data,
+    read_sol,
     sol_routes,
     to_problem,
 )
@@ -153,3 +154,18 @@ def test_sol_round_trip_and_evaluation_agree() -> None:
         assert check.is_feasible == ev.is_feasible == feasible
     assert routes == [[14, 5, 2, 38, 73, 85], [11, 8, 20, 17]]
     assert "Route 2 : 11 8 20 17" in text
+
+
+SCALED = Path(__file__).parents[1] / "benchmarks" / "data" / "lilim_scaled"
+
+
+@pytest.mark.parametrize("size", ["200", "400"])
+def test_scaled_instances_parse_and_their_construction_is_feasible(size: str) -> None:
+    """The generated 200-/400-customer files read as Li & Lim, each with a feasible construction."""
+    files = sorted((SCALED / size).glob("*.txt"))
+    assert len(files) == 12
+    for path in files:
+        data = read_lilim_data(path)
+        assert len(data.pairs) == int(size) // 2
+        check = check_solution(data, read_sol(path.with_suffix(".construction.sol")))
+        assert check.is_feasible, (path.name, check.errors[:1])

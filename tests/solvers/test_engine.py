@@ -376,3 +376,18 @@ def test_engine_on_todays_model_reaches_the_brute_force_optimum(
     for stops in res.routes:  # one item at a time: each drop-off right after its pickup
         assert all(stops[k + 1] == stops[k] + prob.num_tasks for k in range(0, len(stops), 2))
     assert res.distance == pytest.approx(brute_force(costs), rel=1e-9)
+
+
+def test_fleet_has_no_load_bound_when_drop_offs_free_the_load() -> None:
+    """Four tasks of a full load each still fit one robot in turn: the fleet bound is 1, not 4."""
+    data = StopData.from_points(
+        [[0, 0]] * 4,
+        [[1, 0], [2, 0], [3, 0], [4, 0]],
+        [[1, 1], [2, 1], [3, 1], [4, 1]],
+        [(0.0, 0.0)] * 4,
+        capacity=[1.0] * 4,
+    )
+    assert en._fleet_lower_bound(data) == 1
+    res = search(data, 30.0, 0, minimise_robots=True, max_iterations=50)
+    assert res.num_robots == 1
+    _check_plan(data, res.routes)
