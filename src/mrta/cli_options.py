@@ -10,6 +10,7 @@ the command that registers it.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from mrta.argtypes import non_negative_float, objective
@@ -18,6 +19,7 @@ from mrta.loaders import load_free_space
 
 if TYPE_CHECKING:
     from mrta.maps import FreeSpace
+    from mrta.problem import Robot
 
 
 def check_output(path: str | None, what: str) -> None:
@@ -61,15 +63,27 @@ def add_map_options(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
-def free_space(args: argparse.Namespace) -> FreeSpace | None:
+def free_space(args: argparse.Namespace, robots: Sequence[Robot] = ()) -> FreeSpace | None:
     """The inflated map named by the options of :func:`add_map_options` (``None`` without one).
+
+    Parameters
+    ----------
+    args
+        The parsed options.
+    robots
+        Robots whose start must be a free point of the map.
 
     Raises
     ------
     mrta.errors.InputError
-        If the map cannot be read, or a radius or margin is given without a map.
+        If the map cannot be read, a radius or margin is given without a map,
+        or a robot starts where it cannot stand.
     """
-    return load_free_space(args.map, args.robot_radius, args.safety_margin)
+    space = load_free_space(args.map, args.robot_radius, args.safety_margin)
+    if space is not None:
+        for robot in robots:
+            space.check_point(robot.start, f"robot {robot.id!r}: start")
+    return space
 
 
 def add_objective_option(

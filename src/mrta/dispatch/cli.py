@@ -100,12 +100,9 @@ def cmd_dispatch(args: argparse.Namespace) -> int:
         check_output(path, what)
     if args.gif is not None and not args.gif.lower().endswith(".gif"):
         raise MrtaError(f"--gif {args.gif!r}: the file name must end in .gif")
-    space = free_space(args)
+    space = free_space(args, instance.problem.robots)
     if args.simulate and space is None:
         raise MrtaError("--simulate needs --map (the simulator drives around its obstacles)")
-    if space is not None:
-        for robot in instance.problem.robots:
-            space.check_point(robot.start, f"robot {robot.id!r}: start")
     dispatcher = Dispatcher(
         instance.problem.robots,
         objective=args.objective,

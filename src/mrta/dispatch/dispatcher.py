@@ -373,6 +373,16 @@ class Dispatcher:
             tasks.append(entry)
         return {"time": self._now, "robots": robots, "tasks": tasks, "metrics": self.metrics()}
 
+    def settings(self) -> dict[str, Any]:
+        """The settings a run reports: re-plan budget and iterations, batch window, seed, solver."""
+        return {
+            "replan_budget_s": self.replan_budget,
+            "replan_iterations": self.replan_iterations,
+            "batch_window_s": self.batch_window,
+            "seed": self.seed,
+            "solver": self.solver,
+        }
+
     def metrics(self) -> dict[str, Any]:
         """Counts by task state, re-plans, re-plan latency (p50, p95, max) and reassignments."""
         counts = dict.fromkeys(TASK_STATES, 0)

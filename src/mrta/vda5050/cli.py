@@ -87,10 +87,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     check_output(args.out, "--out")
     instance = read_dynamic(args.instance)
-    space = free_space(args)
-    if space is not None:
-        for robot in instance.problem.robots:
-            space.check_point(robot.start, f"robot {robot.id!r}: start")
+    space = free_space(args, instance.problem.robots)
     master = Master(
         instance,
         args.broker,
