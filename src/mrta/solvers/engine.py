@@ -1669,6 +1669,9 @@ class EngineParams:
         Most requests removed per iteration, as a share of the tasks (at least 4).
     q_max
         Most requests removed per iteration, absolute.
+    fleet_q_max
+        The same in the fleet stage, whose attempts want many quick
+        iterations more than large ruins.
     noise
         Insertion noise, as a share of the largest distance.
     start_worse
@@ -1702,6 +1705,7 @@ class EngineParams:
 
     q_max_fraction: float = 0.6
     q_max: int = 40
+    fleet_q_max: int = 20
     noise: float = 0.025
     start_worse: float = 0.05
     end_temperature_fraction: float = 0.002
@@ -1725,7 +1729,7 @@ class EngineParams:
                 raise ValueError(f"{name} must be >= 0, got {v}")
         if self.pheromone_weight >= 1:
             raise ValueError(f"pheromone_weight must be < 1, got {self.pheromone_weight}")
-        for name in ("q_max", "chunk", "num_near"):
+        for name in ("q_max", "fleet_q_max", "chunk", "num_near"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
 
@@ -1918,12 +1922,14 @@ class Engine:
         max_iterations: int | None = None,
         should_stop: Callable[[], bool] | None = None,
         on_best: Callable[[State, list[int]], None] | None = None,
+        q_max: int | None = None,
     ) -> tuple[State, list[int], int]:
         """ALNS from ``state`` (``bank`` unplaced) for ``seconds``: ``(best, bank, iterations)``.
 
         With ``stop_when_empty`` it returns as soon as a plan with an empty
         bank is found (the fleet stage), or when the bank has not shrunk for
-        ``patience`` seconds.
+        ``patience`` seconds. ``q_max``: most requests removed per iteration
+        (default ``params.q_max``).
         """
         p = self.params
         m = self.m
@@ -1946,7 +1952,8 @@ class Engine:
         scores = np.zeros_like(weights)
         uses = np.zeros(NUM_REMOVALS + NUM_INSERTIONS, np.int64)
         bank_w = np.zeros(max(m, 1))  # ejection counts, per call
-        q_max = max(1, min(p.q_max, max(4, int(p.q_max_fraction * m)), m))
+        q_top = p.q_max if q_max is None else q_max
+        q_max = max(1, min(q_top, max(4, int(p.q_max_fraction * m)), m))
         q_min = min(4, q_max)
         start = time.perf_counter()
         iterations = 0
@@ -2111,7 +2118,7 @@ def search(
             found, fbank, its = eng.alns(
                 eng.state_from_routes(routes), removed, span, used - 1, stop_when_empty=True,
                 patience=p.fleet_patience * seconds, max_iterations=max_iterations,
-                should_stop=should_stop,
+                should_stop=should_stop, q_max=p.fleet_q_max,
             )  # fmt: skip
             total_its += its
             if fbank:
