@@ -2084,8 +2084,8 @@ def search(
         while bank and max_r < n:
             # open about half the routes that the requests left over would fill at the
             # current tasks per route (one at a time near the end)
-            placed = m - len(bank)
-            est = math.ceil(len(bank) * max_r / placed) if placed > 0 else len(bank)
+            num_placed = m - len(bank)
+            est = math.ceil(len(bank) * max_r / num_placed) if num_placed > 0 else len(bank)
             max_r = min(n, max_r + max(1, est // 2))
             bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r)
     total_its = 0
