@@ -49,6 +49,7 @@ from mrta.plan import Plan, read_plan, write_plan
 from mrta.problem import Problem, read_instance, write_instance
 from mrta.result import solve
 from mrta.sim import SimResult, simulate
+from mrta.solvers import Budget
 
 
 def corridor_map() -> OccupancyGrid:
@@ -80,13 +81,15 @@ class Case:
 
     map_name: str
     seed: int
-    iterations: int
+    #: ``"itN"`` (N colony iterations: the same plan on every machine) or
+    #: ``"tlS"`` (S seconds of wall time, set-up included, as ``mrta solve --time-limit S``).
+    budget: str
     objective: str
 
     @property
     def label(self) -> str:
         """File-name stem of the case."""
-        return f"{self.map_name}-s{self.seed}-it{self.iterations}-{self.objective}"
+        return f"{self.map_name}-s{self.seed}-{self.budget}-{self.objective}"
 
 
 def _instance_and_plan(
@@ -102,13 +105,19 @@ def _instance_and_plan(
             return read_instance(inst_path), read_plan(plan_path), 0.0
     space = as_free_space(grid)
     problem = paper_scenario(tasks, case.seed, space)
+    if case.budget.startswith("tl"):
+        # the clock starts before the geodesic matrices, as in `mrta solve --time-limit`
+        budget, params = Budget(float(case.budget[2:])), None
+    else:
+        budget, params = None, {"iterations": int(case.budget[2:])}
     costs = geodesic_costs(problem, space)
     result = solve(
         problem,
         "aco",
         seed=case.seed,
         costs=costs,
-        params={"iterations": case.iterations},
+        params=params,
+        budget=budget,
         objective=case.objective,
     )
     if inst_path is not None and plan_path is not None:
@@ -130,7 +139,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", nargs="+", default=["warehouse", "corridor"])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 6, 7])
-    ap.add_argument("--iterations", type=int, nargs="+", default=[5, 50])
+    ap.add_argument("--iterations", type=int, nargs="*", default=[5, 50])
+    ap.add_argument(
+        "--time-limits",
+        type=float,
+        nargs="*",
+        default=[5.0],
+        help="wall-time budgets (s) as `mrta solve --time-limit`; the plans vary with the machine",
+    )
     ap.add_argument("--objectives", nargs="+", default=["distance", "makespan"])
     ap.add_argument("--tasks", type=int, default=200, help="tasks per warehouse instance")
     ap.add_argument("--corridor-tasks", type=int, default=60)
@@ -144,6 +160,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.quick:
         args.seeds, args.iterations, args.corridor_seeds = args.seeds[:2], [5], [1]
+        args.time_limits = []
+    budgets = [f"it{n}" for n in args.iterations] + [f"tl{s:g}" for s in args.time_limits]
     if args.cache is not None:
         args.cache.mkdir(parents=True, exist_ok=True)
     grids = {"warehouse": default_map(), "corridor": corridor_map()}
@@ -153,14 +171,11 @@ def main() -> None:
             ap.error(f"--maps: unknown map {name!r} (warehouse, corridor)")
         seeds = args.seeds if name == "warehouse" else args.corridor_seeds
         cases += [
-            Case(name, s, it, obj)
-            for s in seeds
-            for it in args.iterations
-            for obj in args.objectives
+            Case(name, s, b, obj) for s in seeds for b in budgets for obj in args.objectives
         ]
     print(f"load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     head = (
-        f"{'map':<9} {'seed':>4} {'iter':>4} {'objective':<9} {'done':>7} {'stuck':>5} "
+        f"{'map':<9} {'seed':>4} {'budget':>6} {'objective':<9} {'done':>7} {'stuck':>5} "
         f"{'coll':>4} {'yields':>6} {'wait (s)':>8} {'mk ratio':>8} {'sum ratio':>9} "
         f"{'plan (s)':>8} {'sim (s)':>7}"
     )
@@ -177,7 +192,7 @@ def main() -> None:
         done = sum(s.tasks_done for s in r.robots.values())
         yields = sum(s.num_yields for s in r.robots.values())
         print(
-            f"{case.map_name:<9} {case.seed:>4} {case.iterations:>4} {case.objective:<9} "
+            f"{case.map_name:<9} {case.seed:>4} {case.budget:>6} {case.objective:<9} "
             f"{f'{done}/{tasks}':>7} {len(r.stuck):>5} {r.collisions:>4} {yields:>6} "
             f"{r.waiting_time:>8.1f} {r.makespan / r.planned_makespan:>8.3f} "
             f"{r.sum_completion_times / r.planned_sum_times:>9.3f} {plan_s:>8.1f} "
@@ -204,8 +219,8 @@ def main() -> None:
         for case, why in failures:
             tasks = args.tasks if case.map_name == "warehouse" else args.corridor_tasks
             print(
-                f"  map {case.map_name} seed {case.seed} tasks {tasks} iterations "
-                f"{case.iterations} objective {case.objective}: {why}"
+                f"  map {case.map_name} seed {case.seed} tasks {tasks} budget "
+                f"{case.budget} objective {case.objective}: {why}"
             )
     else:
         print("no failing plan")

@@ -549,7 +549,8 @@ def _advance(
         if gone or t - a.hold_since >= 2 * cfg.patience:
             a.mode, a.hold_for, a.detour_kind = MOVING, None, None
             if a.rejoin is not None:  # back onto the path first: cutting to it may graze a wall
-                a.detour, a.detour_kind, a.resume_s, a.rejoin = [a.rejoin], "rejoin", a.s, None
+                a.detour, a.detour_kind, a.resume_s = [*a.rejoin_via, a.rejoin], "rejoin", a.s
+                a.rejoin, a.rejoin_via = None, []
     if a.mode == "dwell":
         a.last_progress = t
         return

@@ -94,6 +94,9 @@ class Agent:
     stuck_block: dict[str, Any] | None = None
     #: Where a robot that stepped aside returns to its path before it goes on.
     rejoin: tuple[float, float] | None = None
+    #: Points it drives back through first, on the way it came: where it stood
+    #: when it stepped aside again from a place off its path.
+    rejoin_via: list[tuple[float, float]] = field(default_factory=list)
     #: Robots in its lane when it last had to wait (nearest first), and since when it waits.
     blocked_by: list[int] = field(default_factory=list)
     blocked_since: float | None = None
@@ -109,6 +112,18 @@ class Agent:
         self.rest = [0.0] * len(self.legs)  # summed from the end: linear in the legs
         for k in range(len(self.legs) - 2, -1, -1):
             self.rest[k] = self.rest[k + 1] + self.legs[k + 1].length
+
+    def time_to_go(self, dwell_s: float) -> float:
+        """Seconds of work left from the start of its current leg: driving at top speed, dwells.
+
+        Counted from the leg's start, not from where the robot stands, so that
+        backing off along the leg to make way does not change it: the order of
+        the robots it sets changes only when a robot reaches a stop.
+        """
+        if not self.active or not self.legs:
+            return 0.0
+        drive = self.legs[self.leg].length + self.rest[self.leg]
+        return drive / self.vmax + (len(self.legs) - self.leg) * dwell_s
 
     def remaining(self) -> float:
         """Path length still to drive, in metres."""
@@ -220,7 +235,7 @@ class Fleet:
             left -= d
             return True
 
-        for q in [*a.detour, *([a.rejoin] if a.rejoin is not None else [])]:
+        for q in [*a.detour, *a.rejoin_via, *([a.rejoin] if a.rejoin is not None else [])]:
             if not add(q):
                 return np.array(pts)
         leg_k, s = a.leg, a.s
@@ -298,12 +313,20 @@ class Fleet:
         ):
             step = self._sidestep(k, other, here, xy, yaw, targets, clear, lengths)
             if step is not None:
-                route, a.rejoin = [step], here
+                route = [step]
+                if a.mode == "hold" and a.rejoin is not None:
+                    # aside already: come back through here, then the way it came, to the path
+                    a.rejoin_via = [here, *a.rejoin_via]
+                else:
+                    a.rejoin, a.rejoin_via = here, []
                 break
+            if a.mode == "hold":
+                continue  # off its path: it backs off only along the path it drove
             back = self._backoff(k, other, xy, yaw, targets, clear, lengths)
             if back is not None:
                 route, s_back = back
                 a.rejoin = route[-2] if len(route) > 1 else route[-1]
+                a.rejoin_via = []
                 if a.completion is None:
                     a.s = s_back  # it resumes its leg from where it backed off to
                 a.best_remaining = math.inf
@@ -311,6 +334,8 @@ class Fleet:
         else:
             return False
         a.detour, a.detour_kind, a.hold_for = route, "yield", other
+        if a.mode in ("hold", "done"):
+            a.mode = MOVING  # to the new place; it holds (or stays, if done) there
         a.num_yields += 1
         a.last_progress = t
         a.wait_since = None
@@ -359,15 +384,18 @@ class Fleet:
                     continue  # still in its way
                 if not self._free((px, py), q, xy, k):
                     continue
+                # room to the others up to the safety distance: the refuge is off the
+                # other's path already, and every metre further costs 2 m of driving
                 room = min(
                     (math.dist(q, xy[j]) for j in range(len(self.agents)) if j != k),
                     default=10.0,
                 )
+                room = min(room, cfg.safety_distance)
                 for _, jx, jy, ux, uy in lanes:  # stay out of the lanes of robots on the move
                     rx, ry = q[0] - jx, q[1] - jy
                     if 0 < rx * ux + ry * uy < 1.0 and abs(ux * ry - uy * rx) < cfg.lane_half_width:
                         room -= 1.0
-                score = min(room, 1.0) - 0.2 * d
+                score = room - 0.2 * d
                 if best is None or score > best[0]:
                     best = (score, q)
         return None if best is None else best[1]
@@ -527,8 +555,13 @@ class Fleet:
             else:
                 a.blocked_by, a.blocked_since = [], None
 
-        def rank(j: int) -> tuple[bool, int]:  # larger = gives way first
-            return (agents[j].completion is not None, j)
+        dwell = (cfg.dwell_pickup + cfg.dwell_dropoff) / 2
+
+        def rank(j: int) -> tuple[bool, float, int]:  # larger = gives way first
+            # finished robots first, then the one with the least work left (the one
+            # that finishes last never waits for one that finishes before it), then
+            # the one later in the instance
+            return (agents[j].completion is not None, -agents[j].time_to_go(dwell), j)
 
         handled: set[int] = set()
         for i in sorted(blocked):
@@ -555,12 +588,19 @@ class Fleet:
             if a.detour_kind == "yield":
                 continue  # stepping aside already
             waited = t - a.wait_since
+            bj = agents[j]
+            if waited >= 2 * cfg.dt and (
+                bj.mode == "done" or (bj.mode == "hold" and bj.hold_for == i)
+            ):
+                # a finished robot has nothing to lose, and one that holds aside for
+                # this very robot but stands in its way must not keep it waiting:
+                # either makes way at once
+                if self.start_yield(t, j, i, xy, yaw, targets):
+                    continue
             standing = agents[j].mode in _STANDING or (j in blocked and i not in blocked[j])
             if (standing and waited >= cfg.patience) or waited >= 4 * cfg.patience:
                 # a robot that has finished moves out of the way; others are driven around
-                if agents[j].mode == "done" and self.start_yield(t, j, i, xy, yaw, targets):
-                    agents[j].mode = MOVING
-                else:
+                if not (agents[j].mode == "done" and self.start_yield(t, j, i, xy, yaw, targets)):
                     self.start_detour(i, j, xy, targets[i])
         return set(blocked)
 
