@@ -78,16 +78,16 @@ def test_head_on_robots_yield(head_on) -> None:
     assert np.abs(result.trajectory[:, 1, 1]).max() > 0.3
 
 
-def test_parked_robot_is_driven_around() -> None:
-    """A robot without tasks parked on another's path is passed (it may make way)."""
+def test_parked_robot_makes_way_at_once() -> None:
+    """A robot without tasks parked on another's path moves off it at once, not after patience."""
     problem = Problem(
         (Robot("r0", (0, 0)), Robot("r1", (2, 0))), (Task("a", (0.5, 0), (4, 0)),), "parked"
     )
     result = simulate(problem, Plan({"r0": ["a"], "r1": []}))
     assert result.collisions == 0 and result.all_done
     s = result.robots["r0"]
-    assert s.num_detours + result.robots["r1"].num_yields >= 1
-    assert s.waiting_time >= SimConfig().patience - 0.2
+    assert result.robots["r1"].num_yields >= 1 and s.num_detours == 0
+    assert 0 < s.waiting_time < 3.0  # it used to wait the 8 s of patience
 
 
 def test_finished_robot_clears_a_shared_dropoff() -> None:

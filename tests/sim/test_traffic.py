@@ -51,6 +51,49 @@ def test_head_on_in_an_aisle_finishes(third: bool) -> None:
     assert sum(s.num_yields for s in r.robots.values()) >= 1
 
 
+def test_the_robot_with_less_work_left_gives_way() -> None:
+    """Head-on, the robot with less work left makes way, though it is first in the instance.
+
+    Warehouse seed 1, makespan plan: with the robot later in the instance always
+    giving way, r2 made 15 of the 21 yields and finished at 1.209 times the
+    planned makespan, the others at 1.146 and 1.176.
+    """
+    problem = Problem(
+        (Robot("r0", (0, 0)), Robot("r1", (4, 0))),
+        (
+            Task("a", (0.5, 0), (3.0, 0)),
+            Task("b", (3.5, 0), (-0.5, 0)),
+            Task("c", (-0.5, 3.0), (-3.0, 3.0)),
+        ),
+    )
+    r = simulate(problem, Plan({"r0": ["a"], "r1": ["b", "c"]}))
+    assert r.all_done and r.collisions == 0
+    assert r.robots["r0"].num_yields >= 1 and r.robots["r1"].num_yields == 0
+
+
+def test_a_robot_holding_aside_in_the_others_way_moves_again() -> None:
+    """A robot holding aside for another, yet in its lane, steps aside again at once.
+
+    Warehouse seed 1, makespan plan, t = 185 s: r1 had made way for r0 to a place
+    off r0's lane as r0 pointed then (no place off r0's path was in reach); r0
+    turned towards it and waited 20 s, until r1's hold ran out. r1 now moves at
+    once, off r0's path, and keeps the way back to its own path.
+    """
+    r0 = _agent(0, "r0", [[(0.0, 0.0), (4.0, 0.0)]], 1.0)
+    r1 = _agent(1, "r1", [[(3.0, 0.0), (0.0, 0.0)]], 1.4)
+    r1.mode, r1.hold_for, r1.rejoin = "hold", 0, (1.6, 0.0)
+    fleet = traffic.Fleet([r0, r1], SimConfig(), None)
+    xy = np.array([[1.0, 0.0], [1.4, 0.1]])
+    yaw = np.array([0.0, np.pi])
+    r0.wait_since = 9.7
+    assert fleet.resolve(10.0, [0], xy, yaw, {0: (1.4, 0.0)}, {0: 3.0}) == {0}
+    assert r1.mode == traffic.MOVING and r1.detour_kind == "yield" and r1.hold_for == 0
+    assert abs(r1.detour[-1][1]) >= SimConfig().lane_half_width  # off r0's path, y = 0
+    # back the way it came: where it stood, then the point of its own path it left
+    assert r1.rejoin_via == [(1.4, 0.1)] and r1.rejoin == (1.6, 0.0)
+    assert fleet.path_ahead(1, xy, 5.0)[2:4].tolist() == [[1.4, 0.1], [1.6, 0.0]]
+
+
 def test_without_backing_off_they_deadlock(monkeypatch: pytest.MonkeyPatch) -> None:
     """The same meeting without the back-off rule ends with stuck robots (what it fixes)."""
     monkeypatch.setattr(traffic, "MAX_BACKOFF_M", 0.0)
