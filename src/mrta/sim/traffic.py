@@ -6,10 +6,12 @@ Each step, :meth:`Fleet.resolve` looks at the robots about to move:
   each side, ``safety_distance`` long) holds another robot's centre stands
   still this step.
 - **Break deadlocks.** When robots block each other in a ring (two head-on,
-  or more at a crossing), the one of lowest priority (later in the
-  instance; a finished robot before any busy one) *yields*: it steps aside
-  and holds there until the other has passed; if it cannot, the next one
-  of the ring tries. Where there is no room to step aside (a long, narrow
+  or more at a crossing), the one of lowest priority *yields*: it steps
+  aside and holds there until the other has passed; if it cannot, the next
+  one of the ring tries. Lowest priority: a finished robot before any busy
+  one, then the one with the least work left (:meth:`Agent.time_to_go`, so
+  the robot that finishes last does not wait for one that finishes before
+  it), then the one later in the instance. Where there is no room to step aside (a long, narrow
   aisle), it *backs off* along the way it came, up to
   :data:`MAX_BACKOFF_M`, to the first place that has room, and steps aside
   there.
@@ -21,11 +23,16 @@ Each step, :meth:`Fleet.resolve` looks at the robots about to move:
   stop, or where the other turns next, would block it again. Only where no
   such place is in reach does the robot fall back to leaving the other's
   lane as it points now.
+- **Make way at once.** A finished robot in another's lane, and a robot
+  holding aside for another yet in that robot's lane, move off its path
+  (:meth:`Fleet.start_yield`) as soon as it waits, rather than after
+  ``patience``: neither has anything to wait for. A robot that steps aside
+  again from a place off its path comes back the way it went (through
+  where it held, to the point of its path it left).
 - **Drive around.** A robot that has waited ``patience`` seconds for a robot
-  that stands still (dwelling, finished, stuck) drives around it, if the map
-  leaves room, and comes back onto its path at a point it can reach on a
-  straight line clear of the walls; a finished robot in the way moves aside
-  instead (off the waiting robot's path, up to :data:`MAX_REFUGE_M` away).
+  that stands still (dwelling, holding aside for a third, stuck) drives
+  around it, if the map leaves room, and comes back onto its path at a
+  point it can reach on a straight line clear of the walls.
 
 Every move off the planned path is a straight segment checked against the
 walls and the other robots, and ends back on the path (a yield's ``rejoin``,
