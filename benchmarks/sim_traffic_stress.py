@@ -170,9 +170,7 @@ def main() -> None:
         if name not in grids:
             ap.error(f"--maps: unknown map {name!r} (warehouse, corridor)")
         seeds = args.seeds if name == "warehouse" else args.corridor_seeds
-        cases += [
-            Case(name, s, b, obj) for s in seeds for b in budgets for obj in args.objectives
-        ]
+        cases += [Case(name, s, b, obj) for s in seeds for b in budgets for obj in args.objectives]
     print(f"load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     head = (
         f"{'map':<9} {'seed':>4} {'budget':>6} {'objective':<9} {'done':>7} {'stuck':>5} "

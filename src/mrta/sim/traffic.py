@@ -596,19 +596,15 @@ class Fleet:
                 continue  # stepping aside already
             waited = t - a.wait_since
             bj = agents[j]
-            if waited >= 2 * cfg.dt and (
-                bj.mode == "done" or (bj.mode == "hold" and bj.hold_for == i)
-            ):
-                # a finished robot has nothing to lose, and one that holds aside for
-                # this very robot but stands in its way must not keep it waiting:
-                # either makes way at once
-                if self.start_yield(t, j, i, xy, yaw, targets):
-                    continue
-            standing = agents[j].mode in _STANDING or (j in blocked and i not in blocked[j])
+            # a finished robot has nothing to lose, and one that holds aside for this
+            # very robot but stands in its way must not keep it waiting: either makes
+            # way at once (and keeps trying); others are driven around after patience
+            at_once = bj.mode == "done" or (bj.mode == "hold" and bj.hold_for == i)
+            if at_once and waited >= 2 * cfg.dt and self.start_yield(t, j, i, xy, yaw, targets):
+                continue
+            standing = bj.mode in _STANDING or (j in blocked and i not in blocked[j])
             if (standing and waited >= cfg.patience) or waited >= 4 * cfg.patience:
-                # a robot that has finished moves out of the way; others are driven around
-                if not (agents[j].mode == "done" and self.start_yield(t, j, i, xy, yaw, targets)):
-                    self.start_detour(i, j, xy, targets[i])
+                self.start_detour(i, j, xy, targets[i])
         return set(blocked)
 
 
