@@ -2,9 +2,12 @@
 
 Each row is one plan driven in the simulator: a paper-style instance
 (3 robots, ``--tasks`` tasks, ``mrta generate --scenario paper --map ...``)
-planned by ``aco`` on geodesic costs with a fixed iteration budget (so the
-plan is the same on every machine) for the total distance or the makespan,
-for every combination of ``--seeds`` x ``--iterations`` x ``--objectives``.
+planned by ``aco`` on geodesic costs for the total distance or the makespan,
+with a fixed iteration budget (``--iterations``: the same plan on every
+machine) or a wall-time budget as ``mrta solve --time-limit`` gives it
+(``--time-limits``: the plan depends on the machine and its load; keep it
+with ``--cache``), for every combination of ``--seeds`` x budgets x
+``--objectives``.
 Two maps:
 
 - ``warehouse``: the embedded map (``--map default``): 1.2 m aisles between
@@ -22,7 +25,7 @@ objective that remake it: each should become a test.
 Usage::
 
     python benchmarks/sim_traffic_stress.py --quick              # 4 + 2 plans, minutes
-    python benchmarks/sim_traffic_stress.py                      # 24 + 8 plans
+    python benchmarks/sim_traffic_stress.py                      # 36 + 12 plans
     python benchmarks/sim_traffic_stress.py --seeds 1 2 3 --iterations 5 50 \\
         --maps warehouse --cache /tmp/stress   # plans kept, re-runs only simulate
 

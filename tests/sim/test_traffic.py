@@ -14,7 +14,7 @@ from mrta.maps import OccupancyGrid, default_map
 from mrta.plan import Plan
 from mrta.problem import Problem, Robot, Task
 from mrta.sim import SimConfig, simulate
-from mrta.sim.engine import obstacles_from_grid
+from mrta.sim.engine import _advance, _traffic_commands, obstacles_from_grid
 from mrta.sim.follower import Leg
 
 
@@ -273,3 +273,33 @@ def test_warehouse_200_task_plans_run_clean(instance: str, plan: str) -> None:
     assert r.all_done and not r.stuck and r.collisions == 0
     assert sum(s.tasks_done for s in r.robots.values()) == 200
     assert r.makespan / r.planned_makespan < 1.17
+
+
+def test_a_straight_move_off_the_path_is_driven_on_its_line() -> None:
+    """A robot turns to within 0.05 rad of a move off its path before it drives it.
+
+    Corridor map of ``benchmarks/sim_traffic_stress.py``, seed 1, makespan plan
+    (5 iterations), t = 150 s: r0, backing out of a 0.6 m wide corridor to make
+    way, reached a point of its way back heading 0.22 rad off the next straight
+    move (checked against the walls with 2 cm to spare), set off on the
+    pure-pursuit arc at once and touched the corridor's wall 4 cm off the line.
+    """
+    cfg = SimConfig()
+    start, end = (5.045, 11.513), (4.75, 12.21)
+    a = _agent(0, "r0", [[(5.12, 10.0), (5.04, 11.52)]], 1.0)
+    a.detour, a.detour_kind = [end], "yield"
+    fleet = traffic.Fleet([a], cfg, None)
+    state = np.array([[*start, 2.188]])
+    off_line = 0.0
+    for step in range(200):
+        t = step * cfg.dt
+        _advance(a, t, state[:, :2], state[:, 2], {"pickup": 0.0, "dropoff": 0.0}, cfg, [], [a])
+        if not a.detour:
+            break
+        commands, _ = _traffic_commands(fleet, t, state[:, :2], state[:, 2], cfg)
+        v, w = commands[0]
+        x, y, yaw = state[0]
+        state[0] = (x + v * np.cos(yaw) * cfg.dt, y + v * np.sin(yaw) * cfg.dt, yaw + w * cfg.dt)
+        off_line = max(off_line, _dist_to_polyline((state[0, 0], state[0, 1]), [start, end]))
+    assert not a.detour  # it got there
+    assert off_line < 0.02  # it was 0.04 m with the follower's own 0.3 rad threshold

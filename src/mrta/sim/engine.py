@@ -42,6 +42,14 @@ from mrta.sim.world import IrsimWorld, SimObstacles
 #: A path corner counts as passed within this distance (m): less than one step
 #: at top speed, so the robot turns on the corner rather than before it.
 _CORNER_TOL = 0.02
+#: Heading error (rad) above which a robot turns in place before it drives a
+#: straight move off its path (a detour, a yield, the way back), when the move's
+#: end is farther than :data:`_STRAIGHT_MIN_M`. Those moves are checked against
+#: the walls with 2 cm to spare; the pure-pursuit arc from the follower's
+#: 0.3 rad swings up to ~5 cm off a 0.75 m move (a robot backing out of a 0.6 m
+#: corridor touched its wall so), from 0.05 rad about 1 cm.
+STRAIGHT_ROTATE_RAD = 0.05
+_STRAIGHT_MIN_M = 0.15
 
 
 def map_waypoints(
@@ -479,8 +487,17 @@ def _traffic_commands(
             continue
         target, left = _target(a, xy[a.k], cfg)
         targets[a.k], to_stop[a.k] = target, left
+        x, y = float(xy[a.k, 0]), float(xy[a.k, 1])
+        straight = a.detour and math.hypot(target[0] - x, target[1] - y) > _STRAIGHT_MIN_M
         commands[a.k] = drive_command(
-            float(xy[a.k, 0]), float(xy[a.k, 1]), float(yaw[a.k]), target, left, a.vmax, cfg
+            x,
+            y,
+            float(yaw[a.k]),
+            target,
+            left,
+            a.vmax,
+            cfg,
+            min(cfg.rotate_threshold, STRAIGHT_ROTATE_RAD) if straight else None,
         )
     moving = [k for k in targets if commands[k, 0] > 1e-9]
     waiting = fleet.resolve(t, moving, xy, yaw, targets, to_stop)

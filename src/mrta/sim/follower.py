@@ -106,10 +106,13 @@ def drive_command(
     dist_to_stop: float,
     max_speed: float,
     cfg: SimConfig,
+    rotate_threshold: float | None = None,
 ) -> tuple[float, float]:
     """Velocity ``(v, w)`` that steers a robot at ``(x, y, yaw)`` towards ``target``.
 
-    Turns in place while the heading error exceeds ``cfg.rotate_threshold``;
+    Turns in place while the heading error exceeds ``rotate_threshold``
+    (``cfg.rotate_threshold`` unless given: a straight move off the path is
+    driven with a tighter one, so that the arc stays on the checked line);
     otherwise follows the pure-pursuit arc through ``target`` at ``max_speed``,
     slowed linearly within ``cfg.approach_dist`` of the stop (``dist_to_stop``
     metres away) and limited so the arc respects ``cfg.max_angular``.
@@ -128,7 +131,7 @@ def drive_command(
     if ld < 1e-9:
         return 0.0, 0.0
     alpha = wrap_angle(math.atan2(dy, dx) - yaw)
-    if abs(alpha) > cfg.rotate_threshold:
+    if abs(alpha) > (cfg.rotate_threshold if rotate_threshold is None else rotate_threshold):
         # decelerate the turn so it ends on the heading instead of overshooting
         w = min(
             cfg.rotate_speed, math.sqrt(2 * cfg.angular_accel * abs(alpha)), abs(alpha) / cfg.dt
