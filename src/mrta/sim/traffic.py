@@ -11,8 +11,8 @@ Each step, :meth:`Fleet.resolve` looks at the robots about to move:
   one of the ring tries. Lowest priority: a finished robot before any busy
   one, then the one with the least work left (:meth:`Agent.time_to_go`, so
   the robot that finishes last does not wait for one that finishes before
-  it), then the one later in the instance. Where there is no room to step aside (a long, narrow
-  aisle), it *backs off* along the way it came, up to
+  it), then the one later in the instance. Where there is no room to step
+  aside (a long, narrow aisle), it *backs off* along the way it came, up to
   :data:`MAX_BACKOFF_M`, to the first place that has room, and steps aside
   there.
 - **A refuge off the other's path.** The place a robot steps or backs off to
