@@ -62,7 +62,8 @@ def corridor_map() -> OccupancyGrid:
     corridors 0.6 m wide (``x`` 1.7..2.3 and 7.7..8.3 m), and a wall 2 m
     thick at ``y`` 10..12 m with one corridor 0.6 m wide (``x`` 4.7..5.3 m).
     After inflation by the robot radius a corridor leaves a 0.39 m band for
-    the robot centres: one robot at a time.
+    the robot centres: one robot at a time. ``tests/data/good/corridor60/``
+    holds it as a ROS map, with a plan the tests drive.
     """
     res, x0, y0 = 0.05, -0.5, -0.5
     rows, cols = 320, 220

@@ -10,7 +10,7 @@ import pytest
 
 import mrta.sim.traffic as traffic
 from mrta.loaders import load_instance, load_plan_for
-from mrta.maps import OccupancyGrid, default_map
+from mrta.maps import OccupancyGrid, default_map, read_map
 from mrta.plan import Plan
 from mrta.problem import Problem, Robot, Task
 from mrta.sim import SimConfig, simulate
@@ -256,6 +256,7 @@ def test_a_stuck_robot_says_who_blocks_it_where_and_since_when() -> None:
 
 
 _REPRO = Path(__file__).parent.parent / "data" / "good" / "warehouse200"
+_CORRIDOR = Path(__file__).parent.parent / "data" / "good" / "corridor60"
 
 
 @pytest.mark.slow
@@ -303,3 +304,16 @@ def test_a_straight_move_off_the_path_is_driven_on_its_line() -> None:
         off_line = max(off_line, _dist_to_polyline((state[0, 0], state[0, 1]), [start, end]))
     assert not a.detour  # it got there
     assert off_line < 0.02  # it was 0.04 m with the follower's own 0.3 rad threshold
+
+
+@pytest.mark.slow
+def test_corridor_plan_runs_clean() -> None:
+    """The corridor-map plan whose robot touched a corridor wall backing out now runs clean.
+
+    ``benchmarks/sim_traffic_stress.py``'s corridor map (written as a ROS map),
+    seed 1, 60 tasks, makespan plan of 5 iterations.
+    """
+    problem = load_instance(_CORRIDOR / "instance_seed1.json")
+    plan = load_plan_for(problem, _CORRIDOR / "plan_seed1_it5_makespan.json")
+    r = simulate(problem, plan, grid=read_map(_CORRIDOR / "corridor_map.yaml"))
+    assert r.all_done and not r.stuck and r.collisions == 0
