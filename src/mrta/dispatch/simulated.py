@@ -196,6 +196,7 @@ class SimulatedFleet:
     def _start(self, a: Agent, stop: Stop | None) -> None:
         self._stops[a.k] = stop
         a.detour, a.detour_kind, a.hold_for = [], None, None
+        a.rejoin, a.rejoin_via = None, []  # the new leg starts where it stands
         if stop is None:
             a.mode, a.completion = "done", self.time
             return
