@@ -10,11 +10,11 @@ import pytest
 
 import mrta.sim.traffic as traffic
 from mrta.loaders import load_instance, load_plan_for
-from mrta.maps import OccupancyGrid, default_map
+from mrta.maps import OccupancyGrid, default_map, read_map
 from mrta.plan import Plan
 from mrta.problem import Problem, Robot, Task
 from mrta.sim import SimConfig, simulate
-from mrta.sim.engine import obstacles_from_grid
+from mrta.sim.engine import _advance, _traffic_commands, obstacles_from_grid
 from mrta.sim.follower import Leg
 
 
@@ -49,6 +49,49 @@ def test_head_on_in_an_aisle_finishes(third: bool) -> None:
     r = simulate(problem, plan, grid=_two_rooms_and_an_aisle())
     assert r.all_done and not r.stuck and r.collisions == 0
     assert sum(s.num_yields for s in r.robots.values()) >= 1
+
+
+def test_the_robot_with_less_work_left_gives_way() -> None:
+    """Head-on, the robot with less work left makes way, though it is first in the instance.
+
+    Warehouse seed 1, makespan plan: with the robot later in the instance always
+    giving way, r2 made 15 of the 21 yields and finished at 1.209 times the
+    planned makespan, the others at 1.146 and 1.176.
+    """
+    problem = Problem(
+        (Robot("r0", (0, 0)), Robot("r1", (4, 0))),
+        (
+            Task("a", (0.5, 0), (3.0, 0)),
+            Task("b", (3.5, 0), (-0.5, 0)),
+            Task("c", (-0.5, 3.0), (-3.0, 3.0)),
+        ),
+    )
+    r = simulate(problem, Plan({"r0": ["a"], "r1": ["b", "c"]}))
+    assert r.all_done and r.collisions == 0
+    assert r.robots["r0"].num_yields >= 1 and r.robots["r1"].num_yields == 0
+
+
+def test_a_robot_holding_aside_in_the_others_way_moves_again() -> None:
+    """A robot holding aside for another, yet in its lane, steps aside again at once.
+
+    Warehouse seed 1, makespan plan, t = 185 s: r1 had made way for r0 to a place
+    off r0's lane as r0 pointed then (no place off r0's path was in reach); r0
+    turned towards it and waited 20 s, until r1's hold ran out. r1 now moves at
+    once, off r0's path, and keeps the way back to its own path.
+    """
+    r0 = _agent(0, "r0", [[(0.0, 0.0), (4.0, 0.0)]], 1.0)
+    r1 = _agent(1, "r1", [[(3.0, 0.0), (0.0, 0.0)]], 1.4)
+    r1.mode, r1.hold_for, r1.rejoin = "hold", 0, (1.6, 0.0)
+    fleet = traffic.Fleet([r0, r1], SimConfig(), None)
+    xy = np.array([[1.0, 0.0], [1.4, 0.1]])
+    yaw = np.array([0.0, np.pi])
+    r0.wait_since = 9.7
+    assert fleet.resolve(10.0, [0], xy, yaw, {0: (1.4, 0.0)}, {0: 3.0}) == {0}
+    assert r1.mode == traffic.MOVING and r1.detour_kind == "yield" and r1.hold_for == 0
+    assert abs(r1.detour[-1][1]) >= SimConfig().lane_half_width  # off r0's path, y = 0
+    # back the way it came: where it stood, then the point of its own path it left
+    assert r1.rejoin_via == [(1.4, 0.1)] and r1.rejoin == (1.6, 0.0)
+    assert fleet.path_ahead(1, xy, 5.0)[2:4].tolist() == [[1.4, 0.1], [1.6, 0.0]]
 
 
 def test_without_backing_off_they_deadlock(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -213,6 +256,7 @@ def test_a_stuck_robot_says_who_blocks_it_where_and_since_when() -> None:
 
 
 _REPRO = Path(__file__).parent.parent / "data" / "good" / "warehouse200"
+_CORRIDOR = Path(__file__).parent.parent / "data" / "good" / "corridor60"
 
 
 @pytest.mark.slow
@@ -230,3 +274,46 @@ def test_warehouse_200_task_plans_run_clean(instance: str, plan: str) -> None:
     assert r.all_done and not r.stuck and r.collisions == 0
     assert sum(s.tasks_done for s in r.robots.values()) == 200
     assert r.makespan / r.planned_makespan < 1.17
+
+
+def test_a_straight_move_off_the_path_is_driven_on_its_line() -> None:
+    """A robot turns to within 0.05 rad of a move off its path before it drives it.
+
+    Corridor map of ``benchmarks/sim_traffic_stress.py``, seed 1, makespan plan
+    (5 iterations), t = 150 s: r0, backing out of a 0.6 m wide corridor to make
+    way, reached a point of its way back heading 0.22 rad off the next straight
+    move (checked against the walls with 2 cm to spare), set off on the
+    pure-pursuit arc at once and touched the corridor's wall 4 cm off the line.
+    """
+    cfg = SimConfig()
+    start, end = (5.045, 11.513), (4.75, 12.21)
+    a = _agent(0, "r0", [[(5.12, 10.0), (5.04, 11.52)]], 1.0)
+    a.detour, a.detour_kind = [end], "yield"
+    fleet = traffic.Fleet([a], cfg, None)
+    state = np.array([[*start, 2.188]])
+    off_line = 0.0
+    for step in range(200):
+        t = step * cfg.dt
+        _advance(a, t, state[:, :2], state[:, 2], {"pickup": 0.0, "dropoff": 0.0}, cfg, [], [a])
+        if not a.detour:
+            break
+        commands, _ = _traffic_commands(fleet, t, state[:, :2], state[:, 2], cfg)
+        v, w = commands[0]
+        x, y, yaw = state[0]
+        state[0] = (x + v * np.cos(yaw) * cfg.dt, y + v * np.sin(yaw) * cfg.dt, yaw + w * cfg.dt)
+        off_line = max(off_line, _dist_to_polyline((state[0, 0], state[0, 1]), [start, end]))
+    assert not a.detour  # it got there
+    assert off_line < 0.02  # it was 0.04 m with the follower's own 0.3 rad threshold
+
+
+@pytest.mark.slow
+def test_corridor_plan_runs_clean() -> None:
+    """The corridor-map plan whose robot touched a corridor wall backing out now runs clean.
+
+    ``benchmarks/sim_traffic_stress.py``'s corridor map (written as a ROS map),
+    seed 1, 60 tasks, makespan plan of 5 iterations.
+    """
+    problem = load_instance(_CORRIDOR / "instance_seed1.json")
+    plan = load_plan_for(problem, _CORRIDOR / "plan_seed1_it5_makespan.json")
+    r = simulate(problem, plan, grid=read_map(_CORRIDOR / "corridor_map.yaml"))
+    assert r.all_done and not r.stuck and r.collisions == 0
