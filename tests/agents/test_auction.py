@@ -22,19 +22,23 @@ def _run(spec: str, m: int = 8, seed: int = 2) -> tuple[list[AuctionAgent], Cost
 
 
 def _central_auction(ev: CostEvaluator) -> list[list[int]]:
-    """The same auction run by one planner: each epoch the lowest insertion bid wins."""
+    """The same auction run by one planner: each epoch, every robot that makes some task's
+    lowest insertion bid wins the cheapest such task."""
     models = [RobotModel.of(ev, i) for i in range(ev.costs.num_robots)]
     paths: list[list[int]] = [[] for _ in models]
     left = set(range(ev.costs.num_tasks))
     while left:
-        offers = []
-        for i, mdl in enumerate(models):
-            bids = [(mdl.best_insertion(paths[i], j)[0], j) for j in sorted(left)]
-            bid, j = min(bids)
-            offers.append((bid, i, j))
-        bid, i, j = min(offers)
-        paths[i].insert(models[i].best_insertion(paths[i], j)[1], j)
-        left.remove(j)
+        best = {
+            j: min((mdl.best_insertion(paths[i], j)[0], i) for i, mdl in enumerate(models))
+            for j in sorted(left)
+        }
+        awards: dict[int, tuple[float, int]] = {}
+        for j, (bid, i) in best.items():
+            if i not in awards or bid < awards[i][0]:
+                awards[i] = (bid, j)
+        for i, (_, j) in awards.items():
+            paths[i].insert(models[i].best_insertion(paths[i], j)[1], j)
+            left.remove(j)
     return paths
 
 

@@ -91,3 +91,33 @@ def test_policies_and_bad_comm() -> None:
         Dispatcher(robots, policy="cbba", comm="loss=3")
     with pytest.raises(ValueError, match="not a decentralised policy"):
         DecentralPlanner("replan", None, ["a"])
+
+
+def test_an_idle_robot_drives_to_its_listening_post_and_hears_a_far_task() -> None:
+    """Idle with nothing known, a robot drives to its listening post, and hears from there."""
+    robots = [Robot("a", (0, 0), speed=1.0)]
+    d = Dispatcher(robots, policy="cbba", comm="range=3")
+    d.release_many([Task("t0", (0.0, 1.0), (0.0, -6.0)), Task("t1", (0.0, -1.0), (0.0, -7.0))], 0.0)
+    fleet = KinematicFleet(d)
+    for t in range(1, 13):
+        fleet.advance_to(float(t))
+    d.release(Task("far", (0.0, 2.5), (0.0, 3.0)), 12.0)  # "a" is 4.5 m away, driving off
+    for t in range(13, 21):
+        fleet.advance_to(float(t))
+    assert d.metrics()["num_delivered"] == 2 and d.status("a") == "idle"
+    stop = d.next_stop("a")  # the box of the pickups heard of: (0, -1) to (0, 1)
+    assert stop is not None and (stop.kind, stop.task, stop.point) == ("listen", "", (0.0, 0.0))
+    for t in range(21, 45):
+        fleet.advance_to(float(t))
+    assert d.metrics()["num_delivered"] == 3
+
+
+def test_the_listening_post_is_the_centre_of_the_robots_strip() -> None:
+    """Robot k of n listens at the centre of strip k of the box of the pickups it has heard of."""
+    p = DecentralPlanner("cbba", "range=50", ["a", "b", "c"])
+    pos = {"a": (0.0, 0.0), "b": (0.0, 0.0), "c": (0.0, 0.0)}
+    p.announce({"t0": (0.0, 0.0), "t1": (10.0, 15.0)}, pos, 0.0)
+    assert p.listening_post("a", (0.0, 0.0)) == pytest.approx((5.0, 2.5))
+    assert p.listening_post("b", (0.0, 0.0)) == pytest.approx((5.0, 7.5))
+    assert p.listening_post("c", (5.0, 12.0)) is None  # within a metre already
+    assert DecentralPlanner("cbba", None, ["a"]).listening_post("a", (0.0, 0.0)) is None

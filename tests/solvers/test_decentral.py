@@ -60,15 +60,26 @@ def test_skills_speeds_and_service_times(name: str) -> None:
 
 @pytest.mark.parametrize("name", DECENTRAL)
 def test_line_graph_with_loss_converges_within_the_round_bound(name: str) -> None:
-    """20 tasks, D = 2, loss 0.3: converged, no conflicts (rounds bound for cbba)."""
+    """20 tasks, D = 2, loss 0.3: converged, no conflicts, within 20 D + D + 2 rounds."""
     result = solve(
         paper_scenario(20, seed=4), name, comm="range=6,loss=0.3,seed=1", params=QUICK.get(name)
     )
     block = result.decentral
     assert block is not None
     assert block["diameter"] == 2 and block["converged"] and block["conflicts"] == 0
-    if name == "cbba":
-        assert block["rounds"] <= 20 * 2 + 2 + 2
+    assert block["rounds"] <= 20 * 2 + 2 + 2
+
+
+def test_auction_parts_that_closed_epochs_apart_merge_to_one_table() -> None:
+    """An end of the line unheard for the first rounds auctions alone; the tables then merge."""
+    # on this seed r0 loses its first messages and the two parts each give out all 20 tasks
+    result = solve(paper_scenario(20, seed=25), "auction", comm="range=6,loss=0.3,seed=25")
+    block = result.decentral
+    assert block is not None
+    assert block["converged"] and block["conflicts"] == 0
+    assert sorted(t for r in result.plan.routes.values() for t in r) == sorted(
+        t.id for t in paper_scenario(20, seed=25).tasks
+    )
 
 
 @pytest.mark.parametrize("name", DECENTRAL)

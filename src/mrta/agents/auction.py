@@ -3,10 +3,16 @@
 The auction runs in epochs. In epoch ``e`` every robot bids, for each task no
 one has won yet, what inserting it into its own route adds to the objective
 (:meth:`~mrta.agents.routing.RobotModel.best_insertion`), and announces its
-lowest bid; bids are relayed hop by hop. Once an agent holds the epoch-``e``
-bid of every agent it knows of, and all of them report the same set of
-agents, it closes the epoch: the lowest bid (ties to the lower robot index)
-wins its task, which every agent of the component computes identically.
+bids; bids are relayed hop by hop. Once an agent holds the epoch-``e`` bids
+of every agent it knows of, and all of them report the same set of agents,
+it closes the epoch: each task's lowest bid (ties to the lower robot index)
+is its best offer, and every robot that makes the best offer on some task
+wins the cheapest of those tasks, which every agent of the component
+computes identically. A robot wins at most one task per epoch (its later
+bids change with its route), and a robot's bids do not depend on the
+others' routes, so the awards of one epoch are those that a one-task-per-
+epoch auction would make over as many epochs, in fewer rounds (about
+``N_tasks / N_robots`` epochs, each the time for bids to cross the graph).
 The auction ends when no one bids. Agents that never hear each other run
 separate auctions (their claims may overlap: the solver reports it).
 """
@@ -52,8 +58,8 @@ class AuctionAgent(PathOutcome):
         self.owner: list[int | None] = [None] * m
         self.price: list[float | None] = [None] * m
         self.epoch = 0
-        #: ``bids[k] = (epoch, task or None, bid or None, agents k knows)``.
-        self.bids: list[tuple[int, int | None, float | None, tuple[int, ...]] | None] = [
+        #: ``bids[k] = (epoch, ((task, bid), ...), agents k knows)``.
+        self.bids: list[tuple[int, tuple[tuple[int, float], ...], tuple[int, ...]] | None] = [
             None
         ] * num_agents
         self.path: list[int] = []
@@ -64,24 +70,25 @@ class AuctionAgent(PathOutcome):
         self.patience = patience
         self._round = 0
         self._roster_since: int | None = None
+        #: Robots that won a task in the epoch before this one and the tasks won
+        #: (``None``: not known, after jumping several epochs).
+        self._last_awards: tuple[frozenset[int], frozenset[int]] | None = None
 
     def _known(self) -> tuple[int, ...]:
         return tuple(k for k, b in enumerate(self.bids) if b is not None)
 
-    def _my_bid(self) -> tuple[int | None, float | None]:
-        best: tuple[float, int] | None = None
+    def _my_offers(self) -> tuple[tuple[int, float], ...]:
+        offers = []
         for j in range(len(self.owner)):
             if self.owner[j] is not None:
                 continue
             cost, _, _ = self.model.best_insertion(self.path, j)
-            if math.isfinite(cost) and (best is None or cost < best[0]):
-                best = (cost, j)
-        return (None, None) if best is None else (best[1], best[0])
+            if math.isfinite(cost):
+                offers.append((j, float(cost)))
+        return tuple(offers)
 
     def _refresh_bid(self) -> None:
-        task, bid = self._my_bid()
-        self.bids[self.me] = (self.epoch, task, bid, ())
-        self.bids[self.me] = (self.epoch, task, bid, self._known())
+        self.bids[self.me] = (self.epoch, self._my_offers(), self._known())
 
     def step(self, round_index: int, inbox: Sequence[Message]) -> list[Message]:
         """One round: merge tables and bids, close the epoch if every bid is in."""
@@ -99,7 +106,9 @@ class AuctionAgent(PathOutcome):
             self._roster_since = round_index
         while self._close_epoch():
             pass
-        self.bids[self.me] = (*self.bids[self.me][:3], self._known())  # type: ignore[index]
+        mine = self.bids[self.me]
+        assert mine is not None
+        self.bids[self.me] = (mine[0], mine[1], self._known())
         changed = before != (self.owner, self.epoch, self.done)
         if changed:
             self._final = None
@@ -109,27 +118,48 @@ class AuctionAgent(PathOutcome):
         return [self.message()]
 
     def receive(self, msg: Message) -> None:
-        """Take a neighbour's table if it is further on, and its relayed bids of this epoch."""
+        """Take a neighbour's winners if it is further on (or knows better), and its bids."""
         if int(msg["from"]) == self.me:
             return
         epoch = int(msg["epoch"])
-        if epoch > self.epoch:
+        if epoch > self.epoch or self._merged(msg) != self.owner:
             self._adopt(msg)
         if epoch >= self.epoch:
             for k, b in enumerate(msg["bids"]):
                 if b is None or k == self.me or int(b[0]) != self.epoch:
                     continue
                 mine = self.bids[k]
-                entry = (int(b[0]), b[1], as_bid(b[2]), tuple(int(a) for a in b[3]))
-                if mine is None or mine[0] < self.epoch or len(entry[3]) >= len(mine[3]):
+                entry = _entry(b)
+                if mine is None or mine[0] < self.epoch or len(entry[2]) >= len(mine[2]):
                     self.bids[k] = entry
         for k, b in enumerate(msg["bids"]):  # learn of agents even from older epochs
             if b is not None and self.bids[k] is None and k != self.me:
-                self.bids[k] = (int(b[0]), b[1], as_bid(b[2]), tuple(int(a) for a in b[3]))
+                self.bids[k] = _entry(b)
         self.quiet.merge(msg.get("acks", []))
 
+    def _merged(self, msg: Message) -> list[int | None]:
+        """The owners after merging ``msg``'s winners into this agent's (lower price wins)."""
+        owner = list(self.owner)
+        for j, (o, p) in enumerate(zip(msg["owner"], msg["price"], strict=True)):
+            if o is not None and (
+                owner[j] is None or outbids(as_bid(p), o, self.price[j], self.owner[j])
+            ):
+                owner[j] = int(o)
+        return owner
+
     def _adopt(self, msg: Message) -> None:
-        """A neighbour closed more epochs: take its winners (the same in one component)."""
+        """Merge a neighbour's winners into this agent's and move on to the later epoch.
+
+        In one component the tables agree on every task won in both (one
+        is an earlier state of the other), so merging is taking the further
+        one. Parts that auctioned apart (a robot unheard at the start) may
+        have given one task to two robots: each task then goes to its lower
+        price, the same merge at every agent, and when this agent knew
+        something that the neighbour did not, it moves one epoch further so
+        that its merged table spreads back.
+        """
+        before = list(self.owner)
+        theirs = int(msg["epoch"])
         for j, (o, p) in enumerate(zip(msg["owner"], msg["price"], strict=True)):
             if o is None:
                 continue
@@ -140,8 +170,19 @@ class AuctionAgent(PathOutcome):
                     _, pos, _ = self.model.best_insertion(self.path, j)
                     self.path.insert(max(pos, 0), j)
                 self.owner[j], self.price[j] = int(o), as_bid(p)
-        self.epoch = int(msg["epoch"])
-        self.done = False
+        self._last_awards = None
+        if theirs == self.epoch + 1:  # one epoch on: its awards are the new owners
+            won = [j for j, o in enumerate(before) if o is None and self.owner[j] is not None]
+            if all(before[j] == self.owner[j] for j in range(len(before)) if j not in won):
+                self._last_awards = (
+                    frozenset(int(self.owner[j]) for j in won),  # type: ignore[arg-type]
+                    frozenset(won),
+                )
+        ahead = self.owner != [None if o is None else int(o) for o in msg["owner"]]
+        self.epoch = max(self.epoch, theirs) + (1 if ahead else 0)
+        if ahead:
+            self._last_awards = None
+        self.done = all(o is not None for o in self.owner)
         self._refresh_bid()
 
     def _close_epoch(self) -> bool:
@@ -149,27 +190,55 @@ class AuctionAgent(PathOutcome):
         known = self._known()
         if self._roster_since is None or self._round - self._roster_since < self.patience:
             return False
-        entries = [self.bids[k] for k in known]
-        if any(e is None or e[0] != self.epoch or tuple(e[3]) != known for e in entries):
+        entries = [self._current_bids(k) for k in known]
+        if any(e is None or tuple(e[2]) != known for e in entries):
             return False
-        offers = [(e[2], k, e[1]) for k, e in zip(known, entries, strict=True) if e[1] is not None]  # type: ignore[index]
-        if not offers:
+        best: dict[int, tuple[float, int]] = {}  # task -> (lowest bid, its robot)
+        for k, e in zip(known, entries, strict=True):
+            assert e is not None
+            for task, bid in e[1]:
+                b = best.get(task)
+                if b is None or outbids(bid, k, b[0], b[1]):
+                    best[task] = (bid, k)
+        if not best:
             self.done = True
             return False
-        best = offers[0]
-        for o in offers[1:]:
-            if outbids(o[0], o[1], best[0], best[1]):
-                best = o
-        bid, winner, task = best
-        assert task is not None
-        self.owner[task] = winner
-        self.price[task] = bid
-        if winner == self.me:
-            _, pos, _ = self.model.best_insertion(self.path, task)
-            self.path.insert(pos, task)
+        awards: dict[int, tuple[float, int]] = {}  # robot -> (bid, task): its cheapest best offer
+        for task, (bid, k) in sorted(best.items()):
+            if k not in awards or bid < awards[k][0]:
+                awards[k] = (bid, task)
+        for winner, (bid, task) in sorted(awards.items()):
+            self.owner[task] = winner
+            self.price[task] = bid
+            if winner == self.me:
+                _, pos, _ = self.model.best_insertion(self.path, task)
+                self.path.insert(pos, task)
+        self._last_awards = (frozenset(awards), frozenset(t for _, t in awards.values()))
         self.epoch += 1
+        # every task won: nothing is left to auction (no need for an epoch of empty bids)
+        self.done = all(o is not None for o in self.owner)
         self._refresh_bid()
         return True
+
+    def _current_bids(
+        self, k: int
+    ) -> tuple[int, tuple[tuple[int, float], ...], tuple[int, ...]] | None:
+        """Agent ``k``'s bids of this epoch, if known.
+
+        A robot that won nothing in the last epoch has the route it had, so
+        its bids of this epoch are those of the last one less the tasks won
+        then: every agent derives them alike, and only the last epoch's
+        winners must be heard again before the epoch can close.
+        """
+        e = self.bids[k]
+        if e is None:
+            return None
+        if e[0] == self.epoch:
+            return e
+        last = self._last_awards
+        if e[0] == self.epoch - 1 and last is not None and k not in last[0]:
+            return (self.epoch, tuple(o for o in e[1] if o[0] not in last[1]), e[2])
+        return None
 
     def message(self) -> Message:
         """Winners so far, this epoch's bids as known, acknowledgements."""
@@ -179,13 +248,22 @@ class AuctionAgent(PathOutcome):
             "epoch": self.epoch,
             "owner": list(self.owner),
             "price": list(self.price),
-            "bids": [None if b is None else [b[0], b[1], b[2], list(b[3])] for b in self.bids],
+            "bids": [
+                None if b is None else [b[0], [list(o) for o in b[1]], list(b[2])]
+                for b in self.bids
+            ],
             "acks": self.quiet.to_message(),
         }
 
     def summary(self) -> dict[str, Any]:
         """A few numbers about the agent's state, for reports."""
         return {"robot": self.me, "tasks": len(self.path), "epoch": self.epoch}
+
+
+def _entry(b: Any) -> tuple[int, tuple[tuple[int, float], ...], tuple[int, ...]]:
+    """A relayed bid entry of a message as the agent keeps it."""
+    offers = tuple((int(o[0]), float(o[1])) for o in b[1])
+    return (int(b[0]), offers, tuple(int(a) for a in b[2]))
 
 
 __all__ = ["AuctionAgent"]

@@ -111,6 +111,8 @@ class DecentralPlanner:
         self.max_rounds = max_rounds
         #: Per robot, per task it knows of: ``(time of the news, open?)``; newer news wins.
         self.news: dict[str, dict[str, tuple[float, bool]]] = {r: {} for r in self.robot_ids}
+        #: Pickup of each task as its station announced it (part of the news a robot holds).
+        self.pickups: dict[str, Point] = {}
         self.stats = DecentralStats()
         self._round = 0
         self._network = Network(self.spec, self.robot_ids, np.zeros((len(self.robot_ids), 2)))
@@ -120,6 +122,7 @@ class DecentralPlanner:
         stats = self.stats
         return {
             "news": {r: {t: list(v) for t, v in n.items()} for r, n in self.news.items()},
+            "pickups": {t: list(p) for t, p in self.pickups.items()},
             "round": self._round,
             "rng": self._network._rng.bit_generator.state,
             "stats": {
@@ -143,6 +146,9 @@ class DecentralPlanner:
         self.news = {
             r: {t: (float(v[0]), bool(v[1])) for t, v in news[r].items()} for r in self.robot_ids
         }
+        self.pickups = {
+            str(t): (float(p[0]), float(p[1])) for t, p in snap.get("pickups", {}).items()
+        }
         self._round = int(snap["round"])
         self._network._rng.bit_generator.state = snap["rng"]
         self.stats = DecentralStats(**snap["stats"])
@@ -164,6 +170,7 @@ class DecentralPlanner:
         """Stations of waiting tasks (id -> pickup) tell the robots within range."""
         rng = self.spec.range_m
         for tid, pickup in waiting.items():
+            self.pickups[tid] = (float(pickup[0]), float(pickup[1]))
             for rid in self.robot_ids:
                 if rng is None or math.dist(positions[rid], pickup) <= rng + 1e-12:
                     self._tell(rid, tid, now, True)
@@ -201,6 +208,31 @@ class DecentralPlanner:
 
     def _open_set(self, robot_id: str) -> set[str]:
         return {t for t, (_, is_open) in self.news[robot_id].items() if is_open}
+
+    def listening_post(self, robot_id: str, position: Point) -> Point | None:
+        """Where idle ``robot_id`` goes to hear of work; ``None``: stay where it is.
+
+        The robot's own choice from what it knows: the box around the
+        pickups it has heard of (the floor, as far as it knows) is cut into
+        as many strips across its long side as the fleet has robots, and
+        robot ``k`` listens at the centre of strip ``k``. Idle robots so
+        spread over the floor, each near the stations of its strip and
+        within reach of its neighbours' strips. ``None`` if the robot knows
+        of no pickup yet, or stands within a metre of its post already.
+        """
+        seen = [self.pickups[t] for t in self.news[robot_id] if t in self.pickups]
+        if not seen:
+            return None
+        xs = [p[0] for p in seen]
+        ys = [p[1] for p in seen]
+        x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
+        n = len(self.robot_ids)
+        k = self.robot_ids.index(robot_id)
+        if x1 - x0 >= y1 - y0:
+            post = (x0 + (k + 0.5) * (x1 - x0) / n, (y0 + y1) / 2)
+        else:
+            post = ((x0 + x1) / 2, y0 + (k + 0.5) * (y1 - y0) / n)
+        return None if math.dist(position, post) <= 1.0 else post
 
     def learn_taken(self, robot_id: str, task_id: str, time: float) -> None:
         """``robot_id`` knows that ``task_id`` is taken (it picked it, or found it gone)."""

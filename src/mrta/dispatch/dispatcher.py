@@ -75,6 +75,8 @@ ROBOT_STATES = ("idle", "to_pickup", "carrying", "failed")
 TASK_STATES = ("open", "assigned", "picked", "delivered", "rejected", "undelivered")
 #: Iterations without improvement after which a re-plan's solver stops early.
 REPLAN_PATIENCE = 10
+#: Metres from its listening post at which an idle robot counts as arrived there.
+LISTEN_REACHED_M = 0.3
 _EPS = 1e-9
 
 
@@ -111,7 +113,13 @@ class Update:
 
 @dataclass(frozen=True)
 class Stop:
-    """Where a robot should drive next: ``kind`` is ``"pickup"`` or ``"dropoff"``."""
+    """Where a robot should drive next: ``kind`` is ``"pickup"``, ``"dropoff"`` or ``"listen"``.
+
+    ``"listen"`` (decentralised policies only; ``task`` is empty): an idle
+    robot that knows no work for itself drives to where it hears more of the
+    floor; on arrival the executor reports its :meth:`Dispatcher.position`
+    and the robot waits there.
+    """
 
     task: str
     kind: str
@@ -129,6 +137,7 @@ class _Robot:
     route: list[str] = field(default_factory=list)
     failures: list[list[float | None]] = field(default_factory=list)
     heading: tuple[str, Point] | None = None  # (pickup it drives to, where it turned to it)
+    post: Point | None = None  # idle, decentral: where it drives to listen for work
 
     @property
     def status(self) -> str:
@@ -330,6 +339,8 @@ class Dispatcher:
         if r.route:
             t = self._tasks[r.route[0]].current
             return Stop(t.id, "pickup", t.pickup, t.pickup_service)
+        if r.post is not None:
+            return Stop("", "listen", r.post, 0.0)
         return None
 
     def next_wakeup(self) -> float | None:
@@ -522,6 +533,8 @@ class Dispatcher:
         self._now = time
         if not r.failed:
             r.position, r.time = point, time
+            if r.post is not None and math.dist(point, r.post) <= LISTEN_REACHED_M:
+                r.post = None
         if self._planner is not None and self._working():
             # robots that meet pass on what they know; news of open work is a reason to plan
             live = {
@@ -572,6 +585,7 @@ class Dispatcher:
         self._now = time
         r.failed = True
         r.position, r.time = point, time
+        r.post = None
         r.failures.append([time, None])
         for tid in r.route:
             if self._tasks[tid].status == "assigned":  # not one another robot took meanwhile
@@ -656,6 +670,7 @@ class Dispatcher:
                 "carrying": r.carrying,
                 "route": list(r.route),
                 "failures": [list(f) for f in r.failures],
+                "post": None if r.post is None else list(r.post),
             }
             for rid, r in ((rid, self._robots[rid]) for rid in self._order)
         ]
@@ -747,6 +762,8 @@ class Dispatcher:
             r.carrying = entry["carrying"]
             r.route = [str(t) for t in entry["route"]]
             r.failures = [list(f) for f in entry["failures"]]
+            post = entry.get("post")
+            r.post = None if post is None else _point(post, f"robot {r.spec.id!r}: post")
             held = ([r.carrying] if r.carrying is not None else []) + r.route
             for tid in held:
                 if tid not in tasks or tasks[tid].status not in ("assigned", "picked"):
@@ -994,6 +1011,14 @@ class Dispatcher:
                 and planner.believes_open(rid, t)
             ]
             r.route = stale + [frame.task_ids[j] for j in routes[i]]
+        for r in working:
+            if r.route or r.carrying is not None:
+                r.post = None
+                continue
+            # idle with nothing to do: the robot's own choice of where to listen
+            post = planner.listening_post(r.spec.id, r.position)
+            if post is None or r.post is None or math.dist(post, r.post) > 1.0:
+                r.post = post
         placed = {frame.task_ids[j] for r in routes for j in r}
         for tid in frame.task_ids:
             if tid not in placed:

@@ -238,6 +238,10 @@ class KinematicFleet:
         d = self.dispatcher
         stop = m.stop
         assert stop is not None
+        if m.dwell_end is None and stop.kind == "listen":  # an idle robot at its post
+            m.path, m.position, m.stop = [], stop.point, None
+            d.position(m.rid, stop.point, t)
+            return None
         if m.dwell_end is None:  # arrival
             m.path = []
             m.position = stop.point

@@ -149,9 +149,12 @@ class SimulatedFleet:
             svc = stop.service_s
             before = a.mode
             seen: list[SimEvent] = []
-            _advance(a, t, xy, yaw, {"pickup": svc, "dropoff": svc}, cfg, seen, self._agents)
+            dwell = {"pickup": svc, "dropoff": svc, "listen": 0.0}
+            _advance(a, t, xy, yaw, dwell, cfg, seen, self._agents)
             if seen:  # arrived at the stop
-                if stop.kind == "pickup":
+                if stop.kind == "listen":  # an idle robot at its listening post
+                    d.position(a.rid, (float(xy[a.k, 0]), float(xy[a.k, 1])), t)
+                elif stop.kind == "pickup":
                     d.reached_pickup(a.rid, stop.task, t)
                     events.append({"time": t, "robot": a.rid, "task": stop.task, "type": "pickup"})
                 else:
