@@ -77,3 +77,27 @@ def test_bad_options_are_refused() -> None:
         RobotAllocator("r9", IDS)
     with pytest.raises(InputError, match="range must be a positive"):
         RobotAllocator("r0", IDS, range_m=-1.0)
+
+
+def test_a_task_the_running_table_gives_away_leaves_the_published_route_at_once() -> None:
+    """Re-allocating after a new request, a robot stops driving to what another now wins."""
+    agents = _fleet()
+    _rounds(agents)
+    for a in agents:
+        a.new_route()
+    owner = next(a for a in agents if a.route)
+    task = owner.route[0]
+    assert owner.ceded() == set()
+    # a new request starts a fresh run; mid-run, the table names another winner of ``task``
+    problem = paper_scenario(8, seed=1)
+    extra = problem.tasks[6]
+    owner.on_request(extra.id, extra.pickup, extra.dropoff, 2.0)
+    owner.step()
+    assert not owner.converged
+    other = (owner.me + 1) % 3
+    assert owner._agent is not None
+    owner._agent.z[owner._open.index(task)] = other
+    assert owner.ceded() == {task}
+    route = owner.new_route()
+    assert route is not None and task not in route
+    assert [s for s in owner.stops() if s[2] == task] == []

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import re
 import signal
 import subprocess
@@ -81,7 +80,15 @@ def test_run_serves_another_process(ros: Ros, dispatcher_process: subprocess.Pop
 
 
 def run_demo(*args: str, domain: int) -> subprocess.CompletedProcess[str]:
-    """``python -m mrta.ros demo ARGS`` to its end."""
+    """``python -m mrta.ros demo ARGS`` to its end.
+
+    The demo gets a ``--timeout`` a minute shorter than the test's, so that it
+    gives up itself, stops its nodes and prints what it saw: killed by the
+    test's timeout instead, it would say nothing (and, before its nodes
+    watched their parent, leave them running with the output pipes open).
+    """
+    if "--timeout" not in args:
+        args = (*args, "--timeout", str(PROCESS_TIMEOUT_S - 60))
     return subprocess.run(
         [sys.executable, "-m", "mrta.ros", "demo", *args],
         env=child_environment(domain),
@@ -114,19 +121,8 @@ def test_demo_delivers_every_task(ros_domain: int) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(
-    os.environ.get("MRTA_ROS_DECENTRAL") != "1",
-    reason="hung once in a clean CI run beside the other slow tests (no output after the "
-    "banner for 240 s) and passed alone in 16 s; run with MRTA_ROS_DECENTRAL=1 until found",
-)
-def test_decentral_demo_delivers_every_task(ros_domain: int) -> None:
-    """3 CBBA agents + 3 fake robots, no dispatcher node, 10 requests: each delivered.
-
-    Exactly once is not asserted: on a quiet machine each task was delivered once, but
-    under heavy load agents re-allocating publish overlapping routes and the fake robots
-    (which model no items) both deliver (6 of 10 twice at load ~30); docs/decentral.md
-    says so. The demo then exits 1, which is why the exit code is not checked here.
-    """
+def test_decentral_demo_delivers_every_task_once(ros_domain: int) -> None:
+    """3 CBBA agents + 3 fake robots, no dispatcher node, 10 requests: each delivered once."""
     out = run_demo(
         "--decentral",
         "--robots",
@@ -139,9 +135,11 @@ def test_decentral_demo_delivers_every_task(ros_domain: int) -> None:
         "5",
         domain=ros_domain,
     )
+    assert out.returncode == 0, out.stdout + out.stderr
     rows = delivered_rows(out.stdout)
     assert sorted(rows) == sorted(f"t{k}" for k in range(10)), out.stdout + out.stderr
     assert "delivered 10/10 tasks" in out.stdout
+    assert "delivered twice" not in out.stderr
     assert "Traceback" not in out.stderr
 
 

@@ -157,3 +157,18 @@ def test_subscribe_any_passes_each_message_on_once(ros: Ros) -> None:
     assert ros.wait(lambda: len(got) >= 3)
     ros.spin_for(0.2)  # time for the copies over the other two subscriptions to arrive
     assert got == ["early", "a", "b"]
+
+
+def test_a_child_knows_when_the_process_that_started_it_is_gone(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``child_environment`` names this process; a child whose parent differs stops."""
+    from mrta.ros.runtime import PARENT_PID_VARIABLE, child_environment, parent_gone
+
+    assert child_environment()[PARENT_PID_VARIABLE] == str(os.getpid())
+    monkeypatch.delenv(PARENT_PID_VARIABLE, raising=False)
+    assert not parent_gone()  # started by hand: no parent to watch
+    monkeypatch.setenv(PARENT_PID_VARIABLE, str(os.getppid()))
+    assert not parent_gone()
+    monkeypatch.setenv(PARENT_PID_VARIABLE, str(os.getppid() + 1))
+    assert parent_gone()

@@ -50,6 +50,11 @@ class HybridAgent(CBBAAgent):
         Iterations of its own colony and of each two-robot colony.
     exchange_timeout
         Rounds to wait for the answer to an offer before trying again.
+    exchange_rounds
+        No new offer after this many rounds from the agent's first (``None``:
+        ``2 * N_tasks``, at least 20): the exchanges only polish an allocation
+        that CBBA has settled, and a chain of them on a lossy multi-hop graph
+        would otherwise keep the network busy for long.
     patience
         See :class:`~mrta.agents.protocol.Quiescence`.
     """
@@ -64,6 +69,7 @@ class HybridAgent(CBBAAgent):
         seed: int = 0,
         colony_iterations: int = 80,
         exchange_timeout: int = 6,
+        exchange_rounds: int | None = None,
         patience: int = 3,
     ) -> None:
         super().__init__(model, num_agents, reorder=True, patience=patience)
@@ -71,6 +77,8 @@ class HybridAgent(CBBAAgent):
         self.seed = seed
         self.colony_iterations = colony_iterations
         self.exchange_timeout = exchange_timeout
+        self.exchange_rounds = max(20, 3 * m // 2) if exchange_rounds is None else exchange_rounds
+        self._first_round: int | None = None
         #: Version of each task's record: 0 from CBBA, else ``count * n + writer``.
         self.ver: list[int] = [0] * m
         #: Position key of each task in its owner's route, as written by an exchange.
@@ -78,6 +86,8 @@ class HybridAgent(CBBAAgent):
         self.exchanging = False
         self.order: list[int] = []
         self._offer: tuple[int, int, int] | None = None  # (to, id, deadline)
+        self._offer_msg: Message | None = None  # sent again every round until answered
+        self._answered: dict[int, tuple[int, Message]] = {}  # proposer -> (offer id, reply)
         self._offers_made = 0
         self._tried: dict[int, int] = {}
         self._heard: dict[int, int] = {}
@@ -89,6 +99,8 @@ class HybridAgent(CBBAAgent):
     def step(self, round_index: int, inbox: Sequence[Message]) -> list[Message]:
         """One round of whichever phase the agent is in."""
         self.round = round_index
+        if self._first_round is None:
+            self._first_round = round_index
         self._outbox = []
         before = (list(self.z), list(self.y), list(self.ver), list(self.bundle), list(self.order))
         offers, replies = [], []
@@ -118,6 +130,10 @@ class HybridAgent(CBBAAgent):
                 self._on_offer(msg)
             if self._offer is not None and round_index >= self._offer[2]:
                 self._offer = None  # no answer: try again later
+            if self._offer is not None and self._offer_msg is not None:
+                # a lost offer or reply costs a round, not a timeout: the offer goes
+                # out again, and a neighbour that answered it already repeats its answer
+                self._outbox.append(self._offer_msg)
             if self._offer is None and not offers:
                 self._propose()
         else:
@@ -180,6 +196,8 @@ class HybridAgent(CBBAAgent):
             return False
         if self._offer is not None:
             return True
+        if self._closed():
+            return False
         return any(self._tried.get(k) != self._signature(k) for k in self._neighbours())
 
     # -- phase 2 ----------------------------------------------------------------
@@ -216,53 +234,64 @@ class HybridAgent(CBBAAgent):
         self.order = route
         self.bundle = list(route)
 
+    def _closed(self) -> bool:
+        """True once the agent makes no new offers (see ``exchange_rounds``)."""
+        first = self.round if self._first_round is None else self._first_round
+        return self.round - first >= self.exchange_rounds
+
     def _propose(self) -> None:
+        if self._closed():
+            return
         for k in self._neighbours():
             if k <= self.me or self._tried.get(k) == self._signature(k):
                 continue
             self._offers_made += 1
             oid = self._offers_made
             self._offer = (k, oid, self.round + self.exchange_timeout)
-            self._outbox.append(
-                {
-                    "type": self.kind + "-offer",
-                    "from": self.me,
-                    "to": k,
-                    "id": oid,
-                    "route": list(self.order),
-                    "S": [None if not np.isfinite(x) else float(x) for x in self.model.S],
-                    "speed": self.model.speed,
-                    "ready": self.model.ready,
-                    "allowed": [bool(a) for a in self.model.allowed],
-                    "sig": self._signature(k),
-                }
-            )
+            self._offer_msg = {
+                "type": self.kind + "-offer",
+                "from": self.me,
+                "to": k,
+                "id": oid,
+                "route": list(self.order),
+                "S": [None if not np.isfinite(x) else float(x) for x in self.model.S],
+                "speed": self.model.speed,
+                "ready": self.model.ready,
+                "allowed": [bool(a) for a in self.model.allowed],
+                "sig": self._signature(k),
+            }
+            self._outbox.append(self._offer_msg)
             return
 
     def _reply(self, to: int, oid: int, accepted: bool, busy: bool) -> None:
-        self._outbox.append(
-            {
-                "type": self.kind + "-reply",
-                "from": self.me,
-                "to": to,
-                "id": oid,
-                "accepted": accepted,
-                "busy": busy,
-                "sig": self._signature(to),
-            }
-        )
+        reply = {
+            "type": self.kind + "-reply",
+            "from": self.me,
+            "to": to,
+            "id": oid,
+            "accepted": accepted,
+            "busy": busy,
+            "sig": self._signature(to),
+        }
+        if not busy:
+            self._answered[to] = (oid, reply)
+        self._outbox.append(reply)
 
     def _on_reply(self, msg: Message) -> None:
         if self._offer is None or int(msg["id"]) != self._offer[1]:
             return
         k = int(msg["from"])
-        self._offer = None
+        self._offer = self._offer_msg = None
         if not msg["busy"]:
             self._tried[k] = int(msg["sig"])
 
     def _on_offer(self, msg: Message) -> None:
         k = int(msg["from"])
         oid = int(msg["id"])
+        done = self._answered.get(k)
+        if done is not None and done[0] == oid:  # the same offer again: its answer was lost
+            self._outbox.append(done[1])
+            return
         theirs = [int(j) for j in msg["route"]]
         if (
             self._offer is not None

@@ -203,9 +203,35 @@ class RobotAllocator:
             return False
         return self._agent is None or self._agent.converged
 
+    def ceded(self) -> set[str]:
+        """Tasks of the published route that the running CBBA table gives to another robot.
+
+        While the agents re-allocate after a change, a robot must not keep
+        driving to a task that its table already names another winner of:
+        that winner may publish it as soon as it has settled, and two robots
+        would head for one pickup.
+        """
+        agent = self._agent
+        if agent is None or not self._published:
+            return set()
+        col = {t: j for j, t in enumerate(self._open)}
+        return {
+            t
+            for t in self._published
+            if t in col and agent.z[col[t]] is not None and agent.z[col[t]] != self.me
+        }
+
     def new_route(self) -> list[str] | None:
-        """The route to publish: a settled new one, or at once the old one less taken tasks."""
+        """The route to publish: a settled new one, or at once the old one less taken tasks.
+
+        Tasks that the running allocation gives to another robot (:meth:`ceded`)
+        leave the published route at once too.
+        """
         stale = self._published is not None and any(t in self.taken for t in self._published)
+        ceded = self.ceded()
+        if ceded and not self.converged:
+            self.route = [t for t in (self._published or []) if t not in ceded]
+            stale = True
         if stale or self._force:
             self.route = [t for t in self.route if t not in self.taken]
         elif not self.converged or self._published == self.route:

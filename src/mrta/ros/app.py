@@ -7,7 +7,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from mrta.ros.runtime import init_context, shutdown_context
+from mrta.ros.runtime import init_context, parent_gone, shutdown_context
 
 
 def spin_node(
@@ -37,6 +37,8 @@ def spin_node(
         end = None if duration_s is None else time.monotonic() + duration_s
         while context.ok() and not stop[0] and (end is None or time.monotonic() < end):
             executor.spin_once(timeout_sec=0.1)
+            if parent_gone():  # the process that started this one is gone: so is its purpose
+                break
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -23,7 +23,14 @@ from typing import Any
 
 from mrta.errors import InputError
 from mrta.problem import Problem
-from mrta.ros.runtime import child_environment, init_context, latched_qos, shutdown_context
+from mrta.ros.runtime import (
+    ASSIGNMENTS_READER_DEPTH,
+    child_environment,
+    init_context,
+    latched_qos,
+    parent_gone,
+    shutdown_context,
+)
 
 
 @dataclass(frozen=True)
@@ -191,7 +198,9 @@ def run_demo(
         if not data.get("accepted"):
             result.refused.append(f"{data.get('task_id')}: {data.get('error')}")
 
-    node.create_subscription(String, "/mrta/assignments", on_assignments, latched_qos(1))
+    node.create_subscription(
+        String, "/mrta/assignments", on_assignments, latched_qos(ASSIGNMENTS_READER_DEPTH)
+    )
     node.create_subscription(String, "/mrta/task_responses", on_response, latched_qos(100))
     from rclpy.executors import SingleThreadedExecutor
 
@@ -228,6 +237,7 @@ def run_demo(
                     }
                     requests.publish(json_message(request))
                     report(f"[{sim_s:7.1f} s] request {t.id}: {t.pickup} -> {t.dropoff}")
+                    sys.stdout.flush()  # progress shows as it happens, even through a pipe
                     sent += 1
             if sent == len(tasks) and {t.id for t in tasks} <= set(result.settled):
                 break
@@ -236,6 +246,8 @@ def run_demo(
                 result.stopped = [n for n, e in zip(names, ended, strict=True) if e]
                 break
             executor.spin_once(timeout_sec=0.02)
+            if parent_gone():  # whoever started the demo is gone: stop the children too
+                result.interrupted = True
         result.sim_s, result.wall_s = sim_ns * 1e-9, time.monotonic() - start
     finally:
         for sig, handler in previous.items():

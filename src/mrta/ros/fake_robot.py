@@ -32,7 +32,7 @@ from mrta.errors import InputError
 from mrta.problem import DEFAULT_SPEED_MPS, Point, Robot
 from mrta.ros.convert import path_points, pose_stamped, stamp_ns, text_message
 from mrta.ros.protocol import status_text
-from mrta.ros.runtime import latched_qos, reliable_qos
+from mrta.ros.runtime import ASSIGNMENTS_READER_DEPTH, latched_qos, reliable_qos
 from mrta.ros.settings import check_robot_ids
 
 #: How often the robot moves and publishes its pose, in wall-clock hertz.
@@ -134,7 +134,12 @@ class FakeRobot(Node):
         self._pose_pub = self.create_publisher(PoseStamped, f"{ns}/pose", latched_qos(1))
         self._status_pub = self.create_publisher(String, f"{ns}/status", reliable_qos(50))
         self.create_subscription(Path, f"{ns}/plan", self._on_path, latched_qos(1))
-        self.create_subscription(String, "/mrta/assignments", self._on_assignments, latched_qos(1))
+        self.create_subscription(
+            String,
+            "/mrta/assignments",
+            self._on_assignments,
+            latched_qos(ASSIGNMENTS_READER_DEPTH),
+        )
         self.create_timer(1.0 / rate_hz, self._step, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # --- inputs -------------------------------------------------------------------------

@@ -60,9 +60,11 @@ def child_environment(domain_id: int | None = None) -> dict[str, str]:
     """The environment for a child ``python -m mrta.ros`` process.
 
     A copy of this one, on ``domain_id`` if given, with the folder that holds
-    this ``mrta`` first on ``PYTHONPATH`` so the child runs the same code.
+    this ``mrta`` first on ``PYTHONPATH`` so the child runs the same code, and
+    this process's id in ``MRTA_PARENT_PID`` (see :func:`parent_gone`).
     """
     env = dict(os.environ)
+    env[PARENT_PID_VARIABLE] = str(os.getpid())
     root = str(Path(__file__).resolve().parents[2])  # src/mrta/ros/runtime.py -> src
     env["PYTHONPATH"] = os.pathsep.join(
         [root, *[p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]]
@@ -70,6 +72,21 @@ def child_environment(domain_id: int | None = None) -> dict[str, str]:
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     return env
+
+
+#: Environment variable naming the process that started this one (``child_environment``).
+PARENT_PID_VARIABLE = "MRTA_PARENT_PID"
+
+
+def parent_gone() -> bool:
+    """True if this process was started by :func:`child_environment`'s caller, now gone.
+
+    A child whose parent was killed (a test's timeout, ``kill -9`` of ``mrta ros
+    demo``) is re-parented; without this check it would spin for ever, holding
+    the parent's output pipes open (a reader of them then waits for ever too).
+    """
+    value = os.environ.get(PARENT_PID_VARIABLE, "")
+    return value.isdigit() and os.getppid() != int(value)
 
 
 def init_context(
@@ -114,6 +131,14 @@ def shutdown_context(context: Any) -> None:
     """Shut ``context`` down if it still runs (idempotent)."""
     if context.ok():
         context.try_shutdown()
+
+
+#: History of a reader of ``/mrta/assignments``. Without a dispatcher node each robot's
+#: agent writes that topic, and a reader that keeps only the last sample of the topic
+#: (depth 1: one history for all writers) loses one agent's entry whenever another's
+#: arrives before the callback ran, which under load left a robot waiting for the
+#: stops of its path for ever (and the demo waiting for a delivery).
+ASSIGNMENTS_READER_DEPTH = 100
 
 
 def latched_qos(depth: int = 1) -> Any:
