@@ -113,11 +113,18 @@ def test_an_idle_robot_drives_to_its_listening_post_and_hears_a_far_task() -> No
 
 
 def test_the_listening_post_is_the_centre_of_the_robots_strip() -> None:
-    """Robot k of n listens at the centre of strip k of the box of the pickups it has heard of."""
+    """Robot k of those at work listens at the centre of strip k of the pickups' box."""
     p = DecentralPlanner("cbba", "range=50", ["a", "b", "c"])
     pos = {"a": (0.0, 0.0), "b": (0.0, 0.0), "c": (0.0, 0.0)}
     p.announce({"t0": (0.0, 0.0), "t1": (10.0, 15.0)}, pos, 0.0)
-    assert p.listening_post("a", (0.0, 0.0)) == pytest.approx((5.0, 2.5))
-    assert p.listening_post("b", (0.0, 0.0)) == pytest.approx((5.0, 7.5))
-    assert p.listening_post("c", (5.0, 12.0)) is None  # within a metre already
+    p.gossip(pos, 0.0, ["a", "b", "c"])
+    assert p.listening_post("a", (0.0, 0.0), 0.0) == pytest.approx((5.0, 2.5))
+    assert p.listening_post("b", (0.0, 0.0), 0.0) == pytest.approx((5.0, 7.5))
+    assert p.listening_post("c", (5.0, 12.0), 0.0) is None  # within a metre already
+    # "b" fails: once the others have not heard of it for ALIVE_S, they share its strip
+    p.gossip(pos, 30.0, ["a", "c"])
+    assert p.listening_post("c", (0.0, 0.0), 30.0) == pytest.approx((5.0, 12.5))
+    p.gossip(pos, 61.0, ["a", "c"])
+    assert p.listening_post("a", (0.0, 0.0), 61.0) == pytest.approx((5.0, 3.75))
+    assert p.listening_post("c", (0.0, 0.0), 61.0) == pytest.approx((5.0, 11.25))
     assert DecentralPlanner("cbba", None, ["a"]).listening_post("a", (0.0, 0.0)) is None

@@ -43,6 +43,10 @@ if TYPE_CHECKING:
 
 Point = tuple[float, float]
 
+#: Seconds after which a robot no longer counts a fleet-mate it has not heard of as at work
+#: (when it places its listening post).
+ALIVE_S = 60.0
+
 
 @dataclass
 class DecentralStats:
@@ -113,6 +117,8 @@ class DecentralPlanner:
         self.news: dict[str, dict[str, tuple[float, bool]]] = {r: {} for r in self.robot_ids}
         #: Pickup of each task as its station announced it (part of the news a robot holds).
         self.pickups: dict[str, Point] = {}
+        #: Per robot, per fleet-mate: when it last heard of it at work (directly or by gossip).
+        self.heard: dict[str, dict[str, float]] = {r: {} for r in self.robot_ids}
         self.stats = DecentralStats()
         self._round = 0
         self._network = Network(self.spec, self.robot_ids, np.zeros((len(self.robot_ids), 2)))
@@ -123,6 +129,7 @@ class DecentralPlanner:
         return {
             "news": {r: {t: list(v) for t, v in n.items()} for r, n in self.news.items()},
             "pickups": {t: list(p) for t, p in self.pickups.items()},
+            "heard": {r: dict(h) for r, h in self.heard.items()},
             "round": self._round,
             "rng": self._network._rng.bit_generator.state,
             "stats": {
@@ -148,6 +155,10 @@ class DecentralPlanner:
         }
         self.pickups = {
             str(t): (float(p[0]), float(p[1])) for t, p in snap.get("pickups", {}).items()
+        }
+        heard = snap.get("heard", {})
+        self.heard = {
+            r: {str(k): float(v) for k, v in heard.get(r, {}).items()} for r in self.robot_ids
         }
         self._round = int(snap["round"])
         self._network._rng.bit_generator.state = snap["rng"]
@@ -191,6 +202,11 @@ class DecentralPlanner:
                         merged[tid] = item
             for r in group:
                 self.news[r] = dict(merged)
+            # who is at work: the group hears each other now, and passes on what each heard
+            seen = {k: max(self.heard[r].get(k, -math.inf) for r in group) for k in self.robot_ids}
+            seen.update(dict.fromkeys(group, now))
+            for r in group:
+                self.heard[r] = {k: v for k, v in seen.items() if v > -math.inf}
         return groups
 
     def listen(
@@ -209,16 +225,19 @@ class DecentralPlanner:
     def _open_set(self, robot_id: str) -> set[str]:
         return {t for t, (_, is_open) in self.news[robot_id].items() if is_open}
 
-    def listening_post(self, robot_id: str, position: Point) -> Point | None:
+    def listening_post(self, robot_id: str, position: Point, now: float = 0.0) -> Point | None:
         """Where idle ``robot_id`` goes to hear of work; ``None``: stay where it is.
 
         The robot's own choice from what it knows: the box around the
         pickups it has heard of (the floor, as far as it knows) is cut into
-        as many strips across its long side as the fleet has robots, and
-        robot ``k`` listens at the centre of strip ``k``. Idle robots so
-        spread over the floor, each near the stations of its strip and
-        within reach of its neighbours' strips. ``None`` if the robot knows
-        of no pickup yet, or stands within a metre of its post already.
+        as many strips across its long side as it knows robots at work
+        (itself, and those heard of in the last :data:`ALIVE_S` seconds),
+        and the ``k``-th of them listens at the centre of strip ``k``. Idle
+        robots so spread over the floor, each near the stations of its strip
+        and within reach of its neighbours' strips; when a robot fails, the
+        others share its strip out once they have not heard of it for a
+        while. ``None`` if the robot knows of no pickup yet, or stands within
+        a metre of its post already.
         """
         seen = [self.pickups[t] for t in self.news[robot_id] if t in self.pickups]
         if not seen:
@@ -226,8 +245,12 @@ class DecentralPlanner:
         xs = [p[0] for p in seen]
         ys = [p[1] for p in seen]
         x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
-        n = len(self.robot_ids)
-        k = self.robot_ids.index(robot_id)
+        heard = self.heard[robot_id]
+        alive = [
+            r for r in self.robot_ids if r == robot_id or now - heard.get(r, -math.inf) <= ALIVE_S
+        ]
+        n = len(alive)
+        k = alive.index(robot_id)
         if x1 - x0 >= y1 - y0:
             post = (x0 + (k + 0.5) * (x1 - x0) / n, (y0 + y1) / 2)
         else:

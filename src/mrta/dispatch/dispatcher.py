@@ -1016,7 +1016,7 @@ class Dispatcher:
                 r.post = None
                 continue
             # idle with nothing to do: the robot's own choice of where to listen
-            post = planner.listening_post(r.spec.id, r.position)
+            post = planner.listening_post(r.spec.id, r.position, self._now)
             if post is None or r.post is None or math.dist(post, r.post) > 1.0:
                 r.post = post
         placed = {frame.task_ids[j] for r in routes for j in r}
