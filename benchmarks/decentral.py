@@ -201,22 +201,25 @@ def part_line(seeds: int) -> None:
     print(
         f"\n3. 20 tasks, range=6 (line graph, D = 2), loss=0.3, {seeds} seeds; bound {bound} rounds"
     )
-    print("| solver | converged | conflicts | rounds mean | rounds max | within bound |")
-    print("|---|---|---|---|---|---|")
+    print("| solver | converged | conflicts | valid | rounds mean | rounds max | within bound |")
+    print("|---|---|---|---|---|---|---|")
     for s in ("cbba", "auction", "cbba-aco"):
         rows = []
         for seed in range(seeds):
-            r = solve(
-                paper_scenario(20, seed=seed), s, seed=seed, comm=f"range=6,loss=0.3,seed={seed}"
-            )
+            p = paper_scenario(20, seed=seed)
+            r = solve(p, s, seed=seed, comm=f"range=6,loss=0.3,seed={seed}")
             b = _block(r)
             assert b["diameter"] == 2
-            rows.append((b["converged"], b["conflicts"], b["rounds"]))
+            done = sorted(t for route in r.plan.routes.values() for t in route)
+            valid = done == sorted(t.id for t in p.tasks)
+            rows.append((b["converged"], b["conflicts"], b["rounds"], valid))
         print(
             f"| {s} | {sum(x[0] for x in rows)}/{seeds} | {sum(x[1] for x in rows)} | "
+            f"{sum(x[3] for x in rows)}/{seeds} | "
             f"{statistics.fmean(x[2] for x in rows):.1f} | {max(x[2] for x in rows)} | "
             f"{sum(x[2] <= bound for x in rows)}/{seeds} |"
         )
+        sys.stdout.flush()
 
 
 def part_online(seeds: int, policies: list[str]) -> None:
@@ -234,10 +237,11 @@ def part_online(seeds: int, policies: list[str]) -> None:
         f"decentralised on range=6,loss=0.1, {seeds} seeds"
     )
     print(
-        "| policy | mean delivery (s) | vs replan | vs nearest-idle | lost | runs with a violation "
-        "| duplicate trips | wasted (m) | rounds / event | messages / event | wall (s) |"
+        "| policy | mean delivery (s) | vs replan | vs nearest-idle | streams <= 1.2 replan "
+        "| streams < nearest-idle | lost | runs with a violation | duplicate trips | wasted (m) "
+        "| rounds / event | messages / event | wall (s) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     res: dict[str, list[dict[str, Any]]] = {p: [] for p in policies}
     for seed in range(seeds):
         base = stream_scenario(rate, 40 / rate, seed)
@@ -281,8 +285,14 @@ def part_online(seeds: int, policies: list[str]) -> None:
         def total(key: str, rows: list[dict[str, Any]] = rows) -> float:
             return float(sum(x[key] for x in rows))
 
+        per = [x["mean"] for x in rows]
+        within = sum(
+            x <= 1.2 * y["mean"] for x, y in zip(per, res.get("replan", rows), strict=True)
+        )
+        below = sum(x < y["mean"] for x, y in zip(per, res.get("nearest-idle", rows), strict=True))
         print(
-            f"| {p} | {mean:.1f} | {mean / ref:.2f} | {mean / ni:.2f} | {total('lost'):.0f} | "
+            f"| {p} | {mean:.1f} | {mean / ref:.2f} | {mean / ni:.2f} | {within}/{len(rows)} | "
+            f"{below}/{len(rows)} | {total('lost'):.0f} | "
             f"{total('bad'):.0f}/{len(rows)} | {total('dup'):.0f} | {total('wasted'):.1f} | "
             f"{avg('rpe'):.1f} | {avg('mpe'):.1f} | {avg('wall'):.1f} |"
         )
@@ -292,8 +302,9 @@ def main() -> None:
     """Run the chosen parts and print their tables."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--parts", default="gap,range,line,online")
-    ap.add_argument("--seeds", type=int, default=10, help="seeds per size (gap, line)")
+    ap.add_argument("--seeds", type=int, default=10, help="seeds per size (gap)")
     ap.add_argument("--range-seeds", type=int, default=3, help="seeds per point (range)")
+    ap.add_argument("--line-seeds", type=int, default=60, help="seeds of the line part")
     ap.add_argument("--online-seeds", type=int, default=5)
     ap.add_argument("--policies", default="replan,nearest-idle,cbba,auction,cbba-aco")
     ap.add_argument("--plot", default=None, metavar="PNG", help="range part: write the plot")
@@ -305,7 +316,7 @@ def main() -> None:
     if "range" in parts:
         part_range(args.range_seeds, args.plot)
     if "line" in parts:
-        part_line(args.seeds)
+        part_line(args.line_seeds)
     if "online" in parts:
         part_online(args.online_seeds, args.policies.split(","))
     print(f"\n{time.perf_counter() - t0:.0f} s")

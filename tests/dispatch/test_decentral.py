@@ -128,3 +128,20 @@ def test_the_listening_post_is_the_centre_of_the_robots_strip() -> None:
     assert p.listening_post("a", (0.0, 0.0), 61.0) == pytest.approx((5.0, 3.75))
     assert p.listening_post("c", (0.0, 0.0), 61.0) == pytest.approx((5.0, 11.25))
     assert DecentralPlanner("cbba", None, ["a"]).listening_post("a", (0.0, 0.0)) is None
+
+
+def test_a_robot_trusts_the_claims_of_a_mate_it_heard_lately_unless_it_went_down() -> None:
+    """Claims agreed in a group are kept by its members; out of hearing, they are trusted."""
+    p = DecentralPlanner("cbba", "range=4", ["a", "b"])
+    near = {"a": (0.0, 0.0), "b": (1.0, 0.0)}
+    p.announce({"t": (0.5, 0.0)}, near, 0.0)
+    p.gossip(near, 0.0, ["a", "b"])
+    p.claims["a"]["t"] = p.claims["b"]["t"] = ("b", 0.0)  # as a plan of the group leaves them
+    apart = {"a": (0.0, 0.0), "b": (9.0, 0.0)}
+    p.gossip(apart, 10.0, ["a", "b"])
+    assert p.trusted_claim("a", "t", 10.0) == "b"  # "a" leaves "t" to "b"
+    assert p.trusted_claim("a", "t", 100.0) is None  # not heard of "b" for too long
+    p.robot_down("b", {"a": (0.0, 0.0), "b": (3.0, 0.0)}, 20.0)  # "a" is near when "b" fails
+    assert p.trusted_claim("a", "t", 20.0) is None
+    p.gossip(near, 30.0, ["a", "b"])
+    assert p.trusted_claim("a", "t", 30.0) is None  # in one group: re-planned together

@@ -119,6 +119,11 @@ class DecentralPlanner:
         self.pickups: dict[str, Point] = {}
         #: Per robot, per fleet-mate: when it last heard of it at work (directly or by gossip).
         self.heard: dict[str, dict[str, float]] = {r: {} for r in self.robot_ids}
+        #: Per robot, per task: the fleet-mate it last knew to have claimed it, and when.
+        self.claims: dict[str, dict[str, tuple[str, float]]] = {r: {} for r in self.robot_ids}
+        #: Per robot, per fleet-mate: when it learnt that the mate went down.
+        self.down: dict[str, dict[str, float]] = {r: {} for r in self.robot_ids}
+        self._groups: list[list[str]] = []
         self.stats = DecentralStats()
         self._round = 0
         self._network = Network(self.spec, self.robot_ids, np.zeros((len(self.robot_ids), 2)))
@@ -130,6 +135,8 @@ class DecentralPlanner:
             "news": {r: {t: list(v) for t, v in n.items()} for r, n in self.news.items()},
             "pickups": {t: list(p) for t, p in self.pickups.items()},
             "heard": {r: dict(h) for r, h in self.heard.items()},
+            "claims": {r: {t: list(c) for t, c in cl.items()} for r, cl in self.claims.items()},
+            "down": {r: dict(d) for r, d in self.down.items()},
             "round": self._round,
             "rng": self._network._rng.bit_generator.state,
             "stats": {
@@ -155,6 +162,15 @@ class DecentralPlanner:
         }
         self.pickups = {
             str(t): (float(p[0]), float(p[1])) for t, p in snap.get("pickups", {}).items()
+        }
+        claims = snap.get("claims", {})
+        self.claims = {
+            r: {str(t): (str(c[0]), float(c[1])) for t, c in claims.get(r, {}).items()}
+            for r in self.robot_ids
+        }
+        down = snap.get("down", {})
+        self.down = {
+            r: {str(k): float(v) for k, v in down.get(r, {}).items()} for r in self.robot_ids
         }
         heard = snap.get("heard", {})
         self.heard = {
@@ -207,7 +223,47 @@ class DecentralPlanner:
             seen.update(dict.fromkeys(group, now))
             for r in group:
                 self.heard[r] = {k: v for k, v in seen.items() if v > -math.inf}
+            claims: dict[str, tuple[str, float]] = {}
+            down: dict[str, float] = {}
+            for r in group:
+                for tid, c in self.claims[r].items():
+                    if tid not in claims or c[1] > claims[tid][1]:
+                        claims[tid] = c
+                for k, t in self.down[r].items():
+                    down[k] = max(down.get(k, -math.inf), t)
+            for r in group:
+                self.claims[r] = dict(claims)
+                self.down[r] = dict(down)
+        self._groups = groups
         return groups
+
+    def robot_down(self, robot_id: str, positions: Mapping[str, Point], now: float) -> None:
+        """``robot_id`` failed: the robots within range of it notice (its claims are void)."""
+        rng = self.spec.range_m
+        here = positions[robot_id]
+        for r in self.robot_ids:
+            if r != robot_id and (rng is None or math.dist(positions[r], here) <= rng + 1e-12):
+                self.down[r][robot_id] = now
+
+    def trusted_claim(self, robot_id: str, task_id: str, now: float) -> str | None:
+        """The fleet-mate out of ``robot_id``'s hearing that it trusts to do ``task_id``, if any.
+
+        A claim is trusted while its owner is not in the robot's group, was
+        heard of at work within :data:`ALIVE_S` seconds, and is not known to
+        have gone down since the claim.
+        """
+        c = self.claims[robot_id].get(task_id)
+        if c is None or c[0] == robot_id:
+            return None
+        owner, at = c
+        group = next((g for g in self._groups if robot_id in g), [robot_id])
+        if owner in group:
+            return None
+        if now - self.heard[robot_id].get(owner, -math.inf) > ALIVE_S:
+            return None
+        if self.down[robot_id].get(owner, -math.inf) >= at:
+            return None
+        return owner
 
     def listen(
         self,
@@ -291,7 +347,7 @@ class DecentralPlanner:
             model = RobotModel.of(ev, i)
             mask = np.zeros(frame.num_tasks, dtype=bool)
             for t, (_, is_open) in self.news[rid].items():
-                if is_open and t in col:
+                if is_open and t in col and self.trusted_claim(rid, t, now) is None:
                     mask[col[t]] = True
             model = _with_allowed(model, model.allowed & mask)
             agents.append(self._agent(model, n))
@@ -307,6 +363,19 @@ class DecentralPlanner:
             time_s=lambda r: now,
         )
         self._round += report.rounds
+        # what each group agreed on: its members now know who claimed which task
+        owner = {frame.task_ids[j]: ids[i] for i, r in enumerate(report.routes) for j in r}
+        for group in self._groups or [ids]:
+            members = set(group)
+            for r in group:
+                if r not in self.claims:
+                    continue
+                mine = self.claims[r]
+                for tid in [t for t, c in mine.items() if c[0] in members]:
+                    del mine[tid]  # re-planned by the group: its new claims below
+                for tid, who in owner.items():
+                    if who in members:
+                        mine[tid] = (who, now)
         self.stats.events += 1
         self.stats.rounds.append(report.rounds)
         self.stats.messages += report.messages

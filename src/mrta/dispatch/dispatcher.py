@@ -586,6 +586,10 @@ class Dispatcher:
         r.failed = True
         r.position, r.time = point, time
         r.post = None
+        if self._planner is not None:
+            self._planner.robot_down(
+                robot_id, {rid: x.position for rid, x in self._robots.items()}, time
+            )
         r.failures.append([time, None])
         for tid in r.route:
             if self._tasks[tid].status == "assigned":  # not one another robot took meanwhile

@@ -108,8 +108,9 @@ class RobotAllocator:
         if event == "reached_pickup" and task is not None:
             if task in self.route:
                 self.route.remove(task)
-            if task in self.taken or self.carrying is not None:
-                # another robot took it out of this one's hearing: a wasted trip
+            if task in self.taken or self.carrying is not None or self._won_by_other(task):
+                # another robot took it out of this one's hearing, or is about to (the
+                # running allocation gives it to that robot): a wasted trip, not a second pick
                 self.duplicate_trips.append(task)
                 self._force = True
                 return
@@ -202,6 +203,14 @@ class RobotAllocator:
         if any(k != self._key for k in recent):
             return False
         return self._agent is None or self._agent.converged
+
+    def _won_by_other(self, task: str) -> bool:
+        """True if the running CBBA table names another robot the winner of ``task``."""
+        agent = self._agent
+        if agent is None or task not in self._open:
+            return False
+        z = agent.z[self._open.index(task)]
+        return z is not None and z != self.me
 
     def ceded(self) -> set[str]:
         """Tasks of the published route that the running CBBA table gives to another robot.
