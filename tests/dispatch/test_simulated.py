@@ -94,3 +94,18 @@ def test_a_robot_that_cannot_get_through_is_reported_stuck() -> None:
     assert d.task("t0").pickup == pytest.approx(fleet.positions()["b"], abs=0.05)
     assert d.plan.route("a") == ("t0",)
     assert fleet.report()["collisions"] == 0
+
+
+@pytest.mark.slow
+def test_an_idle_decentral_robot_drives_to_its_listening_post_and_stops_there() -> None:
+    """Under cbba an idle robot with nothing to do drives to its post; arrived, it stands."""
+    space = _open_floor()
+    d = Dispatcher([Robot("a", (0.5, 1.0), speed=0.5)], policy="cbba", costs=space)
+    fleet = SimulatedFleet(d, space)
+    d.release_many([Task("t0", (1.0, 0.5), (0.5, 1.5)), Task("t1", (3.0, 1.5), (0.5, 0.5))], 0.0)
+    events = _run(fleet)
+    fleet.close()
+    assert [e["type"] for e in events] == ["pickup", "dropoff", "pickup", "dropoff"]
+    # the box of the pickups heard of is (1, 0.5) - (3, 1.5): its centre is the post
+    assert math.dist(fleet.positions()["a"], (2.0, 1.0)) <= 0.3
+    assert d.next_stop("a") is None and d.status("a") == "idle"
