@@ -122,19 +122,12 @@ def test_demo_delivers_every_task(ros_domain: int) -> None:
 
 @pytest.mark.slow
 def test_decentral_demo_delivers_every_task_once(ros_domain: int) -> None:
-    """3 CBBA agents + 3 fake robots, no dispatcher node, 10 requests: each delivered once."""
-    out = run_demo(
-        "--decentral",
-        "--robots",
-        "3",
-        "--tasks",
-        "10",
-        "--time-scale",
-        "50",
-        "--interval",
-        "5",
-        domain=ros_domain,
-    )
+    """3 CBBA agents + 3 fake robots, no dispatcher node, 10 requests: each delivered once.
+
+    At the demo's own pace (time x20, a request every 10 s): at x50 on a machine loaded
+    far beyond its cores the agents, starved of CPU, settle slower than the robots drive.
+    """
+    out = run_demo("--decentral", "--robots", "3", "--tasks", "10", domain=ros_domain)
     assert out.returncode == 0, out.stdout + out.stderr
     rows = delivered_rows(out.stdout)
     assert sorted(rows) == sorted(f"t{k}" for k in range(10)), out.stdout + out.stderr

@@ -52,7 +52,7 @@ class HybridAgent(CBBAAgent):
         Rounds to wait for the answer to an offer before trying again.
     exchange_rounds
         No new offer after this many rounds from the agent's first (``None``:
-        ``2 * N_tasks``, at least 20): the exchanges only polish an allocation
+        ``N_tasks + 5``, at least 20): the exchanges only polish an allocation
         that CBBA has settled, and a chain of them on a lossy multi-hop graph
         would otherwise keep the network busy for long.
     patience
@@ -77,7 +77,7 @@ class HybridAgent(CBBAAgent):
         self.seed = seed
         self.colony_iterations = colony_iterations
         self.exchange_timeout = exchange_timeout
-        self.exchange_rounds = max(20, 3 * m // 2) if exchange_rounds is None else exchange_rounds
+        self.exchange_rounds = max(20, m + 5) if exchange_rounds is None else exchange_rounds
         self._first_round: int | None = None
         #: Version of each task's record: 0 from CBBA, else ``count * n + writer``.
         self.ver: list[int] = [0] * m

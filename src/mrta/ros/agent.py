@@ -36,6 +36,12 @@ from mrta.objectives import CostEvaluator
 
 Point = tuple[float, float]
 
+#: Rounds (ticks of this agent) within which a peer counts as heard lately: its open tasks
+#: must match before this agent settles. Long enough that a peer starved of CPU for a few
+#: seconds is not taken for one out of range (the agent would then settle alone and claim
+#: the peer's work); a robot that really hears no one plans alone after it.
+PEER_WINDOW = 40
+
 
 class RobotAllocator:
     """The state of one robot's agent; every input is a message, every output too.
@@ -199,7 +205,7 @@ class RobotAllocator:
         (An agent ignores the CBBA tables of robots that know other open tasks,
         so without the second condition it could settle alone and claim their work.)
         """
-        recent = [k for k, r in self._peer_keys.values() if self.round - r <= 10]
+        recent = [k for k, r in self._peer_keys.values() if self.round - r <= PEER_WINDOW]
         if any(k != self._key for k in recent):
             return False
         return self._agent is None or self._agent.converged
