@@ -264,7 +264,8 @@ class Auction:
         from mrta.agents.auction import AuctionAgent
 
         return run_decentral(
-            lambda model, n, p: AuctionAgent(model, n, reorder=params.reorder, patience=p),
+            # delay + 2: the least Quiescence allows; parts that closed epochs apart merge
+            lambda model, n, p: AuctionAgent(model, n, reorder=params.reorder, patience=p - 1),
             costs,
             evaluator,
             budget,
