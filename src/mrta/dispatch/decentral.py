@@ -117,6 +117,8 @@ class DecentralPlanner:
         self.news: dict[str, dict[str, tuple[float, bool]]] = {r: {} for r in self.robot_ids}
         #: Pickup of each task as its station announced it (part of the news a robot holds).
         self.pickups: dict[str, Point] = {}
+        #: Drop-off of each task, as announced with it.
+        self.dropoffs: dict[str, Point] = {}
         #: Per robot, per fleet-mate: when it last heard of it at work (directly or by gossip).
         self.heard: dict[str, dict[str, float]] = {r: {} for r in self.robot_ids}
         #: Per robot, per task: the fleet-mate it last knew to have claimed it, and when.
@@ -134,6 +136,7 @@ class DecentralPlanner:
         return {
             "news": {r: {t: list(v) for t, v in n.items()} for r, n in self.news.items()},
             "pickups": {t: list(p) for t, p in self.pickups.items()},
+            "dropoffs": {t: list(p) for t, p in self.dropoffs.items()},
             "heard": {r: dict(h) for r, h in self.heard.items()},
             "claims": {r: {t: list(c) for t, c in cl.items()} for r, cl in self.claims.items()},
             "down": {r: dict(d) for r, d in self.down.items()},
@@ -162,6 +165,9 @@ class DecentralPlanner:
         }
         self.pickups = {
             str(t): (float(p[0]), float(p[1])) for t, p in snap.get("pickups", {}).items()
+        }
+        self.dropoffs = {
+            str(t): (float(p[0]), float(p[1])) for t, p in snap.get("dropoffs", {}).items()
         }
         claims = snap.get("claims", {})
         self.claims = {
@@ -192,12 +198,19 @@ class DecentralPlanner:
             self.news[robot_id][task_id] = (time, is_open)
 
     def announce(
-        self, waiting: Mapping[str, Point], positions: Mapping[str, Point], now: float
+        self,
+        waiting: Mapping[str, Point],
+        positions: Mapping[str, Point],
+        now: float,
+        dropoffs: Mapping[str, Point] | None = None,
     ) -> None:
-        """Stations of waiting tasks (id -> pickup) tell the robots within range."""
+        """Stations of waiting tasks (id -> pickup; and drop-off) tell the robots within range."""
         rng = self.spec.range_m
         for tid, pickup in waiting.items():
             self.pickups[tid] = (float(pickup[0]), float(pickup[1]))
+            if dropoffs is not None and tid in dropoffs:
+                d = dropoffs[tid]
+                self.dropoffs[tid] = (float(d[0]), float(d[1]))
             for rid in self.robot_ids:
                 if rng is None or math.dist(positions[rid], pickup) <= rng + 1e-12:
                     self._tell(rid, tid, now, True)
@@ -271,10 +284,11 @@ class DecentralPlanner:
         positions: Mapping[str, Point],
         now: float,
         working: Sequence[str],
+        dropoffs: Mapping[str, Point] | None = None,
     ) -> bool:
         """Announcements and gossip as robots move; True if a robot's view of open work changed."""
         before = {r: self._open_set(r) for r in working}
-        self.announce(waiting, positions, now)
+        self.announce(waiting, positions, now, dropoffs)
         self.gossip(positions, now, working)
         return any(self._open_set(r) != before[r] for r in working)
 
@@ -285,7 +299,7 @@ class DecentralPlanner:
         """Where idle ``robot_id`` goes to hear of work; ``None``: stay where it is.
 
         The robot's own choice from what it knows: the box around the
-        pickups it has heard of (the floor, as far as it knows) is cut into
+        pickups and drop-offs it has heard of (the floor, as far as it knows) is cut into
         as many strips across its long side as it knows robots at work
         (itself, and those heard of in the last :data:`ALIVE_S` seconds),
         and the ``k``-th of them listens at the centre of strip ``k``. Idle
@@ -295,7 +309,9 @@ class DecentralPlanner:
         while. ``None`` if the robot knows of no pickup yet, or stands within
         a metre of its post already.
         """
-        seen = [self.pickups[t] for t in self.news[robot_id] if t in self.pickups]
+        known = self.news[robot_id]
+        seen = [self.pickups[t] for t in known if t in self.pickups]
+        seen += [self.dropoffs[t] for t in known if t in self.dropoffs]
         if not seen:
             return None
         xs = [p[0] for p in seen]

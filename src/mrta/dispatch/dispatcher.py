@@ -554,7 +554,12 @@ class Dispatcher:
             }
             positions = {rid: x.position for rid, x in self._robots.items()}
             working = [x.spec.id for x in self._working()]
-            if self._planner.listen(live, positions, self._now, working):
+            drops = {
+                rec.task.id: rec.current.dropoff
+                for rec in self._tasks.values()
+                if rec.status in ("open", "assigned")
+            }
+            if self._planner.listen(live, positions, self._now, working, drops):
                 return self._after_change(t0, release_event=True)
         return self._after_change(t0, event_only=True)
 
@@ -1008,7 +1013,12 @@ class Dispatcher:
         working = self._working()
         positions = {rid: r.position for rid, r in self._robots.items()}
         live = [rec for rec in self._tasks.values() if rec.status in ("open", "assigned")]
-        planner.announce({rec.task.id: rec.current.pickup for rec in live}, positions, self._now)
+        planner.announce(
+            {rec.task.id: rec.current.pickup for rec in live},
+            positions,
+            self._now,
+            {rec.task.id: rec.current.dropoff for rec in live},
+        )
         planner.gossip(positions, self._now, [r.spec.id for r in working])
         planned = [t for r in working for t in r.route if self._tasks[t].status == "assigned"]
         planned = list(dict.fromkeys(planned))
