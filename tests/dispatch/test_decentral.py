@@ -97,17 +97,22 @@ def test_an_idle_robot_drives_to_its_listening_post_and_hears_a_far_task() -> No
     """Idle with nothing known, a robot drives to its listening post, and hears from there."""
     robots = [Robot("a", (0, 0), speed=1.0)]
     d = Dispatcher(robots, policy="cbba", comm="range=3")
-    d.release_many([Task("t0", (0.0, 1.0), (0.0, -6.0)), Task("t1", (0.0, -1.0), (0.0, -7.0))], 0.0)
+    d.release_many(
+        [
+            Task("t0", (0.0, 1.0), (0.0, -6.0)),
+            Task("t1", (0.0, -6.5), (6.0, -6.5)),  # heard on the way down
+            Task("far", (3.2, -1.0), (3.2, -1.5)),  # more than 3 m from the whole route
+        ],
+        0.0,
+    )
     fleet = KinematicFleet(d)
-    for t in range(1, 13):
-        fleet.advance_to(float(t))
-    d.release(Task("far", (0.0, 2.5), (0.0, 3.0)), 12.0)  # "a" is 4.5 m away, driving off
-    for t in range(13, 21):
+    for t in range(1, 16):
         fleet.advance_to(float(t))
     assert d.metrics()["num_delivered"] == 2 and d.status("a") == "idle"
-    stop = d.next_stop("a")  # the box of the pickups heard of: (0, -1) to (0, 1)
-    assert stop is not None and (stop.kind, stop.task, stop.point) == ("listen", "", (0.0, 0.0))
-    for t in range(21, 45):
+    stop = d.next_stop("a")  # the box of the stops heard of: (0, -6.5) to (6, 1)
+    assert stop is not None and (stop.kind, stop.task) == ("listen", "")
+    assert stop.point == pytest.approx((3.0, -2.75))
+    for t in range(16, 40):
         fleet.advance_to(float(t))
     assert d.metrics()["num_delivered"] == 3
 
