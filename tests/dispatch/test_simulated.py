@@ -106,6 +106,6 @@ def test_an_idle_decentral_robot_drives_to_its_listening_post_and_stops_there() 
     events = _run(fleet)
     fleet.close()
     assert [e["type"] for e in events] == ["pickup", "dropoff", "pickup", "dropoff"]
-    # the box of the pickups heard of is (1, 0.5) - (3, 1.5): its centre is the post
-    assert math.dist(fleet.positions()["a"], (2.0, 1.0)) <= 0.3
+    # the box of the stops heard of is (0.5, 0.5) - (3, 1.5): its centre is the post
+    assert math.dist(fleet.positions()["a"], (1.75, 1.0)) <= 0.3
     assert d.next_stop("a") is None and d.status("a") == "idle"
