@@ -91,3 +91,62 @@ def test_policies_and_bad_comm() -> None:
         Dispatcher(robots, policy="cbba", comm="loss=3")
     with pytest.raises(ValueError, match="not a decentralised policy"):
         DecentralPlanner("replan", None, ["a"])
+
+
+def test_an_idle_robot_drives_to_its_listening_post_and_hears_a_far_task() -> None:
+    """Idle with nothing known, a robot drives to its listening post, and hears from there."""
+    robots = [Robot("a", (0, 0), speed=1.0)]
+    d = Dispatcher(robots, policy="cbba", comm="range=3")
+    d.release_many(
+        [
+            Task("t0", (0.0, 1.0), (0.0, -6.0)),
+            Task("t1", (0.0, -6.5), (6.0, -6.5)),  # heard on the way down
+            Task("far", (3.2, -1.0), (3.2, -1.5)),  # more than 3 m from the whole route
+        ],
+        0.0,
+    )
+    fleet = KinematicFleet(d)
+    for t in range(1, 16):
+        fleet.advance_to(float(t))
+    assert d.metrics()["num_delivered"] == 2 and d.status("a") == "idle"
+    stop = d.next_stop("a")  # the box of the stops heard of: (0, -6.5) to (6, 1)
+    assert stop is not None and (stop.kind, stop.task) == ("listen", "")
+    assert stop.point == pytest.approx((3.0, -2.75))
+    for t in range(16, 40):
+        fleet.advance_to(float(t))
+    assert d.metrics()["num_delivered"] == 3
+
+
+def test_the_listening_post_is_the_centre_of_the_robots_strip() -> None:
+    """Robot k of those at work listens at the centre of strip k of the pickups' box."""
+    p = DecentralPlanner("cbba", "range=50", ["a", "b", "c"])
+    pos = {"a": (0.0, 0.0), "b": (0.0, 0.0), "c": (0.0, 0.0)}
+    p.announce({"t0": (0.0, 0.0), "t1": (10.0, 15.0)}, pos, 0.0)
+    p.gossip(pos, 0.0, ["a", "b", "c"])
+    assert p.listening_post("a", (0.0, 0.0), 0.0) == pytest.approx((5.0, 2.5))
+    assert p.listening_post("b", (0.0, 0.0), 0.0) == pytest.approx((5.0, 7.5))
+    assert p.listening_post("c", (5.0, 12.0), 0.0) is None  # within a metre already
+    # "b" fails: once the others have not heard of it for ALIVE_S, they share its strip
+    p.gossip(pos, 30.0, ["a", "c"])
+    assert p.listening_post("c", (0.0, 0.0), 30.0) == pytest.approx((5.0, 12.5))
+    p.gossip(pos, 61.0, ["a", "c"])
+    assert p.listening_post("a", (0.0, 0.0), 61.0) == pytest.approx((5.0, 3.75))
+    assert p.listening_post("c", (0.0, 0.0), 61.0) == pytest.approx((5.0, 11.25))
+    assert DecentralPlanner("cbba", None, ["a"]).listening_post("a", (0.0, 0.0)) is None
+
+
+def test_a_robot_trusts_the_claims_of_a_mate_it_heard_lately_unless_it_went_down() -> None:
+    """Claims agreed in a group are kept by its members; out of hearing, they are trusted."""
+    p = DecentralPlanner("cbba", "range=4", ["a", "b"])
+    near = {"a": (0.0, 0.0), "b": (1.0, 0.0)}
+    p.announce({"t": (0.5, 0.0)}, near, 0.0)
+    p.gossip(near, 0.0, ["a", "b"])
+    p.claims["a"]["t"] = p.claims["b"]["t"] = ("b", 0.0)  # as a plan of the group leaves them
+    apart = {"a": (0.0, 0.0), "b": (9.0, 0.0)}
+    p.gossip(apart, 10.0, ["a", "b"])
+    assert p.trusted_claim("a", "t", 10.0) == "b"  # "a" leaves "t" to "b"
+    assert p.trusted_claim("a", "t", 100.0) is None  # not heard of "b" for too long
+    p.robot_down("b", {"a": (0.0, 0.0), "b": (3.0, 0.0)}, 20.0)  # "a" is near when "b" fails
+    assert p.trusted_claim("a", "t", 20.0) is None
+    p.gossip(near, 30.0, ["a", "b"])
+    assert p.trusted_claim("a", "t", 30.0) is None  # in one group: re-planned together

@@ -36,6 +36,12 @@ from mrta.objectives import CostEvaluator
 
 Point = tuple[float, float]
 
+#: Rounds (ticks of this agent) within which a peer counts as heard lately: its open tasks
+#: must match before this agent settles. Long enough that a peer starved of CPU for a few
+#: seconds is not taken for one out of range (the agent would then settle alone and claim
+#: the peer's work); a robot that really hears no one plans alone after it.
+PEER_WINDOW = 40
+
 
 class RobotAllocator:
     """The state of one robot's agent; every input is a message, every output too.
@@ -108,8 +114,9 @@ class RobotAllocator:
         if event == "reached_pickup" and task is not None:
             if task in self.route:
                 self.route.remove(task)
-            if task in self.taken or self.carrying is not None:
-                # another robot took it out of this one's hearing: a wasted trip
+            if task in self.taken or self.carrying is not None or self._won_by_other(task):
+                # another robot took it out of this one's hearing, or is about to (the
+                # running allocation gives it to that robot): a wasted trip, not a second pick
                 self.duplicate_trips.append(task)
                 self._force = True
                 return
@@ -198,14 +205,48 @@ class RobotAllocator:
         (An agent ignores the CBBA tables of robots that know other open tasks,
         so without the second condition it could settle alone and claim their work.)
         """
-        recent = [k for k, r in self._peer_keys.values() if self.round - r <= 10]
+        recent = [k for k, r in self._peer_keys.values() if self.round - r <= PEER_WINDOW]
         if any(k != self._key for k in recent):
             return False
         return self._agent is None or self._agent.converged
 
+    def _won_by_other(self, task: str) -> bool:
+        """True if the running CBBA table names another robot the winner of ``task``."""
+        agent = self._agent
+        if agent is None or task not in self._open:
+            return False
+        z = agent.z[self._open.index(task)]
+        return z is not None and z != self.me
+
+    def ceded(self) -> set[str]:
+        """Tasks of the published route that the running CBBA table gives to another robot.
+
+        While the agents re-allocate after a change, a robot must not keep
+        driving to a task that its table already names another winner of:
+        that winner may publish it as soon as it has settled, and two robots
+        would head for one pickup.
+        """
+        agent = self._agent
+        if agent is None or not self._published:
+            return set()
+        col = {t: j for j, t in enumerate(self._open)}
+        return {
+            t
+            for t in self._published
+            if t in col and agent.z[col[t]] is not None and agent.z[col[t]] != self.me
+        }
+
     def new_route(self) -> list[str] | None:
-        """The route to publish: a settled new one, or at once the old one less taken tasks."""
+        """The route to publish: a settled new one, or at once the old one less taken tasks.
+
+        Tasks that the running allocation gives to another robot (:meth:`ceded`)
+        leave the published route at once too.
+        """
         stale = self._published is not None and any(t in self.taken for t in self._published)
+        ceded = self.ceded()
+        if ceded and not self.converged:
+            self.route = [t for t in (self._published or []) if t not in ceded]
+            stale = True
         if stale or self._force:
             self.route = [t for t in self.route if t not in self.taken]
         elif not self.converged or self._published == self.route:
