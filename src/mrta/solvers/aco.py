@@ -84,12 +84,12 @@ def _deposit(
     """
     N = tour.shape[0]
     r = 0
-    prev = -1
+    prev = np.int64(-1)
     for p in range(N):
         x = tour[p]
         if x >= m:
             r = x - m
-            prev = -1
+            prev = np.int64(-1)
             continue
         tau_assign[x, r] += amount
         if prev >= 0:

@@ -255,7 +255,7 @@ def _robot_classes(data: StopData) -> np.ndarray:
 # -- random numbers (explicit state) -----------------------------------------
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _next(state: np.ndarray) -> np.uint64:
     x = state[0]
     x ^= x << np.uint64(13)
@@ -265,13 +265,13 @@ def _next(state: np.ndarray) -> np.uint64:
     return np.uint64(x)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _rand(state: np.ndarray) -> float:
     """Uniform in [0, 1)."""
     return float(_next(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _randint(state: np.ndarray, k: int) -> int:
     """Uniform in 0 .. k-1."""
     return int(_rand(state) * k)
@@ -286,7 +286,7 @@ def rng_state(seed: int) -> np.ndarray:
 # -- segments ------------------------------------------------------------------
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _join(a: np.ndarray, b: np.ndarray, t: float, c: float, out: np.ndarray) -> None:
     """``out = a + b`` with travel time ``t`` and distance ``c`` between them."""
     x = a[0] - a[1] + t
@@ -316,7 +316,7 @@ def _join(a: np.ndarray, b: np.ndarray, t: float, c: float, out: np.ndarray) -> 
     out[6] = peak
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _single(
     node: int, e: np.ndarray, lt: np.ndarray, s: np.ndarray, q: np.ndarray, out: np.ndarray
 ) -> None:
@@ -626,15 +626,15 @@ def _recreate(
     left = nbank
     while left > 0:
         _visible_routes(nlen, rclass, max_routes, ok)
-        best_b = -1
+        best_b = np.int64(-1)
         best_val = -np.inf
         best_c1 = np.inf
-        best_r = -1
+        best_r = np.int64(-1)
         for b in range(nbank):
             if not alive[b]:
                 continue
             c1 = np.inf
-            r1 = -1
+            r1 = np.int64(-1)
             # the k cheapest visible routes
             c2 = np.inf
             c3 = np.inf
@@ -822,7 +822,7 @@ def _ruin(
                     break
                 cnt += 1
     else:  # a whole route (the smaller ones more likely), topped up with related requests
-        best_r = -1
+        best_r = np.int64(-1)
         best_score = np.inf
         for r in range(n):
             if nlen[r] > 0:
@@ -960,9 +960,9 @@ def _relocate_pass(
         _update_route(r0, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
         _visible_routes(nlen, rclass, max_routes, ok)
         bound = gain - 1e-9
-        best_r = -1
-        bi = -1
-        bj = -1
+        best_r = np.int64(-1)
+        bi = np.int64(-1)
+        bj = np.int64(-1)
         for r in range(n):
             if not ok[r] or not allowed[r, p]:
                 continue

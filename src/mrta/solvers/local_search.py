@@ -206,7 +206,7 @@ def _smallest_rows(M: np.ndarray, k: int, diag: int) -> tuple[np.ndarray, np.nda
     if k == 0:
         return out, val
     for r in range(rows):
-        num = 0
+        num = np.int64(0)
         vr = val[r]
         ir = out[r]
         for c in range(cols):
@@ -250,18 +250,29 @@ def _smallest_tiled(M: np.ndarray, k: int, mode: int) -> tuple[np.ndarray, np.nd
     return out, val
 
 
+def _frozen(M: np.ndarray) -> np.ndarray:
+    """A read-only C-contiguous view of ``M`` (a copy only if ``M`` is not contiguous).
+
+    The kernels get every matrix read-only, so numba compiles them once (a
+    writable and a read-only array are two signatures).
+    """
+    out = np.ascontiguousarray(M).view()
+    out.setflags(write=False)
+    return out
+
+
 def smallest_k(M: np.ndarray, k: int) -> np.ndarray:
     """Column indices of the ``k`` smallest entries of each row, cheapest first.
 
     The diagonal (column ``r`` of row ``r``) is skipped; ties keep the lower
     column first.
     """
-    return _smallest_rows(np.ascontiguousarray(M), int(k), 0)[0]
+    return _smallest_rows(_frozen(M), int(k), 0)[0]
 
 
 def near_lists(T: np.ndarray, k: int) -> np.ndarray:
     """For each task, the ``k`` nearest tasks by ``min(T[j, k], T[k, j])`` (no copy of ``T``)."""
-    return _smallest_tiled(np.ascontiguousarray(T), int(k), 2)[0]
+    return _smallest_tiled(_frozen(T), int(k), 2)[0]
 
 
 @numba.njit(cache=True)
@@ -292,11 +303,12 @@ def candidate_lists(C: Arcs, m: int, k: int) -> tuple[np.ndarray, np.ndarray]:
     if kk == 0:
         return out, inn
     if isinstance(C, np.ndarray):
-        into = np.ascontiguousarray(C[:, :m])
+        into = _frozen(C[:, :m])
         out[:] = _smallest_rows(into, kk, 0)[0]
-        inn[:m] = _smallest_rows(np.ascontiguousarray(into.T), kk, 0)[0]
+        inn[:m] = _smallest_rows(_frozen(into.T), kk, 0)[0]
         return out, inn
     T, S, _, _ = C
+    T, S = _frozen(T), _frozen(S)
     out[:m] = _smallest_rows(T, kk, 0)[0]
     out[m:] = _smallest_rows(S, kk, m)[0]
     # into task v: the kk cheapest tasks (tiled transposed pass), then the depots merged in
@@ -796,10 +808,10 @@ def local_search(
         inq[u] = False
         best = -EPS
         btype = 0
-        b1 = 0
-        b2 = 0
-        b3 = 0
-        brev = False
+        b1 = np.int64(0)
+        b2 = np.int64(0)
+        b3 = np.int64(0)
+        brev = np.bool_(False)
         pu = pos[u]
         su = tour[pu + 1] if pu + 1 < N else tour[0]
         if u < m:
