@@ -238,6 +238,8 @@ def solve(
     else:
         out = impl.solve(costs, prm, seed, budget, evaluator, start)
     runtime = time.perf_counter() - t0
+    if out.note:
+        note = out.note if note is None else f"{note}; {out.note}"
     if out.stops is not None:
         plan = Plan.from_stop_indices(problem, out.stops)
     else:

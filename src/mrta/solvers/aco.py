@@ -55,7 +55,7 @@ import numpy as np
 from mrta.costs import CostMatrices
 from mrta.errors import NoSolutionError
 from mrta.objectives import CostEvaluator
-from mrta.solvers import engine
+from mrta.solvers import engine, warm
 from mrta.solvers import local_search as ls
 from mrta.solvers.aco_ants import FOCUS_ABOVE_TASKS, FOCUS_STEPS, ACOParams, construct, slot
 from mrta.solvers.aco_timed import TimedColony
@@ -84,12 +84,12 @@ def _deposit(
     """
     N = tour.shape[0]
     r = 0
-    prev = np.int64(-1)
+    prev = int(-1)
     for p in range(N):
         x = tour[p]
         if x >= m:
             r = x - m
-            prev = np.int64(-1)
+            prev = int(-1)
             continue
         tau_assign[x, r] += amount
         if prev >= 0:
@@ -138,6 +138,19 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
+def warm_up_local_search() -> None:
+    """Compile (or load) the local search's kernels first: one compiling child's share.
+
+    :mod:`mrta.solvers.warm` runs this in a second process beside
+    :func:`warm_up` on a cold cache, so that two cores compile the colony.
+    """
+    costs, params = _tiny()
+    colony = _Colony(costs, params, 0, Budget(None))
+    colony.state.set_routes([[0, 1, 2], [3, 4, 5, 6]])
+    colony.state.push(np.arange(colony.N))
+    colony._search()
+
+
 _timed_warmed_up = False
 
 
@@ -169,9 +182,6 @@ class ACO:
     #: Solves the full model (loads, windows, ends) on the route-search engine.
     full_model: ClassVar[bool] = True
 
-    def __init__(self) -> None:
-        warm_up()
-
     def solve(
         self,
         costs: CostMatrices,
@@ -189,16 +199,23 @@ class ACO:
         ``initial`` (task indices per robot) seeds the best plan.
         """
         evaluator = default_evaluator(costs, evaluator)
+        # the kernels are loaded (or compiled beside the solve) within the budget: on a
+        # cold cache whose compilation outlasts the limit, a plan built without them
         if engine.uses_engine(evaluator):
-            engine.warm_up()
+            engine.check_full_objective(self.name, evaluator)
+            if not warm.prepare("engine", budget):
+                return warm.fallback_full_output(self.name, evaluator)
             stops = engine.usable_stops(initial, evaluator)
             return engine.solve_full(
                 self.name, evaluator, seed, budget, params=engine.EngineParams(colony=True),
                 max_iterations=params.iterations * params.ants, initial=stops,
             )  # fmt: skip
         if evaluator.is_distance:
+            if not warm.prepare("distance", budget):
+                return warm.fallback_tasks_output(self.name, evaluator)
             return _Colony(costs, params, seed, budget, usable_initial(initial, evaluator)).run()
-        warm_up_timed()
+        if not warm.prepare("timed", budget):
+            return warm.fallback_tasks_output(self.name, evaluator)
         return TimedColony(costs, params, seed, budget, evaluator, initial).run()
 
 

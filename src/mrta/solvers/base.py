@@ -125,6 +125,9 @@ class SolverOutput:
         ``m + j``: its drop-off, as in :attr:`mrta.costs.CostMatrices.D`), from
         solvers of the full model; ``None``: each task's drop-off right after
         its pickup, in the order of ``routes``.
+    note
+        What the user should know about how the plan was found (e.g. the
+        time limit ran out while the kernels compiled), or ``None``.
     """
 
     routes: list[list[int]]
@@ -135,6 +138,7 @@ class SolverOutput:
     lower_bound: float | None = None
     decentral: dict[str, Any] | None = None
     stops: list[list[int]] | None = None
+    note: str | None = None
 
 
 class Solver(Protocol):

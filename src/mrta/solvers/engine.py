@@ -626,15 +626,15 @@ def _recreate(
     left = nbank
     while left > 0:
         _visible_routes(nlen, rclass, max_routes, ok)
-        best_b = np.int64(-1)
+        best_b = int(-1)
         best_val = -np.inf
         best_c1 = np.inf
-        best_r = np.int64(-1)
+        best_r = int(-1)
         for b in range(nbank):
             if not alive[b]:
                 continue
             c1 = np.inf
-            r1 = np.int64(-1)
+            r1 = int(-1)
             # the k cheapest visible routes
             c2 = np.inf
             c3 = np.inf
@@ -822,7 +822,7 @@ def _ruin(
                     break
                 cnt += 1
     else:  # a whole route (the smaller ones more likely), topped up with related requests
-        best_r = np.int64(-1)
+        best_r = int(-1)
         best_score = np.inf
         for r in range(n):
             if nlen[r] > 0:
@@ -960,9 +960,9 @@ def _relocate_pass(
         _update_route(r0, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
         _visible_routes(nlen, rclass, max_routes, ok)
         bound = gain - 1e-9
-        best_r = np.int64(-1)
-        bi = np.int64(-1)
-        bj = np.int64(-1)
+        best_r = int(-1)
+        bi = int(-1)
+        bj = int(-1)
         for r in range(n):
             if not ok[r] or not allowed[r, p]:
                 continue
@@ -2294,13 +2294,9 @@ def greedy_full(evaluator: CostEvaluator) -> SolverOutput:
 _warmed_up = False
 
 
-def warm_up() -> float:
-    """Load (or compile) every kernel of the engine once per process; seconds taken."""
-    global _warmed_up
-    if _warmed_up:
-        return 0.0
-    t0 = time.perf_counter()
-    data = StopData.from_points(
+def _warm_up_data() -> StopData:
+    """A tiny problem (two robots, one with an end, windows and loads) that runs every kernel."""
+    return StopData.from_points(
         [[0.0, 0.0], [1.0, 1.0]],
         [[1.0, 0.0], [2.0, 0.0], [0.0, 2.0]],
         [[1.0, 1.0], [2.0, 1.0], [1.0, 2.0]],
@@ -2308,6 +2304,25 @@ def warm_up() -> float:
         capacity=[2.0, 2.0],
         pickup_window=[[0, 100], [0, 100], [0, 100]],
     )
+
+
+def warm_up_local_search() -> None:
+    """Compile (or load) the local search's kernels first: one compiling child's share.
+
+    :mod:`mrta.solvers.warm` runs this in a second process beside
+    :func:`warm_up` on a cold cache, so that two cores compile the engine.
+    """
+    eng = Engine(_warm_up_data(), 0)
+    eng.local_search(eng.state_from_routes([[0, 3, 1, 4], [2, 5]]))
+
+
+def warm_up() -> float:
+    """Load (or compile) every kernel of the engine once per process; seconds taken."""
+    global _warmed_up
+    if _warmed_up:
+        return 0.0
+    t0 = time.perf_counter()
+    data = _warm_up_data()
     for colony in (False, True):
         search(data, 10.0, 0, params=EngineParams(colony=colony, chunk=5), max_iterations=10)
     _warmed_up = True

@@ -206,7 +206,7 @@ def _smallest_rows(M: np.ndarray, k: int, diag: int) -> tuple[np.ndarray, np.nda
     if k == 0:
         return out, val
     for r in range(rows):
-        num = np.int64(0)
+        num = int(0)
         vr = val[r]
         ir = out[r]
         for c in range(cols):
@@ -808,10 +808,10 @@ def local_search(
         inq[u] = False
         best = -EPS
         btype = 0
-        b1 = np.int64(0)
-        b2 = np.int64(0)
-        b3 = np.int64(0)
-        brev = np.bool_(False)
+        b1 = int(0)
+        b2 = int(0)
+        b3 = int(0)
+        brev = bool(False)
         pu = pos[u]
         su = tour[pu + 1] if pu + 1 < N else tour[0]
         if u < m:

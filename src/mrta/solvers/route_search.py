@@ -513,14 +513,14 @@ def search(
                             break
                 if not ok:
                     continue
-                la = np.int64(0)
+                la = int(0)
                 for s in range(p):
                     bufa[la] = R[a, s]
                     la += 1
                 for s in range(q, kb):
                     bufa[la] = R[b, s]
                     la += 1
-                lb = np.int64(0)
+                lb = int(0)
                 for s in range(q):
                     bufb[lb] = R[b, s]
                     lb += 1
@@ -632,7 +632,7 @@ def search(
                     q = bufq[qi]
                     if q == p:
                         continue
-                    la = np.int64(0)
+                    la = int(0)
                     for s in range(ka):
                         if p <= s < p + length:
                             continue
@@ -656,7 +656,7 @@ def search(
                         best_kind, best_q, best_x = 4, q, length
             for ei in range(_reversal_ends(a, p, ka, u, near, where_r, where_p, bufq)):
                 e = bufq[ei]
-                la = np.int64(0)
+                la = int(0)
                 for s in range(p):
                     bufa[la] = R[a, s]
                     la += 1
@@ -698,14 +698,14 @@ def search(
             elif best_kind == 3:
                 b, q = best_b, best_q
                 kb = K[b]
-                la = np.int64(0)
+                la = int(0)
                 for s in range(p):
                     bufa[la] = R[a, s]
                     la += 1
                 for s in range(q, kb):
                     bufa[la] = R[b, s]
                     la += 1
-                lb = np.int64(0)
+                lb = int(0)
                 for s in range(q):
                     bufb[lb] = R[b, s]
                     lb += 1
@@ -721,7 +721,7 @@ def search(
                 touched_b = b
             elif best_kind == 4:
                 q, length = best_q, best_x
-                la = np.int64(0)
+                la = int(0)
                 for s in range(ka):
                     if p <= s < p + length:
                         continue
@@ -741,7 +741,7 @@ def search(
                 b, qb = best_b, best_q
                 length, rev = best_x // 2, best_x % 2
                 kb = K[b]
-                lb = np.int64(0)
+                lb = int(0)
                 for z in range(qb):
                     bufb[lb] = R[b, z]
                     lb += 1
@@ -751,7 +751,7 @@ def search(
                 for z in range(qb, kb):
                     bufb[lb] = R[b, z]
                     lb += 1
-                la = np.int64(0)
+                la = int(0)
                 for z in range(ka):
                     if p <= z < p + length:
                         continue
