@@ -409,6 +409,24 @@ def _generate_stream(args: argparse.Namespace, space: FreeSpace | None) -> int:
     return 0
 
 
+#: The kernel sets of ``mrta warm-up`` (``mrta.solvers.warm.KINDS``, kept here so that
+#: building the parser imports no numba).
+WARM_UP_KINDS = ("engine", "distance", "timed")
+
+
+def cmd_warm_up(args: argparse.Namespace) -> int:
+    """``mrta warm-up``: fill numba's cache with the solvers' kernels."""
+    from mrta.solvers import warm
+
+    def done(kind: str, seconds: float) -> None:
+        print(f"{kind:<9} ready in {seconds:6.1f} s", flush=True)
+
+    print(f"compiling or checking {', '.join(args.kinds)} (a cold cache takes a minute or so)")
+    t = warm.warm_up_all(args.kinds, on_kind=done)
+    print(f"all ready in {sum(t.values()):.1f} s")
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     """``mrta demo``: the paper's scenario with 10 tasks, solved and drawn."""
     from mrta.generate import paper_scenario
@@ -691,6 +709,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_map_options(p, "score on geodesic distances (the Euclidean score is printed beside)")
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser(
+        "warm-up",
+        help="compile the solvers' kernels into numba's disk cache (once per install)",
+        description="Compile the solvers' numba kernels into the on-disk cache, so that the "
+        "first `mrta solve` on this machine does not spend its time limit compiling. "
+        "Kernels already cached are only checked.",
+    )
+    p.add_argument(
+        "--kinds",
+        nargs="+",
+        choices=WARM_UP_KINDS,
+        default=list(WARM_UP_KINDS),
+        help="kernel sets: engine (full model, robots), distance (capacity-1 colony), "
+        "timed (time objectives); default all",
+    )
+    p.set_defaults(func=cmd_warm_up)
 
     # Further commands live beside their features; each adds its own subparser.
     from mrta.bench.cli import register as register_bench

@@ -253,6 +253,10 @@ def _robot_classes(data: StopData) -> np.ndarray:
 
 
 # -- random numbers (explicit state) -----------------------------------------
+# Compile time: an integer that reaches a kernel call starts as ``int(-1)``, not a bare
+# ``-1``, which numba types as a literal and compiles the callee for once more (a cold
+# start paid for two ``_best_insert`` and ``_update_route``); the tiny helpers are not
+# ``inline="always"``, which cost ~10 s of compiling and no measurable speed.
 
 
 @numba.njit(cache=True)
@@ -751,7 +755,7 @@ def _ruin(
     """Remove about ``k`` assigned requests by operator ``op``; returns the new bank size."""
     n = len(nlen)
     assigned = np.empty(m, np.int64)
-    na = 0
+    na = int(0)
     for p in range(m):
         if route_of[p] >= 0:
             assigned[na] = p
@@ -762,7 +766,7 @@ def _ruin(
         k = na
     chosen = np.zeros(m, np.bool_)
     picked = np.empty(m, np.int64)
-    npk = 0
+    npk = int(0)
     if op == 0:  # random
         for t in range(k):
             x = t + _randint(rng, na - t)
@@ -773,7 +777,7 @@ def _ruin(
         first = assigned[_randint(rng, na)]
         picked[0] = first
         chosen[first] = True
-        npk = 1
+        npk = int(1)
         while npk < k:
             ref = picked[_randint(rng, npk)]
             y = _rand(rng)

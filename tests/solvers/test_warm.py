@@ -1,0 +1,138 @@
+"""Tests of the kernels' warm-up on a cold cache: prepare, plans without kernels, signatures."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrta.cli import WARM_UP_KINDS, main
+from mrta.costs import euclidean_costs
+from mrta.errors import InputError
+from mrta.generate import paper_scenario
+from mrta.objectives import evaluator_for
+from mrta.result import solve
+from mrta.solvers import Budget, warm
+from mrta.solvers import engine as en
+
+LILIM = Path(__file__).parents[1] / "data" / "lilim"
+
+
+def test_cli_kinds_match_the_library() -> None:
+    """``mrta warm-up --kinds`` offers exactly the library's kernel sets."""
+    assert WARM_UP_KINDS == warm.KINDS
+
+
+def test_unknown_kind_is_an_input_error() -> None:
+    """A kernel set that does not exist is refused with its name."""
+    with pytest.raises(InputError, match="'gpu'"):
+        warm.is_ready("gpu")
+    with pytest.raises(SystemExit) as exc:
+        main(["warm-up", "--kinds", "gpu"])
+    assert exc.value.code == 2
+
+
+@pytest.mark.parametrize("kind", warm.KINDS)
+def test_without_a_limit_prepare_loads_in_process_and_marks_the_cache(kind: str) -> None:
+    """No time limit: the kernels load (or compile) here; then they count as cached."""
+    assert warm.prepare(kind, Budget(None))
+    assert warm.is_ready(kind)
+
+
+def test_no_manifest_means_not_ready(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A cache never filled by a warm-up (no manifest) is not ready: a solve would compile."""
+    monkeypatch.setattr(warm, "_state_dir", lambda: tmp_path)
+    assert not warm.is_ready("engine")
+
+
+def test_prepare_gives_up_in_time_while_children_compile(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A compile that outlasts the limit: prepare gives up in time, the child lives on."""
+    monkeypatch.setattr(warm, "_state_dir", lambda: tmp_path)
+    monkeypatch.setattr(warm, "_loaded", set())
+    slow = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+
+    from contextlib import contextmanager
+
+    @contextmanager
+    def children(kind: str) -> Iterator[list[subprocess.Popen[bytes]]]:
+        yield [slow]
+
+    monkeypatch.setattr(warm, "_children", children)
+    try:
+        budget = Budget(warm.LOAD_S + warm.MIN_SEARCH_S + 0.3)
+        assert not warm.prepare("engine", budget)
+        assert budget.elapsed() < budget.time_limit - warm.LOAD_S  # type: ignore[operator]
+        assert slow.poll() is None  # left running: it fills the cache for the next command
+    finally:
+        slow.kill()
+        slow.wait()
+
+
+def test_fallback_full_is_feasible_on_lilim() -> None:
+    """The construction without kernels serves every lc101 pair feasibly (windows, load, depot)."""
+    from mrta.lilim import read_lilim
+
+    prob = read_lilim(LILIM / "lc101.txt")
+    ev = evaluator_for(prob, euclidean_costs(prob, stops=True), "robots,distance")
+    stops, left = warm.fallback_full(en.stop_data(ev))
+    assert left == []
+    m = prob.num_tasks
+    assert sorted(x for r in stops for x in r) == list(range(2 * m))
+    eng = en.Engine(en.stop_data(ev), 0)
+    assert eng.is_feasible(eng.state_from_routes(stops))
+
+
+def test_aco_returns_the_fallback_when_the_kernels_are_not_ready(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """When prepare gives up, aco returns a feasible plan and says why it is a simple one."""
+    from mrta.lilim import read_lilim
+
+    monkeypatch.setattr(warm, "prepare", lambda kind, budget: False)
+    prob = read_lilim(LILIM / "lr101_5.txt")
+    res = solve(prob, "aco", seed=0, objective="robots,distance", time_limit=5.0)
+    assert res.evaluation.violations == ()
+    assert res.status == "time_limit"
+    assert res.note is not None and "compiled" in res.note
+    prob = paper_scenario(8, seed=1)
+    res = solve(prob, "aco", seed=0, time_limit=5.0)
+    assert sorted(t for r in res.plan.routes.values() for t in r) == sorted(
+        t.id for t in prob.tasks
+    )
+    assert res.status == "time_limit"
+
+
+def test_fallback_tasks_respects_skills_and_does_each_task_once() -> None:
+    """Nearest neighbour without kernels: every task once, only on robots allowed to do it."""
+    rng = np.random.default_rng(3)
+    n, m = 3, 12
+    S, T = rng.random((n, m)), rng.random((m, m))
+    allowed = rng.random((n, m)) < 0.6
+    allowed[0] = True  # every task has a robot
+    routes = warm.fallback_tasks(S, T, allowed)
+    assert sorted(j for r in routes for j in r) == list(range(m))
+    assert all(allowed[i, j] for i, r in enumerate(routes) for j in r)
+
+
+#: Kernels compiled for two signatures on purpose: a literal flag that numba prunes
+#: (``delta_relocate``'s ``reverse``) and helpers used on two dtypes.
+TWO_SIGNATURES = {
+    "mrta.solvers.local_search.delta_relocate",
+    "mrta.solvers.local_search._reverse",
+    "mrta.solvers.local_search._swap_blocks",
+}
+
+
+@pytest.mark.parametrize("kind", warm.KINDS)
+def test_each_kernel_is_compiled_once(kind: str) -> None:
+    """After a warm-up each kernel has one signature (each extra one costs cold compile time)."""
+    warm.warm_up(kind)
+    for name, disp in warm._kernels(warm.MODULES[kind]).items():
+        limit = 2 if name in TWO_SIGNATURES else 1
+        assert len(disp.signatures) <= limit, (name, disp.signatures)
