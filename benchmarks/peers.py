@@ -427,9 +427,10 @@ def _compare(args: argparse.Namespace) -> None:
     from mrta.generate import random_scenario
     from mrta.objectives import evaluator_for
     from mrta.result import solve
-    from mrta.solvers import get_solver
+    from mrta.solvers import get_solver, warm
 
-    get_solver("aco")  # compiled code loaded before any clock starts
+    get_solver("aco")
+    warm.warm_up_all(load=True)  # compiled code loaded before any clock starts
     modes = args.modes.split(",")
     head = f"{'seed':>4} {'solver':<44} {'value':>10} {'vs mrta':>8} {'wall s':>7}  load"
     print(

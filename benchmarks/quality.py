@@ -74,7 +74,7 @@ from mrta.generate import paper_scenario, random_scenario
 from mrta.objectives import CostEvaluator
 from mrta.problem import Problem
 from mrta.result import solve
-from mrta.solvers import get_solver
+from mrta.solvers import get_solver, warm
 
 CACHE = Path(__file__).with_name("quality_reference.json")
 #: Peers (``peers.py``) the table can add beside the registry's solvers.
@@ -215,6 +215,7 @@ def main() -> None:
     for _, name, _ in solvers:  # load compiled code before any clock starts
         if name not in PEERS:
             get_solver(name)
+    warm.warm_up("distance")
     w = max(9, *(len(label) for label, _, _ in solvers))
     header = (
         f"{'row':<5} {'solver':<{w}} {'budget':>7} {'runs':>4} {'mean gap':>9} {'max gap':>8} "

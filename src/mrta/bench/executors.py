@@ -111,6 +111,10 @@ def _warm_up(ctx: Context, name: str, objective: str) -> None:
     if (name, objective) in _WARM:
         return
     _WARM.add((name, objective))
+    if name == "aco":  # its kernel sets compiled (a cold cache) and loaded before the clocks
+        from mrta.solvers import warm
+
+        warm.warm_up_all(load=True)
     with contextlib.suppress(Exception):  # the timed solve records the solver's error
         problem, params = paper_scenario(3, 0), ctx.params.get(name)
         # under the sweep's time limit: parameters may make a solve stop by time alone

@@ -111,8 +111,14 @@ SolveFn = Callable[[LiLimData, float, int], list[list[int]]]
 
 
 def mrta_solver(name: str) -> SolveFn:
-    """An mrta solver as a benchmark entry: plan with ``robots,distance``, return node-id routes."""
+    """An mrta solver as a benchmark entry: plan with ``robots,distance``, return node-id routes.
+
+    The engine's kernels are compiled (on a cold cache) and loaded here, before any clock starts.
+    """
     from mrta.result import solve
+    from mrta.solvers import warm
+
+    warm.warm_up_all(["engine"], load=True)
 
     def run(data: LiLimData, time_limit: float, seed: int) -> list[list[int]]:
         problem = to_problem(data)

@@ -222,8 +222,11 @@ def _malloc_trim() -> Any:
 
 def warm_up() -> None:
     """Load every solver's compiled code, so that no request's time limit pays for it."""
+    from mrta.solvers import warm
+
     for name in SOLVERS:
         get_solver(name)
+    warm.warm_up_all(load=True)  # the kernel sets of aco (compiled first on a cold cache)
 
 
 class SolvePool:

@@ -193,13 +193,17 @@ def warm_up(kind: str) -> float:
 
 
 def warm_up_all(
-    kinds: Sequence[str] = KINDS, on_kind: Callable[[str, float], None] | None = None
+    kinds: Sequence[str] = KINDS,
+    on_kind: Callable[[str, float], None] | None = None,
+    *,
+    load: bool = False,
 ) -> dict[str, float]:
     """Fill numba's cache with every kernel set of ``kinds``; seconds per kind.
 
     Each kind is compiled in a fresh child process (so that its manifest
-    lists exactly its kernels), the cores shared as in :func:`prepare`.
-    ``on_kind(kind, seconds)`` is called as each one is done.
+    lists exactly its kernels), the cores shared as in :func:`prepare`;
+    with ``load`` this process then loads them too (a service before its
+    first request). ``on_kind(kind, seconds)`` is called as each one is done.
     """
     for kind in kinds:
         _check_kind(kind)
@@ -207,9 +211,17 @@ def warm_up_all(
     for kind in kinds:
         t0 = time.perf_counter()
         if not is_ready(kind):
+            lock = _state_dir() / f"{kind}.lock"
             with _children(kind) as procs:
-                for p in procs:
-                    p.wait()
+                if procs:
+                    procs[0].wait()
+                for p in procs[1:]:
+                    if p.poll() is None:
+                        p.terminate()
+            while _lock_held(lock):  # children of another command
+                time.sleep(POLL_S)
+        if load or not is_ready(kind):
+            warm_up(kind)
         out[kind] = time.perf_counter() - t0
         if on_kind is not None:
             on_kind(kind, out[kind])
