@@ -136,3 +136,20 @@ def test_each_kernel_is_compiled_once(kind: str) -> None:
     for name, disp in warm._kernels(warm.MODULES[kind]).items():
         limit = 2 if name in TWO_SIGNATURES else 1
         assert len(disp.signatures) <= limit, (name, disp.signatures)
+
+
+@pytest.mark.parametrize(
+    ("kind", "objective"),
+    [("engine", "robots,distance"), ("distance", "distance"), ("timed", "makespan")],
+)
+def test_a_solve_after_the_warm_up_needs_no_other_kernel(kind: str, objective: str) -> None:
+    """The warm-up reaches every kernel (and signature) a real solve runs, none compiled later."""
+    from mrta.lilim import read_lilim
+
+    warm.warm_up(kind)
+    kernels = warm._kernels(warm.MODULES[kind])
+    before = {name: len(d.signatures) for name, d in kernels.items()}
+    prob = read_lilim(LILIM / "lr101_5.txt") if kind == "engine" else paper_scenario(9, seed=2)
+    solve(prob, "aco", seed=0, objective=objective, time_limit=3.0)
+    after = {name: len(d.signatures) for name, d in kernels.items()}
+    assert after == before

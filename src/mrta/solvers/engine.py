@@ -2328,6 +2328,8 @@ def warm_up() -> float:
     t0 = time.perf_counter()
     data = _warm_up_data()
     for colony in (False, True):
-        search(data, 10.0, 0, params=EngineParams(colony=colony, chunk=5), max_iterations=10)
+        # no clock (iterations only): with one, a slow compile used up the seconds before
+        # the last stage, so its kernel (_alns) was compiled later, inside a real solve
+        search(data, math.inf, 0, params=EngineParams(colony=colony, chunk=5), max_iterations=10)
     _warmed_up = True
     return time.perf_counter() - t0
