@@ -92,3 +92,16 @@ def test_pairwise_distances_match_numpy_bit_for_bit() -> None:
     rng = np.random.default_rng(0)
     a, b = rng.random((7, 2)) * 100, rng.random((9, 2)) * 100
     assert np.array_equal(pairwise_distances(a, b), np.linalg.norm(a[:, None] - b[None], axis=2))
+
+
+def test_numpy_and_kernel_distances_agree_bit_for_bit(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Small matrices (numpy, no kernel to compile) equal the compiled kernel's, bit for bit."""
+    import mrta.costs as mc
+
+    rng = np.random.default_rng(5)
+    a, b = rng.random((40, 2)) * 100, rng.random((30, 2)) * 100
+    small = mc.pairwise_distances(a, b)
+    monkeypatch.setattr(mc, "NUMPY_MAX_ENTRIES", 0)
+    assert np.array_equal(small, mc.pairwise_distances(a, b))
+    bad = np.array([[1.0, np.nan], [0.0, 2.0]])
+    assert mc._has_bad(bad) and not mc._has_bad(np.abs(small))

@@ -45,6 +45,10 @@ import numpy as np
 from mrta.errors import InputError
 from mrta.problem import Problem
 
+#: Matrices up to this many entries are computed and checked in numpy (their
+#: float64 temporaries are small), larger ones by the compiled kernels.
+NUMPY_MAX_ENTRIES = 1 << 20
+
 #: Instances with more tasks than this get a float32 ``T`` (see the module docstring).
 FLOAT32_ABOVE_TASKS = 1000
 
@@ -68,6 +72,13 @@ def _count_bad(a: np.ndarray) -> int:
             if not x >= 0:  # NaN or negative
                 bad += 1
     return bad
+
+
+def _has_bad(a: np.ndarray) -> bool:
+    """True if the 2-D array ``a`` holds a NaN or a negative entry."""
+    if a.size <= NUMPY_MAX_ENTRIES:
+        return bool(np.count_nonzero(~(a >= 0)))
+    return bool(_count_bad(a))
 
 
 @numba.njit(cache=True)
@@ -95,7 +106,13 @@ def pairwise_distances(a: np.ndarray, b: np.ndarray, dtype: type = np.float64) -
     b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
     out: np.ndarray = np.empty((len(a), len(b)), dtype=dtype)
     ax, ay, bx, by = (np.ascontiguousarray(p[:, k]) for p in (a, b) for k in (0, 1))
-    _pairwise(ax, ay, bx, by, out)
+    if out.size <= NUMPY_MAX_ENTRIES:
+        # no kernel to compile (a cold start's set-up); the same operations, so the same bits
+        dx = ax[:, None] - bx[None, :]
+        dy = ay[:, None] - by[None, :]
+        out[:] = np.sqrt(dx * dx + dy * dy)
+    else:  # no (k, k) float64 temporaries
+        _pairwise(ax, ay, bx, by, out)
     return out
 
 
@@ -142,7 +159,7 @@ class CostMatrices:
         if L.shape != (m,):
             raise InputError(f"L must have shape ({m},), got {L.shape}")
         for name, a in (("S", S), ("T", T), ("L", L)):
-            if a.size and _count_bad(a.reshape(len(a), -1)):
+            if a.size and _has_bad(a.reshape(len(a), -1)):
                 raise InputError(f"{name} must hold non-negative costs (inf allowed), not NaN")
         if not np.isfinite(L).all():
             j = int(np.flatnonzero(~np.isfinite(L))[0])
@@ -157,7 +174,7 @@ class CostMatrices:
             size = 2 * m + 2 * S.shape[0]
             if D.shape != (size, size):
                 raise InputError(f"D must have shape ({size}, {size}), got {D.shape}")
-            if D.size and _count_bad(D):
+            if D.size and _has_bad(D):
                 raise InputError("D must hold non-negative costs (inf allowed), not NaN")
             object.__setattr__(self, "D", D)
 
