@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -129,13 +130,30 @@ TWO_SIGNATURES = {
 }
 
 
-@pytest.mark.parametrize("kind", warm.KINDS)
-def test_each_kernel_is_compiled_once(kind: str) -> None:
-    """After a warm-up each kernel has one signature (each extra one costs cold compile time)."""
-    warm.warm_up(kind)
-    for name, disp in warm._kernels(warm.MODULES[kind]).items():
-        limit = 2 if name in TWO_SIGNATURES else 1
-        assert len(disp.signatures) <= limit, (name, disp.signatures)
+def test_each_kernel_is_compiled_once() -> None:
+    """After the warm-ups each kernel has one signature (each extra one costs cold compile time).
+
+    Checked in a fresh process: other tests may call kernels with other types.
+    """
+    code = (
+        "from mrta.solvers import warm\n"
+        "for kind in warm.KINDS:\n"
+        "    warm.warm_up(kind)\n"
+        "    for name, d in warm._kernels(warm.MODULES[kind]).items():\n"
+        "        print(name, len(d.signatures))\n"
+    )
+    src = str(Path(warm.__file__).resolve().parents[2])
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env={**os.environ, "PYTHONPATH": src},
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    counts = {name: int(k) for name, k in (line.split() for line in out.splitlines())}
+    assert counts
+    extra = {n: k for n, k in counts.items() if k > (2 if n in TWO_SIGNATURES else 1)}
+    assert extra == {}
 
 
 @pytest.mark.parametrize(
