@@ -96,26 +96,24 @@ def _check_kind(kind: str) -> None:
         raise InputError(f"unknown kernel set {kind!r}; choose one of {', '.join(KINDS)}")
 
 
+#: The warm-up functions of each kind, ``"module:function"`` (the full one, then the
+#: local-search share a second child runs first), resolved when called: the solvers
+#: import this module, so it names theirs instead of importing them.
+WARM_UPS: dict[str, tuple[str, str | None]] = {
+    "engine": ("mrta.solvers.engine:warm_up", "mrta.solvers.engine:warm_up_local_search"),
+    "distance": ("mrta.solvers.aco:warm_up", "mrta.solvers.aco:warm_up_local_search"),
+    "timed": ("mrta.solvers.aco:warm_up_timed", None),
+}
+
+
 def _run_warm_up(kind: str, first: str | None = None) -> None:
     """Run the kind's warm-up in this process (``first``: only that heavy kernel's share)."""
-    if kind == "engine":
-        from mrta.solvers import engine
+    import importlib
 
-        if first == "local-search":
-            engine.warm_up_local_search()
-        else:
-            engine.warm_up()
-    elif kind == "distance":
-        from mrta.solvers import aco
-
-        if first == "local-search":
-            aco.warm_up_local_search()
-        else:
-            aco.warm_up()
-    else:
-        from mrta.solvers import aco
-
-        aco.warm_up_timed()
+    full, share = WARM_UPS[kind]
+    target = share if first == "local-search" and share is not None else full
+    module, _, name = target.partition(":")
+    getattr(importlib.import_module(module), name)()
 
 
 def _state_dir() -> Path:
@@ -237,7 +235,7 @@ def _children(kind: str) -> Iterator[list[subprocess.Popen[bytes]]]:
         yield procs
         return
     firsts: list[str | None] = [None]
-    if kind in ("engine", "distance") and (os.cpu_count() or 1) >= 2:
+    if WARM_UPS[kind][1] is not None and (os.cpu_count() or 1) >= 2:
         firsts.append("local-search")
     env = dict(os.environ)
     src = str(Path(__file__).resolve().parents[2])
