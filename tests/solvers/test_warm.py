@@ -156,6 +156,7 @@ def test_each_kernel_is_compiled_once() -> None:
     assert extra == {}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("kind", "objective"),
     [("engine", "robots,distance"), ("distance", "distance"), ("timed", "makespan")],
