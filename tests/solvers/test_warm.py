@@ -75,6 +75,27 @@ def test_prepare_gives_up_in_time_while_children_compile(
         slow.wait()
 
 
+def test_a_failed_child_means_compiling_here(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A compiling child that fails does not leave every later solve without kernels."""
+    from contextlib import contextmanager
+
+    monkeypatch.setattr(warm, "_state_dir", lambda: tmp_path)
+    monkeypatch.setattr(warm, "_loaded", set())
+    failing = subprocess.Popen([sys.executable, "-c", "raise SystemExit(1)"])
+
+    @contextmanager
+    def children(kind: str) -> Iterator[list[subprocess.Popen[bytes]]]:
+        yield [failing]
+
+    done: list[str] = []
+    monkeypatch.setattr(warm, "_children", children)
+    monkeypatch.setattr(warm, "warm_up", lambda kind: done.append(kind) or 0.0)
+    assert warm.prepare("engine", Budget(30.0))
+    assert done == ["engine"]
+
+
 def test_fallback_full_is_feasible_on_lilim() -> None:
     """The construction without kernels serves every lc101 pair feasibly (windows, load, depot)."""
     from mrta.lilim import read_lilim

@@ -136,10 +136,13 @@ def _manifest(kind: str) -> Path:
 def _write_manifest(kind: str) -> None:
     """Record the kernels the kind's warm-up compiled (those with a signature now)."""
     names = sorted(k for k, d in _kernels(MODULES[kind]).items() if d.signatures)
-    path = _manifest(kind)
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(names))
-    os.replace(tmp, path)
+    try:
+        path = _manifest(kind)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(names))
+        os.replace(tmp, path)
+    except OSError:  # no manifest: the next solve checks the cache through children again
+        pass
 
 
 def _in_cache(dispatcher: Any) -> bool:
@@ -291,26 +294,30 @@ def prepare(kind: str, budget: Budget) -> bool:
     _check_kind(kind)
     if kind in _loaded:
         return True
-    if budget.time_limit is None or is_ready(kind):
-        warm_up(kind)
-        return True
-    lock = _state_dir() / f"{kind}.lock"
-    with _children(kind) as procs:
-        primary = procs[0] if procs else None
-        while True:
-            if primary is not None and primary.poll() is not None:
-                break
-            if primary is None and not _lock_held(lock):
-                break
-            if budget.remaining() <= LOAD_S + MIN_SEARCH_S or budget.stop_requested:
-                return False
-            time.sleep(POLL_S)
-        for p in procs[1:]:
-            if p.poll() is None:
-                p.terminate()  # the primary compiled everything: its helper is redundant
-    if not is_ready(kind):
+    try:
+        if budget.time_limit is None or is_ready(kind):
+            warm_up(kind)
+            return True
+        lock = _state_dir() / f"{kind}.lock"
+        with _children(kind) as procs:
+            primary = procs[0] if procs else None
+            while True:
+                if primary is not None and primary.poll() is not None:
+                    break
+                if primary is None and not _lock_held(lock):
+                    break
+                if budget.remaining() <= LOAD_S + MIN_SEARCH_S or budget.stop_requested:
+                    return False
+                time.sleep(POLL_S)
+            for p in procs[1:]:
+                if p.poll() is None:
+                    p.terminate()  # the primary compiled everything: its helper is redundant
+        failed = primary is not None and primary.returncode != 0
+    except OSError:  # no temporary folder or no child process: compile here, as before
+        failed = True
+    if not failed and not is_ready(kind):
         return False
-    warm_up(kind)
+    warm_up(kind)  # loads what the children cached (compiles here if a child failed)
     return True
 
 
