@@ -6,11 +6,13 @@ Each step, :meth:`Fleet.resolve` looks at the robots about to move:
   each side, ``safety_distance`` long) holds another robot's centre stands
   still this step.
 - **Break deadlocks.** When robots block each other in a ring (two head-on,
-  or more at a crossing), the one of lowest priority (later in the
-  instance; a finished robot before any busy one) *yields*: it steps aside
-  and holds there until the other has passed; if it cannot, the next one
-  of the ring tries. Where there is no room to step aside (a long, narrow
-  aisle), it *backs off* along the way it came, up to
+  or more at a crossing), the one of lowest priority *yields*: it steps
+  aside and holds there until the other has passed; if it cannot, the next
+  one of the ring tries. Lowest priority: a finished robot before any busy
+  one, then the one with the least work left (:meth:`Agent.time_to_go`, so
+  the robot that finishes last does not wait for one that finishes before
+  it), then the one later in the instance. Where there is no room to step
+  aside (a long, narrow aisle), it *backs off* along the way it came, up to
   :data:`MAX_BACKOFF_M`, to the first place that has room, and steps aside
   there.
 - **A refuge off the other's path.** The place a robot steps or backs off to
@@ -21,11 +23,16 @@ Each step, :meth:`Fleet.resolve` looks at the robots about to move:
   stop, or where the other turns next, would block it again. Only where no
   such place is in reach does the robot fall back to leaving the other's
   lane as it points now.
+- **Make way at once.** A finished robot in another's lane, and a robot
+  holding aside for another yet in that robot's lane, move off its path
+  (:meth:`Fleet.start_yield`) as soon as it waits, rather than after
+  ``patience``: neither has anything to wait for. A robot that steps aside
+  again from a place off its path comes back the way it went (through
+  where it held, to the point of its path it left).
 - **Drive around.** A robot that has waited ``patience`` seconds for a robot
-  that stands still (dwelling, finished, stuck) drives around it, if the map
-  leaves room, and comes back onto its path at a point it can reach on a
-  straight line clear of the walls; a finished robot in the way moves aside
-  instead (off the waiting robot's path, up to :data:`MAX_REFUGE_M` away).
+  that stands still (dwelling, holding aside for a third, stuck) drives
+  around it, if the map leaves room, and comes back onto its path at a
+  point it can reach on a straight line clear of the walls.
 
 Every move off the planned path is a straight segment checked against the
 walls and the other robots, and ends back on the path (a yield's ``rejoin``,
@@ -94,6 +101,9 @@ class Agent:
     stuck_block: dict[str, Any] | None = None
     #: Where a robot that stepped aside returns to its path before it goes on.
     rejoin: tuple[float, float] | None = None
+    #: Points it drives back through first, on the way it came: where it stood
+    #: when it stepped aside again from a place off its path.
+    rejoin_via: list[tuple[float, float]] = field(default_factory=list)
     #: Robots in its lane when it last had to wait (nearest first), and since when it waits.
     blocked_by: list[int] = field(default_factory=list)
     blocked_since: float | None = None
@@ -109,6 +119,18 @@ class Agent:
         self.rest = [0.0] * len(self.legs)  # summed from the end: linear in the legs
         for k in range(len(self.legs) - 2, -1, -1):
             self.rest[k] = self.rest[k + 1] + self.legs[k + 1].length
+
+    def time_to_go(self, dwell_s: float) -> float:
+        """Seconds of work left from the start of its current leg: driving at top speed, dwells.
+
+        Counted from the leg's start, not from where the robot stands, so that
+        backing off along the leg to make way does not change it: the order of
+        the robots it sets changes only when a robot reaches a stop.
+        """
+        if not self.active or not self.legs:
+            return 0.0
+        drive = self.legs[self.leg].length + self.rest[self.leg]
+        return drive / self.vmax + (len(self.legs) - self.leg) * dwell_s
 
     def remaining(self) -> float:
         """Path length still to drive, in metres."""
@@ -220,7 +242,7 @@ class Fleet:
             left -= d
             return True
 
-        for q in [*a.detour, *([a.rejoin] if a.rejoin is not None else [])]:
+        for q in [*a.detour, *a.rejoin_via, *([a.rejoin] if a.rejoin is not None else [])]:
             if not add(q):
                 return np.array(pts)
         leg_k, s = a.leg, a.s
@@ -298,12 +320,20 @@ class Fleet:
         ):
             step = self._sidestep(k, other, here, xy, yaw, targets, clear, lengths)
             if step is not None:
-                route, a.rejoin = [step], here
+                route = [step]
+                if a.mode == "hold" and a.rejoin is not None:
+                    # aside already: come back through here, then the way it came, to the path
+                    a.rejoin_via = [here, *a.rejoin_via]
+                else:
+                    a.rejoin, a.rejoin_via = here, []
                 break
+            if a.mode == "hold":
+                continue  # off its path: it backs off only along the path it drove
             back = self._backoff(k, other, xy, yaw, targets, clear, lengths)
             if back is not None:
                 route, s_back = back
                 a.rejoin = route[-2] if len(route) > 1 else route[-1]
+                a.rejoin_via = []
                 if a.completion is None:
                     a.s = s_back  # it resumes its leg from where it backed off to
                 a.best_remaining = math.inf
@@ -311,6 +341,8 @@ class Fleet:
         else:
             return False
         a.detour, a.detour_kind, a.hold_for = route, "yield", other
+        if a.mode in ("hold", "done"):
+            a.mode = MOVING  # to the new place; it holds (or stays, if done) there
         a.num_yields += 1
         a.last_progress = t
         a.wait_since = None
@@ -359,15 +391,18 @@ class Fleet:
                     continue  # still in its way
                 if not self._free((px, py), q, xy, k):
                     continue
+                # room to the others up to the safety distance: the refuge is off the
+                # other's path already, and every metre further costs 2 m of driving
                 room = min(
                     (math.dist(q, xy[j]) for j in range(len(self.agents)) if j != k),
                     default=10.0,
                 )
+                room = min(room, cfg.safety_distance)
                 for _, jx, jy, ux, uy in lanes:  # stay out of the lanes of robots on the move
                     rx, ry = q[0] - jx, q[1] - jy
                     if 0 < rx * ux + ry * uy < 1.0 and abs(ux * ry - uy * rx) < cfg.lane_half_width:
                         room -= 1.0
-                score = min(room, 1.0) - 0.2 * d
+                score = room - 0.2 * d
                 if best is None or score > best[0]:
                     best = (score, q)
         return None if best is None else best[1]
@@ -527,8 +562,13 @@ class Fleet:
             else:
                 a.blocked_by, a.blocked_since = [], None
 
-        def rank(j: int) -> tuple[bool, int]:  # larger = gives way first
-            return (agents[j].completion is not None, j)
+        dwell = (cfg.dwell_pickup + cfg.dwell_dropoff) / 2
+
+        def rank(j: int) -> tuple[bool, float, int]:  # larger = gives way first
+            # finished robots first, then the one with the least work left (the one
+            # that finishes last never waits for one that finishes before it), then
+            # the one later in the instance
+            return (agents[j].completion is not None, -agents[j].time_to_go(dwell), j)
 
         handled: set[int] = set()
         for i in sorted(blocked):
@@ -555,13 +595,16 @@ class Fleet:
             if a.detour_kind == "yield":
                 continue  # stepping aside already
             waited = t - a.wait_since
-            standing = agents[j].mode in _STANDING or (j in blocked and i not in blocked[j])
+            bj = agents[j]
+            # a finished robot has nothing to lose, and one that holds aside for this
+            # very robot but stands in its way must not keep it waiting: either makes
+            # way at once (and keeps trying); others are driven around after patience
+            at_once = bj.mode == "done" or (bj.mode == "hold" and bj.hold_for == i)
+            if at_once and waited >= 2 * cfg.dt and self.start_yield(t, j, i, xy, yaw, targets):
+                continue
+            standing = bj.mode in _STANDING or (j in blocked and i not in blocked[j])
             if (standing and waited >= cfg.patience) or waited >= 4 * cfg.patience:
-                # a robot that has finished moves out of the way; others are driven around
-                if agents[j].mode == "done" and self.start_yield(t, j, i, xy, yaw, targets):
-                    agents[j].mode = MOVING
-                else:
-                    self.start_detour(i, j, xy, targets[i])
+                self.start_detour(i, j, xy, targets[i])
         return set(blocked)
 
 
