@@ -254,9 +254,13 @@ def _robot_classes(data: StopData) -> np.ndarray:
 
 
 # -- random numbers (explicit state) -----------------------------------------
+# Compile time: an integer that reaches a kernel call starts as ``int(-1)``, not a bare
+# ``-1``, which numba types as a literal and compiles the callee for once more (a cold
+# start paid for two ``_best_insert`` and ``_update_route``); the tiny helpers are not
+# ``inline="always"``, which cost ~10 s of compiling and no measurable speed.
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _next(state: np.ndarray) -> np.uint64:
     x = state[0]
     x ^= x << np.uint64(13)
@@ -266,13 +270,13 @@ def _next(state: np.ndarray) -> np.uint64:
     return np.uint64(x)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _rand(state: np.ndarray) -> float:
     """Uniform in [0, 1)."""
     return float(_next(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _randint(state: np.ndarray, k: int) -> int:
     """Uniform in 0 .. k-1."""
     return int(_rand(state) * k)
@@ -287,7 +291,7 @@ def rng_state(seed: int) -> np.ndarray:
 # -- segments ------------------------------------------------------------------
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _join(a: np.ndarray, b: np.ndarray, t: float, c: float, out: np.ndarray) -> None:
     """``out = a + b`` with travel time ``t`` and distance ``c`` between them."""
     x = a[0] - a[1] + t
@@ -317,7 +321,7 @@ def _join(a: np.ndarray, b: np.ndarray, t: float, c: float, out: np.ndarray) -> 
     out[6] = peak
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _single(
     node: int, e: np.ndarray, lt: np.ndarray, s: np.ndarray, q: np.ndarray, out: np.ndarray
 ) -> None:
@@ -630,10 +634,10 @@ def _recreate(
     left = nbank
     while left > 0:
         _visible_routes(nlen, rclass, max_routes, ok)
-        best_b = -1
+        best_b = int(-1)
         best_val = -np.inf
         best_c1 = np.inf
-        best_r = -1
+        best_r = int(-1)
         best_pr = -np.inf
         for b in range(nbank):
             if not alive[b]:
@@ -642,7 +646,7 @@ def _recreate(
             if pr < best_pr:
                 continue
             c1 = np.inf
-            r1 = -1
+            r1 = int(-1)
             # the k cheapest visible routes
             c2 = np.inf
             c3 = np.inf
@@ -765,7 +769,7 @@ def _ruin(
     """
     n = len(nlen)
     assigned = np.empty(m, np.int64)
-    na = 0
+    na = int(0)
     for p in range(m):
         if route_of[p] >= 0:
             assigned[na] = p
@@ -776,7 +780,7 @@ def _ruin(
         k = na
     chosen = np.zeros(m, np.bool_)
     picked = np.empty(m, np.int64)
-    npk = 0
+    npk = int(0)
     if op == 0:  # random
         for t in range(k):
             x = t + _randint(rng, na - t)
@@ -797,7 +801,7 @@ def _ruin(
                     break
         picked[0] = first
         chosen[first] = True
-        npk = 1
+        npk = int(1)
         while npk < k:
             ref = picked[_randint(rng, npk)]
             y = _rand(rng)
@@ -846,7 +850,7 @@ def _ruin(
                     break
                 cnt += 1
     else:  # a whole route (the smaller ones more likely), topped up with related requests
-        best_r = -1
+        best_r = int(-1)
         best_score = np.inf
         for r in range(n):
             if nlen[r] > 0:
@@ -984,9 +988,9 @@ def _relocate_pass(
         _update_route(r0, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed)
         _visible_routes(nlen, rclass, max_routes, ok)
         bound = gain - 1e-9
-        best_r = -1
-        bi = -1
-        bj = -1
+        best_r = int(-1)
+        bi = int(-1)
+        bj = int(-1)
         for r in range(n):
             if not ok[r] or not allowed[r, p]:
                 continue
@@ -2365,13 +2369,9 @@ def greedy_full(evaluator: CostEvaluator) -> SolverOutput:
 _warmed_up = False
 
 
-def warm_up() -> float:
-    """Load (or compile) every kernel of the engine once per process; seconds taken."""
-    global _warmed_up
-    if _warmed_up:
-        return 0.0
-    t0 = time.perf_counter()
-    data = StopData.from_points(
+def _warm_up_data() -> StopData:
+    """A tiny problem (two robots, one with an end, windows and loads) that runs every kernel."""
+    return StopData.from_points(
         [[0.0, 0.0], [1.0, 1.0]],
         [[1.0, 0.0], [2.0, 0.0], [0.0, 2.0]],
         [[1.0, 1.0], [2.0, 1.0], [1.0, 2.0]],
@@ -2379,7 +2379,28 @@ def warm_up() -> float:
         capacity=[2.0, 2.0],
         pickup_window=[[0, 100], [0, 100], [0, 100]],
     )
+
+
+def warm_up_local_search() -> None:
+    """Compile (or load) the local search's kernels first: one compiling child's share.
+
+    :mod:`mrta.solvers.warm` runs this in a second process beside
+    :func:`warm_up` on a cold cache, so that two cores compile the engine.
+    """
+    eng = Engine(_warm_up_data(), 0)
+    eng.local_search(eng.state_from_routes([[0, 3, 1, 4], [2, 5]]))
+
+
+def warm_up() -> float:
+    """Load (or compile) every kernel of the engine once per process; seconds taken."""
+    global _warmed_up
+    if _warmed_up:
+        return 0.0
+    t0 = time.perf_counter()
+    data = _warm_up_data()
     for colony in (False, True):
-        search(data, 10.0, 0, params=EngineParams(colony=colony, chunk=5), max_iterations=10)
+        # no clock (iterations only): with one, a slow compile used up the seconds before
+        # the last stage, so its kernel (_alns) was compiled later, inside a real solve
+        search(data, math.inf, 0, params=EngineParams(colony=colony, chunk=5), max_iterations=10)
     _warmed_up = True
     return time.perf_counter() - t0
