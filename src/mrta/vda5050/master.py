@@ -403,8 +403,12 @@ class Master:
         MrtaError
             If the broker cannot be reached.
         """
+        from mrta.solvers import warm
         from mrta.vda5050.mqtt import Link
 
+        # The solvers' kernels loaded (compiled on a cold cache) before the vehicles are heard,
+        # so that the first plan after a restart waits for nothing but their states.
+        warm.warm_up_all(load=True)
         wall0 = time.perf_counter()
         base = f"{self.interface}/v2/{self.manufacturer}/+"
         self._link = Link(
