@@ -209,112 +209,87 @@ def _report_progress(budget: Budget, evaluator: CostEvaluator, agents: list[Any]
         budget.report(r + 1, evaluator.value([a.current_route() for a in agents]))
 
 
-class CBBA:
+AgentFactory = Callable[[RobotModel, int, int], Any]
+
+
+class _DecentralSolver:
+    """What the decentralised solvers share: ``solve`` runs one agent per robot over a network."""
+
+    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
+    is_decentral: ClassVar[bool] = True
+
+    def agent_factory(self, params: Any, seed: int) -> AgentFactory:
+        """``(model, robot index, patience) -> agent`` for ``params`` and ``seed``."""
+        raise NotImplementedError
+
+    def solve(
+        self,
+        costs: CostMatrices,
+        params: Any,
+        seed: int,
+        budget: Budget,
+        evaluator: CostEvaluator | None = None,
+        initial: list[list[int]] | None = None,
+        network: Network | None = None,
+    ) -> SolverOutput:
+        """Run the protocol over ``network`` (default: everyone hears everyone)."""
+        return run_decentral(
+            self.agent_factory(params, seed), costs, evaluator, budget, params.max_rounds, network
+        )
+
+
+class CBBA(_DecentralSolver):
     """Consensus-based bundle algorithm: one agent per robot, messages only."""
 
     name: ClassVar[str] = "cbba"
     Params: ClassVar[type[DecentralParams]] = DecentralParams
     is_stochastic: ClassVar[bool] = False
-    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
-    is_decentral: ClassVar[bool] = True
 
-    def solve(
-        self,
-        costs: CostMatrices,
-        params: DecentralParams,
-        seed: int,
-        budget: Budget,
-        evaluator: CostEvaluator | None = None,
-        initial: list[list[int]] | None = None,
-        network: Network | None = None,
-    ) -> SolverOutput:
-        """Run CBBA over ``network`` (default: everyone hears everyone)."""
+    def agent_factory(self, params: DecentralParams, seed: int) -> AgentFactory:
+        """CBBA agents."""
         from mrta.agents.cbba import CBBAAgent
 
-        return run_decentral(
-            lambda model, n, p: CBBAAgent(model, n, reorder=params.reorder, patience=p),
-            costs,
-            evaluator,
-            budget,
-            params.max_rounds,
-            network,
-        )
+        return lambda model, n, p: CBBAAgent(model, n, reorder=params.reorder, patience=p)
 
 
-class Auction:
+class Auction(_DecentralSolver):
     """Sequential single-item auctions: each round the lowest insertion bid wins one task."""
 
     name: ClassVar[str] = "auction"
     Params: ClassVar[type[DecentralParams]] = DecentralParams
     is_stochastic: ClassVar[bool] = False
-    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
-    is_decentral: ClassVar[bool] = True
 
-    def solve(
-        self,
-        costs: CostMatrices,
-        params: DecentralParams,
-        seed: int,
-        budget: Budget,
-        evaluator: CostEvaluator | None = None,
-        initial: list[list[int]] | None = None,
-        network: Network | None = None,
-    ) -> SolverOutput:
-        """Run the auctions over ``network`` (default: everyone hears everyone)."""
+    def agent_factory(self, params: DecentralParams, seed: int) -> AgentFactory:
+        """Auction agents."""
         from mrta.agents.auction import AuctionAgent
 
-        return run_decentral(
-            # delay + 2: the least Quiescence allows; parts that closed epochs apart merge
-            lambda model, n, p: AuctionAgent(model, n, reorder=params.reorder, patience=p - 1),
-            costs,
-            evaluator,
-            budget,
-            params.max_rounds,
-            network,
-        )
+        # delay + 2: the least Quiescence allows; parts that closed epochs apart merge
+        return lambda model, n, p: AuctionAgent(model, n, reorder=params.reorder, patience=p - 1)
 
 
-class CBBAACO:
+class CBBAACO(_DecentralSolver):
     """CBBA on assignments, each robot's bids and order from its own colony, neighbour exchanges."""
 
     name: ClassVar[str] = "cbba-aco"
     Params: ClassVar[type[HybridParams]] = HybridParams
     is_stochastic: ClassVar[bool] = True
-    objectives: ClassVar[frozenset[str]] = ALL_OBJECTIVES
-    is_decentral: ClassVar[bool] = True
 
     def __init__(self) -> None:
         from mrta.solvers.aco import warm_up
 
         warm_up()
 
-    def solve(
-        self,
-        costs: CostMatrices,
-        params: HybridParams,
-        seed: int,
-        budget: Budget,
-        evaluator: CostEvaluator | None = None,
-        initial: list[list[int]] | None = None,
-        network: Network | None = None,
-    ) -> SolverOutput:
-        """Run the hybrid over ``network`` (default: everyone hears everyone)."""
+    def agent_factory(self, params: HybridParams, seed: int) -> AgentFactory:
+        """Hybrid agents, each with its own colony."""
         from mrta.agents.hybrid import HybridAgent
 
-        return run_decentral(
-            lambda model, n, p: HybridAgent(
-                model,
-                n,
-                patience=p,
-                seed=seed,
-                colony_iterations=params.colony_iterations,
-                exchange_timeout=max(params.exchange_timeout, 2 * p - 3),
-            ),
-            costs,
-            evaluator,
-            budget,
-            params.max_rounds,
-            network,
+        return lambda model, n, p: HybridAgent(
+            model,
+            n,
+            patience=p,
+            seed=seed,
+            colony_iterations=params.colony_iterations,
+            exchange_timeout=max(params.exchange_timeout, 2 * p - 3),
         )
 
 
