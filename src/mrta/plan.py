@@ -20,7 +20,7 @@ from mrta.costs import CostMatrices, euclidean_costs
 from mrta.errors import InputError
 from mrta.io import read_json, write_json
 from mrta.limits import check_name, short_repr
-from mrta.objectives import DISTANCE, Objective, evaluator_for
+from mrta.objectives import DISTANCE, CostEvaluator, Objective, evaluator_for
 from mrta.problem import Problem
 
 #: One stop of a route: ``(task id, is_pickup)``.
@@ -450,7 +450,23 @@ def evaluate(
         t.id: TaskTimes(robot_of[j], float(arrive[j]), float(done[j]))
         for j, t in enumerate(problem.tasks)
     }
-    used = ev.num_used(index_routes)
+    return _evaluation(
+        ev, costs, robots, dist, makespan, delivery, ev.num_used(index_routes), schedule
+    )
+
+
+def _evaluation(
+    ev: CostEvaluator,
+    costs: CostMatrices,
+    robots: dict[str, RobotStats],
+    dist: float,
+    makespan: float,
+    delivery: float,
+    used: int,
+    schedule: dict[str, TaskTimes],
+    violations: tuple[Violation, ...] = (),
+) -> Evaluation:
+    """The :class:`Evaluation` of both models: the objective's value and levels from the totals."""
     return Evaluation(
         total_distance=dist,
         robots=robots,
@@ -462,6 +478,7 @@ def evaluate(
         schedule=schedule,
         num_robots_used=used,
         objective_levels=ev.levels(dist, makespan, delivery, float(used)),
+        violations=violations,
     )
 
 
@@ -553,19 +570,16 @@ def _evaluate_stops(
                     f"after its shift ends at {shift_end:g} s",
                 )
             )
-    used = ev.num_used(stop_routes)
-    return Evaluation(
-        total_distance=dist,
-        robots=robots,
-        makespan=makespan,
-        metric=costs.metric,
-        total_delivery_time=delivery,
-        objective=ev.objective,
-        objective_value=ev.combine(dist, makespan, delivery, float(used)),
-        schedule={t.id: schedule[t.id] for t in problem.tasks},
-        num_robots_used=used,
-        objective_levels=ev.levels(dist, makespan, delivery, float(used)),
-        violations=tuple(violations),
+    return _evaluation(
+        ev,
+        costs,
+        robots,
+        dist,
+        makespan,
+        delivery,
+        ev.num_used(stop_routes),
+        {t.id: schedule[t.id] for t in problem.tasks},
+        tuple(violations),
     )
 
 
