@@ -283,3 +283,21 @@ def test_solve_lilim_for_a_time_objective_writes_a_plan_evaluate_accepts(
     assert code == 0, err
     assert "plan is valid" in out
     assert f"{objective} {data['objective']['value']:.2f}" in out
+
+
+def test_fewest_robots_on_a_capacity_one_instance(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--objective robots,distance`` on today's model: one robot does all 5 tasks (no
+    window or shift bounds it), and the plan keeps today's format (task routes, no stops)."""
+    inst, plan = tmp_path / "i.json", tmp_path / "p.json"
+    run(["generate", "--scenario", "paper", "--tasks", "5", "--seed", "1", "--out", str(inst)],
+        capsys)  # fmt: skip
+    args = ["solve", str(inst), "--objective", "robots,distance", "--seed", "0", "--out"]
+    code, _, err = run([*args, str(plan), "--param", "iterations=20"], capsys)
+    assert code == 0, err
+    data = json.loads(plan.read_text())
+    assert sorted(len(r) for r in data["routes"].values()) == [0, 0, 5]
+    assert "stops" not in json.dumps(data)
+    code, out, _ = run(["evaluate", str(inst), str(plan), "--objective", "robots,distance"], capsys)
+    assert code == 0 and "robots" in out

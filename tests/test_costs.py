@@ -105,3 +105,22 @@ def test_numpy_and_kernel_distances_agree_bit_for_bit(monkeypatch: pytest.Monkey
     assert np.array_equal(small, mc.pairwise_distances(a, b))
     bad = np.array([[1.0, np.nan], [0.0, 2.0]])
     assert mc._has_bad(bad) and not mc._has_bad(np.abs(small))
+
+
+def test_capacity_one_stops_drive_today_s_routes_at_today_s_cost(paper5: Problem) -> None:
+    """The stop matrix built from S, T, L gives every capacity-1 route its distance and
+    times, and closes every leg that would carry two items."""
+    from mrta.costs import capacity_one_stops
+    from mrta.objectives import evaluator_for
+
+    costs = euclidean_costs(paper5)
+    D = capacity_one_stops(costs)
+    m, n = paper5.num_tasks, paper5.num_robots
+    assert D.shape == (2 * m + 2 * n,) * 2
+    assert np.isinf(D[:m, :m]).all() and np.isinf(D[m : 2 * m, m : 2 * m]).all()
+    ev = evaluator_for(paper5, costs, "delivery")
+    routes = [[0, 3], [1], [4, 2]]
+    stops = [[x for j in r for x in (j, m + j)] for r in routes]
+    assert ev.stop_value(stops) == pytest.approx(ev.value(routes), rel=1e-12)
+    euclid = evaluator_for(paper5, euclidean_costs(paper5, stops=True), "delivery")
+    assert euclid.stop_value(stops) == pytest.approx(ev.value(routes), rel=1e-12)

@@ -253,6 +253,33 @@ def open_ends(problem: Problem, D: np.ndarray) -> np.ndarray:
     return D
 
 
+def capacity_one_stops(costs: CostMatrices) -> np.ndarray:
+    """The stop matrix ``D`` of a capacity-1 problem with open routes, from ``S``, ``T``, ``L``.
+
+    With one item on board at a time a route only ever drives start ->
+    pickup (``S``), pickup -> its own drop-off (``L``), drop-off -> pickup
+    (``T``) and ends anywhere (0 to its open end); every other leg (pickup ->
+    pickup, drop-off -> drop-off, pickup -> another task's drop-off) would
+    carry two items and is infinite here. So the route-search engine can
+    search a classic problem on any metric (maps included) without a second
+    distance computation; the engine's moves never drive an infinite leg.
+
+    Examples
+    --------
+    >>> c = CostMatrices(np.array([[5.0]]), np.array([[0.0]]), np.array([4.0]))
+    >>> capacity_one_stops(c)[[2, 0, 1], [0, 1, 3]].tolist()
+    [5.0, 4.0, 0.0]
+    """
+    n, m = costs.num_robots, costs.num_tasks
+    D = np.full((2 * m + 2 * n, 2 * m + 2 * n), np.inf)
+    D[2 * m : 2 * m + n, :m] = costs.S
+    D[np.arange(m), m + np.arange(m)] = costs.L
+    D[m : 2 * m, :m] = costs.T
+    np.fill_diagonal(D[m : 2 * m, :m], np.inf)
+    D[:, 2 * m + n :] = 0.0  # any stop (or an idle robot's start) may end an open route
+    return D
+
+
 def euclidean_costs(
     problem: Problem, dtype: type | None = None, *, stops: bool | None = None
 ) -> CostMatrices:

@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -482,6 +483,15 @@ class CostEvaluator:
 
     # -- the full model: routes of stops ---------------------------------------
 
+    @cached_property
+    def stop_matrix(self) -> np.ndarray:
+        """``costs.D``, or (capacity 1, no ``D``) the one built from ``S``, ``T``, ``L``."""
+        if self.costs.D is not None:
+            return np.asarray(self.costs.D)
+        from mrta.costs import capacity_one_stops
+
+        return capacity_one_stops(self.costs)
+
     def stop_route(self, robot: int, stops: Sequence[int]) -> StopRouteStats:
         """Drive one route of stops as early as the windows allow and measure it.
 
@@ -492,14 +502,10 @@ class CostEvaluator:
         window is missed: the service simply starts late, and the lateness is
         recorded.
 
-        Raises
-        ------
-        InputError
-            Without the stop matrix ``D`` (a classic evaluator).
+        A capacity-1 evaluator without ``D`` drives the one that
+        :func:`mrta.costs.capacity_one_stops` builds (once).
         """
-        D = self.costs.D
-        if D is None:
-            raise InputError("evaluator: routes of stops need the stop matrix D")
+        D = self.stop_matrix
         m, n = self.costs.num_tasks, self.costs.num_robots
         v = float(self.speed[robot])
         t = float(self.depart[robot])

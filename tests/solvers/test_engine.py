@@ -548,17 +548,21 @@ def test_engine_on_todays_model_reaches_the_brute_force_optimum(
 
 @pytest.mark.parametrize("objective", ["distance", "makespan", "delivery", "distance=1,makespan=2"])
 def test_capacity_one_paths_and_the_engine_agree_with_the_milp_optimum(objective: str) -> None:
-    """Today's model: aco's capacity-1 path (the giant-tour colony for distance, the timed
-    search otherwise) and the engine on the same problem's stops both end at milp's optimum."""
+    """Today's model: aco's capacity-1 paths (the giant-tour colony for distance, the timed
+    search otherwise) and the engine on the problem's Euclidean stop matrix and on the one
+    built from S, T, L all end at milp's optimum, in today's plan format (no stops)."""
     for seed in range(2):
         prob = paper_scenario(6, seed=seed)
         want = solve(prob, "milp", objective=objective).evaluation.objective_value
-        got = solve(prob, "aco", seed=seed, objective=objective).evaluation.objective_value
-        ev = evaluator_for(prob, euclidean_costs(prob, stops=True), objective)
-        out = en.solve_full("aco", ev, seed, Budget(None), max_iterations=400)
-        assert out.stops is not None
-        assert got == pytest.approx(want, rel=1e-6), f"aco, seed {seed}"
-        assert ev.stop_value(out.stops) == pytest.approx(want, rel=1e-6), f"engine, seed {seed}"
+        got = solve(prob, "aco", seed=seed, objective=objective)
+        assert got.plan.stop_routes == {}
+        assert got.evaluation.objective_value == pytest.approx(want, rel=1e-6), f"aco, seed {seed}"
+        for stops in (True, False):
+            ev = evaluator_for(prob, euclidean_costs(prob, stops=stops), objective)
+            out = en.solve_full("aco", ev, seed, Budget(None), max_iterations=400)
+            assert out.stops is None
+            assert ev.value(out.routes) == pytest.approx(want, rel=1e-6), f"engine {stops}, {seed}"
+            assert out.cost == pytest.approx(ev.value(out.routes), rel=1e-9)
 
 
 def test_fleet_has_no_load_bound_when_drop_offs_free_the_load() -> None:

@@ -2228,8 +2228,9 @@ def related(data: StopData, max_near: int = 200) -> np.ndarray:
     """``near[a]``: the other tasks by relatedness to task ``a`` (Shaw), most related first.
 
     Relatedness mixes the distance between the pickups and between the
-    drop-offs, the gap between their windows and between their demands, each
-    normalised (weights 9, 3, 2 as in Ropke & Pisinger 2006).
+    drop-offs (between each drop-off and the other's pickup where no pickup
+    reaches another: capacity-1 stops), the gap between their windows and
+    between their demands, each normalised (weights 9, 3, 2 as in Ropke & Pisinger 2006).
     """
     m = data.num_tasks
     if m <= 1:
@@ -2237,6 +2238,11 @@ def related(data: StopData, max_near: int = 200) -> np.ndarray:
     D = data.dist
     P = np.arange(m)
     dd = D[np.ix_(P, P)] + D[np.ix_(P + m, P + m)]
+    if not np.isfinite(dd[~np.eye(m, dtype=np.bool_)]).any():
+        # capacity-1 stops (:func:`mrta.costs.capacity_one_stops`) drive no pickup -> pickup
+        # leg: tasks are near when one's drop-off is near the other's pickup
+        X = D[np.ix_(P + m, P)]
+        dd = X + X.T
     finite = np.isfinite(dd)
     dd = np.where(finite, dd, dd[finite].max() if finite.any() else 1.0)
     dd = dd / max(float(dd.max()), 1e-12)
@@ -2731,15 +2737,12 @@ def stop_data(evaluator: CostEvaluator) -> StopData:
     be at its end by the shift's end); an open route's end is 0 away from
     every stop, so it only bounds the last service.
 
-    Raises
-    ------
-    InputError
-        If ``costs`` has no stop matrix ``D``.
+    A capacity-1 problem without ``D`` (today's model, on any metric) gets
+    the one built from ``S``, ``T``, ``L`` by
+    :func:`mrta.costs.capacity_one_stops`.
     """
     c = evaluator.costs
-    D = getattr(c, "D", None)
-    if D is None:
-        raise InputError("the route-search engine needs the stop matrix D (the full model)")
+    D = evaluator.stop_matrix
     n, m = c.num_robots, c.num_tasks
     big_n = 2 * m + 2 * n
     earliest = np.zeros(big_n)
@@ -2777,14 +2780,7 @@ def uses_engine(evaluator: CostEvaluator) -> bool:
     """
     if getattr(evaluator, "full", False):
         return True
-    if "robots" in evaluator.objective.components:
-        if getattr(evaluator.costs, "D", None) is None:
-            raise InputError(
-                "objective term 'robots' needs the stop matrix D of the full model "
-                "(build the costs with euclidean_costs(problem, stops=True))"
-            )
-        return True
-    return False
+    return "robots" in evaluator.objective.components
 
 
 def usable_stops(
@@ -2896,14 +2892,31 @@ def solve_full(
             f"{solver_name}: no feasible plan found; task index(es) {ids}{more} fit no robot "
             "(time windows, capacity, shift end or skills)"
         )
-    m = data.num_tasks
     stops = res.routes
-    routes = [[x for x in r if x < m] for r in stops]
-    cost = float(evaluator.stop_value(stops))
     status = "interrupted" if budget.stop_requested else "feasible"
+    return stops_output(
+        evaluator, stops, num_iterations=res.num_iterations, history=history, status=status
+    )
+
+
+def stops_output(
+    evaluator: CostEvaluator,
+    stops: list[list[int]],
+    num_iterations: int,
+    history: list[float],
+    status: str,
+    note: str | None = None,
+) -> SolverOutput:
+    """A solver's output of the plan ``stops``: today's task routes when capacity is 1.
+
+    A capacity-1 plan keeps today's format (task routes, each drop-off
+    right after its pickup); the full model's lists its stops.
+    """
+    m = evaluator.costs.num_tasks
+    routes = [[x for x in r if x < m] for r in stops]
     return SolverOutput(
-        routes, cost, num_iterations=res.num_iterations, history=history, status=status,
-        stops=stops,
+        routes, float(evaluator.stop_value(stops)), num_iterations=num_iterations,
+        history=history, status=status, stops=stops if evaluator.full else None, note=note,
     )  # fmt: skip
 
 

@@ -505,7 +505,7 @@ def fallback_full_output(
     NoSolutionError
         If the construction leaves tasks over (too few robots for one task at a time).
     """
-    from mrta.solvers.engine import stop_data
+    from mrta.solvers.engine import stop_data, stops_output
 
     data = stop_data(evaluator)
     stops = staged_full(evaluator, budget)
@@ -521,12 +521,9 @@ def fallback_full_output(
                 f"and the simple construction left task index(es) {ids}{more} unplaced; "
                 "run `mrta warm-up` once or give a longer --time-limit"
             )
-    m = data.num_tasks
-    cost = float(evaluator.stop_value(stops))
-    return SolverOutput(
-        [[x for x in r if x < m] for r in stops], cost, num_iterations=0, history=[cost],
-        status="time_limit", stops=stops, note=note,
-    )  # fmt: skip
+    out = stops_output(evaluator, stops, 0, [], "time_limit", note)
+    out.history.append(out.cost)
+    return out
 
 
 def fallback_tasks_output(solver_name: str, evaluator: CostEvaluator) -> SolverOutput:
