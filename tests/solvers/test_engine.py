@@ -620,3 +620,47 @@ def test_fleet_stage_retries_attempts_that_came_close() -> None:
     assert len(res.fleet_attempts) >= 3
     assert {a[1:] for a in res.fleet_attempts} == {(1, 1, 1)}
     assert res.fleet_seconds >= 0.3
+
+
+# -- long routes: the clock bounds every step ---------------------------------------
+
+
+def test_batched_insertion_places_every_request_feasibly() -> None:
+    """Batches of 3 (the hardest first) still give a complete feasible plan of that distance."""
+    data = _random_data(3, m=12, n=3, tight=False)
+    eng = Engine(data, 0)
+    state = eng.empty_state()
+    assert eng.insert_all(state, list(range(12)), k_regret=2, batch=3) == []
+    assert _check_plan(data, eng.routes_of(state)) == pytest.approx(eng.distance(state))
+    assert en.insert_batch(en.INSERT_BATCH_ABOVE) is None
+    assert en.insert_batch(en.INSERT_BATCH_ABOVE + 1) == en.INSERT_BATCH
+
+
+def test_a_large_instance_polishes_within_its_share_of_the_time(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """When the construction takes a visible share of the time (here: any), one local-search
+    pass is timed; new best plans get only the passes that fit in POLISH_SHARE (here: none),
+    the last polish goes pass by pass, and the plan stays feasible and whole."""
+    monkeypatch.setattr(en, "LARGE_SHARE", 0.0)
+    monkeypatch.setattr(en, "POLISH_SHARE", 0.0)
+    passes: list[int] = []
+    polishes: list[int] = []
+    local_search, alns = Engine.local_search, Engine.alns
+
+    def counted(self: Engine, state: en.State, max_routes: int | None = None,
+                max_passes: int = en.POLISH_PASSES) -> float:  # fmt: skip
+        passes.append(max_passes)
+        return local_search(self, state, max_routes, max_passes)
+
+    def seen(self: Engine, *args: object, **kw: object) -> object:
+        polishes.append(kw["polish"])  # type: ignore[arg-type]
+        return alns(self, *args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Engine, "local_search", counted)
+    monkeypatch.setattr(Engine, "alns", seen)
+    data = _random_data(5, m=10, n=3, tight=False)
+    res = search(data, 30.0, 1, minimise_robots=False, max_iterations=60)
+    assert passes and set(passes) == {1}
+    assert polishes and set(polishes) == {0}
+    assert _check_plan(data, res.routes) == pytest.approx(res.distance)

@@ -90,6 +90,32 @@ _CW, _SCW = 9, 10
 SEG = 11
 BSEG = 7
 
+#: Passes of the local search that polishes a plan (it stops sooner when none improves).
+POLISH_PASSES = 50
+
+#: Above this many requests the construction inserts them :data:`INSERT_BATCH` at a time
+#: (see :meth:`Engine.insert_all`): at 2000 requests on 20 routes one regret-2 insertion
+#: of all took 41 s, in batches of 100 about 2 s.
+INSERT_BATCH_ABOVE = 600
+INSERT_BATCH = 100
+
+
+#: Seconds an ALNS chunk (iterations between two looks at the clock) is planned to take
+#: at most, from the rate measured so far.
+CHUNK_S = 0.5
+
+
+def insert_batch(num_tasks: int) -> int | None:
+    """Requests per batch of a construction of ``num_tasks`` (None: all at once)."""
+    return INSERT_BATCH if num_tasks > INSERT_BATCH_ABOVE else None
+
+
+#: A construction that took more than this share of the time marks a large instance,
+#: whose search looks at the clock after its first iteration and polishes each new best
+#: plan with as many local-search passes as fit in :data:`POLISH_SHARE` of the time.
+LARGE_SHARE = 0.05
+POLISH_SHARE = 0.01
+
 #: ALNS removal operators: random, related (Shaw), worst, route.
 NUM_REMOVALS = 4
 #: ALNS insertion operators: greedy, regret-2, regret-3, regret-4, colony (regret-2 on pheromone).
@@ -1769,11 +1795,15 @@ def _local_search(
     rclass: np.ndarray,
     changed: np.ndarray,
     obj: np.ndarray,
+    max_passes: int,
 ) -> float:
-    """Pair relocation, pair exchange, stop relocation and route swaps until none improves."""
+    """Pair relocation, pair exchange, stop relocation and route swaps until none improves.
+
+    At most ``max_passes`` passes of the four (one pass tries each once everywhere).
+    """
     order = np.arange(m)
     total = 0.0
-    for _ in range(50):
+    for _ in range(max_passes):
         for t in range(m - 1, 0, -1):
             x = _randint(rng, t + 1)
             order[t], order[x] = order[x], order[t]
@@ -1831,7 +1861,7 @@ def _alns(
     rclass: np.ndarray,
     near: np.ndarray,
     num_near: int,
-    polish: bool,
+    polish_passes: int,
     obj: np.ndarray,
     W: np.ndarray,
     tau_a: np.ndarray,
@@ -1967,7 +1997,7 @@ def _alns(
         if value < best_value[0] - 1e-9 or (
             value <= best_value[0] + 1e-9 and dist_w < best_value[1] - 1e-9
         ):
-            if polish and nb == 0:
+            if polish_passes > 0 and nb == 0:
                 _local_search(
                     rng,
                     max_routes,
@@ -1991,6 +2021,7 @@ def _alns(
                     rclass,
                     changed,
                     obj,
+                    polish_passes,
                 )
                 value = _value(wnlen, wF, obj) + bank_penalty * nb
                 dist_w = _total_distance(wnlen, wF)
@@ -2397,23 +2428,52 @@ class Engine:
         return route_of, pos_of
 
     def insert_all(
-        self, state: State, tasks: Sequence[int], k_regret: int = 1, max_routes: int | None = None
+        self,
+        state: State,
+        tasks: Sequence[int],
+        k_regret: int = 1,
+        max_routes: int | None = None,
+        batch: int | None = None,
     ) -> list[int]:
-        """Insert ``tasks`` into ``state`` by regret-k insertion (1: cheapest); those left over."""
+        """Insert ``tasks`` into ``state`` by regret-k insertion (1: cheapest); those left over.
+
+        With ``batch``, ``batch`` requests at a time, the hardest first (the
+        longest pickup leg from the nearest start plus the loaded leg): each
+        step of regret insertion prices every request left against the route
+        that changed, so one batch of all ``m`` costs ``O(m^2)`` route scans
+        and batches of ``b`` cost ``O(m b)``.
+        """
+        todo = [int(j) for j in tasks]
+        if batch is not None and len(todo) > batch:
+            D, m, n = self.data.dist, self.m, self.n
+            starts = D[2 * m : 2 * m + n][:, todo].min(axis=0)
+            hard = starts + D[todo, [m + j for j in todo]]
+            todo = [todo[k] for k in np.argsort(-hard, kind="stable")]
+        size = len(todo) if batch is None else max(1, batch)
         seq, nlen, F, B = state
         route_of, pos_of = self._index(state)
         bank = np.zeros(max(self.m, 1), np.int64)
-        bank[: len(tasks)] = tasks
         changed = np.zeros(self.n, np.bool_)
-        left = _recreate(
-            bank, len(tasks), k_regret, 0.0, self.rng, self.n if max_routes is None else max_routes,
-            self.m, seq, nlen, F, B, route_of, pos_of, *self.arrays, *self.rest, changed,
-            self.data.dist, self.obj, self.tau_a, 0.0, np.zeros(max(self.m, 1)),
-        )  # fmt: skip
-        return [int(x) for x in bank[:left]]
+        left_over: list[int] = []
+        for k in range(0, len(todo), max(size, 1)):
+            part = todo[k : k + size]
+            bank[: len(part)] = part
+            left = _recreate(
+                bank, len(part), k_regret, 0.0, self.rng,
+                self.n if max_routes is None else max_routes, self.m, seq, nlen, F, B,
+                route_of, pos_of, *self.arrays, *self.rest, changed, self.data.dist, self.obj,
+                self.tau_a, 0.0, np.zeros(max(self.m, 1)),
+            )  # fmt: skip
+            left_over += [int(x) for x in bank[:left]]
+        return left_over
 
-    def local_search(self, state: State, max_routes: int | None = None) -> float:
-        """Polish ``state`` in place (pair relocation, exchange, stop relocation); cost saved."""
+    def local_search(
+        self, state: State, max_routes: int | None = None, max_passes: int = POLISH_PASSES
+    ) -> float:
+        """Polish ``state`` in place (pair relocation, exchange, stop relocation); cost saved.
+
+        At most ``max_passes`` passes (the default: until no move improves).
+        """
         seq, nlen, F, B = state
         route_of, pos_of = self._index(state)
         changed = np.zeros(self.n, np.bool_)
@@ -2421,7 +2481,7 @@ class Engine:
             _local_search(
                 self.rng, self.n if max_routes is None else max_routes, self.near,
                 self.params.num_near, self.m, seq, nlen, F, B, route_of, pos_of, *self.arrays,
-                *self.rest, changed, self.obj,
+                *self.rest, changed, self.obj, int(max_passes),
             )
         )  # fmt: skip
 
@@ -2441,6 +2501,12 @@ class Engine:
             self.tau_a[r, tasks] += rho
         np.multiply(self.data.dist, 1.0 - self.params.pheromone_weight * self.tau_s, out=self.W)
 
+    def _passes(self, polish: int | None) -> int:
+        """Local-search passes on each new best plan: ``polish``, or the parameters' default."""
+        if polish is not None:
+            return polish
+        return POLISH_PASSES if self.params.polish else 0
+
     def alns(
         self,
         state: State,
@@ -2454,13 +2520,19 @@ class Engine:
         should_stop: Callable[[], bool] | None = None,
         on_best: Callable[[State, list[int]], None] | None = None,
         q_max: int | None = None,
+        polish: int | None = None,
+        first_chunk: int | None = None,
     ) -> tuple[State, list[int], int]:
         """ALNS from ``state`` (``bank`` unplaced) for ``seconds``: ``(best, bank, iterations)``.
 
         With ``stop_when_empty`` it returns as soon as a plan with an empty
         bank is found (the fleet stage), or when the bank has not shrunk for
         ``patience`` seconds. ``q_max``: most requests removed per iteration
-        (default ``params.q_max``).
+        (default ``params.q_max``); ``polish``: most passes of the local search
+        on each new best plan (0: none; default :data:`POLISH_PASSES` if
+        ``params.polish``); ``first_chunk``: iterations before the
+        first look at the clock (default ``params.chunk``; later chunks follow
+        the measured rate).
         """
         p = self.params
         m = self.m
@@ -2510,9 +2582,13 @@ class Engine:
             ):
                 break
             n_it = p.chunk if max_iterations is None else min(p.chunk, max_iterations - iterations)
+            if rate == 0 and first_chunk is not None:
+                n_it = min(n_it, first_chunk)
             if rate > 0 and max_iterations is None:
-                # no chunk runs far past the clock: at most what fits in the time left
-                n_it = max(1, min(n_it, int(rate * (seconds - elapsed))))
+                # no chunk runs far past the clock: at most what fits in half the time left
+                # and in CHUNK_S (iterations vary: on long routes one may take 0.3 s)
+                fits = rate * min(CHUNK_S, 0.5 * (seconds - elapsed))
+                n_it = max(1, min(n_it, int(fits)))
             if max_iterations is not None:
                 left_its = float(max_iterations - iterations)
             else:
@@ -2527,7 +2603,7 @@ class Engine:
                 (p.time_noise if self.is_timed else p.noise) * unit,
                 max_routes, weights, scores, uses, self.rng, m, cur, cur_bank, cur_nbank, best,
                 best_bank, best_nbank, best_value, *self.arrays, *self.rest, self.near,
-                p.num_near, p.polish, self.obj, self.W, self.tau_a,
+                p.num_near, int(self._passes(polish)), self.obj, self.W, self.tau_a,
                 p.pheromone_weight if p.colony else 0.0, bank_w,
             )  # fmt: skip
             iterations += n_it
@@ -2615,29 +2691,46 @@ def search(
         if on_best is not None:
             on_best(used, eng.cost(state))
 
+    batch = insert_batch(m)
     if initial is not None:
         state = eng.state_from_routes(initial)
         if not eng.is_feasible(state):
             state = eng.empty_state()
         placed = {x for r in eng.routes_of(state) for x in r if x < m}
-        bank = eng.insert_all(state, [j for j in range(m) if j not in placed], k_regret=2)
+        todo = [j for j in range(m) if j not in placed]
+        bank = eng.insert_all(state, todo, k_regret=2, batch=batch)
     else:
         # open robots one at a time: a compact first plan for the fleet stage
         state = eng.empty_state()
         max_r = min(n, _fleet_lower_bound(data)) if minimise_robots else n
-        bank = eng.insert_all(state, list(range(m)), k_regret=2, max_routes=max_r)
+        bank = eng.insert_all(state, list(range(m)), k_regret=2, max_routes=max_r, batch=batch)
         while bank and max_r < n:
             # open about half the routes that the requests left over would fill at the
             # current tasks per route (one at a time near the end)
             num_placed = m - len(bank)
             est = math.ceil(len(bank) * max_r / num_placed) if num_placed > 0 else len(bank)
             max_r = min(n, max_r + max(1, est // 2))
-            bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r)
+            bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r, batch=batch)
+    # Long routes make every step dear (a local-search pass scans every route for every
+    # request): when the construction took a visible share of the time, the ALNS looks at
+    # the clock after its first iteration, and polishes new best plans with as many
+    # local-search passes as fit in a small share of the time (one pass timed here).
+    large = time.perf_counter() - start > LARGE_SHARE * seconds
+    polish: int | None = None
+    first_chunk = 1 if large else None
+    pass_s = 0.0
+    if large and left() > 0:
+        t_pass = time.perf_counter()
+        eng.local_search(state, eng.num_used(state) if minimise_robots else n, max_passes=1)
+        pass_s = time.perf_counter() - t_pass
+        fit = int(POLISH_SHARE * seconds / max(pass_s, 1e-9))
+        polish = min(POLISH_PASSES, fit) if p.polish else 0
     total_its = 0
     if bank:  # the construction left requests over: let the search place them
         state, bank, its = eng.alns(
             state, bank, left() * 0.5, n, stop_when_empty=True,
-            max_iterations=max_iterations, should_stop=should_stop,
+            max_iterations=max_iterations, should_stop=should_stop, polish=polish,
+            first_chunk=first_chunk,
         )  # fmt: skip
         total_its += its
     note(state, bank)
@@ -2676,7 +2769,8 @@ def search(
             found, fbank, its = eng.alns(
                 eng.state_from_routes(routes), removed, span, used - 1, stop_when_empty=True,
                 patience=p.fleet_patience * seconds, max_iterations=max_iterations,
-                should_stop=should_stop, q_max=p.fleet_q_max,
+                should_stop=should_stop, q_max=p.fleet_q_max, polish=polish,
+                first_chunk=first_chunk,
             )  # fmt: skip
             total_its += its
             # the best plan of an attempt has its fewest banked requests
@@ -2692,10 +2786,15 @@ def search(
         fleet_seconds = time.perf_counter() - start
     if not best_bank and left() > 0 and not (should_stop is not None and should_stop()):
         cap_routes = eng.num_used(best_state) if minimise_robots else n
-        eng.local_search(best_state, cap_routes)
+        if not large:
+            eng.local_search(best_state, cap_routes)
+        else:  # pass by pass while the time allows one more
+            while left() > 2.0 * pass_s:
+                if eng.local_search(best_state, cap_routes, max_passes=1) <= 1e-9:
+                    break
         final, fbank, its = eng.alns(
             best_state, [], left(), cap_routes, max_iterations=max_iterations,
-            should_stop=should_stop, on_best=note,
+            should_stop=should_stop, on_best=note, polish=polish, first_chunk=first_chunk,
         )  # fmt: skip
         total_its += its
         if not fbank and eng.value(final) <= eng.value(best_state):
@@ -2941,7 +3040,8 @@ def insertion_plans(
         for k in regrets:
             eng = Engine(data, 0, weights=w)
             state = eng.empty_state()
-            if not eng.insert_all(state, list(range(data.num_tasks)), k_regret=k):
+            todo = list(range(data.num_tasks))
+            if not eng.insert_all(state, todo, k_regret=k, batch=insert_batch(data.num_tasks)):
                 yield eng, state
 
 
@@ -2965,7 +3065,8 @@ def greedy_full(evaluator: CostEvaluator) -> SolverOutput:
     plan = next(insertion_plans(data, weights), None)
     if plan is None:  # name the tasks that the last try left over
         eng = Engine(data, 0, weights=_insertion_prices(weights)[-1])
-        left = eng.insert_all(eng.empty_state(), list(range(data.num_tasks)), k_regret=1)
+        todo = list(range(data.num_tasks))
+        left = eng.insert_all(eng.empty_state(), todo, k_regret=1, batch=insert_batch(len(todo)))
         raise NoSolutionError(
             f"greedy: task index(es) {', '.join(map(str, left[:5]))} fit no robot after "
             "cheapest insertion (time windows, capacity, shift end or skills)"

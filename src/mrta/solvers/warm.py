@@ -481,8 +481,9 @@ def staged_full(evaluator: CostEvaluator, budget: Budget) -> list[list[int]] | N
     _, weights = engine.objective_weights(evaluator)
     best: tuple[tuple[float, ...], list[list[int]]] | None = None
     for eng, state in engine.insertion_plans(engine.stop_data(evaluator), weights, (1, 2, 3)):
-        if polish:
-            eng.local_search(state)
+        # pass by pass, so that the budget bounds it (at 2000 requests a pass takes seconds)
+        while polish and not budget.exhausted() and eng.local_search(state, max_passes=1) > 1e-9:
+            pass
         stops = eng.routes_of(state)
         key = evaluator.stop_key(stops)
         if best is None or key < best[0]:
