@@ -641,7 +641,8 @@ def test_a_large_instance_polishes_within_its_share_of_the_time(
 ) -> None:
     """When the construction takes a visible share of the time (here: any), one local-search
     pass is timed; new best plans get only the passes that fit in POLISH_SHARE (here: none),
-    the last polish goes pass by pass, and the plan stays feasible and whole."""
+    the last polish goes pass by pass, ruins are small and never a whole route, the clock
+    is read after the first iteration, and the plan stays feasible and whole."""
     monkeypatch.setattr(en, "LARGE_SHARE", 0.0)
     monkeypatch.setattr(en, "POLISH_SHARE", 0.0)
     passes: list[int] = []
@@ -655,6 +656,7 @@ def test_a_large_instance_polishes_within_its_share_of_the_time(
 
     def seen(self: Engine, *args: object, **kw: object) -> object:
         polishes.append(kw["polish"])  # type: ignore[arg-type]
+        assert (kw["q_max"], kw["first_chunk"], kw["route_removal"]) == (en.LARGE_Q_MAX, 1, False)
         return alns(self, *args, **kw)  # type: ignore[arg-type]
 
     monkeypatch.setattr(Engine, "local_search", counted)

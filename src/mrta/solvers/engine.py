@@ -111,10 +111,13 @@ def insert_batch(num_tasks: int) -> int | None:
 
 
 #: A construction that took more than this share of the time marks a large instance,
-#: whose search looks at the clock after its first iteration and polishes each new best
-#: plan with as many local-search passes as fit in :data:`POLISH_SHARE` of the time.
+#: whose search looks at the clock after its first iteration, ruins at most
+#: :data:`LARGE_Q_MAX` requests at a time and polishes each new best plan with as many
+#: local-search passes as fit in :data:`POLISH_SHARE` of the time.
 LARGE_SHARE = 0.05
 POLISH_SHARE = 0.01
+#: Most requests one ruin removes on a large instance (whose ruins remove no whole route).
+LARGE_Q_MAX = 10
 
 #: ALNS removal operators: random, related (Shaw), worst, route.
 NUM_REMOVALS = 4
@@ -2522,6 +2525,7 @@ class Engine:
         q_max: int | None = None,
         polish: int | None = None,
         first_chunk: int | None = None,
+        route_removal: bool = True,
     ) -> tuple[State, list[int], int]:
         """ALNS from ``state`` (``bank`` unplaced) for ``seconds``: ``(best, bank, iterations)``.
 
@@ -2532,7 +2536,9 @@ class Engine:
         on each new best plan (0: none; default :data:`POLISH_PASSES` if
         ``params.polish``); ``first_chunk``: iterations before the
         first look at the clock (default ``params.chunk``; later chunks follow
-        the measured rate).
+        the measured rate, each at most twice the one before);
+        ``route_removal``: whether the removal of a whole route is one of the
+        operators.
         """
         p = self.params
         m = self.m
@@ -2558,6 +2564,8 @@ class Engine:
         weights = np.ones(NUM_REMOVALS + NUM_INSERTIONS)
         if not p.colony:
             weights[-1] = 0.0
+        if not route_removal:
+            weights[NUM_REMOVALS - 1] = 0.0
         scores = np.zeros_like(weights)
         uses = np.zeros(NUM_REMOVALS + NUM_INSERTIONS, np.int64)
         bank_w = np.zeros(max(m, 1))  # ejection counts, per call
@@ -2567,6 +2575,7 @@ class Engine:
         start = time.perf_counter()
         iterations = 0
         rate = 0.0  # iterations per second, learnt from the chunks; cooling follows the clock
+        last_chunk = 0
         fewest, since = int(best_nbank[0]), start
         while True:
             now = time.perf_counter()
@@ -2582,8 +2591,8 @@ class Engine:
             ):
                 break
             n_it = p.chunk if max_iterations is None else min(p.chunk, max_iterations - iterations)
-            if rate == 0 and first_chunk is not None:
-                n_it = min(n_it, first_chunk)
+            if first_chunk is not None:  # grow from first_chunk: slow iterations vary
+                n_it = min(n_it, first_chunk if rate == 0 else 2 * last_chunk)
             if rate > 0 and max_iterations is None:
                 # no chunk runs far past the clock: at most what fits in half the time left
                 # and in CHUNK_S (iterations vary: on long routes one may take 0.3 s)
@@ -2607,6 +2616,7 @@ class Engine:
                 p.pheromone_weight if p.colony else 0.0, bank_w,
             )  # fmt: skip
             iterations += n_it
+            last_chunk = n_it
             spent = time.perf_counter() - t_chunk
             if spent > 0:
                 rate = n_it / spent
@@ -2725,12 +2735,14 @@ def search(
         pass_s = time.perf_counter() - t_pass
         fit = int(POLISH_SHARE * seconds / max(pass_s, 1e-9))
         polish = min(POLISH_PASSES, fit) if p.polish else 0
+    # and small ruins: regret insertion of q requests into long routes costs O(q^2 L^2)
+    q_large = LARGE_Q_MAX if large else None
     total_its = 0
     if bank:  # the construction left requests over: let the search place them
         state, bank, its = eng.alns(
             state, bank, left() * 0.5, n, stop_when_empty=True,
-            max_iterations=max_iterations, should_stop=should_stop, polish=polish,
-            first_chunk=first_chunk,
+            max_iterations=max_iterations, should_stop=should_stop, q_max=q_large,
+            polish=polish, first_chunk=first_chunk, route_removal=not large,
         )  # fmt: skip
         total_its += its
     note(state, bank)
@@ -2769,8 +2781,8 @@ def search(
             found, fbank, its = eng.alns(
                 eng.state_from_routes(routes), removed, span, used - 1, stop_when_empty=True,
                 patience=p.fleet_patience * seconds, max_iterations=max_iterations,
-                should_stop=should_stop, q_max=p.fleet_q_max, polish=polish,
-                first_chunk=first_chunk,
+                should_stop=should_stop, q_max=min(p.fleet_q_max, q_large or p.fleet_q_max),
+                polish=polish, first_chunk=first_chunk, route_removal=not large,
             )  # fmt: skip
             total_its += its
             # the best plan of an attempt has its fewest banked requests
@@ -2794,7 +2806,8 @@ def search(
                     break
         final, fbank, its = eng.alns(
             best_state, [], left(), cap_routes, max_iterations=max_iterations,
-            should_stop=should_stop, on_best=note, polish=polish, first_chunk=first_chunk,
+            should_stop=should_stop, on_best=note, q_max=q_large, polish=polish,
+            first_chunk=first_chunk, route_removal=not large,
         )  # fmt: skip
         total_its += its
         if not fbank and eng.value(final) <= eng.value(best_state):
