@@ -294,6 +294,63 @@ def test_engine_params_are_checked() -> None:
         EngineParams(fleet_close=1.5)
     with pytest.raises(ValueError, match="pheromone_weight"):
         EngineParams(pheromone_weight=1.0)
+    with pytest.raises(ValueError, match="makespan_q_max"):
+        EngineParams(makespan_q_max=0)
+
+
+def _line_of_routes(weights: tuple[float, float, float, float]) -> tuple[Engine, en.State]:
+    """Three robots on a line, capacity 1: route 0 short, route 1 long and latest, route 2 mid."""
+    starts = [[0.0, 0.0], [0.0, 10.0], [0.0, 20.0]]
+    xs = [1, 2, 1, 2, 3, 4, 5, 6, 1, 2, 3]
+    ys = [0, 0, 10, 10, 10, 10, 10, 10, 20, 20, 20]
+    pickups = [[x, y] for x, y in zip(xs, ys, strict=True)]
+    data = StopData.from_points(starts, pickups, [[x + 0.5, y] for x, y in pickups])
+    m = data.num_tasks
+    eng = Engine(data, 0, weights=weights)
+    groups = [[0, 1], [2, 3, 4, 5, 6, 7], [8, 9, 10]]
+    state = eng.state_from_routes([[x for j in g for x in (j, m + j)] for g in groups])
+    return eng, state
+
+
+def _late_ruin(eng: Engine, state: en.State, k: int, seed: int) -> tuple[list[int], np.ndarray]:
+    """Run removal operator 4 for ``k`` requests on a copy of ``state``: (removed, route_of)."""
+    st = tuple(a.copy() for a in state)
+    route_of, pos_of = eng._index(st)  # type: ignore[arg-type]
+    bank = np.zeros(eng.m, np.int64)
+    nb = en._ruin(
+        4, k, en.rng_state(seed), bank, 0, eng.m, st[0], st[1], st[2], st[3],
+        route_of, pos_of, *eng.arrays, eng.near, np.zeros(eng.n, np.bool_), eng.obj,
+    )  # fmt: skip
+    return [int(x) for x in bank[:nb]], route_of
+
+
+@pytest.mark.parametrize("k", [1, 3, 8])
+def test_late_removal_takes_requests_of_the_latest_route(k: int) -> None:
+    """Removal operator 4 under a makespan term: half of its k requests (rounded up) come
+    from the latest route, the rest are related ones; all k leave their routes."""
+    eng, state = _line_of_routes((0.0, 1.0, 0.0, 0.0))
+    assert en._top2(state[1], state[2])[1] == 1  # route 1 finishes last
+    late = {2, 3, 4, 5, 6, 7}
+    for seed in range(10):
+        removed, route_of = _late_ruin(eng, state, k, seed)
+        assert len(set(removed)) == k
+        assert len(set(removed) & late) >= (k + 1) // 2, f"seed {seed}: {removed}"
+        assert all(route_of[j] < 0 for j in removed)
+
+
+def test_late_removal_is_only_for_a_makespan_term() -> None:
+    """The engine switches the latest route's removal on for a makespan term only, and a
+    smaller ruin size comes with it."""
+    cases = {
+        "makespan": ((0.0, 1.0, 0.0, 0.0), True),
+        "distance=1,makespan=2": ((1.0, 2.0, 0.0, 0.0), True),
+        "delivery": ((0.0, 0.0, 1.0, 0.0), False),
+        "distance": ((1.0, 0.0, 0.0, 0.0), False),
+    }
+    for name, (weights, on) in cases.items():
+        eng, _ = _line_of_routes(weights)
+        assert eng.late_removal == on, name
+        assert eng.ruin_cap == (eng.params.makespan_q_max if on else eng.params.q_max), name
 
 
 # -- the solvers on the full model ------------------------------------------------

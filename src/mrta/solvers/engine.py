@@ -41,7 +41,9 @@ the scan stops as soon as it is late or overloaded, since it only gets worse).
 
 On top of that pricing the engine runs the adaptive large neighbourhood
 search of Ropke & Pisinger (2006) on pairs: remove ``q`` requests (random,
-related (Shaw), worst, or a whole route), reinsert them by greedy or regret-k
+related (Shaw), worst, or a whole route; under a makespan term also the
+latest route's and related ones, and fewer per ruin: one route decides the
+value), reinsert them by greedy or regret-k
 insertion (optionally with noise), accept by simulated annealing, adapt the
 operators' weights by their success; requests that fit nowhere wait in a
 *request bank* that costs a large penalty each. Fleet minimisation (the
@@ -90,8 +92,9 @@ _CW, _SCW = 9, 10
 SEG = 11
 BSEG = 7
 
-#: ALNS removal operators: random, related (Shaw), worst, route.
-NUM_REMOVALS = 4
+#: ALNS removal operators: random, related (Shaw), worst, route, and under a makespan term
+#: the latest route's (see :func:`_ruin`).
+NUM_REMOVALS = 5
 #: ALNS insertion operators: greedy, regret-2, regret-3, regret-4, colony (regret-2 on pheromone).
 NUM_INSERTIONS = 5
 
@@ -1027,6 +1030,11 @@ def _ruin(
 ) -> int:
     """Remove about ``k`` assigned requests by operator ``op``; returns the new bank size.
 
+    Operators: 0 random, 1 related (Shaw), 2 worst (the largest saving of the
+    objective, time terms included), 3 a whole route, 4 (a makespan term) half
+    of the ``k`` (rounded up) from the latest route at random, topped up with
+    requests related to them (the Shaw procedure).
+
     With requests in the bank, related removal starts half of the time next
     to a banked request (its nearest assigned one), so that the removal makes
     room where the bank has to go.
@@ -1051,9 +1059,29 @@ def _ruin(
             assigned[t], assigned[x] = assigned[x], assigned[t]
             picked[npk] = assigned[t]
             npk += 1
-    elif op == 1:  # related (Shaw): near the requests already removed
+    elif op == 1 or op == 4:  # related (Shaw): near the requests already removed
         first = assigned[_randint(rng, na)]
-        if nbank > 0 and _rand(rng) < 0.5:
+        if op == 4 and obj[1] > 0.0:
+            # the latest route decides the makespan: half of the requests (rounded up) are
+            # its own, at random, the rest related to them
+            _, r_t, _ = _top2(nlen, F)
+            own = np.empty(nlen[r_t] // 2, np.int64)
+            n_own = int(0)
+            for t in range(1, nlen[r_t] + 1):
+                x = seq[r_t, t]
+                if x < m:
+                    own[n_own] = x
+                    n_own += 1
+            k_own = (k + 1) // 2
+            if k_own > n_own:
+                k_own = n_own
+            for t in range(k_own):
+                x = t + _randint(rng, n_own - t)
+                own[t], own[x] = own[x], own[t]
+                chosen[own[t]] = True
+                picked[npk] = own[t]
+                npk += 1
+        elif nbank > 0 and _rand(rng) < 0.5:
             # make room where a banked request would go: start next to it (fleet stage)
             ref = bank[_randint(rng, nbank)]
             for t in range(near.shape[1]):
@@ -1069,9 +1097,10 @@ def _ruin(
             if r_last >= 0:
                 x = seq[r_last, 1 + _randint(rng, nlen[r_last])]
                 first = x if x < m else x - m
-        picked[0] = first
-        chosen[first] = True
-        npk = int(1)
+        if npk == 0:
+            picked[0] = first
+            chosen[first] = True
+            npk = int(1)
         while npk < k:
             ref = picked[_randint(rng, npk)]
             y = _rand(rng)
@@ -1881,7 +1910,7 @@ def _alns(
         for k in range(NUM_REMOVALS):
             tot += weights[k]
         x = _rand(rng) * tot
-        op_r = NUM_REMOVALS - 1
+        op_r = 0  # (a rounding that passes every weight: not a switched-off operator)
         for k in range(NUM_REMOVALS):
             x -= weights[k]
             if x <= 0.0:
@@ -2142,6 +2171,19 @@ class EngineParams:
         How much pheromone discounts a price: an arc with full sequence
         pheromone costs ``1 - pheromone_weight`` of its distance, a task on a
         robot without assignment pheromone ``1 + pheromone_weight`` times its price.
+    makespan_q_max
+        Most requests removed per iteration under a makespan term (replaces
+        ``q_max`` there): many small ruins beat few large ones, since one
+        route decides the value (capacity 1, 10 x 100 tasks, 10 s, 5 runs:
+        1.020 times the timed path's makespan at 10 with the late removal,
+        1.033 at 40 without it).
+    late_removal
+        Under a makespan term, a removal operator that takes requests of the
+        latest route (half of them, rounded up) and related ones. Measured
+        for delivery too (the route whose drop-offs complete latest in all,
+        and smaller ruins): no gain beyond the noise, so delivery keeps the
+        distance settings (its ``worst`` removal prices each request's
+        delivery exactly).
     """
 
     q_max_fraction: float = 0.6
@@ -2161,6 +2203,8 @@ class EngineParams:
     colony: bool = False
     evaporation: float = 0.1
     pheromone_weight: float = 0.3
+    makespan_q_max: int = 10
+    late_removal: bool = True
 
     def __post_init__(self) -> None:
         for name in (
@@ -2182,7 +2226,7 @@ class EngineParams:
         if self.pheromone_weight >= 1:
             raise ValueError(f"pheromone_weight must be < 1, got {self.pheromone_weight}")
         for name in (
-            "q_max", "fleet_q_max", "fleet_far_failures", "chunk", "num_near",
+            "q_max", "fleet_q_max", "makespan_q_max", "fleet_far_failures", "chunk", "num_near",
         ):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -2300,6 +2344,13 @@ class Engine:
             weights = (1.0, 0.0, 0.0, float(fixed_cost))
         self.obj, self.scale = objective_array(data, weights)
         self.fixed = float(self.obj[_W_FIXED])
+        # the settings a makespan term changes (the one place): one route decides its value,
+        # so the ALNS ruins little and often, and often there
+        makespan = bool(self.obj[_W_MK] > 0)
+        #: True when the removal of the latest route's requests runs (a makespan term).
+        self.late_removal = makespan and self.params.late_removal
+        #: Most requests one ruin removes (the share ``q_max_fraction`` of the tasks caps it too).
+        self.ruin_cap = self.params.makespan_q_max if makespan else self.params.q_max
         #: A typical price of one request, in the objective's units (noise, penalties).
         self.cost_unit = self._cost_unit()
         self.near = related(data)
@@ -2454,7 +2505,8 @@ class Engine:
         With ``stop_when_empty`` it returns as soon as a plan with an empty
         bank is found (the fleet stage), or when the bank has not shrunk for
         ``patience`` seconds. ``q_max``: most requests removed per iteration
-        (default ``params.q_max``).
+        (default :attr:`ruin_cap`: ``params.q_max``, or ``params.makespan_q_max`` under a
+        makespan term).
         """
         p = self.params
         m = self.m
@@ -2478,12 +2530,14 @@ class Engine:
         temperature = -p.start_worse * scale / math.log(0.5)
         end_t = temperature * p.end_temperature_fraction
         weights = np.ones(NUM_REMOVALS + NUM_INSERTIONS)
+        if not self.late_removal:
+            weights[4] = 0.0
         if not p.colony:
             weights[-1] = 0.0
         scores = np.zeros_like(weights)
         uses = np.zeros(NUM_REMOVALS + NUM_INSERTIONS, np.int64)
         bank_w = np.zeros(max(m, 1))  # ejection counts, per call
-        q_top = p.q_max if q_max is None else q_max
+        q_top = self.ruin_cap if q_max is None else q_max
         q_max = max(1, min(q_top, max(4, int(p.q_max_fraction * m)), m))
         q_min = min(4, q_max)
         start = time.perf_counter()
