@@ -44,8 +44,9 @@ search of Ropke & Pisinger (2006) on pairs: remove ``q`` requests (random,
 related (Shaw), worst, or a whole route; under a makespan term also the
 latest route's and related ones, and fewer per ruin: one route decides the
 value), reinsert them by greedy or regret-k
-insertion (optionally with noise), accept by simulated annealing, adapt the
-operators' weights by their success; requests that fit nowhere wait in a
+insertion (optionally with noise), accept by simulated annealing (the
+operators drawn with equal weights: adapting them to their success, as
+Ropke & Pisinger do, did not help on Li & Lim); requests that fit nowhere wait in a
 *request bank* that costs a large penalty each. Fleet minimisation (the
 ``robots`` term) removes a route, bans new ones and runs the same search
 until the bank is empty (a plan with one robot fewer); an attempt whose
@@ -1871,8 +1872,6 @@ def _alns(
     noise: float,
     max_routes: int,
     weights: np.ndarray,
-    scores: np.ndarray,
-    uses: np.ndarray,
     rng: np.ndarray,
     m: int,
     cur: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
@@ -1913,9 +1912,9 @@ def _alns(
     Solutions are ``(seq, nlen, F, B)``; the value of one is its objective
     value (``obj``, see :func:`_value`) plus ``bank_penalty`` per banked
     request; ``best`` is kept by value, then distance (``best_value``).
-    ``weights`` (removal then insertion operators) are updated every 100
-    iterations from ``scores`` and ``uses``; the last insertion operator is
-    the colony's (regret-2 priced on ``W`` and ``tau_a``, see :func:`_recreate`).
+    Operators are drawn by ``weights`` (removal then insertion operators; 0
+    turns one off); the last insertion operator is the colony's (regret-2
+    priced on ``W`` and ``tau_a``, see :func:`_recreate`).
     The temperature is multiplied by ``temp_factor`` per iteration; the last
     temperature is returned.
     """
@@ -1937,7 +1936,7 @@ def _alns(
     for t in range(nb_cur):
         cur_value += bank_penalty * bank_w[cur_bank[t]]
     T = temperature
-    for it in range(num_iter):
+    for _ in range(num_iter):
         # choose operators by roulette
         tot = 0.0
         for k in range(NUM_REMOVALS):
@@ -2024,7 +2023,6 @@ def _alns(
         w_value = value
         for t in range(nb):
             w_value += bank_penalty * bank_w[wbank[t]]
-        score = 0.0
         accept = False
         if value < best_value[0] - 1e-9 or (
             value <= best_value[0] + 1e-9 and dist_w < best_value[1] - 1e-9
@@ -2057,7 +2055,6 @@ def _alns(
                 )
                 value = _value(wnlen, wF, obj) + bank_penalty * nb
                 dist_w = _total_distance(wnlen, wF)
-            score = 33.0
             accept = True
             w_value = value
             for t in range(nb):
@@ -2068,15 +2065,11 @@ def _alns(
             for h in range(nb):
                 best_bank[h] = wbank[h]
             best_nbank[0] = nb
-        elif w_value < cur_value - 1e-9:
-            score = 9.0
-            accept = True
-        elif (
+        elif w_value < cur_value - 1e-9 or (
             w_value > cur_value + 1e-9
             and T > 0.0
             and _rand(rng) < math.exp(-(w_value - cur_value) / T)
         ):
-            score = 13.0
             accept = True
         if accept:
             _copy_routes(wseq, wnlen, wF, wB, seq, nlen, F, B, changed)
@@ -2091,18 +2084,6 @@ def _alns(
             for t in range(nb_cur):
                 bank_w[cur_bank[t]] += 1.0
             cur_value += bank_penalty * nb_cur
-        scores[op_r] += score
-        scores[NUM_REMOVALS + op_i] += score
-        uses[op_r] += 1
-        uses[NUM_REMOVALS + op_i] += 1
-        if (it + 1) % 100 == 0:
-            for k in range(NUM_REMOVALS + NUM_INSERTIONS):
-                if uses[k] > 0 and weights[k] > 0.0:
-                    weights[k] = 0.9 * weights[k] + 0.1 * scores[k] / uses[k]
-                    if weights[k] < 0.5:
-                        weights[k] = 0.5
-                scores[k] = 0.0
-                uses[k] = 0
         T *= temp_factor
     cur_nbank[0] = nb_cur
     return T
@@ -2620,8 +2601,6 @@ class Engine:
             weights[-1] = 0.0
         if not route_removal:
             weights[3] = 0.0  # the whole-route removal
-        scores = np.zeros_like(weights)
-        uses = np.zeros(NUM_REMOVALS + NUM_INSERTIONS, np.int64)
         bank_w = np.zeros(max(m, 1))  # ejection counts, per call
         q_top = self.ruin_cap if q_max is None else q_max
         q_max = max(1, min(q_top, max(4, int(p.q_max_fraction * m)), m))
@@ -2664,7 +2643,7 @@ class Engine:
             temperature = _alns(
                 n_it, temperature, factor, penalty, q_min, q_max,
                 (p.time_noise if self.is_timed else p.noise) * unit,
-                max_routes, weights, scores, uses, self.rng, m, cur, cur_bank, cur_nbank, best,
+                max_routes, weights, self.rng, m, cur, cur_bank, cur_nbank, best,
                 best_bank, best_nbank, best_value, *self.arrays, *self.rest, self.near,
                 p.num_near, int(self._passes(polish)), self.obj, self.W, self.tau_a,
                 p.pheromone_weight if p.colony else 0.0, bank_w,
