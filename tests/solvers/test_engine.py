@@ -696,11 +696,13 @@ def test_batched_insertion_places_every_request_feasibly() -> None:
 def test_a_large_instance_polishes_within_its_share_of_the_time(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """When the construction takes a visible share of the time (here: any), one local-search
-    pass is timed; new best plans get only the passes that fit in POLISH_SHARE (here: none),
-    the last polish goes pass by pass, ruins are small and never a whole route, the clock
-    is read after the first iteration, and the plan stays feasible and whole."""
+    """When the construction takes a visible share of the time (here: any) and the routes
+    are long (here: any), one local-search pass is timed; new best plans get only the passes
+    that fit in POLISH_SHARE (here: none), the last polish goes pass by pass, ruins are small
+    and never a whole route, the clock is read after the first iteration, and the plan
+    stays feasible and whole."""
     monkeypatch.setattr(en, "LARGE_SHARE", 0.0)
+    monkeypatch.setattr(en, "LONG_ROUTE_STOPS", 0)
     monkeypatch.setattr(en, "POLISH_SHARE", 0.0)
     passes: list[int] = []
     polishes: list[int] = []
@@ -719,7 +721,31 @@ def test_a_large_instance_polishes_within_its_share_of_the_time(
     monkeypatch.setattr(Engine, "local_search", counted)
     monkeypatch.setattr(Engine, "alns", seen)
     data = _random_data(5, m=10, n=3, tight=False)
-    res = search(data, 30.0, 1, minimise_robots=False, max_iterations=60)
+    res = search(data, 1e6, 1, minimise_robots=False, max_iterations=60)
     assert passes and set(passes) == {1}
     assert polishes and set(polishes) == {0}
+    assert _check_plan(data, res.routes) == pytest.approx(res.distance)
+
+
+def test_a_large_instance_with_cheap_passes_searches_as_usual(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A construction that takes a visible share of the time but short routes (Li & Lim's
+    1000 customers): the clock is read after the first iteration, nothing else changes."""
+    monkeypatch.setattr(en, "LARGE_SHARE", 0.0)
+    monkeypatch.setattr(en, "LONG_ROUTE_STOPS", 10**9)
+    alns = Engine.alns
+    kws: list[dict[str, object]] = []
+
+    def seen(self: Engine, *args: object, **kw: object) -> object:
+        kws.append(kw)
+        return alns(self, *args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Engine, "alns", seen)
+    data = _random_data(5, m=10, n=3, tight=False)
+    res = search(data, 1e6, 1, minimise_robots=False, max_iterations=60)
+    assert kws and all(
+        (k["q_max"], k["polish"], k["first_chunk"], k["route_removal"]) == (None, None, 1, True)
+        for k in kws
+    )
     assert _check_plan(data, res.routes) == pytest.approx(res.distance)

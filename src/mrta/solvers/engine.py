@@ -114,12 +114,18 @@ def insert_batch(num_tasks: int) -> int | None:
 
 
 #: A construction that took more than this share of the time marks a large instance,
-#: whose search looks at the clock after its first iteration, ruins at most
-#: :data:`LARGE_Q_MAX` requests at a time and polishes each new best plan with as many
-#: local-search passes as fit in :data:`POLISH_SHARE` of the time.
+#: whose search reads the clock after its first iteration. Its routes are long when they
+#: hold more than :data:`LONG_ROUTE_STOPS` stops on average: then one pass of the local
+#: search is timed, the ALNS ruins at most :data:`LARGE_Q_MAX` requests at a time and no
+#: whole route, and it polishes each new best plan with the passes that fit in
+#: :data:`POLISH_SHARE` of the time. (Li & Lim's 1000-customer lc1_10_1 and lc2_10_1 hold
+#: 30 and 83 stops per route, and those limits made their plans 14 % and 24 % longer at
+#: 30 s; 5 robots x 500 tasks of capacity 3 hold 200, and without them the ALNS ran 9 s
+#: past a 20 s limit.)
 LARGE_SHARE = 0.05
+LONG_ROUTE_STOPS = 120
 POLISH_SHARE = 0.01
-#: Most requests one ruin removes on a large instance (whose ruins remove no whole route).
+#: Most requests one ruin removes on long routes.
 LARGE_Q_MAX = 10
 
 #: ALNS removal operators: random, related (Shaw), worst, route, and under a makespan term
@@ -2755,27 +2761,29 @@ def search(
             max_r = min(n, max_r + max(1, est // 2))
             bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r, batch=batch)
     # Long routes make every step dear (a local-search pass scans every route for every
-    # request): when the construction took a visible share of the time, the ALNS looks at
-    # the clock after its first iteration, and polishes new best plans with as many
-    # local-search passes as fit in a small share of the time (one pass timed here).
+    # request): when the construction took a visible share of the time, the ALNS reads the
+    # clock after its first iteration; if the routes are long too, one local-search pass is
+    # timed, new best plans get only the passes that fit in a small share of the time, and
+    # ruins are small and never a whole route.
     large = time.perf_counter() - start > LARGE_SHARE * seconds
+    stops_per_route = 2 * (m - len(bank)) / max(1, eng.num_used(state))
+    long_routes = large and stops_per_route > LONG_ROUTE_STOPS
     polish: int | None = None
     first_chunk = 1 if large else None
     pass_s = 0.0
-    if large and left() > 0:
+    if long_routes and left() > 0:
         t_pass = time.perf_counter()
         eng.local_search(state, eng.num_used(state) if minimise_robots else n, max_passes=1)
         pass_s = time.perf_counter() - t_pass
         fit = int(POLISH_SHARE * seconds / max(pass_s, 1e-9))
         polish = min(POLISH_PASSES, fit) if p.polish else 0
-    # and small ruins: regret insertion of q requests into long routes costs O(q^2 L^2)
-    q_large = LARGE_Q_MAX if large else None
+    q_large = LARGE_Q_MAX if long_routes else None
     total_its = 0
     if bank:  # the construction left requests over: let the search place them
         state, bank, its = eng.alns(
             state, bank, left() * 0.5, n, stop_when_empty=True,
             max_iterations=max_iterations, should_stop=should_stop, q_max=q_large,
-            polish=polish, first_chunk=first_chunk, route_removal=not large,
+            polish=polish, first_chunk=first_chunk, route_removal=not long_routes,
         )  # fmt: skip
         total_its += its
     note(state, bank)
@@ -2815,7 +2823,7 @@ def search(
                 eng.state_from_routes(routes), removed, span, used - 1, stop_when_empty=True,
                 patience=p.fleet_patience * seconds, max_iterations=max_iterations,
                 should_stop=should_stop, q_max=min(p.fleet_q_max, q_large or p.fleet_q_max),
-                polish=polish, first_chunk=first_chunk, route_removal=not large,
+                polish=polish, first_chunk=first_chunk, route_removal=not long_routes,
             )  # fmt: skip
             total_its += its
             # the best plan of an attempt has its fewest banked requests
@@ -2831,7 +2839,7 @@ def search(
         fleet_seconds = time.perf_counter() - start
     if not best_bank and left() > 0 and not (should_stop is not None and should_stop()):
         cap_routes = eng.num_used(best_state) if minimise_robots else n
-        if not large:
+        if not long_routes:
             eng.local_search(best_state, cap_routes)
         else:  # pass by pass while the time allows one more
             while left() > 2.0 * pass_s:
@@ -2840,7 +2848,7 @@ def search(
         final, fbank, its = eng.alns(
             best_state, [], left(), cap_routes, max_iterations=max_iterations,
             should_stop=should_stop, on_best=note, q_max=q_large, polish=polish,
-            first_chunk=first_chunk, route_removal=not large,
+            first_chunk=first_chunk, route_removal=not long_routes,
         )  # fmt: skip
         total_its += its
         if not fbank and eng.value(final) <= eng.value(best_state):
