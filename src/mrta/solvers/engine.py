@@ -113,11 +113,12 @@ def insert_batch(num_tasks: int) -> int | None:
     return INSERT_BATCH if num_tasks > INSERT_BATCH_ABOVE else None
 
 
-#: A construction that took more than this share of the time marks a large instance,
-#: whose search reads the clock after its first iteration. Its routes are long when they
-#: hold more than :data:`LONG_ROUTE_STOPS` stops on average: then one pass of the local
-#: search is timed, the ALNS ruins at most :data:`LARGE_Q_MAX` requests at a time and no
-#: whole route, and it polishes each new best plan with the passes that fit in
+#: A construction that took more than this share of the time, or long routes, mark a
+#: large instance, whose search reads the clock after its first iteration. Routes are
+#: long when they hold more than :data:`LONG_ROUTE_STOPS` stops on average after the
+#: construction (whatever the machine's speed): then one pass of the local search is
+#: timed, the ALNS ruins at most :data:`LARGE_Q_MAX` requests at a time and no whole
+#: route, and it polishes each new best plan with the passes that fit in
 #: :data:`POLISH_SHARE` of the time. (Li & Lim's 1000-customer lc1_10_1 and lc2_10_1 hold
 #: 30 and 83 stops per route, and those limits made their plans 14 % and 24 % longer at
 #: 30 s; 5 robots x 500 tasks of capacity 3 hold 200, and without them the ALNS ran 9 s
@@ -2761,13 +2762,13 @@ def search(
             max_r = min(n, max_r + max(1, est // 2))
             bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r, batch=batch)
     # Long routes make every step dear (a local-search pass scans every route for every
-    # request): when the construction took a visible share of the time, the ALNS reads the
-    # clock after its first iteration; if the routes are long too, one local-search pass is
-    # timed, new best plans get only the passes that fit in a small share of the time, and
-    # ruins are small and never a whole route.
-    large = time.perf_counter() - start > LARGE_SHARE * seconds
+    # request): on them, or when the construction took a visible share of the time, the
+    # ALNS reads the clock after its first iteration; on long routes one local-search pass
+    # is timed, new best plans get only the passes that fit in a small share of the time,
+    # and ruins are small and never a whole route.
     stops_per_route = 2 * (m - len(bank)) / max(1, eng.num_used(state))
-    long_routes = large and stops_per_route > LONG_ROUTE_STOPS
+    long_routes = stops_per_route > LONG_ROUTE_STOPS
+    large = long_routes or time.perf_counter() - start > LARGE_SHARE * seconds
     polish: int | None = None
     first_chunk = 1 if large else None
     pass_s = 0.0
