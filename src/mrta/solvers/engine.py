@@ -1746,6 +1746,303 @@ def _route_swap_pass(
 
 
 @numba.njit(cache=True)
+def _tail_classes(
+    m: int, n: int, D: np.ndarray, e: np.ndarray, lt: np.ndarray, s: np.ndarray,
+    inv_speed: np.ndarray, allowed: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """Robots that may swap route tails share a class: same speed, end and skills.
+
+    Their starts may differ: a tail (a suffix segment, up to the route's end)
+    priced for one robot is priced for the other. Capacities are checked by
+    each move.
+    """
+    tcls = np.full(n, -1, np.int64)
+    reps = np.empty(n, np.int64)
+    k = 0
+    for r in range(n):
+        er = 2 * m + n + r
+        for c in range(k):
+            o = reps[c]
+            eo = 2 * m + n + o
+            same = inv_speed[r] == inv_speed[o] and e[er] == e[eo] and lt[er] == lt[eo]
+            same = same and s[er] == s[eo]
+            x = 0
+            while same and x < 2 * m:
+                same = D[x, er] == D[x, eo]
+                x += 1
+            x = 0
+            while same and x < m:
+                same = allowed[r, x] == allowed[o, x]
+                x += 1
+            if same:
+                tcls[r] = c
+                break
+        if tcls[r] < 0:
+            reps[k] = r
+            tcls[r] = k
+            k += 1
+    return tcls
+
+
+@numba.njit(cache=True)
+def _zero_cuts(r: int, m: int, seq: np.ndarray, nlen: np.ndarray, zero: np.ndarray) -> None:
+    """``zero[r, k]``: no request of route ``r`` is open after its position ``k`` (a cut point)."""
+    num_open = 0
+    zero[r, 0] = True
+    for k in range(1, nlen[r] + 1):
+        num_open += 1 if seq[r, k] < m else -1
+        zero[r, k] = num_open == 0
+
+
+@numba.njit(cache=True)
+def _tail_delivery(
+    r: int, k: int, pre: np.ndarray, pre_del: float, t: float, n_stops: int, F: np.ndarray,
+    seq: np.ndarray, s: np.ndarray,
+) -> tuple[float, bool]:  # fmt: skip
+    """Drop-offs' completions of ``pre`` followed by route ``r``'s stops from ``k`` on; exact?
+
+    Exact (:func:`_delivery_with`) when the stops arrive no earlier than
+    today; earlier, a lower bound (every drop-off as much earlier as the
+    first stop), which the caller makes exact by :func:`_drive_delivery`.
+    """
+    fk = F[r, k]
+    arrive_now = fk[2] + fk[0] - s[seq[r, k]] - (fk[9] - F[r, k - 1, 9])
+    delta = pre[2] + pre[0] + t - arrive_now
+    if delta >= 0.0:
+        return _delivery_with(r, k, pre, pre_del, t, n_stops, F, seq, s), True
+    nd = F[r, n_stops + 1, 7] - F[r, k - 1, 7]
+    later = F[r, n_stops + 1, 8] - F[r, k - 1, 8]
+    return float(pre_del + later + nd * delta), nd == 0.0
+
+
+@numba.njit(cache=True)
+def _drive_delivery(
+    pre: np.ndarray, pre_del: float, prev: int, r: int, k: int, n_stops: int, m: int, v: float,
+    seq: np.ndarray, D: np.ndarray, e: np.ndarray, lt: np.ndarray, s: np.ndarray, q: np.ndarray,
+    work: np.ndarray,
+) -> float:  # fmt: skip
+    """Drop-offs' completions of ``pre`` (last stop ``prev``), then route ``r``'s from ``k``."""
+    acc = work[0]
+    one = work[1]
+    tmp = work[2]
+    for h in range(BSEG):
+        acc[h] = pre[h]
+    total = pre_del
+    for t in range(k, n_stops + 1):
+        x = seq[r, t]
+        _single(x, e, lt, s, q, one)
+        c = D[prev, x]
+        _join(acc, one, c * v, c, tmp)
+        for h in range(BSEG):
+            acc[h] = tmp[h]
+        if x >= m:
+            total += acc[2] + acc[0]
+        prev = x
+    return float(total)
+
+
+@numba.njit(cache=True)
+def _swap_tails(
+    ra: int, i: int, rb: int, j: int, m: int, seq: np.ndarray, nlen: np.ndarray, F: np.ndarray,
+    B: np.ndarray, route_of: np.ndarray, pos_of: np.ndarray, D: np.ndarray, e: np.ndarray,
+    lt: np.ndarray, s: np.ndarray, q: np.ndarray, inv_speed: np.ndarray, obj: np.ndarray,
+    buf: np.ndarray,
+) -> None:  # fmt: skip
+    """Route ``ra`` keeps its stops up to position ``i`` and takes ``rb``'s after ``j``; and back.
+
+    Both routes are refreshed. Its own inverse: the same call on the new
+    routes restores the old ones.
+    """
+    n = len(nlen)
+    la = nlen[ra]
+    lb = nlen[rb]
+    w = 0
+    for k in range(i + 1, la + 1):
+        buf[w] = seq[ra, k]
+        w += 1
+    for k in range(j + 1, lb + 1):
+        seq[ra, i + k - j] = seq[rb, k]
+    seq[ra, i + lb - j + 1] = 2 * m + n + ra
+    for k in range(w):
+        seq[rb, j + 1 + k] = buf[k]
+    seq[rb, j + w + 1] = 2 * m + n + rb
+    nlen[ra] = i + lb - j
+    nlen[rb] = j + w
+    _update_route(ra, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, obj)
+    _update_route(rb, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, obj)
+
+
+@numba.njit(cache=True)
+def _tail_value(
+    ra: int, i: int, rb: int, j: int, drive: bool, m: int, seq: np.ndarray, nlen: np.ndarray,
+    F: np.ndarray, B: np.ndarray, D: np.ndarray, e: np.ndarray, lt: np.ndarray, s: np.ndarray,
+    q: np.ndarray, v: float, cap: np.ndarray, obj: np.ndarray, mk_other: float,
+    work: np.ndarray,
+) -> tuple[float, bool]:  # fmt: skip
+    """Value of routes ``ra``, ``rb`` once they swap tails after ``i``, ``j``; is it exact?
+
+    ``inf`` if a new route is late or overloaded. Distance, finish and time
+    warp are exact (segments joined in O(1)); so is delivery where the new
+    tail arrives no earlier than today (:func:`_tail_delivery`), else a lower
+    bound, exact with ``drive`` (the tail driven stop by stop).
+    """
+    val = 0.0
+    mk = mk_other
+    exact = True
+    for side in range(2):
+        r1, c1, r2, c2 = (ra, i, rb, j) if side == 0 else (rb, j, ra, i)
+        if c1 + nlen[r2] - c2 == 0:
+            continue  # an empty route
+        out = work[3 + side]
+        u = seq[r1, c1]
+        c = D[u, seq[r2, c2 + 1]]
+        _join(F[r1, c1], B[r2, c2 + 1], c * v, c, out)
+        if out[1] > EPS or out[6] > cap[r1] + EPS:
+            return np.inf, True
+        val += obj[0] * out[4] + obj[3]
+        f = out[2] + out[0]
+        if f > mk:
+            mk = f
+        if obj[2] > 0.0:
+            if drive:
+                dl = _drive_delivery(
+                    F[r1, c1], F[r1, c1, 8], u, r2, c2 + 1, nlen[r2], m, v, seq, D, e, lt, s, q,
+                    work,
+                )  # fmt: skip
+            else:
+                dl, ex = _tail_delivery(
+                    r2, c2 + 1, F[r1, c1], F[r1, c1, 8], c * v, nlen[r2], F, seq, s
+                )  # fmt: skip
+                exact = exact and ex
+            val += obj[2] * dl
+    return float(val + obj[1] * mk), exact
+
+
+@numba.njit(cache=True)
+def _tail_pass(
+    max_routes: int,
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    rclass: np.ndarray,
+    tcls: np.ndarray,
+    changed: np.ndarray,
+    obj: np.ndarray,
+) -> float:
+    """Tail exchange (2-opt*): two routes swap their stops after a cut where nothing is on board.
+
+    Each route is cut only where no request is open (so every pair stays on
+    one side), and only robots of one tail class (:func:`_tail_classes`)
+    trade. A candidate is priced in O(1) by joining the prefix segment of one
+    route with the suffix segment of the other (:func:`_tail_value`; a
+    delivery bound is made exact by driving the tail, O(length), only for a
+    candidate whose bound beats the best). Per pair of routes the best
+    candidate is applied; under time terms the move is checked on the
+    refreshed routes and undone unless it saves. Returns the value saved.
+    """
+    n = len(nlen)
+    timed = obj[1] > 0.0 or obj[2] > 0.0
+    zero = np.zeros(seq.shape, np.bool_)
+    for r in range(n):
+        _zero_cuts(r, m, seq, nlen, zero)
+    ok = np.zeros(n, np.bool_)
+    _visible_routes(nlen, rclass, max_routes, ok)
+    used = _num_used(nlen)
+    buf = np.empty(seq.shape[1], np.int64)
+    work = np.empty((5, SEG))
+    saved = 0.0
+    for ra in range(n):
+        for rb in range(ra + 1, n):
+            la = nlen[ra]
+            lb = nlen[rb]
+            if tcls[ra] != tcls[rb] or not ok[ra] or not ok[rb] or la + lb == 0:
+                continue
+            v = inv_speed[ra]
+            was = int(la > 0) + int(lb > 0)
+            mk_other = 0.0
+            if obj[1] > 0.0:
+                for r in range(n):
+                    if r != ra and r != rb and nlen[r] > 0:
+                        f = F[r, nlen[r] + 1, 2] + F[r, nlen[r] + 1, 0]
+                        if f > mk_other:
+                            mk_other = f
+            old = _pair_value(F[ra, la + 1], la, F[rb, lb + 1], lb, obj, mk_other) + obj[3] * was
+            best = old - 1e-9
+            bi = int(-1)
+            bj = int(-1)
+            for i in range(la + 1):
+                if not zero[ra, i]:
+                    continue
+                x = seq[ra, i]
+                x1 = seq[ra, i + 1]
+                for j in range(lb + 1):
+                    if not zero[rb, j] or (i == 0 and j == 0) or (i == la and j == lb):
+                        continue
+                    na = i + lb - j
+                    nb = j + la - i
+                    now = int(na > 0) + int(nb > 0)
+                    if now > was and used - was + now > max_routes:
+                        continue
+                    # the distance part first: a bound (the time terms are >= 0)
+                    y = seq[rb, j]
+                    val = obj[3] * now
+                    if na > 0:
+                        val += obj[0] * (F[ra, i, 4] + D[x, seq[rb, j + 1]] + B[rb, j + 1, 4])
+                    if nb > 0:
+                        val += obj[0] * (F[rb, j, 4] + D[y, x1] + B[ra, i + 1, 4])
+                    if not val < best:
+                        continue
+                    val, exact = _tail_value(
+                        ra, i, rb, j, False, m, seq, nlen, F, B, D, e, lt, s, q, v, cap, obj,
+                        mk_other, work,
+                    )  # fmt: skip
+                    if val < best and not exact:
+                        val, exact = _tail_value(
+                            ra, i, rb, j, True, m, seq, nlen, F, B, D, e, lt, s, q, v, cap, obj,
+                            mk_other, work,
+                        )  # fmt: skip
+                    if val < best:
+                        best = val
+                        bi = i
+                        bj = j
+            if bi < 0:
+                continue
+            before = _value(nlen, F, obj) if timed else 0.0
+            _swap_tails(
+                ra, bi, rb, bj, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed,
+                obj, buf,
+            )  # fmt: skip
+            gain = old - best
+            if timed:
+                gain = before - _value(nlen, F, obj)
+                if not gain > 1e-9:  # rounding: undo
+                    _swap_tails(
+                        ra, bi, rb, bj, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q,
+                        inv_speed, obj, buf,
+                    )  # fmt: skip
+                    continue
+            saved += gain
+            changed[ra] = True
+            changed[rb] = True
+            _zero_cuts(ra, m, seq, nlen, zero)
+            _zero_cuts(rb, m, seq, nlen, zero)
+            used = _num_used(nlen)
+            _visible_routes(nlen, rclass, max_routes, ok)
+    return saved
+
+
+@numba.njit(cache=True)
 def _local_search(
     rng: np.ndarray,
     max_routes: int,
@@ -1770,8 +2067,9 @@ def _local_search(
     changed: np.ndarray,
     obj: np.ndarray,
 ) -> float:
-    """Pair relocation, pair exchange, stop relocation and route swaps until none improves."""
+    """Pair relocation and exchange, tail exchange, stop relocation, route swaps, till no gain."""
     order = np.arange(m)
+    tcls = _tail_classes(m, len(nlen), D, e, lt, s, inv_speed, allowed)
     total = 0.0
     for _ in range(50):
         for t in range(m - 1, 0, -1):
@@ -1784,6 +2082,10 @@ def _local_search(
         g += _exchange_pass(
             order, near, num_near, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q,
             inv_speed, cap, allowed, changed, obj,
+        )  # fmt: skip
+        g += _tail_pass(
+            max_routes, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, cap,
+            rclass, tcls, changed, obj,
         )  # fmt: skip
         g += _stop_relocate_pass(
             m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, cap, changed, obj
