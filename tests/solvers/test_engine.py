@@ -616,3 +616,158 @@ def test_fleet_stage_retries_attempts_that_came_close() -> None:
     assert len(res.fleet_attempts) >= 3
     assert {a[1:] for a in res.fleet_attempts} == {(1, 1, 1)}
     assert res.fleet_seconds >= 0.3
+
+
+# -- tail exchange (2-opt*) ----------------------------------------------------------
+
+
+def _crossing() -> tuple[Problem, list[list[int]]]:
+    """Two robots whose routes cross: each serves a task near its start, then the other's cluster.
+
+    Swapping the two-task tails uncrosses them; no single pair's relocation
+    or exchange, stop move or whole-route swap improves the crossing plan.
+    """
+    robots = (Robot("a", (0.0, 0.0), speed=1.0), Robot("b", (0.0, 10.0), speed=1.0))
+    xy = [((1, 0), (2, 0)), ((1, 10), (2, 10)), ((20, 10), (21, 10)), ((22, 10), (23, 10)),
+          ((20, 0), (21, 0)), ((22, 0), (23, 0))]  # fmt: skip
+    tasks = tuple(Task(f"t{j}", p, d) for j, (p, d) in enumerate(xy))
+    m = len(tasks)
+    start = [[0, m, 2, m + 2, 3, m + 3], [1, m + 1, 4, m + 4, 5, m + 5]]
+    return Problem(robots, tasks, "crossing"), start
+
+
+def _capacity_one_optima(prob: Problem) -> dict[str, float]:
+    """Least distance, makespan and delivery over every capacity-1 plan (brute force)."""
+    m = prob.num_tasks
+    pts = [np.array(r.start) for r in prob.robots]
+    best = {"distance": math.inf, "makespan": math.inf, "delivery": math.inf}
+    for perm in itertools.permutations(range(m)):
+        for k in range(m + 1):
+            dist = mk = dl = 0.0
+            for i, part in enumerate((perm[:k], perm[k:])):
+                t, at = 0.0, pts[i]
+                for j in part:  # speed 1: time = distance
+                    p, d = np.array(prob.tasks[j].pickup), np.array(prob.tasks[j].dropoff)
+                    t += float(np.hypot(*(p - at)) + np.hypot(*(d - p)))
+                    dl += t
+                    at = d
+                dist += t
+                mk = max(mk, t)
+            for name, v in (("distance", dist), ("makespan", mk), ("delivery", dl)):
+                best[name] = min(best[name], v)
+    return best
+
+
+def test_only_the_tail_exchange_uncrosses_two_routes() -> None:
+    """On the crossing plan every other move saves nothing; the tail pass uncrosses it."""
+    prob, start = _crossing()
+    ev = evaluator_for(prob, euclidean_costs(prob, stops=True))
+    data = en.stop_data(ev)
+    eng = Engine(data, 0)
+    m, n = data.num_tasks, data.num_robots
+    state = eng.state_from_routes(start)
+    seq, nlen, F, B = state
+    route_of, pos_of = eng._index(state)
+    ch = np.zeros(n, np.bool_)
+    order = np.arange(m)
+    common = (m, seq, nlen, F, B, route_of, pos_of, *eng.arrays)
+    cap, allowed, rclass = eng.rest
+    assert en._relocate_pass(order, n, *common, cap, allowed, rclass, ch, eng.obj) == 0.0
+    assert en._exchange_pass(order, eng.near, 12, *common, cap, allowed, ch, eng.obj) == 0.0
+    assert en._stop_relocate_pass(*common, cap, ch, eng.obj) == 0.0
+    assert en._route_swap_pass(*common, cap, allowed, rclass, ch, eng.obj) == 0.0
+    assert eng.routes_of(state) == start
+    tcls = en._tail_classes(m, n, *eng.arrays[:4], eng.inv_speed, allowed)
+    before = ev.stop_value(start)
+    saved = en._tail_pass(n, *common, cap, rclass, tcls, ch, eng.obj)
+    routes = eng.routes_of(state)
+    _check_plan(data, routes)
+    assert saved > 1.0
+    assert saved == pytest.approx(before - ev.stop_value(routes), rel=1e-12)
+
+
+@pytest.mark.parametrize("objective", ["distance", "makespan", "delivery"])
+def test_local_search_with_tails_reaches_the_brute_force_optimum(objective: str) -> None:
+    """From the crossing plan the local search ends at the optimum, valued as the evaluator does."""
+    prob, start = _crossing()
+    ev = evaluator_for(prob, euclidean_costs(prob, stops=True), objective)
+    data = en.stop_data(ev)
+    _, weights = en.objective_weights(ev)
+    eng = Engine(data, 0, weights=weights)
+    state = eng.state_from_routes(start)
+    saved = eng.local_search(state)
+    routes = eng.routes_of(state)
+    _check_plan(data, routes)
+    assert ev.stop_value(routes) == pytest.approx(_capacity_one_optima(prob)[objective], rel=1e-9)
+    tie = 0.0 if objective == "distance" else en.DISTANCE_TIE * eng.distance(state)
+    assert eng.value(state) * eng.scale == pytest.approx(ev.stop_value(routes) + tie, rel=1e-12)
+    assert saved == pytest.approx(eng.value(eng.state_from_routes(start)) - eng.value(state))
+
+
+def _depot_data(seed: int, m: int = 10, n: int = 3) -> StopData:
+    """Li & Lim-like: one depot for every robot (start and end), windows, loads, one speed."""
+    rng = np.random.default_rng(seed)
+    depot = rng.uniform(0, 10, 2)
+    e = rng.uniform(0, 40, m)
+    return StopData.from_points(
+        np.tile(depot, (n, 1)),
+        rng.uniform(0, 10, (m, 2)),
+        rng.uniform(0, 10, (m, 2)),
+        [tuple(depot)] * n,
+        demand=rng.integers(1, 4, m).astype(float),
+        capacity=np.full(n, 5.0),
+        pickup_window=np.c_[e, e + rng.uniform(10, 60, m)],
+        dropoff_window=np.c_[e, e + rng.uniform(30, 120, m)],
+        pickup_service=rng.uniform(0, 2, m),
+        dropoff_service=rng.uniform(0, 2, m),
+        shift=np.tile([0.0, 200.0], (n, 1)),
+    )
+
+
+@pytest.mark.parametrize("weights", [(1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (1, 2, 0.5, 3)])
+def test_tail_pass_keeps_plans_feasible_and_saves_what_it_claims(
+    weights: tuple[float, ...],
+) -> None:
+    """On loads and windows the tail pass applies feasible moves that save exactly what it says."""
+    moved = 0
+    for seed in range(12):
+        data = _depot_data(seed)
+        m, n = data.num_tasks, data.num_robots
+        eng = Engine(data, seed, weights=weights)
+        state = eng.empty_state()
+        if eng.insert_all(state, list(range(m)), k_regret=1):
+            continue
+        seq, nlen, F, B = state
+        route_of, pos_of = eng._index(state)
+        cap, allowed, rclass = eng.rest
+        tcls = en._tail_classes(m, n, *eng.arrays[:4], eng.inv_speed, allowed)
+        assert len(set(tcls)) == 1
+        before = eng.value(state)
+        saved = en._tail_pass(
+            n, m, seq, nlen, F, B, route_of, pos_of, *eng.arrays, cap, rclass, tcls,
+            np.zeros(n, np.bool_), eng.obj,
+        )  # fmt: skip
+        routes = eng.routes_of(state)
+        _check_plan(data, routes)
+        fresh = eng.state_from_routes(routes)  # the value of routes built from scratch
+        assert saved == pytest.approx(before - eng.value(fresh), abs=1e-9)
+        assert eng.value(state) == pytest.approx(eng.value(fresh), abs=1e-9)
+        moved += saved > 0
+    assert moved >= 3
+
+
+def test_tail_classes_ignore_the_start_only() -> None:
+    """Robots trade tails when speed, end and skills agree, wherever they start."""
+    pick, drop = [[1.0, 0.0], [2.0, 2.0]], [[1.0, 1.0], [3.0, 2.0]]
+    starts = [[0.0, 0.0], [5.0, 5.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
+    allowed = np.ones((5, 2), bool)
+    allowed[4, 1] = False
+    data = StopData.from_points(
+        starts, pick, drop, [None, None, None, (1.0, 1.0), None], speed=[1, 1, 2, 1, 1],
+        allowed=allowed,
+    )  # fmt: skip
+    m, n = data.num_tasks, data.num_robots
+    eng = Engine(data, 0)
+    tcls = en._tail_classes(m, n, *eng.arrays[:4], eng.inv_speed, data.allowed)
+    assert tcls[0] == tcls[1]
+    assert len({int(tcls[0]), *(int(c) for c in tcls[2:])}) == 4
