@@ -2043,6 +2043,203 @@ def _tail_pass(
 
 
 @numba.njit(cache=True)
+def _move_block(
+    r: int, i: int, k: int, ins: int, m: int, seq: np.ndarray, nlen: np.ndarray, F: np.ndarray,
+    B: np.ndarray, route_of: np.ndarray, pos_of: np.ndarray, D: np.ndarray, e: np.ndarray,
+    lt: np.ndarray, s: np.ndarray, q: np.ndarray, inv_speed: np.ndarray, obj: np.ndarray,
+    blk: np.ndarray,
+) -> None:  # fmt: skip
+    """Take route ``r``'s stops ``i+1 .. k`` out into ``blk`` (``k > i``), or put ``blk[:-k]``
+    back after position ``ins`` (``k < 0``: ``-k`` stops); the route is refreshed."""
+    n_stops = nlen[r]
+    if k > 0:
+        w = k - i
+        for t in range(w):
+            blk[t] = seq[r, i + 1 + t]
+        for t in range(k + 1, n_stops + 2):
+            seq[r, t - w] = seq[r, t]
+        nlen[r] = n_stops - w
+    else:
+        w = -k
+        for t in range(n_stops + 1, ins, -1):
+            seq[r, t + w] = seq[r, t]
+        for t in range(w):
+            seq[r, ins + 1 + t] = blk[t]
+        nlen[r] = n_stops + w
+    _update_route(r, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, obj)
+
+
+@numba.njit(cache=True)
+def _block_pass(
+    max_routes: int,
+    m: int,
+    seq: np.ndarray,
+    nlen: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    route_of: np.ndarray,
+    pos_of: np.ndarray,
+    D: np.ndarray,
+    e: np.ndarray,
+    lt: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    inv_speed: np.ndarray,
+    cap: np.ndarray,
+    allowed: np.ndarray,
+    rclass: np.ndarray,
+    changed: np.ndarray,
+    obj: np.ndarray,
+) -> float:
+    """Block relocation: move 2-3 consecutive requests with nothing else on board to another cut.
+
+    A block runs from one cut where no request is open to a later one (2 or 3
+    requests: single pairs are the pair relocation's). It is taken out, then
+    priced at every cut of every visible route (driven stop by stop from the
+    cut's prefix, then joined with the suffix segment: exact) and put at the
+    best place, back where it was if none saves. Returns the value saved
+    (checked on the refreshed routes under time terms).
+    """
+    n = len(nlen)
+    timed = obj[1] > 0.0 or obj[2] > 0.0
+    zero = np.zeros(seq.shape, np.bool_)
+    ok = np.zeros(n, np.bool_)
+    blk = np.empty(6, np.int64)
+    work = np.empty((5, SEG))
+    acc = work[3]
+    tmp = work[4]
+    one = np.empty(SEG)
+    saved = 0.0
+    for r0 in range(n):
+        i = int(0)
+        tried = int(-1)  # the end of the block last tried from i
+        while i < nlen[r0]:
+            _zero_cuts(r0, m, seq, nlen, zero)
+            if not zero[r0, i]:
+                i += 1
+                continue
+            # the block's end: a cut 2 or 3 requests after i (the larger first)
+            k = int(-1)
+            for t in range(min(nlen[r0], i + 6), i + 3, -1):
+                if zero[r0, t] and (tried < 0 or t < tried):
+                    k = t
+                    break
+            if k < 0:
+                tried = int(-1)
+                i += 1
+                continue
+            tried = k
+            w = k - i
+            bad = False
+            before = _value(nlen, F, obj)
+            blk_dist = 0.0
+            for t in range(i + 1, k):
+                blk_dist += D[seq[r0, t], seq[r0, t + 1]]
+            _move_block(r0, i, k, int(-1), m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q,
+                        inv_speed, obj, blk)  # fmt: skip
+            for t in range(w):
+                route_of[blk[t]] = -1
+            gain = before - _value(nlen, F, obj)
+            if gain <= 1e-9:
+                bad = True
+            best = gain - 1e-9
+            best_r = int(-1)
+            best_c = int(-1)
+            if not bad:
+                _visible_routes(nlen, rclass, max_routes, ok)
+                m1, r1, m2 = _top2(nlen, F)
+                for r in range(n):
+                    if not ok[r]:
+                        continue
+                    fits = True
+                    for t in range(w):
+                        if blk[t] < m and not allowed[r, blk[t]]:
+                            fits = False
+                    if not fits:
+                        continue
+                    _zero_cuts(r, m, seq, nlen, zero)
+                    v = inv_speed[r]
+                    capr = cap[r] + EPS
+                    ln = nlen[r]
+                    old = 0.0
+                    if ln > 0:
+                        seg = F[r, ln + 1]
+                        old = obj[0] * seg[4] + obj[3] + (obj[2] * seg[8] if obj[2] > 0.0 else 0.0)
+                    old += obj[1] * m1
+                    mk_other = m2 if r == r1 else m1
+                    for c in range(ln + 1):
+                        if not zero[r, c] or (r == r0 and c == i):
+                            continue
+                        a = seq[r, c]
+                        b = seq[r, c + 1]
+                        # a bound first: the distance, and each of the block's drop-offs done
+                        # after the prefix (the time terms only grow by an insertion)
+                        dd = D[a, blk[0]] + blk_dist + D[blk[w - 1], b] - D[a, b]
+                        lb = obj[0] * dd + (obj[3] if ln == 0 else 0.0)
+                        lb += obj[2] * (w // 2) * (F[r, c, 2] + F[r, c, 0])
+                        if not lb < best:
+                            continue
+                        for h in range(BSEG):
+                            acc[h] = F[r, c, h]
+                        dl = F[r, c, 8] if obj[2] > 0.0 else 0.0
+                        prev = seq[r, c]
+                        feasible = True
+                        for t in range(w):
+                            x = blk[t]
+                            _single(x, e, lt, s, q, one)
+                            d = D[prev, x]
+                            _join(acc, one, d * v, d, tmp)
+                            for h in range(BSEG):
+                                acc[h] = tmp[h]
+                            if acc[1] > EPS or acc[6] > capr:
+                                feasible = False
+                                break
+                            if x >= m:
+                                dl += acc[2] + acc[0]
+                            prev = x
+                        if not feasible:
+                            continue
+                        d = D[prev, seq[r, c + 1]]
+                        _join(acc, B[r, c + 1], d * v, d, tmp)
+                        if tmp[1] > EPS or tmp[6] > capr:
+                            continue
+                        val = obj[0] * tmp[4] + obj[3]
+                        f = tmp[2] + tmp[0]
+                        val += obj[1] * (f if f > mk_other else mk_other)
+                        if obj[2] > 0.0:
+                            if c + 1 <= ln:
+                                tl, exact = _tail_delivery(r, c + 1, acc, dl, d * v, ln, F, seq, s)
+                                if not exact:
+                                    tl = _drive_delivery(acc, dl, prev, r, c + 1, ln, m, v, seq, D,
+                                                         e, lt, s, q, work)  # fmt: skip
+                                dl = tl
+                            val += obj[2] * dl
+                        if val - old < best:
+                            best = val - old
+                            best_r = r
+                            best_c = c
+            if best_r < 0:
+                _move_block(r0, i, -w, i, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q,
+                            inv_speed, obj, blk)  # fmt: skip
+                continue  # the smaller block from i next
+            _move_block(best_r, int(0), -w, best_c, m, seq, nlen, F, B, route_of, pos_of, D, e,
+                        lt, s, q, inv_speed, obj, blk)  # fmt: skip
+            after = _value(nlen, F, obj)
+            if not timed or after < before - 1e-9:
+                saved += before - after
+                changed[r0] = True
+                changed[best_r] = True
+                tried = int(-1)
+                continue  # the stops now after i: try them
+            # priced by a value the refreshed routes do not keep: undo
+            _move_block(best_r, best_c, best_c + w, int(-1), m, seq, nlen, F, B, route_of, pos_of,
+                        D, e, lt, s, q, inv_speed, obj, blk)  # fmt: skip
+            _move_block(r0, i, -w, i, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q,
+                        inv_speed, obj, blk)  # fmt: skip
+    return saved
+
+
+@numba.njit(cache=True)
 def _local_search(
     rng: np.ndarray,
     max_routes: int,
@@ -2086,6 +2283,10 @@ def _local_search(
         g += _tail_pass(
             max_routes, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, cap,
             rclass, tcls, changed, obj,
+        )  # fmt: skip
+        g += _block_pass(
+            max_routes, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, cap,
+            allowed, rclass, changed, obj,
         )  # fmt: skip
         g += _stop_relocate_pass(
             m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q, inv_speed, cap, changed, obj
