@@ -2003,15 +2003,17 @@ def _tail_pass(
                         val += obj[0] * (F[rb, j, 4] + D[y, x1] + B[ra, i + 1, 4])
                     if not val < best:
                         continue
-                    val, exact = _tail_value(
-                        ra, i, rb, j, False, m, seq, nlen, F, B, D, e, lt, s, q, v, cap, obj,
-                        mk_other, work,
-                    )  # fmt: skip
-                    if val < best and not exact:
+                    # priced by segments, then (a delivery bound only) by driving the tails;
+                    # one call site and a bool variable: the kernel compiles once
+                    drive = False
+                    for _ in range(2):
                         val, exact = _tail_value(
-                            ra, i, rb, j, True, m, seq, nlen, F, B, D, e, lt, s, q, v, cap, obj,
+                            ra, i, rb, j, drive, m, seq, nlen, F, B, D, e, lt, s, q, v, cap, obj,
                             mk_other, work,
                         )  # fmt: skip
+                        if exact or not val < best:
+                            break
+                        drive = True
                     if val < best:
                         best = val
                         bi = i
@@ -2176,7 +2178,7 @@ def _block_pass(
                         # after the prefix (the time terms only grow by an insertion)
                         dd = D[a, blk[0]] + blk_dist + D[blk[w - 1], b] - D[a, b]
                         lb = obj[0] * dd + (obj[3] if ln == 0 else 0.0)
-                        lb += obj[2] * (w // 2) * (F[r, c, 2] + F[r, c, 0])
+                        lb += obj[2] * (0.5 * w) * (F[r, c, 2] + F[r, c, 0])
                         if not lb < best:
                             continue
                         for h in range(BSEG):
@@ -2207,33 +2209,27 @@ def _block_pass(
                         f = tmp[2] + tmp[0]
                         val += obj[1] * (f if f > mk_other else mk_other)
                         if obj[2] > 0.0:
-                            if c + 1 <= ln:
-                                tl, exact = _tail_delivery(r, c + 1, acc, dl, d * v, ln, F, seq, s)
-                                if not exact:
-                                    tl = _drive_delivery(acc, dl, prev, r, c + 1, ln, m, v, seq, D,
-                                                         e, lt, s, q, work)  # fmt: skip
-                                dl = tl
+                            if c + 1 <= ln:  # exact: the suffix arrives no earlier (triangle
+                                # inequality; else a bound, and the applied move is checked)
+                                dl = _tail_delivery(r, c + 1, acc, dl, d * v, ln, F, seq, s)[0]
                             val += obj[2] * dl
                         if val - old < best:
                             best = val - old
                             best_r = r
                             best_c = c
-            if best_r < 0:
-                _move_block(r0, i, -w, i, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q,
-                            inv_speed, obj, blk)  # fmt: skip
-                continue  # the smaller block from i next
-            _move_block(best_r, int(0), -w, best_c, m, seq, nlen, F, B, route_of, pos_of, D, e,
-                        lt, s, q, inv_speed, obj, blk)  # fmt: skip
-            after = _value(nlen, F, obj)
-            if not timed or after < before - 1e-9:
-                saved += before - after
-                changed[r0] = True
-                changed[best_r] = True
-                tried = int(-1)
-                continue  # the stops now after i: try them
-            # priced by a value the refreshed routes do not keep: undo
-            _move_block(best_r, best_c, best_c + w, int(-1), m, seq, nlen, F, B, route_of, pos_of,
-                        D, e, lt, s, q, inv_speed, obj, blk)  # fmt: skip
+            if best_r >= 0:
+                _move_block(best_r, int(0), -w, best_c, m, seq, nlen, F, B, route_of, pos_of, D,
+                            e, lt, s, q, inv_speed, obj, blk)  # fmt: skip
+                after = _value(nlen, F, obj)
+                if not timed or after < before - 1e-9:
+                    saved += before - after
+                    changed[r0] = True
+                    changed[best_r] = True
+                    tried = int(-1)
+                    continue  # the stops now after i: try them
+                # priced by a value the refreshed routes do not keep: undo
+                _move_block(best_r, best_c, best_c + w, int(-1), m, seq, nlen, F, B, route_of,
+                            pos_of, D, e, lt, s, q, inv_speed, obj, blk)  # fmt: skip
             _move_block(r0, i, -w, i, m, seq, nlen, F, B, route_of, pos_of, D, e, lt, s, q,
                         inv_speed, obj, blk)  # fmt: skip
     return saved
