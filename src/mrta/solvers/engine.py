@@ -51,7 +51,10 @@ bank stops shrinking gives up and the next one empties another short route,
 until the fleet stage's time is up, keeping the last plan without banked
 requests; then the distance stage improves that plan. New best plans are polished by a local
 search of pair relocation (best reinsertion of each pair anywhere), pair
-exchange between routes, relocation of single stops inside a route
+exchange between routes, tail exchange (2-opt*: two routes swap their stops
+after cuts where nothing is on board, priced by joining one route's prefix
+segment with the other's suffix segment), relocation of blocks of 2-3
+requests between such cuts, relocation of single stops inside a route
 (keeping each pickup before its drop-off) and swaps of whole routes between
 robots that differ (start, end, speed, capacity or skills).
 
