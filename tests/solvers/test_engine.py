@@ -760,6 +760,41 @@ def test_tail_pass_keeps_plans_feasible_and_saves_what_it_claims(
     assert moved >= 3
 
 
+@pytest.mark.parametrize("weights", [(1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (1, 2, 0.5, 3)])
+def test_block_pass_keeps_plans_feasible_and_saves_what_it_claims(
+    weights: tuple[float, ...],
+) -> None:
+    """Blocks of 2-3 requests move to feasible places and save exactly what the pass says."""
+    moved = 0
+    for seed in range(24):
+        if seed % 2:  # loads and windows
+            data = _depot_data(seed, m=12)
+        else:  # one item at a time, open routes
+            rng = np.random.default_rng(seed // 2)
+            pts = rng.uniform(0, 10, (27, 2))
+            data = StopData.from_points(pts[:3], pts[3:15], pts[15:])
+        m, n = data.num_tasks, data.num_robots
+        eng = Engine(data, seed, weights=weights)
+        state = eng.empty_state()
+        if eng.insert_all(state, list(range(m)), k_regret=1):
+            continue
+        seq, nlen, F, B = state
+        route_of, pos_of = eng._index(state)
+        cap, allowed, rclass = eng.rest
+        before = eng.value(state)
+        saved = en._block_pass(
+            n, m, seq, nlen, F, B, route_of, pos_of, *eng.arrays, cap, allowed, rclass,
+            np.zeros(n, np.bool_), eng.obj,
+        )  # fmt: skip
+        routes = eng.routes_of(state)
+        _check_plan(data, routes)
+        fresh = eng.state_from_routes(routes)
+        assert saved == pytest.approx(before - eng.value(fresh), abs=1e-9)
+        assert eng.value(state) == pytest.approx(eng.value(fresh), abs=1e-9)
+        moved += saved > 0
+    assert moved >= 2
+
+
 def test_tail_classes_ignore_the_start_only() -> None:
     """Robots trade tails when speed, end and skills agree, wherever they start."""
     pick, drop = [[1.0, 0.0], [2.0, 2.0]], [[1.0, 1.0], [3.0, 2.0]]

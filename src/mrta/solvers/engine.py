@@ -2632,8 +2632,8 @@ class EngineParams:
     num_near
         Near pairs tried by the pair exchange.
     polish
-        Run the local search (pair relocation, exchange, stop relocation) on
-        each new best plan.
+        Run the local search (pair relocation and exchange, tail exchange,
+        block and stop relocation, route swaps) on each new best plan.
     colony
         Run the colony's insertion operator (pheromone on task -> robot and
         stop -> stop, learnt from the best plans).
@@ -2915,7 +2915,7 @@ class Engine:
         return [int(x) for x in bank[:left]]
 
     def local_search(self, state: State, max_routes: int | None = None) -> float:
-        """Polish ``state`` in place (pair relocation, exchange, stop relocation); cost saved."""
+        """Polish ``state`` in place (the moves of :func:`_local_search`); value saved."""
         seq, nlen, F, B = state
         route_of, pos_of = self._index(state)
         changed = np.zeros(self.n, np.bool_)
