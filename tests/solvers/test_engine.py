@@ -294,6 +294,63 @@ def test_engine_params_are_checked() -> None:
         EngineParams(fleet_close=1.5)
     with pytest.raises(ValueError, match="pheromone_weight"):
         EngineParams(pheromone_weight=1.0)
+    with pytest.raises(ValueError, match="makespan_q_max"):
+        EngineParams(makespan_q_max=0)
+
+
+def _line_of_routes(weights: tuple[float, float, float, float]) -> tuple[Engine, en.State]:
+    """Three robots on a line, capacity 1: route 0 short, route 1 long and latest, route 2 mid."""
+    starts = [[0.0, 0.0], [0.0, 10.0], [0.0, 20.0]]
+    xs = [1, 2, 1, 2, 3, 4, 5, 6, 1, 2, 3]
+    ys = [0, 0, 10, 10, 10, 10, 10, 10, 20, 20, 20]
+    pickups = [[x, y] for x, y in zip(xs, ys, strict=True)]
+    data = StopData.from_points(starts, pickups, [[x + 0.5, y] for x, y in pickups])
+    m = data.num_tasks
+    eng = Engine(data, 0, weights=weights)
+    groups = [[0, 1], [2, 3, 4, 5, 6, 7], [8, 9, 10]]
+    state = eng.state_from_routes([[x for j in g for x in (j, m + j)] for g in groups])
+    return eng, state
+
+
+def _late_ruin(eng: Engine, state: en.State, k: int, seed: int) -> tuple[list[int], np.ndarray]:
+    """Run removal operator 4 for ``k`` requests on a copy of ``state``: (removed, route_of)."""
+    st = tuple(a.copy() for a in state)
+    route_of, pos_of = eng._index(st)  # type: ignore[arg-type]
+    bank = np.zeros(eng.m, np.int64)
+    nb = en._ruin(
+        4, k, en.rng_state(seed), bank, 0, eng.m, st[0], st[1], st[2], st[3],
+        route_of, pos_of, *eng.arrays, eng.near, np.zeros(eng.n, np.bool_), eng.obj,
+    )  # fmt: skip
+    return [int(x) for x in bank[:nb]], route_of
+
+
+@pytest.mark.parametrize("k", [1, 3, 8])
+def test_late_removal_takes_requests_of_the_latest_route(k: int) -> None:
+    """Removal operator 4 under a makespan term: half of its k requests (rounded up) come
+    from the latest route, the rest are related ones; all k leave their routes."""
+    eng, state = _line_of_routes((0.0, 1.0, 0.0, 0.0))
+    assert en._top2(state[1], state[2])[1] == 1  # route 1 finishes last
+    late = {2, 3, 4, 5, 6, 7}
+    for seed in range(10):
+        removed, route_of = _late_ruin(eng, state, k, seed)
+        assert len(set(removed)) == k
+        assert len(set(removed) & late) >= (k + 1) // 2, f"seed {seed}: {removed}"
+        assert all(route_of[j] < 0 for j in removed)
+
+
+def test_late_removal_is_only_for_a_makespan_term() -> None:
+    """The engine switches the latest route's removal on for a makespan term only, and a
+    smaller ruin size comes with it."""
+    cases = {
+        "makespan": ((0.0, 1.0, 0.0, 0.0), True),
+        "distance=1,makespan=2": ((1.0, 2.0, 0.0, 0.0), True),
+        "delivery": ((0.0, 0.0, 1.0, 0.0), False),
+        "distance": ((1.0, 0.0, 0.0, 0.0), False),
+    }
+    for name, (weights, on) in cases.items():
+        eng, _ = _line_of_routes(weights)
+        assert eng.late_removal == on, name
+        assert eng.ruin_cap == (eng.params.makespan_q_max if on else eng.params.q_max), name
 
 
 # -- the solvers on the full model ------------------------------------------------
@@ -810,3 +867,49 @@ def test_tail_classes_ignore_the_start_only() -> None:
     tcls = en._tail_classes(m, n, *eng.arrays[:4], eng.inv_speed, data.allowed)
     assert tcls[0] == tcls[1]
     assert len({int(tcls[0]), *(int(c) for c in tcls[2:])}) == 4
+
+
+# -- long routes: the clock bounds every step ---------------------------------------
+
+
+def test_batched_insertion_places_every_request_feasibly() -> None:
+    """Batches of 3 (the hardest first) still give a complete feasible plan of that distance."""
+    data = _random_data(3, m=12, n=3, tight=False)
+    eng = Engine(data, 0)
+    state = eng.empty_state()
+    assert eng.insert_all(state, list(range(12)), k_regret=2, batch=3) == []
+    assert _check_plan(data, eng.routes_of(state)) == pytest.approx(eng.distance(state))
+    assert en.insert_batch(en.INSERT_BATCH_ABOVE) is None
+    assert en.insert_batch(en.INSERT_BATCH_ABOVE + 1) == en.INSERT_BATCH
+
+
+def test_a_large_instance_polishes_within_its_share_of_the_time(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """When the construction takes a visible share of the time (here: any), one local-search
+    pass is timed; new best plans get only the passes that fit in POLISH_SHARE (here: none),
+    the last polish goes pass by pass, ruins are small and never a whole route, the clock
+    is read after the first iteration, and the plan stays feasible and whole."""
+    monkeypatch.setattr(en, "LARGE_SHARE", 0.0)
+    monkeypatch.setattr(en, "POLISH_SHARE", 0.0)
+    passes: list[int] = []
+    polishes: list[int] = []
+    local_search, alns = Engine.local_search, Engine.alns
+
+    def counted(self: Engine, state: en.State, max_routes: int | None = None,
+                max_passes: int = en.POLISH_PASSES) -> float:  # fmt: skip
+        passes.append(max_passes)
+        return local_search(self, state, max_routes, max_passes)
+
+    def seen(self: Engine, *args: object, **kw: object) -> object:
+        polishes.append(kw["polish"])  # type: ignore[arg-type]
+        assert (kw["q_max"], kw["first_chunk"], kw["route_removal"]) == (en.LARGE_Q_MAX, 1, False)
+        return alns(self, *args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Engine, "local_search", counted)
+    monkeypatch.setattr(Engine, "alns", seen)
+    data = _random_data(5, m=10, n=3, tight=False)
+    res = search(data, 30.0, 1, minimise_robots=False, max_iterations=60)
+    assert passes and set(passes) == {1}
+    assert polishes and set(polishes) == {0}
+    assert _check_plan(data, res.routes) == pytest.approx(res.distance)

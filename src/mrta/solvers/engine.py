@@ -41,9 +41,12 @@ the scan stops as soon as it is late or overloaded, since it only gets worse).
 
 On top of that pricing the engine runs the adaptive large neighbourhood
 search of Ropke & Pisinger (2006) on pairs: remove ``q`` requests (random,
-related (Shaw), worst, or a whole route), reinsert them by greedy or regret-k
-insertion (optionally with noise), accept by simulated annealing, adapt the
-operators' weights by their success; requests that fit nowhere wait in a
+related (Shaw), worst, or a whole route; under a makespan term also the
+latest route's and related ones, and fewer per ruin: one route decides the
+value), reinsert them by greedy or regret-k
+insertion (optionally with noise), accept by simulated annealing (the
+operators drawn with equal weights: adapting them to their success, as
+Ropke & Pisinger do, did not help on Li & Lim); requests that fit nowhere wait in a
 *request bank* that costs a large penalty each. Fleet minimisation (the
 ``robots`` term) removes a route, bans new ones and runs the same search
 until the bank is empty (a plan with one robot fewer); an attempt whose
@@ -93,8 +96,38 @@ _CW, _SCW = 9, 10
 SEG = 11
 BSEG = 7
 
-#: ALNS removal operators: random, related (Shaw), worst, route.
-NUM_REMOVALS = 4
+#: Passes of the local search that polishes a plan (it stops sooner when none improves).
+POLISH_PASSES = 50
+
+#: Above this many requests the construction inserts them :data:`INSERT_BATCH` at a time
+#: (see :meth:`Engine.insert_all`): at 2000 requests on 20 routes one regret-2 insertion
+#: of all took 41 s, in batches of 100 about 2 s.
+INSERT_BATCH_ABOVE = 600
+INSERT_BATCH = 100
+
+
+#: Seconds an ALNS chunk (iterations between two looks at the clock) is planned to take
+#: at most, from the rate measured so far.
+CHUNK_S = 0.5
+
+
+def insert_batch(num_tasks: int) -> int | None:
+    """Requests per batch of a construction of ``num_tasks`` (None: all at once)."""
+    return INSERT_BATCH if num_tasks > INSERT_BATCH_ABOVE else None
+
+
+#: A construction that took more than this share of the time marks a large instance,
+#: whose search looks at the clock after its first iteration, ruins at most
+#: :data:`LARGE_Q_MAX` requests at a time and polishes each new best plan with as many
+#: local-search passes as fit in :data:`POLISH_SHARE` of the time.
+LARGE_SHARE = 0.05
+POLISH_SHARE = 0.01
+#: Most requests one ruin removes on a large instance (whose ruins remove no whole route).
+LARGE_Q_MAX = 10
+
+#: ALNS removal operators: random, related (Shaw), worst, route, and under a makespan term
+#: the latest route's (see :func:`_ruin`).
+NUM_REMOVALS = 5
 #: ALNS insertion operators: greedy, regret-2, regret-3, regret-4, colony (regret-2 on pheromone).
 NUM_INSERTIONS = 5
 
@@ -1030,6 +1063,11 @@ def _ruin(
 ) -> int:
     """Remove about ``k`` assigned requests by operator ``op``; returns the new bank size.
 
+    Operators: 0 random, 1 related (Shaw), 2 worst (the largest saving of the
+    objective, time terms included), 3 a whole route, 4 (a makespan term) half
+    of the ``k`` (rounded up) from the latest route at random, topped up with
+    requests related to them (the Shaw procedure).
+
     With requests in the bank, related removal starts half of the time next
     to a banked request (its nearest assigned one), so that the removal makes
     room where the bank has to go.
@@ -1054,9 +1092,29 @@ def _ruin(
             assigned[t], assigned[x] = assigned[x], assigned[t]
             picked[npk] = assigned[t]
             npk += 1
-    elif op == 1:  # related (Shaw): near the requests already removed
+    elif op == 1 or op == 4:  # related (Shaw): near the requests already removed
         first = assigned[_randint(rng, na)]
-        if nbank > 0 and _rand(rng) < 0.5:
+        if op == 4 and obj[1] > 0.0:
+            # the latest route decides the makespan: half of the requests (rounded up) are
+            # its own, at random, the rest related to them
+            _, r_t, _ = _top2(nlen, F)
+            own = np.empty(nlen[r_t] // 2, np.int64)
+            n_own = int(0)
+            for t in range(1, nlen[r_t] + 1):
+                x = seq[r_t, t]
+                if x < m:
+                    own[n_own] = x
+                    n_own += 1
+            k_own = (k + 1) // 2
+            if k_own > n_own:
+                k_own = n_own
+            for t in range(k_own):
+                x = t + _randint(rng, n_own - t)
+                own[t], own[x] = own[x], own[t]
+                chosen[own[t]] = True
+                picked[npk] = own[t]
+                npk += 1
+        elif nbank > 0 and _rand(rng) < 0.5:
             # make room where a banked request would go: start next to it (fleet stage)
             ref = bank[_randint(rng, nbank)]
             for t in range(near.shape[1]):
@@ -1072,9 +1130,10 @@ def _ruin(
             if r_last >= 0:
                 x = seq[r_last, 1 + _randint(rng, nlen[r_last])]
                 first = x if x < m else x - m
-        picked[0] = first
-        chosen[first] = True
-        npk = int(1)
+        if npk == 0:
+            picked[0] = first
+            chosen[first] = True
+            npk = int(1)
         while npk < k:
             ref = picked[_randint(rng, npk)]
             y = _rand(rng)
@@ -2262,12 +2321,17 @@ def _local_search(
     rclass: np.ndarray,
     changed: np.ndarray,
     obj: np.ndarray,
+    max_passes: int,
 ) -> float:
-    """Pair relocation and exchange, tail exchange, stop relocation, route swaps, till no gain."""
+    """Pair relocation and exchange, tail exchange, block and stop relocation, route swaps.
+
+    At most ``max_passes`` passes of the six (one pass tries each once
+    everywhere), fewer when a pass improves nothing.
+    """
     order = np.arange(m)
     tcls = _tail_classes(m, len(nlen), D, e, lt, s, inv_speed, allowed)
     total = 0.0
-    for _ in range(50):
+    for _ in range(max_passes):
         for t in range(m - 1, 0, -1):
             x = _randint(rng, t + 1)
             order[t], order[x] = order[x], order[t]
@@ -2311,8 +2375,6 @@ def _alns(
     noise: float,
     max_routes: int,
     weights: np.ndarray,
-    scores: np.ndarray,
-    uses: np.ndarray,
     rng: np.ndarray,
     m: int,
     cur: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
@@ -2333,7 +2395,7 @@ def _alns(
     rclass: np.ndarray,
     near: np.ndarray,
     num_near: int,
-    polish: bool,
+    polish_passes: int,
     obj: np.ndarray,
     W: np.ndarray,
     tau_a: np.ndarray,
@@ -2353,9 +2415,9 @@ def _alns(
     Solutions are ``(seq, nlen, F, B)``; the value of one is its objective
     value (``obj``, see :func:`_value`) plus ``bank_penalty`` per banked
     request; ``best`` is kept by value, then distance (``best_value``).
-    ``weights`` (removal then insertion operators) are updated every 100
-    iterations from ``scores`` and ``uses``; the last insertion operator is
-    the colony's (regret-2 priced on ``W`` and ``tau_a``, see :func:`_recreate`).
+    Operators are drawn by ``weights`` (removal then insertion operators; 0
+    turns one off); the last insertion operator is the colony's (regret-2
+    priced on ``W`` and ``tau_a``, see :func:`_recreate`).
     The temperature is multiplied by ``temp_factor`` per iteration; the last
     temperature is returned.
     """
@@ -2377,13 +2439,13 @@ def _alns(
     for t in range(nb_cur):
         cur_value += bank_penalty * bank_w[cur_bank[t]]
     T = temperature
-    for it in range(num_iter):
+    for _ in range(num_iter):
         # choose operators by roulette
         tot = 0.0
         for k in range(NUM_REMOVALS):
             tot += weights[k]
         x = _rand(rng) * tot
-        op_r = NUM_REMOVALS - 1
+        op_r = 0  # (a rounding that passes every weight: not a switched-off operator)
         for k in range(NUM_REMOVALS):
             x -= weights[k]
             if x <= 0.0:
@@ -2464,12 +2526,11 @@ def _alns(
         w_value = value
         for t in range(nb):
             w_value += bank_penalty * bank_w[wbank[t]]
-        score = 0.0
         accept = False
         if value < best_value[0] - 1e-9 or (
             value <= best_value[0] + 1e-9 and dist_w < best_value[1] - 1e-9
         ):
-            if polish and nb == 0:
+            if polish_passes > 0 and nb == 0:
                 _local_search(
                     rng,
                     max_routes,
@@ -2493,10 +2554,10 @@ def _alns(
                     rclass,
                     changed,
                     obj,
+                    polish_passes,
                 )
                 value = _value(wnlen, wF, obj) + bank_penalty * nb
                 dist_w = _total_distance(wnlen, wF)
-            score = 33.0
             accept = True
             w_value = value
             for t in range(nb):
@@ -2507,15 +2568,11 @@ def _alns(
             for h in range(nb):
                 best_bank[h] = wbank[h]
             best_nbank[0] = nb
-        elif w_value < cur_value - 1e-9:
-            score = 9.0
-            accept = True
-        elif (
+        elif w_value < cur_value - 1e-9 or (
             w_value > cur_value + 1e-9
             and T > 0.0
             and _rand(rng) < math.exp(-(w_value - cur_value) / T)
         ):
-            score = 13.0
             accept = True
         if accept:
             _copy_routes(wseq, wnlen, wF, wB, seq, nlen, F, B, changed)
@@ -2530,18 +2587,6 @@ def _alns(
             for t in range(nb_cur):
                 bank_w[cur_bank[t]] += 1.0
             cur_value += bank_penalty * nb_cur
-        scores[op_r] += score
-        scores[NUM_REMOVALS + op_i] += score
-        uses[op_r] += 1
-        uses[NUM_REMOVALS + op_i] += 1
-        if (it + 1) % 100 == 0:
-            for k in range(NUM_REMOVALS + NUM_INSERTIONS):
-                if uses[k] > 0 and weights[k] > 0.0:
-                    weights[k] = 0.9 * weights[k] + 0.1 * scores[k] / uses[k]
-                    if weights[k] < 0.5:
-                        weights[k] = 0.5
-                scores[k] = 0.0
-                uses[k] = 0
         T *= temp_factor
     cur_nbank[0] = nb_cur
     return T
@@ -2644,6 +2689,19 @@ class EngineParams:
         How much pheromone discounts a price: an arc with full sequence
         pheromone costs ``1 - pheromone_weight`` of its distance, a task on a
         robot without assignment pheromone ``1 + pheromone_weight`` times its price.
+    makespan_q_max
+        Most requests removed per iteration under a makespan term (replaces
+        ``q_max`` there): many small ruins beat few large ones, since one
+        route decides the value (capacity 1, 10 x 100 tasks, 10 s, 5 runs:
+        1.020 times the timed path's makespan at 10 with the late removal,
+        1.033 at 40 without it).
+    late_removal
+        Under a makespan term, a removal operator that takes requests of the
+        latest route (half of them, rounded up) and related ones. Measured
+        for delivery too (the route whose drop-offs complete latest in all,
+        and smaller ruins): no gain beyond the noise, so delivery keeps the
+        distance settings (its ``worst`` removal prices each request's
+        delivery exactly).
     """
 
     q_max_fraction: float = 0.6
@@ -2663,6 +2721,8 @@ class EngineParams:
     colony: bool = False
     evaporation: float = 0.1
     pheromone_weight: float = 0.3
+    makespan_q_max: int = 10
+    late_removal: bool = True
 
     def __post_init__(self) -> None:
         for name in (
@@ -2684,7 +2744,7 @@ class EngineParams:
         if self.pheromone_weight >= 1:
             raise ValueError(f"pheromone_weight must be < 1, got {self.pheromone_weight}")
         for name in (
-            "q_max", "fleet_q_max", "fleet_far_failures", "chunk", "num_near",
+            "q_max", "fleet_q_max", "makespan_q_max", "fleet_far_failures", "chunk", "num_near",
         ):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -2808,6 +2868,13 @@ class Engine:
             weights = (1.0, 0.0, 0.0, float(fixed_cost))
         self.obj, self.scale = objective_array(data, weights)
         self.fixed = float(self.obj[_W_FIXED])
+        # the settings a makespan term changes (the one place): one route decides its value,
+        # so the ALNS ruins little and often, and often there
+        makespan = bool(self.obj[_W_MK] > 0)
+        #: True when the removal of the latest route's requests runs (a makespan term).
+        self.late_removal = makespan and self.params.late_removal
+        #: Most requests one ruin removes (the share ``q_max_fraction`` of the tasks caps it too).
+        self.ruin_cap = self.params.makespan_q_max if makespan else self.params.q_max
         #: A typical price of one request, in the objective's units (noise, penalties).
         self.cost_unit = self._cost_unit()
         self.near = related(data)
@@ -2899,23 +2966,52 @@ class Engine:
         return route_of, pos_of
 
     def insert_all(
-        self, state: State, tasks: Sequence[int], k_regret: int = 1, max_routes: int | None = None
+        self,
+        state: State,
+        tasks: Sequence[int],
+        k_regret: int = 1,
+        max_routes: int | None = None,
+        batch: int | None = None,
     ) -> list[int]:
-        """Insert ``tasks`` into ``state`` by regret-k insertion (1: cheapest); those left over."""
+        """Insert ``tasks`` into ``state`` by regret-k insertion (1: cheapest); those left over.
+
+        With ``batch``, ``batch`` requests at a time, the hardest first (the
+        longest pickup leg from the nearest start plus the loaded leg): each
+        step of regret insertion prices every request left against the route
+        that changed, so one batch of all ``m`` costs ``O(m^2)`` route scans
+        and batches of ``b`` cost ``O(m b)``.
+        """
+        todo = [int(j) for j in tasks]
+        if batch is not None and len(todo) > batch:
+            D, m, n = self.data.dist, self.m, self.n
+            starts = D[2 * m : 2 * m + n][:, todo].min(axis=0)
+            hard = starts + D[todo, [m + j for j in todo]]
+            todo = [todo[k] for k in np.argsort(-hard, kind="stable")]
+        size = len(todo) if batch is None else max(1, batch)
         seq, nlen, F, B = state
         route_of, pos_of = self._index(state)
         bank = np.zeros(max(self.m, 1), np.int64)
-        bank[: len(tasks)] = tasks
         changed = np.zeros(self.n, np.bool_)
-        left = _recreate(
-            bank, len(tasks), k_regret, 0.0, self.rng, self.n if max_routes is None else max_routes,
-            self.m, seq, nlen, F, B, route_of, pos_of, *self.arrays, *self.rest, changed,
-            self.data.dist, self.obj, self.tau_a, 0.0, np.zeros(max(self.m, 1)),
-        )  # fmt: skip
-        return [int(x) for x in bank[:left]]
+        left_over: list[int] = []
+        for k in range(0, len(todo), max(size, 1)):
+            part = todo[k : k + size]
+            bank[: len(part)] = part
+            left = _recreate(
+                bank, len(part), k_regret, 0.0, self.rng,
+                self.n if max_routes is None else max_routes, self.m, seq, nlen, F, B,
+                route_of, pos_of, *self.arrays, *self.rest, changed, self.data.dist, self.obj,
+                self.tau_a, 0.0, np.zeros(max(self.m, 1)),
+            )  # fmt: skip
+            left_over += [int(x) for x in bank[:left]]
+        return left_over
 
-    def local_search(self, state: State, max_routes: int | None = None) -> float:
-        """Polish ``state`` in place (the moves of :func:`_local_search`); value saved."""
+    def local_search(
+        self, state: State, max_routes: int | None = None, max_passes: int = POLISH_PASSES
+    ) -> float:
+        """Polish ``state`` in place (the moves of :func:`_local_search`); value saved.
+
+        At most ``max_passes`` passes (the default: until no move improves).
+        """
         seq, nlen, F, B = state
         route_of, pos_of = self._index(state)
         changed = np.zeros(self.n, np.bool_)
@@ -2923,7 +3019,7 @@ class Engine:
             _local_search(
                 self.rng, self.n if max_routes is None else max_routes, self.near,
                 self.params.num_near, self.m, seq, nlen, F, B, route_of, pos_of, *self.arrays,
-                *self.rest, changed, self.obj,
+                *self.rest, changed, self.obj, int(max_passes),
             )
         )  # fmt: skip
 
@@ -2943,6 +3039,12 @@ class Engine:
             self.tau_a[r, tasks] += rho
         np.multiply(self.data.dist, 1.0 - self.params.pheromone_weight * self.tau_s, out=self.W)
 
+    def _passes(self, polish: int | None) -> int:
+        """Local-search passes on each new best plan: ``polish``, or the parameters' default."""
+        if polish is not None:
+            return polish
+        return POLISH_PASSES if self.params.polish else 0
+
     def alns(
         self,
         state: State,
@@ -2956,13 +3058,23 @@ class Engine:
         should_stop: Callable[[], bool] | None = None,
         on_best: Callable[[State, list[int]], None] | None = None,
         q_max: int | None = None,
+        polish: int | None = None,
+        first_chunk: int | None = None,
+        route_removal: bool = True,
     ) -> tuple[State, list[int], int]:
         """ALNS from ``state`` (``bank`` unplaced) for ``seconds``: ``(best, bank, iterations)``.
 
         With ``stop_when_empty`` it returns as soon as a plan with an empty
         bank is found (the fleet stage), or when the bank has not shrunk for
         ``patience`` seconds. ``q_max``: most requests removed per iteration
-        (default ``params.q_max``).
+        (default :attr:`ruin_cap`: ``params.q_max``, or ``params.makespan_q_max`` under a
+        makespan term); ``polish``: most passes of the local search
+        on each new best plan (0: none; default :data:`POLISH_PASSES` if
+        ``params.polish``); ``first_chunk``: iterations before the
+        first look at the clock (default ``params.chunk``; later chunks follow
+        the measured rate, each at most twice the one before);
+        ``route_removal``: whether the removal of a whole route is one of the
+        operators.
         """
         p = self.params
         m = self.m
@@ -2986,17 +3098,20 @@ class Engine:
         temperature = -p.start_worse * scale / math.log(0.5)
         end_t = temperature * p.end_temperature_fraction
         weights = np.ones(NUM_REMOVALS + NUM_INSERTIONS)
+        if not self.late_removal:
+            weights[4] = 0.0
         if not p.colony:
             weights[-1] = 0.0
-        scores = np.zeros_like(weights)
-        uses = np.zeros(NUM_REMOVALS + NUM_INSERTIONS, np.int64)
+        if not route_removal:
+            weights[3] = 0.0  # the whole-route removal
         bank_w = np.zeros(max(m, 1))  # ejection counts, per call
-        q_top = p.q_max if q_max is None else q_max
+        q_top = self.ruin_cap if q_max is None else q_max
         q_max = max(1, min(q_top, max(4, int(p.q_max_fraction * m)), m))
         q_min = min(4, q_max)
         start = time.perf_counter()
         iterations = 0
         rate = 0.0  # iterations per second, learnt from the chunks; cooling follows the clock
+        last_chunk = 0
         fewest, since = int(best_nbank[0]), start
         while True:
             now = time.perf_counter()
@@ -3012,9 +3127,13 @@ class Engine:
             ):
                 break
             n_it = p.chunk if max_iterations is None else min(p.chunk, max_iterations - iterations)
+            if first_chunk is not None:  # grow from first_chunk: slow iterations vary
+                n_it = min(n_it, first_chunk if rate == 0 else 2 * last_chunk)
             if rate > 0 and max_iterations is None:
-                # no chunk runs far past the clock: at most what fits in the time left
-                n_it = max(1, min(n_it, int(rate * (seconds - elapsed))))
+                # no chunk runs far past the clock: at most what fits in half the time left
+                # and in CHUNK_S (iterations vary: on long routes one may take 0.3 s)
+                fits = rate * min(CHUNK_S, 0.5 * (seconds - elapsed))
+                n_it = max(1, min(n_it, int(fits)))
             if max_iterations is not None:
                 left_its = float(max_iterations - iterations)
             else:
@@ -3027,12 +3146,13 @@ class Engine:
             temperature = _alns(
                 n_it, temperature, factor, penalty, q_min, q_max,
                 (p.time_noise if self.is_timed else p.noise) * unit,
-                max_routes, weights, scores, uses, self.rng, m, cur, cur_bank, cur_nbank, best,
+                max_routes, weights, self.rng, m, cur, cur_bank, cur_nbank, best,
                 best_bank, best_nbank, best_value, *self.arrays, *self.rest, self.near,
-                p.num_near, p.polish, self.obj, self.W, self.tau_a,
+                p.num_near, int(self._passes(polish)), self.obj, self.W, self.tau_a,
                 p.pheromone_weight if p.colony else 0.0, bank_w,
             )  # fmt: skip
             iterations += n_it
+            last_chunk = n_it
             spent = time.perf_counter() - t_chunk
             if spent > 0:
                 rate = n_it / spent
@@ -3117,29 +3237,48 @@ def search(
         if on_best is not None:
             on_best(used, eng.cost(state))
 
+    batch = insert_batch(m)
     if initial is not None:
         state = eng.state_from_routes(initial)
         if not eng.is_feasible(state):
             state = eng.empty_state()
         placed = {x for r in eng.routes_of(state) for x in r if x < m}
-        bank = eng.insert_all(state, [j for j in range(m) if j not in placed], k_regret=2)
+        todo = [j for j in range(m) if j not in placed]
+        bank = eng.insert_all(state, todo, k_regret=2, batch=batch)
     else:
         # open robots one at a time: a compact first plan for the fleet stage
         state = eng.empty_state()
         max_r = min(n, _fleet_lower_bound(data)) if minimise_robots else n
-        bank = eng.insert_all(state, list(range(m)), k_regret=2, max_routes=max_r)
+        bank = eng.insert_all(state, list(range(m)), k_regret=2, max_routes=max_r, batch=batch)
         while bank and max_r < n:
             # open about half the routes that the requests left over would fill at the
             # current tasks per route (one at a time near the end)
             num_placed = m - len(bank)
             est = math.ceil(len(bank) * max_r / num_placed) if num_placed > 0 else len(bank)
             max_r = min(n, max_r + max(1, est // 2))
-            bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r)
+            bank = eng.insert_all(state, bank, k_regret=2, max_routes=max_r, batch=batch)
+    # Long routes make every step dear (a local-search pass scans every route for every
+    # request): when the construction took a visible share of the time, the ALNS looks at
+    # the clock after its first iteration, and polishes new best plans with as many
+    # local-search passes as fit in a small share of the time (one pass timed here).
+    large = time.perf_counter() - start > LARGE_SHARE * seconds
+    polish: int | None = None
+    first_chunk = 1 if large else None
+    pass_s = 0.0
+    if large and left() > 0:
+        t_pass = time.perf_counter()
+        eng.local_search(state, eng.num_used(state) if minimise_robots else n, max_passes=1)
+        pass_s = time.perf_counter() - t_pass
+        fit = int(POLISH_SHARE * seconds / max(pass_s, 1e-9))
+        polish = min(POLISH_PASSES, fit) if p.polish else 0
+    # and small ruins: regret insertion of q requests into long routes costs O(q^2 L^2)
+    q_large = LARGE_Q_MAX if large else None
     total_its = 0
     if bank:  # the construction left requests over: let the search place them
         state, bank, its = eng.alns(
             state, bank, left() * 0.5, n, stop_when_empty=True,
-            max_iterations=max_iterations, should_stop=should_stop,
+            max_iterations=max_iterations, should_stop=should_stop, q_max=q_large,
+            polish=polish, first_chunk=first_chunk, route_removal=not large,
         )  # fmt: skip
         total_its += its
     note(state, bank)
@@ -3178,7 +3317,8 @@ def search(
             found, fbank, its = eng.alns(
                 eng.state_from_routes(routes), removed, span, used - 1, stop_when_empty=True,
                 patience=p.fleet_patience * seconds, max_iterations=max_iterations,
-                should_stop=should_stop, q_max=p.fleet_q_max,
+                should_stop=should_stop, q_max=min(p.fleet_q_max, q_large or p.fleet_q_max),
+                polish=polish, first_chunk=first_chunk, route_removal=not large,
             )  # fmt: skip
             total_its += its
             # the best plan of an attempt has its fewest banked requests
@@ -3194,10 +3334,16 @@ def search(
         fleet_seconds = time.perf_counter() - start
     if not best_bank and left() > 0 and not (should_stop is not None and should_stop()):
         cap_routes = eng.num_used(best_state) if minimise_robots else n
-        eng.local_search(best_state, cap_routes)
+        if not large:
+            eng.local_search(best_state, cap_routes)
+        else:  # pass by pass while the time allows one more
+            while left() > 2.0 * pass_s:
+                if eng.local_search(best_state, cap_routes, max_passes=1) <= 1e-9:
+                    break
         final, fbank, its = eng.alns(
             best_state, [], left(), cap_routes, max_iterations=max_iterations,
-            should_stop=should_stop, on_best=note,
+            should_stop=should_stop, on_best=note, q_max=q_large, polish=polish,
+            first_chunk=first_chunk, route_removal=not large,
         )  # fmt: skip
         total_its += its
         if not fbank and eng.value(final) <= eng.value(best_state):
@@ -3443,7 +3589,8 @@ def insertion_plans(
         for k in regrets:
             eng = Engine(data, 0, weights=w)
             state = eng.empty_state()
-            if not eng.insert_all(state, list(range(data.num_tasks)), k_regret=k):
+            todo = list(range(data.num_tasks))
+            if not eng.insert_all(state, todo, k_regret=k, batch=insert_batch(data.num_tasks)):
                 yield eng, state
 
 
@@ -3467,7 +3614,8 @@ def greedy_full(evaluator: CostEvaluator) -> SolverOutput:
     plan = next(insertion_plans(data, weights), None)
     if plan is None:  # name the tasks that the last try left over
         eng = Engine(data, 0, weights=_insertion_prices(weights)[-1])
-        left = eng.insert_all(eng.empty_state(), list(range(data.num_tasks)), k_regret=1)
+        todo = list(range(data.num_tasks))
+        left = eng.insert_all(eng.empty_state(), todo, k_regret=1, batch=insert_batch(len(todo)))
         raise NoSolutionError(
             f"greedy: task index(es) {', '.join(map(str, left[:5]))} fit no robot after "
             "cheapest insertion (time windows, capacity, shift end or skills)"
