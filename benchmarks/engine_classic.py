@@ -62,7 +62,7 @@ def engine_value(problem: Problem, objective: str, seconds: float, seed: int) ->
     out = engine.solve_full(
         "aco", ev, seed, Budget(seconds), params=engine.EngineParams(colony=True)
     )
-    return float(ev.stop_value(out.stops))
+    return float(out.cost)  # the evaluator's value of the stops (a capacity-1 plan: no stops)
 
 
 def distance_block(seeds: int, seconds: float) -> None:
