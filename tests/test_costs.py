@@ -124,3 +124,15 @@ def test_capacity_one_stops_drive_today_s_routes_at_today_s_cost(paper5: Problem
     assert ev.stop_value(stops) == pytest.approx(ev.value(routes), rel=1e-12)
     euclid = evaluator_for(paper5, euclidean_costs(paper5, stops=True), "delivery")
     assert euclid.stop_value(stops) == pytest.approx(ev.value(routes), rel=1e-12)
+
+
+def test_capacity_one_stops_memory_is_checked(
+    paper5: Problem, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The stop matrix built from S, T, L is refused before it is built, like the full model's."""
+    from mrta.costs import capacity_one_stops
+
+    costs = euclidean_costs(paper5)
+    monkeypatch.setenv("MRTA_MAX_MEMORY_GB", "1e-7")
+    with pytest.raises(InputError, match="the stop matrix of 5 tasks x 3 robots"):
+        capacity_one_stops(costs)

@@ -264,6 +264,11 @@ def capacity_one_stops(costs: CostMatrices) -> np.ndarray:
     search a classic problem on any metric (maps included) without a second
     distance computation; the engine's moves never drive an infinite leg.
 
+    Raises
+    ------
+    InputError
+        If the matrix would not fit in memory (:func:`check_stop_memory`).
+
     Examples
     --------
     >>> c = CostMatrices(np.array([[5.0]]), np.array([[0.0]]), np.array([4.0]))
@@ -271,6 +276,7 @@ def capacity_one_stops(costs: CostMatrices) -> np.ndarray:
     [5.0, 4.0, 0.0]
     """
     n, m = costs.num_robots, costs.num_tasks
+    check_stop_memory(n, m)
     D = np.full((2 * m + 2 * n, 2 * m + 2 * n), np.inf)
     D[2 * m : 2 * m + n, :m] = costs.S
     D[np.arange(m), m + np.arange(m)] = costs.L
