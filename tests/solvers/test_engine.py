@@ -785,36 +785,59 @@ def _depot_data(seed: int, m: int = 10, n: int = 3) -> StopData:
     )
 
 
+def _pass_saves_what_it_claims(
+    data: StopData, seed: int, weights: tuple[float, ...], run: Callable[[Engine, en.State], float]
+) -> float | None:
+    """Greedy plan of ``data``, then ``run(eng, state)`` (one pass kernel on it): the plan
+    stays feasible and the pass saved exactly what it returns. None if greedy left a task."""
+    eng = Engine(data, seed, weights=weights)
+    state = eng.empty_state()
+    if eng.insert_all(state, list(range(data.num_tasks)), k_regret=1):
+        return None
+    before = eng.value(state)
+    saved = run(eng, state)
+    routes = eng.routes_of(state)
+    _check_plan(data, routes)
+    fresh = eng.state_from_routes(routes)  # the value of routes built from scratch
+    assert saved == pytest.approx(before - eng.value(fresh), abs=1e-9)
+    assert eng.value(state) == pytest.approx(eng.value(fresh), abs=1e-9)
+    return saved
+
+
+def _tail_pass(eng: Engine, state: en.State) -> float:
+    seq, nlen, F, B = state
+    route_of, pos_of = eng._index(state)
+    cap, allowed, rclass = eng.rest
+    m, n = eng.m, eng.n
+    tcls = en._tail_classes(m, n, *eng.arrays[:4], eng.inv_speed, allowed)
+    assert len(set(tcls)) == 1
+    return float(
+        en._tail_pass(
+            n, m, seq, nlen, F, B, route_of, pos_of, *eng.arrays, cap, rclass, tcls,
+            np.zeros(n, np.bool_), eng.obj,
+        )
+    )  # fmt: skip
+
+
+def _block_pass(eng: Engine, state: en.State) -> float:
+    seq, nlen, F, B = state
+    route_of, pos_of = eng._index(state)
+    cap, allowed, rclass = eng.rest
+    return float(
+        en._block_pass(
+            eng.n, eng.m, seq, nlen, F, B, route_of, pos_of, *eng.arrays, cap, allowed, rclass,
+            np.zeros(eng.n, np.bool_), eng.obj,
+        )
+    )  # fmt: skip
+
+
 @pytest.mark.parametrize("weights", [(1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (1, 2, 0.5, 3)])
 def test_tail_pass_keeps_plans_feasible_and_saves_what_it_claims(
     weights: tuple[float, ...],
 ) -> None:
     """On loads and windows the tail pass applies feasible moves that save exactly what it says."""
-    moved = 0
-    for seed in range(12):
-        data = _depot_data(seed)
-        m, n = data.num_tasks, data.num_robots
-        eng = Engine(data, seed, weights=weights)
-        state = eng.empty_state()
-        if eng.insert_all(state, list(range(m)), k_regret=1):
-            continue
-        seq, nlen, F, B = state
-        route_of, pos_of = eng._index(state)
-        cap, allowed, rclass = eng.rest
-        tcls = en._tail_classes(m, n, *eng.arrays[:4], eng.inv_speed, allowed)
-        assert len(set(tcls)) == 1
-        before = eng.value(state)
-        saved = en._tail_pass(
-            n, m, seq, nlen, F, B, route_of, pos_of, *eng.arrays, cap, rclass, tcls,
-            np.zeros(n, np.bool_), eng.obj,
-        )  # fmt: skip
-        routes = eng.routes_of(state)
-        _check_plan(data, routes)
-        fresh = eng.state_from_routes(routes)  # the value of routes built from scratch
-        assert saved == pytest.approx(before - eng.value(fresh), abs=1e-9)
-        assert eng.value(state) == pytest.approx(eng.value(fresh), abs=1e-9)
-        moved += saved > 0
-    assert moved >= 3
+    saved = [_pass_saves_what_it_claims(_depot_data(s), s, weights, _tail_pass) for s in range(12)]
+    assert sum(1 for x in saved if x is not None and x > 0) >= 3
 
 
 @pytest.mark.parametrize("weights", [(1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (1, 2, 0.5, 3)])
@@ -830,25 +853,8 @@ def test_block_pass_keeps_plans_feasible_and_saves_what_it_claims(
             rng = np.random.default_rng(seed // 2)
             pts = rng.uniform(0, 10, (27, 2))
             data = StopData.from_points(pts[:3], pts[3:15], pts[15:])
-        m, n = data.num_tasks, data.num_robots
-        eng = Engine(data, seed, weights=weights)
-        state = eng.empty_state()
-        if eng.insert_all(state, list(range(m)), k_regret=1):
-            continue
-        seq, nlen, F, B = state
-        route_of, pos_of = eng._index(state)
-        cap, allowed, rclass = eng.rest
-        before = eng.value(state)
-        saved = en._block_pass(
-            n, m, seq, nlen, F, B, route_of, pos_of, *eng.arrays, cap, allowed, rclass,
-            np.zeros(n, np.bool_), eng.obj,
-        )  # fmt: skip
-        routes = eng.routes_of(state)
-        _check_plan(data, routes)
-        fresh = eng.state_from_routes(routes)
-        assert saved == pytest.approx(before - eng.value(fresh), abs=1e-9)
-        assert eng.value(state) == pytest.approx(eng.value(fresh), abs=1e-9)
-        moved += saved > 0
+        saved = _pass_saves_what_it_claims(data, seed, weights, _block_pass)
+        moved += saved is not None and saved > 0
     assert moved >= 2
 
 
